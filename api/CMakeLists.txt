@@ -1,0 +1,1 @@
+# api: see README (filled in by the api work)

@@ -1,0 +1,1 @@
+# bench: see README (filled in by the bench work)

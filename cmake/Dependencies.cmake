@@ -1,0 +1,12 @@
+# Every external package, found once here (Debian 12 packages; README lists the apt line).
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(SUNDIALS 6.4 REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(Threads REQUIRED)
+if(SHIPTWIN_BUILD_TESTS)
+  find_package(GTest 1.12 REQUIRED)
+endif()
+if(SHIPTWIN_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()

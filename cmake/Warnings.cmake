@@ -1,0 +1,27 @@
+# Warning, determinism and sanitizer flags shared by every target (architecture.md, habit 10).
+option(SHIPTWIN_WERROR "Treat warnings as errors" ON)
+set(SHIPTWIN_SANITIZER "" CACHE STRING "'' | asan-ubsan | tsan")
+
+add_library(shiptwin_flags INTERFACE)
+target_compile_options(shiptwin_flags INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
+  # Bit-identical results across builds of the same source (host and container): no FMA
+  # contraction, no -march=native.
+  -ffp-contract=off)
+if(SHIPTWIN_WERROR)
+  target_compile_options(shiptwin_flags INTERFACE -Werror)
+endif()
+
+if(SHIPTWIN_SANITIZER STREQUAL "asan-ubsan")
+  set(_san -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_compile_options(shiptwin_flags INTERFACE ${_san} -O1 -g)
+  target_link_options(shiptwin_flags INTERFACE ${_san})
+elseif(SHIPTWIN_SANITIZER STREQUAL "tsan")
+  # g++ 12 warns that atomic_thread_fence is unsupported under TSan inside Boost 1.74 Asio
+  # (machine-notes.md); -Wno-tsan keeps -Werror usable.
+  set(_san -fsanitize=thread)
+  target_compile_options(shiptwin_flags INTERFACE ${_san} -Wno-tsan -O1 -g)
+  target_link_options(shiptwin_flags INTERFACE ${_san})
+elseif(NOT SHIPTWIN_SANITIZER STREQUAL "")
+  message(FATAL_ERROR "unknown SHIPTWIN_SANITIZER '${SHIPTWIN_SANITIZER}'")
+endif()

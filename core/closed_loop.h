@@ -1,0 +1,48 @@
+// The ODE a twin integrates: plant, actuator machinery, the two wave filters and the shadow
+// (uncontrolled) plant in one 16-state vector, so that the filters are integrated with the plant
+// and the shadow sees exactly the same continuous wave signal.
+//
+//   X = [ x (5) | x_a = [delta, N_fins] (2) | z_rud (2) | z_fin (2) | x_shadow (5) ]
+//   x_dot        = f(x) + g (x_a + w_H)           (ShipModel::Derivative)
+//   x_a_dot      = sat_rate((u_c - x_a)/t_c)      (actuators.h)
+//   z_dot        = [z2; -w0^2 z1 - 2 lambda w0 z2 + n],  w_H = K_w z2   (waves.h)
+//   x_shadow_dot = f(x_s) + g w_H
+// Inputs u_c (command) and n (noise) are held over the control tick (zero-order hold).
+#pragma once
+
+#include <Eigen/Core>
+
+#include "core/actuators.h"
+#include "core/ship_model.h"
+#include "core/waves.h"
+
+namespace shiptwin::core {
+
+inline constexpr int kTwinStates = 16;
+using TwinVector = Eigen::Matrix<double, kTwinStates, 1>;
+
+enum TwinIndex {
+  kPlant = 0,       // 5 states
+  kActRudder = 5,
+  kActFin = 6,
+  kWaveRud = 7,     // z1, z2
+  kWaveFin = 9,     // z1, z2
+  kShadow = 11,     // 5 states
+};
+
+struct ClosedLoopSystem {
+  const ShipModel* model = nullptr;
+  ActuatorLimits rudder;
+  ActuatorLimits fin;
+  WaveFilterParams waves;
+  Vec2 command = Vec2::Zero();  // held u_c
+  Vec2 noise = Vec2::Zero();    // held n_k (already divided by sqrt(dt))
+
+  TwinVector Derivative(const TwinVector& x) const;
+  // Wave filter outputs w_H = [K_w,rud z2_rud, K_w,fin z2_fin].
+  Vec2 WaveOutput(const TwinVector& x) const;
+  // Clamp the actuator states to their magnitude limits (after each step).
+  void ClampActuators(TwinVector& x) const;
+};
+
+}  // namespace shiptwin::core

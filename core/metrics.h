@@ -1,0 +1,62 @@
+// Roll-reduction metrics (api-contract.md "Metrics block"; paper eq. 45):
+//   RSR = 100 (1 - S_c / S_u), S = RMS of phi (or phi_dot), controlled vs the shadow
+//   (uncontrolled) plant on the same wave realisation.
+// Two blocks: since the last reset, and over a sliding window of simulated time kept as a ring
+// of kWindowBuckets sub-interval accumulators (fixed memory, no allocation).
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+namespace shiptwin::core {
+
+struct MetricsSample {   // one control tick, SI
+  double phi, p, phi_shadow, p_shadow;
+  double delta, fin_force;
+  double heading_error;
+  double eta;
+  bool rudder_rate_limited, fin_rate_limited;
+};
+
+struct MetricsAccumulator {
+  double sum_phi2 = 0, sum_p2 = 0, sum_phi_shadow2 = 0, sum_p_shadow2 = 0;
+  double sum_delta2 = 0, sum_fin2 = 0, sum_heading2 = 0;
+  double max_delta = 0, max_fin = 0, max_eta = 0;
+  uint64_t rudder_limited = 0, fin_limited = 0, count = 0;
+  void Add(const MetricsSample& s);
+  void Merge(const MetricsAccumulator& o);
+};
+
+struct MetricsBlock {    // SI (rad, rad/s, N, s); api/ converts to the wire's degrees
+  double rms_roll = 0, rms_roll_rate = 0, rms_roll_shadow = 0, rms_roll_rate_shadow = 0;
+  double rsr_roll_pct = 0, rsr_roll_rate_pct = 0;
+  double rudder_max = 0, rudder_rms = 0, fin_force_max = 0, fin_force_rms = 0;
+  double rudder_rate_limited_pct = 0, fin_rate_limited_pct = 0;
+  double heading_error_rms = 0, eta_max = 0, duration_s = 0;
+};
+MetricsBlock Summarise(const MetricsAccumulator& acc, double dt_s);
+// 100 (1 - controlled/uncontrolled); 0 when the uncontrolled RMS is zero.
+double Rsr(double rms_controlled, double rms_uncontrolled);
+
+class MetricsTracker {
+ public:
+  static constexpr int kWindowBuckets = 60;
+  MetricsTracker() = default;
+  // window_ticks: window length in control ticks (split into kWindowBuckets buckets).
+  void Configure(double dt_s, double window_s);
+  void Add(const MetricsSample& s);
+  void Reset();
+  MetricsBlock SinceReset() const { return Summarise(total_, dt_); }
+  MetricsBlock Window() const;
+
+ private:
+  double dt_ = 0.02;
+  uint64_t bucket_ticks_ = 50;
+  uint64_t ticks_in_current_ = 0;
+  int current_ = 0;
+  int filled_ = 0;   // completed buckets held (<= kWindowBuckets - 1)
+  MetricsAccumulator total_;
+  std::array<MetricsAccumulator, kWindowBuckets> buckets_{};
+};
+
+}  // namespace shiptwin::core

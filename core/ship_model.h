@@ -1,0 +1,52 @@
+// The nonlinear 3-DOF sway-roll-yaw model (paper eqs. 2-15; model.md §1-§2).
+//
+//   M3 [v_dot p_dot r_dot]^T = tau_hyd(x) + tau_coriolis(x) + T_cs (u + w_H)
+//   phi_dot = p,   psi_dot = r cos(phi)   (kPaper)   |   psi_dot = r   (kMss)
+//
+// The model holds no state (Drake's habit): it is built from VesselParams and the forward speed U
+// and computes derivatives from a state passed in. All speed-dependent constants (M3^-1, the
+// control-surface columns, g = M3^-1 T_cs, actuator force limits) are computed once here.
+#pragma once
+
+#include "core/types.h"
+#include "core/vessel_params.h"
+
+namespace shiptwin::core {
+
+class ShipModel {
+ public:
+  ShipModel(const VesselParams& params, double speed_mps);
+
+  const VesselParams& params() const { return params_; }
+  double speed_mps() const { return speed_; }
+
+  // x_dot for plant state x and the total input seen by the hull u_total = x_actuator + w_H.
+  Vec5 Derivative(const Vec5& x, const Vec2& u_total) const;
+
+  // f(x) of eq. 1 restricted to [v, p, r]: M3^-1 (tau_hyd + tau_coriolis) with u = w = 0.
+  Vec3 DriftAccel(const Vec5& x) const;
+
+  // g = M3^-1 T_cs (rows v, p, r; columns rudder [1/rad], fins [1/N]).
+  const Mat32& InputGain() const { return g_; }
+  const Mat3& MassMatrix() const { return m3_; }
+  const Mat3& MassMatrixInverse() const { return m3_inv_; }
+  // tau*_rud per rad and tau*_fins per N (columns of T_cs, rows Y, K, N).
+  const Mat32& ControlColumns() const { return t_cs_; }
+
+  // gamma_rud(U) = 0.5 rho A U^2 dCL/dalpha [N/rad] (model.md §2.1; 2.345935e5 at 7 m/s).
+  double RudderLiftPerRad() const { return gamma_rud_; }
+  // Fin normal force per rad of fin angle at this speed: K_fin (U/U_ref)^2 (model.md §2.2).
+  double FinForcePerRad() const { return fin_k_; }
+
+ private:
+  VesselParams params_;
+  double speed_;
+  double gamma_rud_;
+  double fin_k_;
+  Mat3 m3_;
+  Mat3 m3_inv_;
+  Mat32 t_cs_;
+  Mat32 g_;
+};
+
+}  // namespace shiptwin::core

@@ -1,0 +1,135 @@
+// A digital twin: plant + waves + actuators + controller + a shadow uncontrolled plant on the
+// same wave realisation, advanced one control period per Step().
+//
+// The whole mutable state (TwinState) is a copyable value: copying a Twin forks it, and
+// Twin::FromState() restores a snapshot. Events (heading, sea, controller, speed) are applied
+// between ticks by the owner. A non-finite state or an integrator failure sets the faulted
+// status with a reason; nothing aborts. No I/O, threads or clocks here.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <random>
+#include <string>
+
+#include "core/closed_loop.h"
+#include "core/controllers.h"
+#include "core/integrator.h"
+#include "core/metrics.h"
+#include "core/ship_model.h"
+#include "core/twin_config.h"
+#include "core/waves.h"
+#include "core/zero_dynamics.h"
+
+namespace shiptwin::core {
+
+enum class TwinStatus { kRunning, kPaused, kFaulted };
+
+// Latest values, SI. The server adds identity and wall-clock fields.
+struct TelemetrySample {
+  uint64_t seq = 0;
+  double t_s = 0;
+  double v_mps = 0, p_rad_s = 0, r_rad_s = 0, phi_rad = 0, psi_rad = 0;  // psi unwrapped
+  double psi_d_rad = 0;
+  double delta_cmd_rad = 0, delta_rad = 0;
+  double fin_force_cmd_n = 0, fin_force_n = 0, fin_angle_rad = 0;
+  double w_rudder_rad = 0, w_fin_n = 0;
+  double s1 = 0, s2 = 0, eta = 0;
+  double phi_shadow_rad = 0;
+  double rsr_roll_pct = 0, rsr_roll_rate_pct = 0;  // over the metrics window
+  TwinStatus status = TwinStatus::kRunning;
+};
+
+struct MetricsReport {
+  MetricsBlock since_reset;
+  MetricsBlock window;
+};
+
+// Bumpless transfer: after a controller change the command slews from the actuators' actual
+// position toward the new law's output at the actuator rate limits.
+struct BumplessState {
+  bool active = false;
+  Vec2 last_command = Vec2::Zero();
+};
+
+// Everything that changes while a twin runs. Copy it to snapshot, fork or replay.
+struct TwinState {
+  double t_s = 0.0;
+  uint64_t tick = 0;              // control ticks since reset
+  uint64_t seq = 0;               // telemetry frames emitted (continues across reset/restore)
+  TwinVector x = TwinVector::Zero();
+  Vec2 command = Vec2::Zero();    // u_c held over the current tick
+  Vec2 noise = Vec2::Zero();      // n_k held over the current tick
+  ControlOutput last_control;     // s1, s2 and the raw law output of the last tick
+  BumplessState bumpless;
+  std::mt19937_64 rng;
+  MetricsTracker metrics;
+  double wave_direction_rad = 0;  // absolute wave direction for kFollowsHeading
+  TwinStatus status = TwinStatus::kRunning;
+  std::string fault_reason;
+};
+
+struct StepResult {
+  bool advanced = false;       // a tick was taken (false when paused or faulted)
+  bool telemetry_due = false;  // a telemetry frame (new seq) is due at the new time
+  bool faulted = false;        // the twin faulted during this tick
+};
+
+class Twin {
+ public:
+  explicit Twin(const TwinConfig& config);
+  // Restores a snapshot taken with state(); config is the effective configuration at that time.
+  static Twin FromState(const TwinConfig& config, const TwinState& state);
+
+  Twin(const Twin& other);
+  Twin& operator=(const Twin& other);
+  Twin(Twin&&) noexcept;
+  Twin& operator=(Twin&&) noexcept;
+  ~Twin();
+
+  StepResult Step();
+
+  // Events, applied between ticks. Each updates the effective configuration.
+  void SetHeadingSetpoint(double psi_d_rad);
+  void SetSea(const SeaConfig& sea);
+  void SetController(const ControllerConfig& controller);  // bumpless
+  void SetSpeed(double speed_mps);
+  void SetTelemetryHz(double hz);
+  void SetTimeScale(double time_scale);
+  void SetPaused(bool paused);  // no effect on a faulted twin
+  // t = 0, the initial state and the same seed; metrics and fault cleared; seq keeps counting.
+  void Reset();
+  // Marks the twin faulted (used by the owner for faults it detects, and by test injectors).
+  void Fault(const std::string& reason);
+
+  const TwinConfig& config() const { return config_; }
+  const TwinState& state() const { return state_; }
+  const ShipModel& model() const { return model_; }
+  const ZeroDynamics& zero_dynamics() const { return zero_dynamics_; }
+  const WaveFilterParams& wave_filter() const { return system_.waves; }
+  double control_period_s() const { return 1.0 / config_.control_hz; }
+  // Control ticks per telemetry frame (control_hz / telemetry_hz).
+  uint64_t telemetry_stride() const { return telemetry_stride_; }
+
+  TelemetrySample Telemetry() const;
+  MetricsReport Metrics() const;
+
+ private:
+  void Rebuild();          // model, limits, wave filter from config_ and the current state
+  void UpdateWaveFilter();
+  void InitState();
+  void ApplyControl();
+
+  TwinConfig config_;
+  ShipModel model_;
+  ZeroDynamics zero_dynamics_;
+  ClosedLoopSystem system_;
+  uint64_t telemetry_stride_ = 5;
+  int rk4_steps_ = 1;
+  TwinState state_;
+  std::unique_ptr<CvodeIntegrator> cvode_;  // created on first use; never copied
+};
+
+const char* ToString(TwinStatus status);
+
+}  // namespace shiptwin::core

@@ -1,0 +1,1 @@
+# tools: see README (filled in by the tools work)

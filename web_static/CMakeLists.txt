@@ -1,0 +1,1 @@
+# web_static: see README (filled in by the web_static work)
