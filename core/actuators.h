@@ -8,8 +8,8 @@
 namespace shiptwin::core {
 
 struct ActuatorLimits {
-  double max = 0.0;             // magnitude limit (rad for the rudder, N for the fins)
-  double rate = 0.0;            // rate limit (per second)
+  double max = 0.0;   // magnitude limit (rad for the rudder, N for the fins)
+  double rate = 0.0;  // rate limit (per second)
   double time_constant_s = 0.1;
 };
 

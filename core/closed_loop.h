@@ -21,14 +21,12 @@ namespace shiptwin::core {
 inline constexpr int kTwinStates = 16;
 using TwinVector = Eigen::Matrix<double, kTwinStates, 1>;
 
-enum TwinIndex {
-  kPlant = 0,       // 5 states
-  kActRudder = 5,
-  kActFin = 6,
-  kWaveRud = 7,     // z1, z2
-  kWaveFin = 9,     // z1, z2
-  kShadow = 11,     // 5 states
-};
+inline constexpr int kPlant = 0;  // 5 states
+inline constexpr int kActRudder = 5;
+inline constexpr int kActFin = 6;
+inline constexpr int kWaveRud = 7;  // z1, z2
+inline constexpr int kWaveFin = 9;  // z1, z2
+inline constexpr int kShadow = 11;  // 5 states
 
 struct ClosedLoopSystem {
   const ShipModel* model = nullptr;

@@ -18,7 +18,7 @@ namespace shiptwin::core {
 
 enum class ControllerMode { kVsc, kBaseline, kOff };
 
-struct VscGains {              // model.md §4 tuned defaults
+struct VscGains {  // model.md §4 tuned defaults
   double lambda_roll_per_s = 1.5;
   double k_roll_rad_s2 = 0.2;
   double eps_roll_s_per_rad = 20.0;
@@ -27,11 +27,11 @@ struct VscGains {              // model.md §4 tuned defaults
   double eps_yaw_s_per_rad = 20.0;
 };
 
-struct BaselineGains {         // model.md §7
-  double k_psi = 1.0;                // rad rudder per rad heading error
-  double k_r_s = 4.0;                // rad rudder per rad/s yaw rate
-  double k_phi_n_per_rad = 2e5;      // N fin force per rad roll
-  double k_p_n_s_per_rad = 5e5;      // N fin force per rad/s roll rate
+struct BaselineGains {           // model.md §7
+  double k_psi = 1.0;            // rad rudder per rad heading error
+  double k_r_s = 4.0;            // rad rudder per rad/s yaw rate
+  double k_phi_n_per_rad = 2e5;  // N fin force per rad roll
+  double k_p_n_s_per_rad = 5e5;  // N fin force per rad/s roll rate
 };
 
 struct ControllerConfig {
@@ -41,14 +41,13 @@ struct ControllerConfig {
 };
 
 struct ControlOutput {
-  Vec2 u = Vec2::Zero();   // [delta_c (rad), N_c (N)]
-  double s1 = 0.0;         // sliding variables (reported for every mode)
+  Vec2 u = Vec2::Zero();  // [delta_c (rad), N_c (N)]
+  double s1 = 0.0;        // sliding variables (reported for every mode)
   double s2 = 0.0;
 };
 
 // Sliding variables s = xi2 + Lambda xi1 for state x and heading setpoint psi_d.
-Vec2 SlidingVariables(const Vec5& x, double psi_d_rad, const VscGains& gains,
-                      ModelVariant variant);
+Vec2 SlidingVariables(const Vec5& x, double psi_d_rad, const VscGains& gains, ModelVariant variant);
 
 ControlOutput VscControl(const ShipModel& model, const VscGains& gains, const Vec5& x,
                          double psi_d_rad);

@@ -10,7 +10,7 @@
 
 namespace shiptwin::core {
 
-struct MetricsSample {   // one control tick, SI
+struct MetricsSample {  // one control tick, SI
   double phi, p, phi_shadow, p_shadow;
   double delta, fin_force;
   double heading_error;
@@ -27,7 +27,7 @@ struct MetricsAccumulator {
   void Merge(const MetricsAccumulator& o);
 };
 
-struct MetricsBlock {    // SI (rad, rad/s, N, s); api/ converts to the wire's degrees
+struct MetricsBlock {  // SI (rad, rad/s, N, s); api/ converts to the wire's degrees
   double rms_roll = 0, rms_roll_rate = 0, rms_roll_shadow = 0, rms_roll_rate_shadow = 0;
   double rsr_roll_pct = 0, rsr_roll_rate_pct = 0;
   double rudder_max = 0, rudder_rms = 0, fin_force_max = 0, fin_force_rms = 0;
@@ -54,7 +54,7 @@ class MetricsTracker {
   uint64_t bucket_ticks_ = 50;
   uint64_t ticks_in_current_ = 0;
   int current_ = 0;
-  int filled_ = 0;   // completed buckets held (<= kWindowBuckets - 1)
+  int filled_ = 0;  // completed buckets held (<= kWindowBuckets - 1)
   MetricsAccumulator total_;
   std::array<MetricsAccumulator, kWindowBuckets> buckets_{};
 };

@@ -55,12 +55,12 @@ struct BumplessState {
 // Everything that changes while a twin runs. Copy it to snapshot, fork or replay.
 struct TwinState {
   double t_s = 0.0;
-  uint64_t tick = 0;              // control ticks since reset
-  uint64_t seq = 0;               // telemetry frames emitted (continues across reset/restore)
+  uint64_t tick = 0;  // control ticks since reset
+  uint64_t seq = 0;   // telemetry frames emitted (continues across reset/restore)
   TwinVector x = TwinVector::Zero();
-  Vec2 command = Vec2::Zero();    // u_c held over the current tick
-  Vec2 noise = Vec2::Zero();      // n_k held over the current tick
-  ControlOutput last_control;     // s1, s2 and the raw law output of the last tick
+  Vec2 command = Vec2::Zero();  // u_c held over the current tick
+  Vec2 noise = Vec2::Zero();    // n_k held over the current tick
+  ControlOutput last_control;   // s1, s2 and the raw law output of the last tick
   BumplessState bumpless;
   std::mt19937_64 rng;
   MetricsTracker metrics;
@@ -115,7 +115,7 @@ class Twin {
   MetricsReport Metrics() const;
 
  private:
-  void Rebuild();          // model, limits, wave filter from config_ and the current state
+  void Rebuild();  // model, limits, wave filter from config_ and the current state
   void UpdateWaveFilter();
   void InitState();
   void ApplyControl();

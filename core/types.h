@@ -19,9 +19,9 @@ using Mat2 = Eigen::Matrix<double, 2, 2>;
 
 // Plant state indices: x = [v, p, r, phi, psi] (m/s, rad/s, rad/s, rad, rad); psi is absolute
 // and unwrapped (the controller forms psi_tilde = wrap(psi - psi_d)).
-enum PlantIndex { kV = 0, kP = 1, kR = 2, kPhi = 3, kPsi = 4 };
+inline constexpr int kV = 0, kP = 1, kR = 2, kPhi = 3, kPsi = 4;
 // Input indices: u = [delta_rud (rad), N_fins (N)].
-enum InputIndex { kRudder = 0, kFin = 1 };
+inline constexpr int kRudder = 0, kFin = 1;
 
 // Wraps an angle to [-pi, pi).
 inline double WrapPi(double a) {

@@ -6,20 +6,21 @@
 namespace shiptwin::core {
 
 // `paper`: psi_dot = r cos(phi) and N_phi|uv| multiplies phi|U v| (the paper's eqs.).
-// `mss`: exactly MSS navalvessel.m with surge frozen: psi_dot = r and N_phi|uv| multiplies phi|U phi|.
+// `mss`: exactly MSS navalvessel.m with surge frozen: psi_dot = r and N_phi|uv| multiplies phi|U
+// phi|.
 enum class ModelVariant { kPaper, kMss };
 
 struct VesselParams {
   // --- Rigid body [NV] ---
-  double rho_kg_m3 = 1014.0;     // hull water density [NV] const.rho_water
+  double rho_kg_m3 = 1014.0;  // hull water density [NV] const.rho_water
   double g_m_s2 = 9.81;
-  double volume_m3 = 357.0;      // displacement; m = rho * volume = 361 998 kg
+  double volume_m3 = 357.0;  // displacement; m = rho * volume = 361 998 kg
   double ix_kg_m2 = 2.3763e6;
   double iz_kg_m2 = 47.934e6;
-  double gm_m = 1.10;            // metacentric height
-  double x_g_m = -3.38;          // CG from the PMM origin
-  double z_g_m = -1.06;          // -(VCG - D)
-  double lcg_m = 20.41;          // rudder stock to CG (model.md §2.1 default)
+  double gm_m = 1.10;    // metacentric height
+  double x_g_m = -3.38;  // CG from the PMM origin
+  double z_g_m = -1.06;  // -(VCG - D)
+  double lcg_m = 20.41;  // rudder stock to CG (model.md §2.1 default)
   double vcg_m = 3.36;
 
   // --- Added mass [NV] (M_A as in paper eq. 8) ---
@@ -34,20 +35,21 @@ struct VesselParams {
   double k_uv = 9.26e3, k_ur = -1.02e5, k_vv = 2.93e4, k_vr = 6.21e5, k_rv = 1.42e5;
   double k_phiuv = -8.4e3, k_phiur = -1.96e5, k_phiuu = -1.18e3;
   double k_up = -1.55e4, k_pp = -4.16e5, k_p = -5.0e5;
-  double k_phiphiphi = -0.325;   // times m*g: K_phiphiphi = -0.325 m g [NV]
+  double k_phiphiphi = -0.325;  // times m*g: K_phiphiphi = -0.325 m g [NV]
   // --- Yaw moment [NV] ---
   double n_uv = -9.2e4, n_ur = -4.71e6, n_rr = -2.02e8, n_rv = -1.56e7;
+  double n_vv = 0.0;  // N_v|v| = 0 in [NV] (D5); kept so the zero dynamics read it from here
   double n_phiuv = -2.14e5, n_phiur = -4.98e6, n_phiuu = -8.0e3;
 
   // --- Rudder [DEMO]/[LIB] (model.md §2.1) ---
-  double rudder_rho_kg_m3 = 1025.0;        // [DEMO] rudder block
-  double rudder_area_m2 = 3.0;             // 2 x 1.5 m^2
+  double rudder_rho_kg_m3 = 1025.0;  // [DEMO] rudder block
+  double rudder_area_m2 = 3.0;       // 2 x 1.5 m^2
   double rudder_dcl_dalpha_per_rad = 1.25 / (23.0 * 3.14159265358979323846 / 180.0);
-  double rudder_roll_arm_m = 2.61;         // R_rud = VCG - span/2 [LIB]
+  double rudder_roll_arm_m = 2.61;  // R_rud = VCG - span/2 [LIB]
 
   // --- Fins [ASSUMED]/[INFERRED] (model.md §2.2) ---
-  double fin_roll_arm_m = 4.0;             // R_fins
-  double fin_yaw_arm_m = 2.0;              // F_CG (> 0 forward of CG)
+  double fin_roll_arm_m = 4.0;                                  // R_fins
+  double fin_yaw_arm_m = 2.0;                                   // F_CG (> 0 forward of CG)
   double fin_tilt_rad = 20.0 * 3.14159265358979323846 / 180.0;  // beta_tilt
   // dN/d(alpha) per fin at the reference speed: 1.5e5 N/s / (23 deg/s) [INFERRED]; scales with U^2.
   double fin_lift_slope_n_per_rad_ref = 1.5e5 / (23.0 * 3.14159265358979323846 / 180.0);

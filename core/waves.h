@@ -15,7 +15,7 @@
 
 namespace shiptwin::core {
 
-inline constexpr double kWaveLambda = 0.2573;   // MSS linear-spectrum fit for modified PM (§5.1)
+inline constexpr double kWaveLambda = 0.2573;     // MSS linear-spectrum fit for modified PM (§5.1)
 inline constexpr double kOmega0FloorRadS = 0.20;  // wave-calibration README
 
 struct SeaStatePreset {
@@ -35,10 +35,10 @@ double IttcPeakFrequency(double t1_s);
 double EncounterFrequency(double omega_rad_s, double speed_mps, double chi_rad);
 
 struct WaveFilterParams {
-  double omega0_rad_s = 0.0;   // filter centre = max(|w_e(w_p)|, 0.20)
+  double omega0_rad_s = 0.0;  // filter centre = max(|w_e(w_p)|, 0.20)
   double lambda = kWaveLambda;
-  double kw_rudder = 0.0;      // K_w of the rudder channel [rad * sqrt(s)]
-  double kw_fin = 0.0;         // K_w of the fin channel [N * sqrt(s)]
+  double kw_rudder = 0.0;         // K_w of the rudder channel [rad * sqrt(s)]
+  double kw_fin = 0.0;            // K_w of the fin channel [N * sqrt(s)]
   double sigma_rudder_rad = 0.0;  // stationary RMS of the filter outputs
   double sigma_fin_n = 0.0;
   // Set when the calibration could not be used as is: a custom (Hs, T1) scaled from the nearest

@@ -11,8 +11,8 @@ namespace shiptwin::core {
 struct ZeroDynamics {
   double alpha = 0.0;
   double beta = 0.0;
-  double a = 0.0;   // quadratic coefficient [1/(rad/s)]
-  double b = 0.0;   // linear coefficient [1/s]
+  double a = 0.0;  // quadratic coefficient [1/(rad/s)]
+  double b = 0.0;  // linear coefficient [1/s]
   double Eta(const Vec5& x) const { return alpha * x[kV] + beta * x[kP] + x[kR]; }
 };
 

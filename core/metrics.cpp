@@ -1,0 +1,107 @@
+#include "core/metrics.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace shiptwin::core {
+
+void MetricsAccumulator::Add(const MetricsSample& s) {
+  sum_phi2 += s.phi * s.phi;
+  sum_p2 += s.p * s.p;
+  sum_phi_shadow2 += s.phi_shadow * s.phi_shadow;
+  sum_p_shadow2 += s.p_shadow * s.p_shadow;
+  sum_delta2 += s.delta * s.delta;
+  sum_fin2 += s.fin_force * s.fin_force;
+  sum_heading2 += s.heading_error * s.heading_error;
+  max_delta = std::max(max_delta, std::abs(s.delta));
+  max_fin = std::max(max_fin, std::abs(s.fin_force));
+  max_eta = std::max(max_eta, std::abs(s.eta));
+  rudder_limited += s.rudder_rate_limited ? 1 : 0;
+  fin_limited += s.fin_rate_limited ? 1 : 0;
+  ++count;
+}
+
+void MetricsAccumulator::Merge(const MetricsAccumulator& o) {
+  sum_phi2 += o.sum_phi2;
+  sum_p2 += o.sum_p2;
+  sum_phi_shadow2 += o.sum_phi_shadow2;
+  sum_p_shadow2 += o.sum_p_shadow2;
+  sum_delta2 += o.sum_delta2;
+  sum_fin2 += o.sum_fin2;
+  sum_heading2 += o.sum_heading2;
+  max_delta = std::max(max_delta, o.max_delta);
+  max_fin = std::max(max_fin, o.max_fin);
+  max_eta = std::max(max_eta, o.max_eta);
+  rudder_limited += o.rudder_limited;
+  fin_limited += o.fin_limited;
+  count += o.count;
+}
+
+double Rsr(double rms_controlled, double rms_uncontrolled) {
+  return rms_uncontrolled > 0.0 ? 100.0 * (1.0 - rms_controlled / rms_uncontrolled) : 0.0;
+}
+
+MetricsBlock Summarise(const MetricsAccumulator& acc, double dt_s) {
+  MetricsBlock b;
+  if (acc.count == 0) return b;
+  const double n = static_cast<double>(acc.count);
+  b.rms_roll = std::sqrt(acc.sum_phi2 / n);
+  b.rms_roll_rate = std::sqrt(acc.sum_p2 / n);
+  b.rms_roll_shadow = std::sqrt(acc.sum_phi_shadow2 / n);
+  b.rms_roll_rate_shadow = std::sqrt(acc.sum_p_shadow2 / n);
+  b.rsr_roll_pct = Rsr(b.rms_roll, b.rms_roll_shadow);
+  b.rsr_roll_rate_pct = Rsr(b.rms_roll_rate, b.rms_roll_rate_shadow);
+  b.rudder_max = acc.max_delta;
+  b.rudder_rms = std::sqrt(acc.sum_delta2 / n);
+  b.fin_force_max = acc.max_fin;
+  b.fin_force_rms = std::sqrt(acc.sum_fin2 / n);
+  b.rudder_rate_limited_pct = 100.0 * static_cast<double>(acc.rudder_limited) / n;
+  b.fin_rate_limited_pct = 100.0 * static_cast<double>(acc.fin_limited) / n;
+  b.heading_error_rms = std::sqrt(acc.sum_heading2 / n);
+  b.eta_max = acc.max_eta;
+  b.duration_s = n * dt_s;
+  return b;
+}
+
+void MetricsTracker::Configure(double dt_s, double window_s) {
+  dt_ = dt_s;
+  // kWindowBuckets - 1 whole buckets plus the current one cover the window.
+  const double ticks = std::max(1.0, std::round(window_s / dt_s / (kWindowBuckets - 1)));
+  bucket_ticks_ = static_cast<uint64_t>(ticks);
+  Reset();
+}
+
+void MetricsTracker::Reset() {
+  total_ = MetricsAccumulator{};
+  buckets_.fill(MetricsAccumulator{});
+  current_ = 0;
+  filled_ = 0;
+  ticks_in_current_ = 0;
+}
+
+void MetricsTracker::Add(const MetricsSample& s) {
+  total_.Add(s);
+  buckets_[static_cast<size_t>(current_)].Add(s);
+  if (++ticks_in_current_ == bucket_ticks_) {
+    current_ = (current_ + 1) % kWindowBuckets;
+    buckets_[static_cast<size_t>(current_)] = MetricsAccumulator{};
+    ticks_in_current_ = 0;
+    filled_ = std::min(filled_ + 1, kWindowBuckets - 1);
+  }
+}
+
+MetricsBlock MetricsTracker::Window() const {
+  // The window is the last (kWindowBuckets - 1) completed buckets; the bucket being filled is
+  // included only until the first bucket completes, so the window is never empty.
+  MetricsAccumulator acc;
+  if (filled_ == 0) {
+    acc = buckets_[static_cast<size_t>(current_)];
+  } else {
+    for (int k = 1; k <= filled_; ++k) {
+      acc.Merge(buckets_[static_cast<size_t>((current_ - k + kWindowBuckets) % kWindowBuckets)]);
+    }
+  }
+  return Summarise(acc, dt_);
+}
+
+}  // namespace shiptwin::core

@@ -1,0 +1,270 @@
+#include "core/twin.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace shiptwin::core {
+
+Twin::Twin(const TwinConfig& config) : config_(config), model_(config.vessel, config.speed_mps) {
+  Rebuild();
+  InitState();
+}
+
+Twin Twin::FromState(const TwinConfig& config, const TwinState& state) {
+  Twin twin(config);
+  twin.state_ = state;
+  twin.UpdateWaveFilter();
+  return twin;
+}
+
+Twin::Twin(const Twin& other)
+    : config_(other.config_),
+      model_(other.model_),
+      zero_dynamics_(other.zero_dynamics_),
+      system_(other.system_),
+      telemetry_stride_(other.telemetry_stride_),
+      rk4_steps_(other.rk4_steps_),
+      state_(other.state_) {
+  system_.model = &model_;
+}
+
+Twin& Twin::operator=(const Twin& other) {
+  if (this != &other) {
+    Twin copy(other);
+    *this = std::move(copy);
+  }
+  return *this;
+}
+
+Twin::Twin(Twin&& other) noexcept
+    : config_(std::move(other.config_)),
+      model_(std::move(other.model_)),
+      zero_dynamics_(other.zero_dynamics_),
+      system_(other.system_),
+      telemetry_stride_(other.telemetry_stride_),
+      rk4_steps_(other.rk4_steps_),
+      state_(std::move(other.state_)),
+      cvode_(std::move(other.cvode_)) {
+  system_.model = &model_;
+}
+
+Twin& Twin::operator=(Twin&& other) noexcept {
+  config_ = std::move(other.config_);
+  model_ = std::move(other.model_);
+  zero_dynamics_ = other.zero_dynamics_;
+  system_ = other.system_;
+  system_.model = &model_;
+  telemetry_stride_ = other.telemetry_stride_;
+  rk4_steps_ = other.rk4_steps_;
+  state_ = std::move(other.state_);
+  cvode_ = std::move(other.cvode_);
+  return *this;
+}
+
+Twin::~Twin() = default;
+
+void Twin::Rebuild() {
+  model_ = ShipModel(config_.vessel, config_.speed_mps);
+  zero_dynamics_ = ComputeZeroDynamics(model_);
+  system_.model = &model_;
+  const ActuatorConfig& a = config_.actuators;
+  const double k_fin = model_.FinForcePerRad();
+  system_.rudder = {a.rudder_max_rad, a.rudder_rate_rad_s, a.time_constant_s};
+  system_.fin = {k_fin * a.fin_max_rad, k_fin * a.fin_rate_rad_s, a.time_constant_s};
+  telemetry_stride_ =
+      static_cast<uint64_t>(std::max(1.0, std::round(config_.control_hz / config_.telemetry_hz)));
+  const double period = control_period_s();
+  rk4_steps_ = std::max(
+      1, static_cast<int>(std::ceil(period / config_.integrator_options.rk4_max_step_s - 1e-9)));
+}
+
+void Twin::UpdateWaveFilter() {
+  const SeaConfig& sea = config_.sea;
+  const double chi = sea.encounter_mode == EncounterMode::kFollowsHeading
+                         ? state_.wave_direction_rad - state_.x[kPlant + kPsi]
+                         : sea.encounter_angle_rad;
+  system_.waves =
+      CalibratedWaveFilter({sea.sea_state, sea.custom, sea.hs_m, sea.t1_s}, chi, config_.speed_mps);
+}
+
+void Twin::InitState() {
+  state_ = TwinState{};
+  const InitialState& s0 = config_.initial_state;
+  Vec5 x0;
+  x0 << s0.v_mps, s0.p_rad_s, s0.r_rad_s, s0.phi_rad, s0.psi_rad;
+  state_.x.segment<5>(kPlant) = x0;
+  state_.x.segment<5>(kShadow) = x0;
+  state_.rng.seed(config_.seed);
+  state_.metrics.Configure(control_period_s(), config_.metrics_window_s);
+  state_.wave_direction_rad = config_.sea.encounter_angle_rad + s0.psi_rad;
+  UpdateWaveFilter();
+}
+
+StepResult Twin::Step() {
+  StepResult result;
+  if (state_.status != TwinStatus::kRunning) return result;
+  result.advanced = true;
+  const double dt = control_period_s();
+  const Vec5 x = state_.x.segment<5>(kPlant);
+
+  // Control law at the tick, held over it (zero-order hold).
+  const ControlOutput out =
+      ComputeControl(model_, config_.controller, x, config_.heading_setpoint_rad);
+  if (!out.u.allFinite()) {
+    Fault("non-finite controller output");
+    result.faulted = true;
+    return result;
+  }
+  Vec2 cmd(std::clamp(out.u[kRudder], -system_.rudder.max, system_.rudder.max),
+           std::clamp(out.u[kFin], -system_.fin.max, system_.fin.max));
+  if (state_.bumpless.active) {
+    // Bumpless transfer: slew from the previous command at the actuator rate limits.
+    const Vec2 step(system_.rudder.rate * dt, system_.fin.rate * dt);
+    const Vec2 lo = state_.bumpless.last_command - step;
+    const Vec2 hi = state_.bumpless.last_command + step;
+    const Vec2 slewed = cmd.cwiseMax(lo).cwiseMin(hi);
+    if (slewed == cmd) state_.bumpless.active = false;
+    cmd = slewed;
+  }
+  state_.bumpless.last_command = cmd;
+  state_.command = cmd;
+  state_.last_control = out;
+  const bool rudder_limited =
+      ActuatorRateLimited(cmd[kRudder], state_.x[kActRudder], system_.rudder);
+  const bool fin_limited = ActuatorRateLimited(cmd[kFin], state_.x[kActFin], system_.fin);
+
+  // Unit-intensity white noise, one sample per tick and channel: N(0,1)/sqrt(dt) (§5.1).
+  const NormalPair n = DrawNormalPair(state_.rng);
+  const double scale = 1.0 / std::sqrt(dt);
+  state_.noise = Vec2(n.rudder * scale, n.fin * scale);
+  if (config_.sea.encounter_mode == EncounterMode::kFollowsHeading) UpdateWaveFilter();
+  system_.command = state_.command;
+  system_.noise = state_.noise;
+
+  IntegrationStatus status;
+  if (config_.integrator == IntegratorKind::kCvode) {
+    if (!cvode_) {
+      cvode_ = std::make_unique<CvodeIntegrator>(config_.integrator_options.cvode_rtol,
+                                                 config_.integrator_options.cvode_atol);
+    }
+    status = cvode_->Integrate(system_, state_.x, dt);
+  } else {
+    status = IntegrateRk4(system_, state_.x, dt, rk4_steps_);
+  }
+  if (!status.ok) {
+    Fault(status.error);
+    result.faulted = true;
+    return result;
+  }
+
+  ++state_.tick;
+  state_.t_s = static_cast<double>(state_.tick) * dt;
+  const TwinVector& xs = state_.x;
+  state_.metrics.Add({xs[kPlant + kPhi], xs[kPlant + kP], xs[kShadow + kPhi], xs[kShadow + kP],
+                      xs[kActRudder], xs[kActFin],
+                      WrapPi(xs[kPlant + kPsi] - config_.heading_setpoint_rad),
+                      zero_dynamics_.Eta(xs.segment<5>(kPlant)), rudder_limited, fin_limited});
+  if (state_.tick % telemetry_stride_ == 0) {
+    ++state_.seq;
+    result.telemetry_due = true;
+  }
+  return result;
+}
+
+void Twin::SetHeadingSetpoint(double psi_d_rad) { config_.heading_setpoint_rad = psi_d_rad; }
+
+void Twin::SetSea(const SeaConfig& sea) {
+  const bool redirect = sea.encounter_mode == EncounterMode::kFollowsHeading &&
+                        (config_.sea.encounter_mode != EncounterMode::kFollowsHeading ||
+                         sea.encounter_angle_rad != config_.sea.encounter_angle_rad);
+  config_.sea = sea;
+  // The given angle holds at the current heading; the waves keep that absolute direction.
+  if (redirect) state_.wave_direction_rad = sea.encounter_angle_rad + state_.x[kPlant + kPsi];
+  UpdateWaveFilter();
+}
+
+void Twin::SetController(const ControllerConfig& controller) {
+  config_.controller = controller;
+  state_.bumpless.active = true;
+  state_.bumpless.last_command = Vec2(state_.x[kActRudder], state_.x[kActFin]);
+}
+
+void Twin::SetSpeed(double speed_mps) {
+  config_.speed_mps = speed_mps;
+  Rebuild();
+  UpdateWaveFilter();
+}
+
+void Twin::SetTelemetryHz(double hz) {
+  config_.telemetry_hz = hz;
+  Rebuild();
+}
+
+void Twin::SetTimeScale(double time_scale) { config_.time_scale = time_scale; }
+
+void Twin::SetPaused(bool paused) {
+  if (state_.status == TwinStatus::kFaulted) return;
+  state_.status = paused ? TwinStatus::kPaused : TwinStatus::kRunning;
+}
+
+void Twin::Reset() {
+  const uint64_t seq = state_.seq;
+  InitState();
+  state_.seq = seq;
+}
+
+void Twin::Fault(const std::string& reason) {
+  state_.status = TwinStatus::kFaulted;
+  state_.fault_reason = reason;
+}
+
+TelemetrySample Twin::Telemetry() const {
+  const TwinVector& x = state_.x;
+  const Vec5 plant = x.segment<5>(kPlant);
+  const Vec2 w = system_.WaveOutput(x);
+  const Vec2 s = SlidingVariables(plant, config_.heading_setpoint_rad, config_.controller.vsc,
+                                  config_.vessel.variant);
+  const MetricsBlock window = state_.metrics.Window();
+  TelemetrySample t;
+  t.seq = state_.seq;
+  t.t_s = state_.t_s;
+  t.v_mps = plant[kV];
+  t.p_rad_s = plant[kP];
+  t.r_rad_s = plant[kR];
+  t.phi_rad = plant[kPhi];
+  t.psi_rad = plant[kPsi];
+  t.psi_d_rad = config_.heading_setpoint_rad;
+  t.delta_cmd_rad = state_.command[kRudder];
+  t.delta_rad = x[kActRudder];
+  t.fin_force_cmd_n = state_.command[kFin];
+  t.fin_force_n = x[kActFin];
+  t.fin_angle_rad = x[kActFin] / model_.FinForcePerRad();
+  t.w_rudder_rad = w[0];
+  t.w_fin_n = w[1];
+  t.s1 = s[0];
+  t.s2 = s[1];
+  t.eta = zero_dynamics_.Eta(plant);
+  t.phi_shadow_rad = x[kShadow + kPhi];
+  t.rsr_roll_pct = window.rsr_roll_pct;
+  t.rsr_roll_rate_pct = window.rsr_roll_rate_pct;
+  t.status = state_.status;
+  return t;
+}
+
+MetricsReport Twin::Metrics() const {
+  return {state_.metrics.SinceReset(), state_.metrics.Window()};
+}
+
+const char* ToString(TwinStatus status) {
+  switch (status) {
+    case TwinStatus::kRunning:
+      return "running";
+    case TwinStatus::kPaused:
+      return "paused";
+    case TwinStatus::kFaulted:
+      return "faulted";
+  }
+  return "running";
+}
+
+}  // namespace shiptwin::core
