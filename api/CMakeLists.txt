@@ -1,1 +1,27 @@
-# api: see README (filled in by the api work)
+# api: the wire contract (DTOs, strict JSON codec, validation with problem+json, units, views,
+# routes, OpenAPI). Depends on core/ and nlohmann-json only; no Boost, no I/O, no exceptions escape.
+set(_api_sources
+  units.cpp
+  problem.cpp
+  json_body.cpp
+  config_schema.cpp
+  twin_codec.cpp
+  requests.cpp
+  views.cpp
+  scenario.cpp
+  routes.cpp
+  openapi.cpp
+  stream_messages.cpp
+  version.cpp)
+# While the sources land one by one (headers first, for the server work), list only those present.
+set(_api_present "")
+foreach(src ${_api_sources})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${src})
+    list(APPEND _api_present ${src})
+  endif()
+endforeach()
+add_library(shiptwin_api ${_api_present})
+target_include_directories(shiptwin_api PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(shiptwin_api PUBLIC shiptwin_core nlohmann_json::nlohmann_json shiptwin_flags)
+target_compile_definitions(shiptwin_api PRIVATE
+  SHIPTWIN_VERSION="${PROJECT_VERSION}" SHIPTWIN_BUILD_TYPE="${CMAKE_BUILD_TYPE}")

@@ -1,0 +1,79 @@
+// The ONE table of every wire field of a twin configuration (api-contract.md "Twin
+// configuration") and of the other request bodies, with JSON pointer, type, unit, range (and
+// whether each bound is exclusive), enum values, default, description and whether the field may
+// change while the twin runs (architecture.md habit 4). The codecs validate through
+// CheckField(); the OpenAPI document is generated from these tables; a unit test checks that
+// the two agree with each other and with the contract.
+//
+// Object fields are listed too (type kObject); the keys allowed inside an object are exactly the
+// table rows whose pointer is one level below it, so unknown keys are rejected from the table.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "api/problem.h"
+
+namespace shiptwin::api {
+
+enum class FieldType { kNumber, kInteger, kString, kBoolean, kEnum, kObject, kArray };
+
+struct FieldSpec {
+  std::string_view pointer;  // "/sea/hs_m" (relative to the body the table describes)
+  FieldType type = FieldType::kNumber;
+  std::string_view unit;      // "m", "s", "deg", "deg/s", "m/s", "Hz", "N", "" (none)
+  std::optional<double> min;  // numbers / integers; for strings: minimum length
+  bool min_exclusive = false;
+  std::optional<double> max;  // numbers / integers; for strings: maximum length (code points)
+  bool max_exclusive = false;
+  std::vector<std::string_view> enum_values;  // kEnum
+  std::string_view pattern;       // kString: ECMA-262 regex the value must match ("" = any)
+  std::string_view default_json;  // JSON text of the default, "" when made by the server
+  std::string_view default_note;  // prose for defaults that are not a literal ("the id", ...)
+  std::string_view description;
+  bool runtime_changeable = false;  // may change while running (and through which endpoint)
+  std::string_view changed_by;      // "PUT /api/v1/twins/{id}/heading", "PATCH ...", ""
+  bool required = false;            // required in its object (request bodies)
+};
+
+// Twin configuration: POST/PUT body, scenario files, snapshots, the twin view's `config`.
+std::span<const FieldSpec> TwinConfigFields();
+// POST /twins/{id}/forecast body; `changes` has the RuntimeChange shape (RuntimeChangeFields).
+std::span<const FieldSpec> ForecastFields();
+// POST /twins/{id}/fork body: optional `id`, `name`, `changes`.
+std::span<const FieldSpec> ForkFields();
+// A runtime change ({"heading", "sea", "controller", "speed_mps"}); scenario events add `t_s`.
+std::span<const FieldSpec> RuntimeChangeFields();
+// A scenario file adds these to a twin configuration; each event = {"t_s"} + a runtime change.
+std::span<const FieldSpec> ScenarioFields();
+// PATCH /twins/{id} (merge patch) fields.
+std::span<const FieldSpec> PatchFields();
+
+// The row of `pointer` in `table`, or nullptr.
+const FieldSpec* FindField(std::span<const FieldSpec> table, std::string_view pointer);
+// Rows one level below `object_pointer` ("" = the top level), in table order.
+std::vector<const FieldSpec*> ChildFields(std::span<const FieldSpec> table,
+                                          std::string_view object_pointer);
+
+// Validates `value` against `spec` and records problems at `at` (the pointer in the actual body,
+// which may carry a prefix): wrong JSON type -> TypeError; out of range, non-finite, non-integral
+// integer, enum miss, pattern miss, too long -> ValueError. Returns true when valid.
+bool CheckField(const FieldSpec& spec, const nlohmann::json& value, const std::string& at,
+                ProblemCollector& problems);
+// Records a ValueError for every key of `object` that `table` has no row for under
+// `object_pointer`; `at` is the object's pointer in the body.
+void CheckUnknownKeys(std::span<const FieldSpec> table, std::string_view object_pointer,
+                      const nlohmann::json& object, const std::string& at,
+                      ProblemCollector& problems);
+
+// "[3, 10] m/s", "(0, 14] m", "one of paper, mss" — the range text used in messages and docs.
+std::string RangeText(const FieldSpec& spec);
+std::string_view FieldTypeName(FieldType type);  // "number", "integer", ... (JSON Schema names)
+
+}  // namespace shiptwin::api

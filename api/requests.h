@@ -1,0 +1,127 @@
+// Runtime-change and other request bodies (api-contract.md "REST"): heading, sea state,
+// controller, PATCH (RFC 7386 merge patch), fork and forecast. Every parser is strict (unknown
+// keys 422, wrong type 400, out of range 422, every problem named by its JSON pointer), takes the
+// twin's current configuration for the checks that depend on it, and never throws.
+//
+// Partial updates (a sea body with only encounter_angle_deg, a controller body with some gains)
+// are kept as patches and merged onto the twin's configuration when applied (ApplyChange), so a
+// change parsed earlier (scenario event, forecast) merges onto the configuration of its time.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "api/problem.h"
+#include "api/twin_codec.h"
+#include "core/twin.h"
+#include "core/twin_config.h"
+
+namespace shiptwin::api {
+
+struct SeaChange {                   // PUT /twins/{id}/sea-state; every member optional
+  std::optional<int> sea_state;      // a preset; clears a custom hs/t1 unless both given too
+  std::optional<double> hs_m, t1_s;  // both or neither; override the preset
+  std::optional<double> encounter_angle_rad;
+  std::optional<core::EncounterMode> encounter_mode;
+};
+
+struct VscGainsChange {
+  std::optional<double> lambda_roll_per_s, k_roll_rad_s2, eps_roll_s_per_rad;
+  std::optional<double> lambda_yaw_per_s, k_yaw_rad_s2, eps_yaw_s_per_rad;
+};
+struct BaselineGainsChange {
+  std::optional<double> k_psi, k_r_s, k_phi_n_per_rad, k_p_n_s_per_rad;
+};
+struct ControllerChange {  // PUT /twins/{id}/controller
+  std::optional<core::ControllerMode> mode;
+  VscGainsChange vsc;
+  BaselineGainsChange baseline;
+};
+
+struct RuntimeChange {
+  std::optional<double> heading_setpoint_rad;
+  std::optional<SeaChange> sea;
+  std::optional<ControllerChange> controller;
+  std::optional<double> speed_mps;
+  bool empty() const { return !heading_setpoint_rad && !sea && !controller && !speed_mps; }
+};
+
+// Merges a patch onto a current value.
+core::SeaConfig MergeSea(const core::SeaConfig& current, const SeaChange& change);
+core::ControllerConfig MergeController(const core::ControllerConfig& current,
+                                       const ControllerChange& change);
+// The configuration after the change (only the runtime-changeable parts differ).
+core::TwinConfig MergeChange(const core::TwinConfig& current, const RuntimeChange& change);
+// Calls the Twin setters for every part present (heading, sea, controller, speed), merging onto
+// the twin's current configuration.
+void ApplyChange(core::Twin& twin, const RuntimeChange& change);
+
+// {"setpoint_deg"} (required) -> a change with only the heading.
+Result<RuntimeChange> ParseHeadingBody(const nlohmann::json& body, const core::TwinConfig& current);
+// {"sea_state"} or {"hs_m", "t1_s"}, optional encounter_angle_deg, encounter_mode, model.
+Result<RuntimeChange> ParseSeaBody(const nlohmann::json& body, const core::TwinConfig& current);
+// {"mode"?, "vsc"?, "baseline"?}, at least one member.
+Result<RuntimeChange> ParseControllerBody(const nlohmann::json& body,
+                                          const core::TwinConfig& current);
+// {"heading"?: {...}, "sea"?: {...}, "controller"?: {...}, "speed_mps"?}; `at` prefixes the
+// pointers (e.g. "/changes", "/events/3"); `extra_keys` are members the caller reads (scenario
+// events: "t_s").
+Result<RuntimeChange> ParseRuntimeChange(const nlohmann::json& body,
+                                         const core::TwinConfig& current,
+                                         const std::string& at = "",
+                                         std::span<const std::string_view> extra_keys = {});
+
+// PATCH /twins/{id}: RFC 7386 merge patch over name, speed_mps, time_scale, telemetry_hz.
+// null is not allowed for these (they cannot be removed): 422.
+struct TwinPatch {
+  std::optional<std::string> name;
+  std::optional<double> speed_mps, time_scale, telemetry_hz;
+  bool empty() const { return !name && !speed_mps && !time_scale && !telemetry_hz; }
+};
+Result<TwinPatch> ParseTwinPatch(const nlohmann::json& body, const core::TwinConfig& current);
+// Applies name to the identity and the rest through the Twin setters.
+void ApplyPatch(TwinSpec& identity, core::Twin& twin, const TwinPatch& patch);
+
+// POST /twins/{id}/fork: {"id"?, "name"?, "changes"?}.
+struct ForkRequest {
+  std::optional<std::string> id;
+  std::optional<std::string> name;
+  RuntimeChange changes;
+};
+Result<ForkRequest> ParseForkBody(const nlohmann::json& body, const core::TwinConfig& current);
+
+// POST /twins/{id}/forecast: {"horizon_s" (0, 3600], "changes"?, "include_trajectory"?,
+// "output_interval_s"? (a multiple of the control period, default the telemetry period)}.
+inline constexpr double kMaxForecastHorizonS = 3600.0;
+inline constexpr uint64_t kMaxTrajectoryPoints = 20000;
+struct ForecastRequest {
+  double horizon_s = 0;
+  uint64_t horizon_ticks = 0;  // ceil(horizon_s * control_hz), >= 1
+  RuntimeChange changes;
+  bool include_trajectory = false;
+  double output_interval_s = 0;      // effective interval
+  uint64_t output_stride_ticks = 1;  // control ticks per trajectory point
+};
+Result<ForecastRequest> ParseForecastBody(const nlohmann::json& body,
+                                          const core::TwinConfig& current);
+
+// The outcome of a forecast: the twin advanced horizon_ticks from a copy, with the changes
+// applied first, and (when asked) the samples every output_stride_ticks (first at the start).
+struct ForecastOutcome {
+  core::Twin twin;
+  std::vector<core::TelemetrySample> trajectory;
+};
+// Runs a forecast on a copy of `live` (never touches it). Deterministic: with no changes the
+// result equals the live twin stepped horizon_ticks, bit for bit.
+ForecastOutcome RunForecast(const core::Twin& live, const ForecastRequest& request);
+
+// Control ticks in `interval_s` when it is a whole multiple (>= 1) of 1 / control_hz, else 0.
+uint64_t TicksInInterval(double interval_s, double control_hz);
+
+}  // namespace shiptwin::api

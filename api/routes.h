@@ -1,0 +1,84 @@
+// The table of every route shiptwin-server serves (api-contract.md "REST", "WebSocket", and the
+// probes outside /api/v1). The server's router dispatches from it (by RouteId) and the OpenAPI
+// document lists exactly these routes, so the two cannot disagree. The static dashboard at `/`
+// is the router's fallback for GET and is not an API route.
+#pragma once
+
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "api/config_schema.h"
+
+namespace shiptwin::api {
+
+enum class Method { kGet, kPost, kPut, kPatch, kDelete };
+const char* ToString(Method method);  // "GET", ...
+std::optional<Method> ParseMethod(std::string_view text);
+
+enum class RouteId {
+  kCreateTwin,
+  kListTwins,
+  kGetTwin,
+  kPutTwin,
+  kPatchTwin,
+  kDeleteTwin,
+  kSetHeading,
+  kSetSeaState,
+  kSetController,
+  kPauseTwin,
+  kResumeTwin,
+  kResetTwin,
+  kForkTwin,
+  kForecastTwin,
+  kGetTelemetry,
+  kGetEvents,
+  kGetTwinMetrics,
+  kStreamTwin,   // WebSocket upgrade
+  kStreamFleet,  // WebSocket upgrade
+  kGetOpenApi,
+  kGetVersion,
+  kLivez,
+  kReadyz,
+  kPrometheusMetrics,
+};
+
+struct Route {
+  RouteId id;
+  Method method;
+  std::string_view path;          // template, e.g. "/api/v1/twins/{id}/heading"
+  std::string_view operation_id;  // OpenAPI operationId, e.g. "setHeading"
+  std::string_view summary;
+  std::string_view tag;  // "twins", "control", "stream", "meta", "probes"
+  // Request body: OpenAPI component schema name ("" = no body) and the accepted content types.
+  std::string_view request_schema;
+  std::vector<std::string_view> request_content_types;
+  bool request_body_required = false;
+  // Success answer.
+  int success_status = 200;
+  std::string_view response_schema;        // component name ("" = no body)
+  std::string_view response_content_type;  // "application/json", "text/plain", ...
+  std::vector<std::string_view> alt_response_content_types;  // e.g. "text/csv" for telemetry
+  std::vector<FieldSpec> query;     // query parameters (pointer = the name)
+  std::vector<int> error_statuses;  // problem+json answers the route may give
+  bool websocket = false;           // a GET that upgrades to a WebSocket
+};
+
+std::span<const Route> Routes();
+const Route& RouteFor(RouteId id);
+
+struct RouteMatch {
+  enum class Kind { kFound, kMethodNotAllowed, kNotFound };
+  Kind kind = Kind::kNotFound;
+  const Route* route = nullptr;  // kFound
+  std::string id;                // the {id} path segment, as sent (kFound)
+  std::vector<Method> allowed;   // kMethodNotAllowed (and kFound): methods of this path
+};
+// `path` without the query string. A trailing slash does not match.
+RouteMatch MatchRoute(Method method, std::string_view path);
+// "GET, PUT, PATCH, DELETE" for the Allow header.
+std::string AllowHeader(std::span<const Method> methods);
+
+}  // namespace shiptwin::api

@@ -1,0 +1,33 @@
+// Client -> server WebSocket messages (api-contract.md "WebSocket"): {"op": "subscribe",
+// "twins": [...], "hz"?}, {"op": "unsubscribe", "twins": [...]}, {"op": "set_rate", "hz"},
+// {"op": "resume", "since_seq"}, {"op": "ping"}. Strict like every body: a problem names the
+// field. Never throws.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "api/problem.h"
+
+namespace shiptwin::api {
+
+inline constexpr size_t kMaxStreamMessageBytes = 16 * 1024;
+inline constexpr size_t kMaxSubscribeTwins = 1000;
+inline constexpr double kMaxStreamHz = 100.0;
+
+enum class ClientOpKind { kSubscribe, kUnsubscribe, kSetRate, kResume, kPing };
+
+struct ClientOp {
+  ClientOpKind kind = ClientOpKind::kPing;
+  std::vector<std::string> twins;     // subscribe / unsubscribe (ids, validated)
+  std::optional<double> hz;           // subscribe (optional), set_rate (required): (0, 100]
+  std::optional<uint64_t> since_seq;  // resume (required)
+};
+
+Result<ClientOp> ParseClientOp(std::string_view text);
+const char* ToWire(ClientOpKind kind);
+
+}  // namespace shiptwin::api

@@ -1,0 +1,65 @@
+// Twin configuration codec (api-contract.md "Twin configuration"): strict parsing of the wire
+// form (degrees, nested objects, every field optional) into core::TwinConfig (SI), and the
+// effective configuration back to JSON. Validation is driven by config_schema.h's table:
+// unknown keys 422, wrong JSON type 400, out of range 422, and the cross-field rules
+// (hs_m / t1_s both or neither, telemetry_hz divides control_hz and <= control_hz,
+// |phi| < 60 deg). Every problem names its JSON pointer. Never throws.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "api/problem.h"
+#include "core/twin_config.h"
+
+namespace shiptwin::api {
+
+inline constexpr uint64_t kMaxSeed = (uint64_t{1} << 53) - 1;
+inline constexpr size_t kMaxNameLength = 64;  // code points
+
+struct TwinSpec {
+  std::string id;    // "" until the server makes one (see ResolveDefaults)
+  std::string name;  // "" until resolved; defaults to the id
+  core::TwinConfig config;
+  bool id_given = false;
+  bool name_given = false;
+  bool seed_given = false;  // false: the server draws one (ResolveDefaults) and echoes it back
+};
+
+struct ParseOptions {
+  bool allow_id = true;  // false: an `id` member is a 422 (e.g. POST takes it from X-Twin-Id)
+  // Keys other than the configuration's that the caller reads itself (scenario files:
+  // duration_s, output_interval_s, events); they are not reported as unknown.
+  std::vector<std::string> extra_keys;
+};
+
+Result<TwinSpec> ParseTwinSpec(const nlohmann::json& body, const ParseOptions& options = {});
+
+// Fills what the server makes: the id (when none was given), the name (= id when none was
+// given) and the seed (when none was given).
+void ResolveDefaults(TwinSpec& spec, const std::string& made_id, uint64_t drawn_seed);
+
+// The effective configuration: every field, seed included, degrees on the wire. Parses back to
+// the same TwinSpec (id, name, config).
+nlohmann::json TwinConfigJson(const TwinSpec& spec);
+// Same for a configuration without identity (no id / name members).
+nlohmann::json ConfigJson(const core::TwinConfig& config);
+// Sub-objects, as they appear in TwinConfigJson (also used for event details).
+nlohmann::json SeaJson(const core::SeaConfig& sea);
+nlohmann::json ControllerJson(const core::ControllerConfig& controller);
+
+// True when both describe the same twin (id, name and every wire field): PUT's 200-vs-409 test.
+bool SameConfiguration(const TwinSpec& a, const TwinSpec& b);
+
+// ^[a-z0-9][a-z0-9-]{0,35}$
+bool IsValidTwinId(std::string_view id);
+
+// Wire names of the enums.
+const char* ToWire(core::ModelVariant v);    // "paper" | "mss"
+const char* ToWire(core::IntegratorKind k);  // "rk4" | "cvode"
+const char* ToWire(core::ControllerMode m);  // "vsc" | "baseline" | "off"
+const char* ToWire(core::EncounterMode m);   // "fixed" | "follows_heading"
+
+}  // namespace shiptwin::api
