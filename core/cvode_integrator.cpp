@@ -62,7 +62,9 @@ struct CvodeIntegrator::Impl {
            Check(CVodeSStolerances(mem, rtol, atol), "CVodeSStolerances") &&
            Check(CVodeSetLinearSolver(mem, ls, a), "CVodeSetLinearSolver") &&
            Check(CVodeSetUserData(mem, this), "CVodeSetUserData") &&
-           Check(CVodeSetMaxNumSteps(mem, 20000), "CVodeSetMaxNumSteps");
+           Check(CVodeSetMaxNumSteps(mem, 20000), "CVodeSetMaxNumSteps") &&
+           // Failures are returned as a status that faults one twin; nothing is printed.
+           Check(CVodeSetErrFile(mem, nullptr), "CVodeSetErrFile");
   }
 
   ~Impl() {
