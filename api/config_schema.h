@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <span>
 #include <string>
@@ -52,6 +53,8 @@ std::span<const FieldSpec> ForkFields();
 std::span<const FieldSpec> RuntimeChangeFields();
 // A scenario file adds these to a twin configuration; each event = {"t_s"} + a runtime change.
 std::span<const FieldSpec> ScenarioFields();
+// One scenario event: {"t_s"} + the RuntimeChangeFields rows.
+std::span<const FieldSpec> ScenarioEventFields();
 // PATCH /twins/{id} (merge patch) fields.
 std::span<const FieldSpec> PatchFields();
 
@@ -71,6 +74,19 @@ bool CheckField(const FieldSpec& spec, const nlohmann::json& value, const std::s
 void CheckUnknownKeys(std::span<const FieldSpec> table, std::string_view object_pointer,
                       const nlohmann::json& object, const std::string& at,
                       ProblemCollector& problems);
+
+// Called for every valid value present that the walk does not descend into: leaves, and
+// objects / arrays without child rows (e.g. a forecast's `changes`, a scenario's `events`).
+using FieldVisitor =
+    std::function<void(const FieldSpec& spec, const nlohmann::json& value, const std::string& at)>;
+// The table-driven walk every codec uses: checks `object` (at body pointer `at`) against the
+// rows under `object_pointer` — unknown keys (except extra_keys), required members, types and
+// ranges, recursing into objects that have child rows — and calls `visit` for each valid value.
+// check_values = false checks the unknown keys of this level only.
+void ValidateObject(std::span<const FieldSpec> table, std::string_view object_pointer,
+                    const nlohmann::json& object, const std::string& at, ProblemCollector& problems,
+                    const FieldVisitor& visit, std::span<const std::string_view> extra_keys = {},
+                    bool check_values = true);
 
 // "[3, 10] m/s", "(0, 14] m", "one of paper, mss" — the range text used in messages and docs.
 std::string RangeText(const FieldSpec& spec);

@@ -8,6 +8,8 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -51,7 +53,12 @@ nlohmann::json SeaJson(const core::SeaConfig& sea);
 nlohmann::json ControllerJson(const core::ControllerConfig& controller);
 
 // True when both describe the same twin (id, name and every wire field): PUT's 200-vs-409 test.
-bool SameConfiguration(const TwinSpec& a, const TwinSpec& b);
+// ignore_seed: compare everything but the seed (a PUT that gave none matches any seed).
+bool SameConfiguration(const TwinSpec& a, const TwinSpec& b, bool ignore_seed = false);
+
+// The table pointers the codec binds to core::TwinConfig (a test checks they are exactly the
+// leaf rows of TwinConfigFields()).
+std::vector<std::string_view> TwinConfigBindingPointers();
 
 // ^[a-z0-9][a-z0-9-]{0,35}$
 bool IsValidTwinId(std::string_view id);

@@ -51,7 +51,9 @@ nlohmann::json MetricsJson(const core::MetricsReport& report);
 // rudder_rate_deg_s, fin_force_max_n, fin_force_rate_n_s (the fin limits scale with speed).
 nlohmann::json LimitsJson(const core::Twin& twin);
 
-// {"id","name","status","fault_reason","t_s","seq","config","state"?,"metrics","limits"}.
+// {"id","name","status","fault_reason","t_s","seq","config","state"?,"metrics","limits",
+//  "sea_effective": {hs_m, t1_s, omega0_rad_s, wave_rudder_sigma_deg, wave_fin_sigma_n, note}}.
+// `config` is the twin's current effective configuration with the identity's id and name.
 nlohmann::json TwinViewJson(const TwinSpec& identity, const core::Twin& twin, bool include_state);
 const char* StatusWire(core::TwinStatus status);  // "running" | "paused" | "faulted"
 
@@ -75,7 +77,11 @@ nlohmann::json EventJson(EventKind kind, std::string_view twin_id, double t_s, u
 // Stream messages: hello (twin view without state), gap, error (a problem body), pong.
 nlohmann::json HelloJson(const TwinSpec& identity, const core::Twin& twin,
                          int64_t server_time_unix_ns);
+// {"type":"hello","schema_version","server_time_unix_ns"} for the fleet stream.
+nlohmann::json FleetHelloJson(int64_t server_time_unix_ns);
+// {"type":"gap","twin","from_seq","to_seq"}
 nlohmann::json GapJson(std::string_view twin_id, uint64_t from_seq, uint64_t to_seq);
+// {"type":"error","problem":{...problem details...}} (nested: the problem has its own "type").
 nlohmann::json ErrorMessageJson(const Problem& problem);
 nlohmann::json PongJson(int64_t server_time_unix_ns);
 

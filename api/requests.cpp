@@ -1,0 +1,395 @@
+#include "api/requests.h"
+
+#include <cmath>
+#include <string>
+#include <utility>
+
+#include "api/config_schema.h"
+#include "api/units.h"
+
+namespace shiptwin::api {
+
+using nlohmann::json;
+
+uint64_t TicksInInterval(double interval_s, double control_hz) {
+  if (!(interval_s > 0) || !(control_hz > 0) || !std::isfinite(interval_s)) return 0;
+  const double x = interval_s * control_hz;
+  const double n = std::round(x);
+  if (n < 1 || std::abs(x - n) > 1e-9 * std::max(1.0, n)) return 0;
+  return static_cast<uint64_t>(n);
+}
+
+core::SeaConfig MergeSea(const core::SeaConfig& current, const SeaChange& change) {
+  core::SeaConfig out = current;
+  if (change.sea_state) {
+    out.sea_state = *change.sea_state;
+    out.custom = false;
+  }
+  if (change.hs_m && change.t1_s) {
+    out.custom = true;
+    out.hs_m = *change.hs_m;
+    out.t1_s = *change.t1_s;
+  }
+  if (change.encounter_angle_rad) out.encounter_angle_rad = *change.encounter_angle_rad;
+  if (change.encounter_mode) out.encounter_mode = *change.encounter_mode;
+  return out;
+}
+
+core::ControllerConfig MergeController(const core::ControllerConfig& current,
+                                       const ControllerChange& change) {
+  core::ControllerConfig out = current;
+  if (change.mode) out.mode = *change.mode;
+  const VscGainsChange& v = change.vsc;
+  if (v.lambda_roll_per_s) out.vsc.lambda_roll_per_s = *v.lambda_roll_per_s;
+  if (v.k_roll_rad_s2) out.vsc.k_roll_rad_s2 = *v.k_roll_rad_s2;
+  if (v.eps_roll_s_per_rad) out.vsc.eps_roll_s_per_rad = *v.eps_roll_s_per_rad;
+  if (v.lambda_yaw_per_s) out.vsc.lambda_yaw_per_s = *v.lambda_yaw_per_s;
+  if (v.k_yaw_rad_s2) out.vsc.k_yaw_rad_s2 = *v.k_yaw_rad_s2;
+  if (v.eps_yaw_s_per_rad) out.vsc.eps_yaw_s_per_rad = *v.eps_yaw_s_per_rad;
+  const BaselineGainsChange& b = change.baseline;
+  if (b.k_psi) out.baseline.k_psi = *b.k_psi;
+  if (b.k_r_s) out.baseline.k_r_s = *b.k_r_s;
+  if (b.k_phi_n_per_rad) out.baseline.k_phi_n_per_rad = *b.k_phi_n_per_rad;
+  if (b.k_p_n_s_per_rad) out.baseline.k_p_n_s_per_rad = *b.k_p_n_s_per_rad;
+  return out;
+}
+
+core::TwinConfig MergeChange(const core::TwinConfig& current, const RuntimeChange& change) {
+  core::TwinConfig out = current;
+  if (change.speed_mps) out.speed_mps = *change.speed_mps;
+  if (change.sea) out.sea = MergeSea(current.sea, *change.sea);
+  if (change.heading_setpoint_rad) out.heading_setpoint_rad = *change.heading_setpoint_rad;
+  if (change.controller) out.controller = MergeController(current.controller, *change.controller);
+  return out;
+}
+
+void ApplyChange(core::Twin& twin, const RuntimeChange& change) {
+  // Speed first: the wave filter of the new sea depends on it.
+  if (change.speed_mps) twin.SetSpeed(*change.speed_mps);
+  if (change.sea) twin.SetSea(MergeSea(twin.config().sea, *change.sea));
+  if (change.heading_setpoint_rad) twin.SetHeadingSetpoint(*change.heading_setpoint_rad);
+  if (change.controller) {
+    twin.SetController(MergeController(twin.config().controller, *change.controller));
+  }
+}
+
+namespace {
+
+core::ControllerMode ModeFromWire(const std::string& m) {
+  if (m == "off") return core::ControllerMode::kOff;
+  if (m == "baseline") return core::ControllerMode::kBaseline;
+  return core::ControllerMode::kVsc;
+}
+
+// Lands one validated leaf (named by its twin-configuration table pointer) in the change.
+void AssignLeaf(std::string_view p, const json& v, RuntimeChange& c) {
+  auto sea = [&]() -> SeaChange& {
+    if (!c.sea) c.sea.emplace();
+    return *c.sea;
+  };
+  auto ctl = [&]() -> ControllerChange& {
+    if (!c.controller) c.controller.emplace();
+    return *c.controller;
+  };
+  const auto d = [&] { return v.get<double>(); };
+  if (p == "/heading/setpoint_deg") {
+    c.heading_setpoint_rad = DegToRad(d());
+  } else if (p == "/speed_mps") {
+    c.speed_mps = d();
+  } else if (p == "/sea/sea_state") {
+    sea().sea_state = static_cast<int>(d());
+  } else if (p == "/sea/hs_m") {
+    sea().hs_m = d();
+  } else if (p == "/sea/t1_s") {
+    sea().t1_s = d();
+  } else if (p == "/sea/encounter_angle_deg") {
+    sea().encounter_angle_rad = DegToRad(d());
+  } else if (p == "/sea/encounter_mode") {
+    sea().encounter_mode = v.get<std::string>() == "follows_heading"
+                               ? core::EncounterMode::kFollowsHeading
+                               : core::EncounterMode::kFixed;
+  } else if (p == "/sea/model") {
+    sea();  // only filtered_noise exists: nothing to change
+  } else if (p == "/controller/mode") {
+    ctl().mode = ModeFromWire(v.get<std::string>());
+  } else if (p == "/controller/vsc/lambda_roll_per_s") {
+    ctl().vsc.lambda_roll_per_s = d();
+  } else if (p == "/controller/vsc/k_roll_rad_s2") {
+    ctl().vsc.k_roll_rad_s2 = d();
+  } else if (p == "/controller/vsc/eps_roll_s_per_rad") {
+    ctl().vsc.eps_roll_s_per_rad = d();
+  } else if (p == "/controller/vsc/lambda_yaw_per_s") {
+    ctl().vsc.lambda_yaw_per_s = d();
+  } else if (p == "/controller/vsc/k_yaw_rad_s2") {
+    ctl().vsc.k_yaw_rad_s2 = d();
+  } else if (p == "/controller/vsc/eps_yaw_s_per_rad") {
+    ctl().vsc.eps_yaw_s_per_rad = d();
+  } else if (p == "/controller/baseline/k_psi") {
+    ctl().baseline.k_psi = d();
+  } else if (p == "/controller/baseline/k_r_s") {
+    ctl().baseline.k_r_s = d();
+  } else if (p == "/controller/baseline/k_phi_n_per_rad") {
+    ctl().baseline.k_phi_n_per_rad = d();
+  } else if (p == "/controller/baseline/k_p_n_s_per_rad") {
+    ctl().baseline.k_p_n_s_per_rad = d();
+  }
+}
+
+// hs_m / t1_s both or neither, reported at `at` (the sea object's pointer in the body).
+void CheckSeaPair(const json& sea, const std::string& at, ProblemCollector& problems) {
+  if (!sea.is_object()) return;
+  const bool hs = sea.contains("hs_m"), t1 = sea.contains("t1_s");
+  if (hs && !t1) problems.ValueError(JsonPointerAppend(at, "t1_s"), "required together with hs_m");
+  if (t1 && !hs) problems.ValueError(JsonPointerAppend(at, "hs_m"), "required together with t1_s");
+}
+
+// One sub-body (heading / sea / controller) of the twin-configuration table at `table_ptr`.
+void CollectSection(std::string_view table_ptr, const json& body, const std::string& at,
+                    ProblemCollector& problems, RuntimeChange& change) {
+  ValidateObject(TwinConfigFields(), table_ptr, body, at, problems,
+                 [&](const FieldSpec& row, const json& v, const std::string&) {
+                   AssignLeaf(row.pointer, v, change);
+                 });
+}
+
+void CollectRuntimeChange(const json& body, const std::string& at,
+                          std::span<const std::string_view> extra_keys, ProblemCollector& problems,
+                          RuntimeChange& change) {
+  ValidateObject(
+      RuntimeChangeFields(), "", body, at, problems,
+      [&](const FieldSpec& row, const json& v, const std::string&) {
+        AssignLeaf(row.pointer, v, change);
+      },
+      extra_keys);
+  if (!body.is_object()) return;
+  if (auto s = body.find("sea"); s != body.end()) {
+    CheckSeaPair(*s, JsonPointerAppend(at, "sea"), problems);
+    if (s->is_object() && s->empty()) {
+      problems.ValueError(JsonPointerAppend(at, "sea"), "must change at least one field");
+    }
+  }
+  if (auto h = body.find("heading");
+      h != body.end() && h->is_object() && !h->contains("setpoint_deg")) {
+    problems.ValueError(JsonPointerAppend(JsonPointerAppend(at, "heading"), "setpoint_deg"),
+                        "required");
+  }
+  if (auto c = body.find("controller"); c != body.end() && c->is_object() && c->empty()) {
+    problems.ValueError(JsonPointerAppend(at, "controller"), "must change at least one field");
+  }
+}
+
+Problem WholeBodyTypeError(const json& body, const char* what) {
+  ProblemCollector p;
+  p.TypeError("", std::string(what) + " must be a JSON object, got " + body.type_name());
+  return p.Build();
+}
+
+}  // namespace
+
+Result<RuntimeChange> ParseRuntimeChange(const json& body, const core::TwinConfig& current,
+                                         const std::string& at,
+                                         std::span<const std::string_view> extra_keys) {
+  (void)current;  // changes are merged when applied (MergeChange / ApplyChange)
+  try {
+    ProblemCollector problems;
+    RuntimeChange change;
+    CollectRuntimeChange(body, at, extra_keys, problems, change);
+    if (!problems.empty()) return problems.Build();
+    return change;
+  } catch (const std::exception& e) {
+    return MakeProblem(400, std::string("invalid change: ") + e.what());
+  }
+}
+
+Result<RuntimeChange> ParseHeadingBody(const json& body, const core::TwinConfig& current) {
+  (void)current;
+  try {
+    if (!body.is_object()) return WholeBodyTypeError(body, "a heading body");
+    ProblemCollector problems;
+    RuntimeChange change;
+    CollectSection("/heading", body, "", problems, change);
+    if (!body.contains("setpoint_deg")) problems.ValueError("/setpoint_deg", "required");
+    if (!problems.empty()) return problems.Build();
+    return change;
+  } catch (const std::exception& e) {
+    return MakeProblem(400, std::string("invalid heading body: ") + e.what());
+  }
+}
+
+Result<RuntimeChange> ParseSeaBody(const json& body, const core::TwinConfig& current) {
+  (void)current;
+  try {
+    if (!body.is_object()) return WholeBodyTypeError(body, "a sea-state body");
+    ProblemCollector problems;
+    RuntimeChange change;
+    CollectSection("/sea", body, "", problems, change);
+    CheckSeaPair(body, "", problems);
+    if (body.empty()) {
+      problems.ValueError("",
+                          "give sea_state, or hs_m and t1_s, and/or encounter_angle_deg, "
+                          "encounter_mode");
+    }
+    if (!problems.empty()) return problems.Build();
+    if (!change.sea) change.sea.emplace();
+    return change;
+  } catch (const std::exception& e) {
+    return MakeProblem(400, std::string("invalid sea-state body: ") + e.what());
+  }
+}
+
+Result<RuntimeChange> ParseControllerBody(const json& body, const core::TwinConfig& current) {
+  (void)current;
+  try {
+    if (!body.is_object()) return WholeBodyTypeError(body, "a controller body");
+    ProblemCollector problems;
+    RuntimeChange change;
+    CollectSection("/controller", body, "", problems, change);
+    if (body.empty()) problems.ValueError("", "give mode and/or vsc / baseline gains");
+    if (!problems.empty()) return problems.Build();
+    if (!change.controller) change.controller.emplace();
+    return change;
+  } catch (const std::exception& e) {
+    return MakeProblem(400, std::string("invalid controller body: ") + e.what());
+  }
+}
+
+Result<TwinPatch> ParseTwinPatch(const json& body, const core::TwinConfig& current) {
+  try {
+    if (!body.is_object()) return WholeBodyTypeError(body, "a merge patch");
+    ProblemCollector problems;
+    TwinPatch patch;
+    json present = json::object();
+    for (auto it = body.begin(); it != body.end(); ++it) {
+      if (it->is_null() && FindField(PatchFields(), "/" + it.key()) != nullptr) {
+        problems.ValueError(JsonPointerAppend("", it.key()),
+                            "cannot be removed (null is not allowed for this field)");
+      } else {
+        present[it.key()] = *it;
+      }
+    }
+    ValidateObject(PatchFields(), "", present, "", problems,
+                   [&](const FieldSpec& row, const json& v, const std::string&) {
+                     if (row.pointer == "/name") patch.name = v.get<std::string>();
+                     if (row.pointer == "/speed_mps") patch.speed_mps = v.get<double>();
+                     if (row.pointer == "/time_scale") patch.time_scale = v.get<double>();
+                     if (row.pointer == "/telemetry_hz") patch.telemetry_hz = v.get<double>();
+                   });
+    if (patch.telemetry_hz) {
+      const double t = *patch.telemetry_hz;
+      if (t > current.control_hz) {
+        problems.ValueError("/telemetry_hz",
+                            "must be at most control_hz (" + json(current.control_hz).dump() + ")");
+      } else if (TicksInInterval(1.0 / t, current.control_hz) == 0) {
+        problems.ValueError("/telemetry_hz",
+                            "must divide control_hz (" + json(current.control_hz).dump() + ")");
+      }
+    }
+    if (!problems.empty()) return problems.Build();
+    return patch;
+  } catch (const std::exception& e) {
+    return MakeProblem(400, std::string("invalid merge patch: ") + e.what());
+  }
+}
+
+void ApplyPatch(TwinSpec& identity, core::Twin& twin, const TwinPatch& patch) {
+  if (patch.name) {
+    identity.name = *patch.name;
+    identity.name_given = true;
+  }
+  if (patch.speed_mps) twin.SetSpeed(*patch.speed_mps);
+  if (patch.time_scale) twin.SetTimeScale(*patch.time_scale);
+  if (patch.telemetry_hz) twin.SetTelemetryHz(*patch.telemetry_hz);
+  identity.config = twin.config();
+}
+
+Result<ForkRequest> ParseForkBody(const json& body, const core::TwinConfig& current) {
+  (void)current;
+  try {
+    if (body.is_null()) return ForkRequest{};  // no body: a plain fork
+    if (!body.is_object()) return WholeBodyTypeError(body, "a fork body");
+    ProblemCollector problems;
+    ForkRequest fork;
+    ValidateObject(ForkFields(), "", body, "", problems,
+                   [&](const FieldSpec& row, const json& v, const std::string& at) {
+                     if (row.pointer == "/id") fork.id = v.get<std::string>();
+                     if (row.pointer == "/name") fork.name = v.get<std::string>();
+                     if (row.pointer == "/changes") {
+                       CollectRuntimeChange(v, at, {}, problems, fork.changes);
+                     }
+                   });
+    if (!problems.empty()) return problems.Build();
+    return fork;
+  } catch (const std::exception& e) {
+    return MakeProblem(400, std::string("invalid fork body: ") + e.what());
+  }
+}
+
+Result<ForecastRequest> ParseForecastBody(const json& body, const core::TwinConfig& current) {
+  try {
+    if (!body.is_object()) return WholeBodyTypeError(body, "a forecast body");
+    ProblemCollector problems;
+    ForecastRequest req;
+    std::optional<double> interval;
+    ValidateObject(ForecastFields(), "", body, "", problems,
+                   [&](const FieldSpec& row, const json& v, const std::string& at) {
+                     if (row.pointer == "/horizon_s") req.horizon_s = v.get<double>();
+                     if (row.pointer == "/include_trajectory") {
+                       req.include_trajectory = v.get<bool>();
+                     }
+                     if (row.pointer == "/output_interval_s") interval = v.get<double>();
+                     if (row.pointer == "/changes") {
+                       CollectRuntimeChange(v, at, {}, problems, req.changes);
+                     }
+                   });
+    const double hz = current.control_hz;
+    if (req.horizon_s > 0) {
+      req.horizon_ticks =
+          static_cast<uint64_t>(std::max(1.0, std::ceil(req.horizon_s * hz - 1e-9)));
+    }
+    if (interval) {
+      req.output_stride_ticks = TicksInInterval(*interval, hz);
+      if (req.output_stride_ticks == 0) {
+        problems.ValueError("/output_interval_s",
+                            "must be a whole multiple of the control "
+                            "period " +
+                                json(1.0 / hz).dump() + " s");
+      }
+    } else {
+      req.output_stride_ticks =
+          static_cast<uint64_t>(std::max(1.0, std::round(hz / current.telemetry_hz)));
+    }
+    if (req.output_stride_ticks > 0) {
+      req.output_interval_s = static_cast<double>(req.output_stride_ticks) / hz;
+      if (req.include_trajectory &&
+          req.horizon_ticks / req.output_stride_ticks + 1 > kMaxTrajectoryPoints) {
+        problems.ValueError(interval ? "/output_interval_s" : "/horizon_s",
+                            "the trajectory would exceed " + std::to_string(kMaxTrajectoryPoints) +
+                                " points: choose a longer output_interval_s");
+      }
+    }
+    if (!problems.empty()) return problems.Build();
+    return req;
+  } catch (const std::exception& e) {
+    return MakeProblem(400, std::string("invalid forecast body: ") + e.what());
+  }
+}
+
+ForecastOutcome RunForecast(const core::Twin& live, const ForecastRequest& request) {
+  ForecastOutcome out{live, {}};
+  core::Twin& twin = out.twin;
+  // A paused twin is predicted as if resumed now.
+  if (twin.state().status == core::TwinStatus::kPaused) twin.SetPaused(false);
+  ApplyChange(twin, request.changes);
+  const uint64_t stride = std::max<uint64_t>(1, request.output_stride_ticks);
+  if (request.include_trajectory) {
+    out.trajectory.reserve(request.horizon_ticks / stride + 1);
+    out.trajectory.push_back(twin.Telemetry());
+  }
+  for (uint64_t i = 1; i <= request.horizon_ticks; ++i) {
+    if (!twin.Step().advanced) break;  // faulted: the prediction ends there
+    if (request.include_trajectory && i % stride == 0) out.trajectory.push_back(twin.Telemetry());
+  }
+  return out;
+}
+
+}  // namespace shiptwin::api

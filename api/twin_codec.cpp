@@ -1,0 +1,312 @@
+#include "api/twin_codec.h"
+
+#include <cmath>
+#include <functional>
+#include <string>
+#include <utility>
+
+#include "api/config_schema.h"
+#include "api/units.h"
+
+namespace shiptwin::api {
+
+using nlohmann::json;
+
+const char* ToWire(core::ModelVariant v) { return v == core::ModelVariant::kMss ? "mss" : "paper"; }
+const char* ToWire(core::IntegratorKind k) {
+  return k == core::IntegratorKind::kCvode ? "cvode" : "rk4";
+}
+const char* ToWire(core::ControllerMode m) {
+  switch (m) {
+    case core::ControllerMode::kVsc:
+      return "vsc";
+    case core::ControllerMode::kBaseline:
+      return "baseline";
+    case core::ControllerMode::kOff:
+      return "off";
+  }
+  return "vsc";
+}
+const char* ToWire(core::EncounterMode m) {
+  return m == core::EncounterMode::kFollowsHeading ? "follows_heading" : "fixed";
+}
+
+bool IsValidTwinId(std::string_view id) {
+  if (id.empty() || id.size() > 36) return false;
+  auto ok = [](char c, bool first) {
+    return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || (!first && c == '-');
+  };
+  for (size_t i = 0; i < id.size(); ++i) {
+    if (!ok(id[i], i == 0)) return false;
+  }
+  return true;
+}
+
+namespace {
+
+// One binding per leaf row of TwinConfigFields(): how the wire value lands in the TwinSpec and
+// how it is read back. A unit test checks that rows and bindings match one to one.
+struct Binding {
+  std::string_view pointer;
+  std::function<void(TwinSpec&, const json&)> set;
+  std::function<json(const TwinSpec&)> get;  // null = omitted from the effective config
+};
+
+double D(const json& v) { return v.get<double>(); }
+
+const std::vector<Binding>& Bindings() {
+  using core::TwinConfig;
+  static const std::vector<Binding> bindings = {
+      {"/id",
+       [](TwinSpec& s, const json& v) {
+         s.id = v.get<std::string>();
+         s.id_given = true;
+       },
+       [](const TwinSpec& s) { return s.id.empty() ? json() : json(s.id); }},
+      {"/name",
+       [](TwinSpec& s, const json& v) {
+         s.name = v.get<std::string>();
+         s.name_given = true;
+       },
+       [](const TwinSpec& s) { return s.name.empty() && s.id.empty() ? json() : json(s.name); }},
+      {"/speed_mps", [](TwinSpec& s, const json& v) { s.config.speed_mps = D(v); },
+       [](const TwinSpec& s) { return json(s.config.speed_mps); }},
+      {"/model_variant",
+       [](TwinSpec& s, const json& v) {
+         s.config.vessel.variant =
+             v.get<std::string>() == "mss" ? core::ModelVariant::kMss : core::ModelVariant::kPaper;
+       },
+       [](const TwinSpec& s) { return json(ToWire(s.config.vessel.variant)); }},
+      {"/sea/sea_state", [](TwinSpec& s, const json& v) { s.config.sea.sea_state = v.get<int>(); },
+       [](const TwinSpec& s) { return json(s.config.sea.sea_state); }},
+      {"/sea/hs_m",
+       [](TwinSpec& s, const json& v) {
+         s.config.sea.hs_m = D(v);
+         s.config.sea.custom = true;
+       },
+       [](const TwinSpec& s) { return s.config.sea.custom ? json(s.config.sea.hs_m) : json(); }},
+      {"/sea/t1_s",
+       [](TwinSpec& s, const json& v) {
+         s.config.sea.t1_s = D(v);
+         s.config.sea.custom = true;
+       },
+       [](const TwinSpec& s) { return s.config.sea.custom ? json(s.config.sea.t1_s) : json(); }},
+      {"/sea/encounter_angle_deg",
+       [](TwinSpec& s, const json& v) { s.config.sea.encounter_angle_rad = DegToRad(D(v)); },
+       [](const TwinSpec& s) { return json(WireDegrees(s.config.sea.encounter_angle_rad)); }},
+      {"/sea/encounter_mode",
+       [](TwinSpec& s, const json& v) {
+         s.config.sea.encounter_mode = v.get<std::string>() == "follows_heading"
+                                           ? core::EncounterMode::kFollowsHeading
+                                           : core::EncounterMode::kFixed;
+       },
+       [](const TwinSpec& s) { return json(ToWire(s.config.sea.encounter_mode)); }},
+      {"/sea/model", [](TwinSpec&, const json&) {},
+       [](const TwinSpec&) { return json("filtered_noise"); }},
+      {"/heading/setpoint_deg",
+       [](TwinSpec& s, const json& v) { s.config.heading_setpoint_rad = DegToRad(D(v)); },
+       [](const TwinSpec& s) { return json(WireDegrees(s.config.heading_setpoint_rad)); }},
+      {"/controller/mode",
+       [](TwinSpec& s, const json& v) {
+         const std::string m = v.get<std::string>();
+         s.config.controller.mode = m == "off"        ? core::ControllerMode::kOff
+                                    : m == "baseline" ? core::ControllerMode::kBaseline
+                                                      : core::ControllerMode::kVsc;
+       },
+       [](const TwinSpec& s) { return json(ToWire(s.config.controller.mode)); }},
+#define SHIPTWIN_GAIN(group, name)                                                 \
+  {                                                                                \
+    "/controller/" #group "/" #name,                                               \
+        [](TwinSpec& s, const json& v) { s.config.controller.group.name = D(v); }, \
+        [](const TwinSpec& s) { return json(s.config.controller.group.name); }     \
+  }
+      SHIPTWIN_GAIN(vsc, lambda_roll_per_s),
+      SHIPTWIN_GAIN(vsc, k_roll_rad_s2),
+      SHIPTWIN_GAIN(vsc, eps_roll_s_per_rad),
+      SHIPTWIN_GAIN(vsc, lambda_yaw_per_s),
+      SHIPTWIN_GAIN(vsc, k_yaw_rad_s2),
+      SHIPTWIN_GAIN(vsc, eps_yaw_s_per_rad),
+      SHIPTWIN_GAIN(baseline, k_psi),
+      SHIPTWIN_GAIN(baseline, k_r_s),
+      SHIPTWIN_GAIN(baseline, k_phi_n_per_rad),
+      SHIPTWIN_GAIN(baseline, k_p_n_s_per_rad),
+#undef SHIPTWIN_GAIN
+#define SHIPTWIN_DEG(ptr, field)                                              \
+  {                                                                           \
+    ptr, [](TwinSpec& s, const json& v) { s.config.field = DegToRad(D(v)); }, \
+        [](const TwinSpec& s) { return json(WireDegrees(s.config.field)); }   \
+  }
+      SHIPTWIN_DEG("/actuators/rudder_max_deg", actuators.rudder_max_rad),
+      SHIPTWIN_DEG("/actuators/rudder_rate_deg_s", actuators.rudder_rate_rad_s),
+      SHIPTWIN_DEG("/actuators/fin_max_deg", actuators.fin_max_rad),
+      SHIPTWIN_DEG("/actuators/fin_rate_deg_s", actuators.fin_rate_rad_s),
+      {"/actuators/time_constant_s",
+       [](TwinSpec& s, const json& v) { s.config.actuators.time_constant_s = D(v); },
+       [](const TwinSpec& s) { return json(s.config.actuators.time_constant_s); }},
+      {"/integrator",
+       [](TwinSpec& s, const json& v) {
+         s.config.integrator = v.get<std::string>() == "cvode" ? core::IntegratorKind::kCvode
+                                                               : core::IntegratorKind::kRk4;
+       },
+       [](const TwinSpec& s) { return json(ToWire(s.config.integrator)); }},
+      {"/control_hz", [](TwinSpec& s, const json& v) { s.config.control_hz = D(v); },
+       [](const TwinSpec& s) { return json(s.config.control_hz); }},
+      {"/telemetry_hz", [](TwinSpec& s, const json& v) { s.config.telemetry_hz = D(v); },
+       [](const TwinSpec& s) { return json(s.config.telemetry_hz); }},
+      {"/time_scale", [](TwinSpec& s, const json& v) { s.config.time_scale = D(v); },
+       [](const TwinSpec& s) { return json(s.config.time_scale); }},
+      {"/seed",
+       [](TwinSpec& s, const json& v) {
+         // Validated: an integer in [0, 2^53 - 1], possibly written as 3.0.
+         s.config.seed =
+             v.is_number_float() ? static_cast<uint64_t>(v.get<double>()) : v.get<uint64_t>();
+         s.seed_given = true;
+       },
+       [](const TwinSpec& s) { return json(s.config.seed); }},
+      {"/metrics_window_s", [](TwinSpec& s, const json& v) { s.config.metrics_window_s = D(v); },
+       [](const TwinSpec& s) { return json(s.config.metrics_window_s); }},
+      {"/initial_state/v_mps",
+       [](TwinSpec& s, const json& v) { s.config.initial_state.v_mps = D(v); },
+       [](const TwinSpec& s) { return json(s.config.initial_state.v_mps); }},
+      SHIPTWIN_DEG("/initial_state/p_deg_s", initial_state.p_rad_s),
+      SHIPTWIN_DEG("/initial_state/r_deg_s", initial_state.r_rad_s),
+      SHIPTWIN_DEG("/initial_state/phi_deg", initial_state.phi_rad),
+      SHIPTWIN_DEG("/initial_state/psi_deg", initial_state.psi_rad),
+#undef SHIPTWIN_DEG
+  };
+  return bindings;
+}
+
+const Binding* FindBinding(std::string_view pointer) {
+  for (const Binding& b : Bindings()) {
+    if (b.pointer == pointer) return &b;
+  }
+  return nullptr;
+}
+
+// Does telemetry_hz divide control_hz (a whole number of ticks per frame)?
+bool Divides(double telemetry_hz, double control_hz) {
+  const double ratio = control_hz / telemetry_hz;
+  const double whole = std::round(ratio);
+  return whole >= 1 && std::abs(ratio - whole) <= 1e-9 * whole;
+}
+
+// Builds the nested object from the table rows and the bindings, in table order.
+json BuildConfigJson(const TwinSpec& spec, bool with_identity) {
+  json out = json::object();
+  for (const FieldSpec& row : TwinConfigFields()) {
+    if (row.type == FieldType::kObject) continue;
+    if (!with_identity && (row.pointer == "/id" || row.pointer == "/name")) continue;
+    const Binding* b = FindBinding(row.pointer);
+    if (b == nullptr) continue;
+    json value = b->get(spec);
+    if (value.is_null()) continue;
+    out[json::json_pointer(std::string(row.pointer))] = std::move(value);
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::string_view> TwinConfigBindingPointers() {
+  std::vector<std::string_view> out;
+  for (const Binding& b : Bindings()) out.push_back(b.pointer);
+  return out;
+}
+
+Result<TwinSpec> ParseTwinSpec(const json& body, const ParseOptions& options) {
+  try {
+    ProblemCollector problems;
+    TwinSpec spec;
+    if (!body.is_object()) {
+      problems.TypeError(
+          "", "a twin configuration must be a JSON object, got " + std::string(body.type_name()));
+      return problems.Build();
+    }
+    std::vector<std::string_view> extra(options.extra_keys.begin(), options.extra_keys.end());
+    ValidateObject(
+        TwinConfigFields(), "", body, "", problems,
+        [&](const FieldSpec& row, const json& value, const std::string& at) {
+          if (row.pointer == "/id" && !options.allow_id) {
+            problems.ValueError(at, "not allowed here (give the id in the X-Twin-Id header)");
+            return;
+          }
+          if (const Binding* b = FindBinding(row.pointer)) b->set(spec, value);
+        },
+        extra);
+    // hs_m and t1_s: both or neither.
+    if (const auto sea = body.find("sea"); sea != body.end() && sea->is_object()) {
+      const bool hs = sea->contains("hs_m"), t1 = sea->contains("t1_s");
+      if (hs && !t1) problems.ValueError("/sea/t1_s", "required together with hs_m");
+      if (t1 && !hs) problems.ValueError("/sea/hs_m", "required together with t1_s");
+    }
+    // telemetry_hz <= control_hz and divides it (only when both values are valid).
+    const auto tel = body.find("telemetry_hz");
+    const auto ctl = body.find("control_hz");
+    const bool tel_ok = tel == body.end() || (tel->is_number() && tel->get<double>() >= 1);
+    const bool ctl_ok = ctl == body.end() ||
+                        (ctl->is_number() && ctl->get<double>() >= 10 && ctl->get<double>() <= 100);
+    if (tel_ok && ctl_ok && (tel != body.end() || ctl != body.end())) {
+      const double t = spec.config.telemetry_hz, c = spec.config.control_hz;
+      const std::string at = tel != body.end() ? "/telemetry_hz" : "/control_hz";
+      if (t > c) {
+        problems.ValueError(at, "telemetry_hz must be at most control_hz");
+      } else if (!Divides(t, c)) {
+        problems.ValueError(at, "telemetry_hz must divide control_hz");
+      }
+    }
+    if (!problems.empty()) return problems.Build();
+    return spec;
+  } catch (const std::exception& e) {
+    return MakeProblem(400, std::string("invalid configuration: ") + e.what());
+  }
+}
+
+void ResolveDefaults(TwinSpec& spec, const std::string& made_id, uint64_t drawn_seed) {
+  if (!spec.id_given && spec.id.empty()) spec.id = made_id;
+  if (!spec.name_given) spec.name = spec.id;
+  if (!spec.seed_given) spec.config.seed = drawn_seed & kMaxSeed;
+}
+
+json TwinConfigJson(const TwinSpec& spec) {
+  try {
+    return BuildConfigJson(spec, true);
+  } catch (...) {
+    return json::object();
+  }
+}
+
+json ConfigJson(const core::TwinConfig& config) {
+  TwinSpec spec;
+  spec.config = config;
+  try {
+    return BuildConfigJson(spec, false);
+  } catch (...) {
+    return json::object();
+  }
+}
+
+json SeaJson(const core::SeaConfig& sea) {
+  core::TwinConfig c;
+  c.sea = sea;
+  json j = ConfigJson(c);
+  return j.contains("sea") ? j["sea"] : json::object();
+}
+
+json ControllerJson(const core::ControllerConfig& controller) {
+  core::TwinConfig c;
+  c.controller = controller;
+  json j = ConfigJson(c);
+  return j.contains("controller") ? j["controller"] : json::object();
+}
+
+bool SameConfiguration(const TwinSpec& a, const TwinSpec& b, bool ignore_seed) {
+  json ja = TwinConfigJson(a), jb = TwinConfigJson(b);
+  if (ignore_seed) {
+    ja.erase("seed");
+    jb.erase("seed");
+  }
+  return ja == jb;
+}
+
+}  // namespace shiptwin::api
