@@ -1,1 +1,13 @@
-# web_static: see README (filled in by the web_static work)
+# web_static: the browser dashboard (docs/dashboard.md). The server serves this folder as is
+# (--static-dir web_static), so the ALL target `web_static` assembles the chart library into
+# web_static/vendor/ (gitignored) from the pinned npm package (package.json / package-lock.json at
+# the root). When node_modules/uplot is missing and npm exists it runs `npm ci` first.
+# The copy runs on every build (it is cheap and copy_if_different keeps timestamps), so a plain
+# `cmake --build` always leaves a servable folder.
+add_custom_target(web_static ALL
+  COMMAND ${CMAKE_COMMAND}
+          -DPROJECT_ROOT=${PROJECT_SOURCE_DIR}
+          -DVENDOR_DIR=${CMAKE_CURRENT_SOURCE_DIR}/vendor
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/assemble.cmake
+  COMMENT "Assembling the dashboard's vendor files (uPlot) into web_static/vendor"
+  VERBATIM)

@@ -1,0 +1,241 @@
+#!/usr/bin/env node
+// End-to-end test of the dashboard (web_static/) in headless Chromium against a real
+// shiptwin-server started here on a free loopback port. Through the UI only, it:
+//   1. creates a twin from a preset (SS5, 90° beam seas, VSC) at --time-scale (default 20);
+//   2. checks the roll chart holds the server's frames: every (t_s, φ, φ_shadow) point the chart
+//      shows within the server's history equals the server's GET /telemetry frame at that t_s;
+//   3. sets the heading through the number field and sees the ψd series, which the page takes
+//      from the server's telemetry, move to the new setpoint, frame for frame equal to the
+//      server's psi_d_deg (the test never lets the page see the value it typed except via
+//      the server);
+//   4. once the windowed RSR(φ) of the VSC is established, switches the controller off with
+//      the mode button and sees the windowed RSR read-out fall (checked against the server's
+//      metrics);
+//   5. saves a screenshot, and fails on any browser console error or page exception.
+// Exit codes: 0 pass, 1 fail, 77 skip (only when no Chromium executable exists).
+//
+// usage: node dashboard_e2e.js --server BIN [--static-dir DIR] [--screenshot PNG] [--time-scale X]
+
+'use strict';
+const { spawn } = require('child_process');
+const fs = require('fs');
+const path = require('path');
+
+const SKIP = 77;
+const TOTAL_TIMEOUT_MS = 150000;
+const CHROMIUM_ARGS = ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+  '--disable-background-networking', '--disable-component-update', '--disable-sync'];
+
+function args() {
+  const a = process.argv.slice(2), o = {};
+  for (let i = 0; i < a.length; i++) {
+    if (!a[i].startsWith('--')) continue;
+    o[a[i].slice(2)] = a[i + 1];
+    i++;
+  }
+  const root = path.resolve(__dirname, '..', '..');
+  return {
+    server: o.server,
+    staticDir: o['static-dir'] || path.join(root, 'web_static'),
+    screenshot: o.screenshot || path.join(process.cwd(), 'dashboard-e2e.png'),
+    timeScale: Number(o['time-scale'] || 20),
+  };
+}
+
+function findChromium() {
+  const candidates = [process.env.SHIPTWIN_CHROMIUM, '/usr/bin/chromium', '/usr/bin/chromium-browser'];
+  for (const dir of (process.env.PATH || '').split(':')) {
+    if (dir) candidates.push(path.join(dir, 'chromium'), path.join(dir, 'chromium-browser'));
+  }
+  return candidates.find(p => {
+    if (!p) return false;
+    try { fs.accessSync(p, fs.constants.X_OK); return fs.statSync(p).isFile(); } catch { return false; }
+  }) || null;
+}
+
+const log = (...m) => console.log(`[e2e ${((Date.now() - T0) / 1000).toFixed(1)}s]`, ...m);
+const T0 = Date.now();
+const sleep = ms => new Promise(r => setTimeout(r, ms));
+
+// Polls fn() until it returns a truthy value; throws with `what` after timeoutMs.
+async function until(what, fn, timeoutMs, everyMs = 200) {
+  const end = Date.now() + timeoutMs;
+  let last;
+  while (Date.now() < end) {
+    last = await fn();
+    if (last) return last;
+    await sleep(everyMs);
+  }
+  throw new Error(`timed out after ${timeoutMs / 1000} s waiting for ${what}`);
+}
+
+function startServer(bin, staticDir) {
+  return new Promise((resolve, reject) => {
+    const proc = spawn(bin, ['--host', '127.0.0.1', '--port', '0', '--no-demo', '--static-dir', staticDir,
+      '--log-level', 'warn'], { stdio: ['ignore', 'pipe', 'pipe'] });
+    let out = '', err = '';
+    const timer = setTimeout(() => reject(new Error(`server did not print its address in 20 s:\n${out}\n${err}`)), 20000);
+    proc.stdout.on('data', d => {
+      out += d;
+      const m = /listening (http:\/\/[0-9.]+:\d+)/.exec(out);
+      if (m) { clearTimeout(timer); resolve({ proc, base: m[1], output: () => out + err }); }
+    });
+    proc.stderr.on('data', d => { err += d; });
+    proc.on('exit', code => { clearTimeout(timer); reject(new Error(`server exited (${code}) before listening:\n${out}\n${err}`)); });
+    proc.on('error', e => { clearTimeout(timer); reject(e); });
+  });
+}
+
+async function getJson(url) {
+  const r = await fetch(url, { headers: { Accept: 'application/json' } });
+  if (!r.ok) throw new Error(`GET ${url}: ${r.status}`);
+  return r.json();
+}
+const itemsOf = d => (Array.isArray(d) ? d : d.items || d.frames || []);
+
+async function main() {
+  const opt = args();
+  const chromiumPath = findChromium();
+  if (!chromiumPath) {
+    console.log('SKIP: no chromium executable (install Debian package `chromium`)');
+    return SKIP;
+  }
+  if (!opt.server || !fs.existsSync(opt.server)) throw new Error(`--server ${opt.server}: no such executable`);
+  if (!fs.existsSync(path.join(opt.staticDir, 'vendor', 'uPlot.iife.min.js'))) {
+    throw new Error(`${opt.staticDir}/vendor/uPlot.iife.min.js is missing: build the web_static target`);
+  }
+  let chromium;
+  try { ({ chromium } = require('playwright-core')); } catch (e) {
+    throw new Error(`playwright-core is not installed (run \`npm ci\` at the repository root): ${e.message}`);
+  }
+
+  const server = await startServer(opt.server, opt.staticDir);
+  serverProc = server.proc;
+  const base = server.base;
+  const api = `${base}/api/v1`;
+  log(`server at ${base}; chromium ${chromiumPath}; time_scale ${opt.timeScale}`);
+  let browser;
+  const errors = [];
+  try {
+    await until('/readyz', async () => (await fetch(`${base}/readyz`).catch(() => ({ ok: false }))).ok, 10000);
+    browser = await chromium.launch({ executablePath: chromiumPath, args: CHROMIUM_ARGS });
+    const page = await browser.newPage({ viewport: { width: 1440, height: 900 } });
+    page.on('console', m => { if (m.type() === 'error') errors.push(`console: ${m.text()}`); });
+    page.on('pageerror', e => errors.push(`page: ${e}`));
+    await page.goto(`${base}/`, { waitUntil: 'load', timeout: 15000 });
+    await until('the connection badge to say Live', async () => /^Live/.test(await page.textContent('#conn-text')), 10000);
+
+    // 1. create a twin from a preset, at the test's time scale
+    await page.fill('#new-time-scale', String(opt.timeScale));
+    await page.click('button[data-preset="ss5-90"]');
+    const id = await until('the new twin to be watched', () => page.evaluate(() => window.shiptwin.watchedId()), 10000);
+    const view = await getJson(`${api}/twins/${id}`);
+    if (view.config.time_scale !== opt.timeScale) throw new Error(`twin time_scale ${view.config.time_scale}, expected ${opt.timeScale}`);
+    if (view.config.sea.sea_state !== 5 || view.config.sea.encounter_angle_deg !== 90) throw new Error(`preset not applied: ${JSON.stringify(view.config.sea)}`);
+    log(`created twin ${id} from preset SS5 90° (time_scale ${view.config.time_scale})`);
+
+    // 2. the roll chart receives the server's data
+    await until('20 points in the roll chart', async () => (await page.evaluate(() => window.shiptwin.chartData('roll')))[0].length >= 20, 15000);
+    const roll = await page.evaluate(() => window.shiptwin.chartData('roll'));
+    const hist = itemsOf(await getJson(`${api}/twins/${id}/telemetry?last_s=600`));
+    const byT = new Map(hist.map(f => [f.t_s, f]));
+    let matched = 0;
+    for (let i = 0; i < roll[0].length; i++) {
+      const f = byT.get(roll[0][i]);
+      if (!f) continue;
+      if (f.phi_deg !== roll[1][i] || f.phi_shadow_deg !== roll[2][i]) {
+        throw new Error(`roll chart point t=${roll[0][i]}: (${roll[1][i]}, ${roll[2][i]}) but the server has (${f.phi_deg}, ${f.phi_shadow_deg})`);
+      }
+      matched++;
+    }
+    if (matched < 15) throw new Error(`only ${matched} roll chart points found in the server's telemetry`);
+    const rollSpan = Math.max(...roll[1].map(Math.abs));
+    if (!(rollSpan > 0)) throw new Error('the roll chart is flat at zero');
+    log(`roll chart: ${roll[0].length} points, ${matched} checked equal to the server's frames (max |φ| ${rollSpan.toFixed(3)}°)`);
+
+    // 3. heading through the UI; the ψd series (from the server's telemetry) moves
+    const before = await page.evaluate(() => window.shiptwin.chartData('yaw'));
+    const psiD0 = before[2][before[2].length - 1];
+    const target = psiD0 === 25 ? -25 : 25;
+    const tSent = before[0][before[0].length - 1];
+    await page.fill('#heading-num', String(target));
+    await page.press('#heading-num', 'Enter');
+    const moved = await until('the ψd series to move', async () => {
+      const y = await page.evaluate(() => window.shiptwin.chartData('yaw'));
+      const n = y[0].length;
+      return n && Math.abs(y[2][n - 1] - psiD0) > 1e-9 ? y : null;
+    }, 10000, 100);
+    const n = moved[0].length;
+    const tMoved = moved[0][n - 1], psiDNow = moved[2][n - 1];
+    const hist2 = itemsOf(await getJson(`${api}/twins/${id}/telemetry?last_s=600`));
+    const srv = new Map(hist2.map(f => [f.t_s, f]));
+    let checkedPsiD = 0;
+    for (let i = 0; i < n; i++) {
+      const f = srv.get(moved[0][i]);
+      if (!f) continue;
+      const shown = moved[2][i];
+      const expect = f.psi_d_deg + 360 * Math.round((f.psi_deg - f.psi_d_deg) / 360);
+      if (shown !== expect) throw new Error(`ψd chart point t=${moved[0][i]}: ${shown}, server frame has psi_d_deg ${f.psi_d_deg}`);
+      checkedPsiD++;
+    }
+    if (checkedPsiD < 10) throw new Error(`only ${checkedPsiD} ψd points found in the server's telemetry`);
+    const final = await until(`ψd to reach ${target}°`, async () => {
+      const y = await page.evaluate(() => window.shiptwin.chartData('yaw'));
+      const v = y[2][y[2].length - 1];
+      return Math.abs(v - target) < 1e-6 ? v : null;
+    }, 10000, 100);
+    log(`heading: sent ${target}°, ψd series moved from ${psiD0}° to ${psiDNow}° at t=${tMoved.toFixed(2)} s (sent at t≈${tSent.toFixed(2)} s), reached ${final}°; ${checkedPsiD} points equal to the server's psi_d_deg`);
+
+    // 4. controller off: the windowed RSR(φ) falls
+    const rsrText = async () => {
+      const m = /(-?[0-9.]+)\s*%/.exec(await page.textContent('#r-rsr'));
+      return m ? Number(m[1]) : null;
+    };
+    const windowS = (view.metrics && view.metrics.window && view.metrics.window.duration_s) || 60;
+    const on = await until('the VSC window RSR(φ) to be established (> 50 %, window full)', async () => {
+      const v = await getJson(`${api}/twins/${id}`);
+      const r = await rsrText();
+      return v.t_s > 70 && r !== null && r > 50 ? { r, t: v.t_s } : null;
+    }, 60000, 250);
+    log(`VSC on: RSR(φ) read-out ${on.r} % at t=${on.t.toFixed(1)} s (window ${windowS} s)`);
+    await page.click('#mode-seg button[data-mode="off"]');
+    await until('the twin to report mode off', async () => (await getJson(`${api}/twins/${id}`)).config.controller.mode === 'off', 5000);
+    const off = await until('the windowed RSR(φ) read-out to fall below 20 %', async () => {
+      const r = await rsrText();
+      return r !== null && r < 20 ? r : null;
+    }, 60000, 250);
+    const m = await getJson(`${api}/twins/${id}/metrics`);
+    const srvRsr = m.window.rsr_roll_pct;
+    if (!(srvRsr < on.r - 20)) throw new Error(`server's window RSR ${srvRsr} % did not fall from ${on.r} %`);
+    log(`controller off: RSR(φ) read-out fell from ${on.r} % to ${off} % (server window metrics now ${srvRsr.toFixed(1)} %)`);
+
+    // 5. screenshot; no console errors
+    await sleep(1500);
+    fs.mkdirSync(path.dirname(opt.screenshot), { recursive: true });
+    await page.screenshot({ path: opt.screenshot, fullPage: true });
+    log(`screenshot: ${opt.screenshot}`);
+    const canvases = await page.evaluate(() => document.querySelectorAll('canvas').length);
+    if (canvases < 5) throw new Error(`${canvases} chart canvases, expected 5`);
+    if (errors.length) throw new Error(`${errors.length} browser console error(s):\n${errors.join('\n')}`);
+    log(`PASS (time_scale ${opt.timeScale}, ${canvases} charts, no console errors)`);
+    return 0;
+  } catch (e) {
+    if (errors.length) console.log(`browser console errors:\n${errors.join('\n')}`);
+    console.log(`server output (tail):\n${server.output().split('\n').slice(-15).join('\n')}`);
+    throw e;
+  } finally {
+    if (browser) await browser.close().catch(() => {});
+    server.proc.kill('SIGTERM');
+    await Promise.race([new Promise(r => server.proc.once('exit', r)), sleep(10000)]);
+    if (server.proc.exitCode === null) server.proc.kill('SIGKILL');
+  }
+}
+
+let serverProc = null;
+const watchdog = setTimeout(() => {
+  console.log(`FAIL: the test took over ${TOTAL_TIMEOUT_MS / 1000} s`);
+  if (serverProc && serverProc.exitCode === null) serverProc.kill('SIGKILL');
+  process.exit(1);
+}, TOTAL_TIMEOUT_MS);
+main().then(code => { clearTimeout(watchdog); process.exit(code); },
+  e => { clearTimeout(watchdog); console.log(`FAIL: ${e.message}`); process.exit(1); });

@@ -1,0 +1,102 @@
+// REST client for the public API (/api/v1, docs/api.md). Every request goes through here so the
+// optional access key is attached in one place (Authorization: Bearer), and failures come back as
+// ApiError carrying the RFC 9457 problem body (title, detail, errors[{pointer, detail}]).
+
+export const API = '/api/v1';
+const KEY_STORAGE = 'shiptwin.apiKey';
+
+export class ApiError extends Error {
+  constructor(status, problem, fallback) {
+    const p = problem && typeof problem === 'object' ? problem : {};
+    super(p.detail || p.title || fallback || `HTTP ${status}`);
+    this.status = status;
+    this.problem = p;
+  }
+  // A one-paragraph explanation naming every bad field, for a message line in the UI.
+  describe() {
+    const p = this.problem;
+    const head = p.title ? `${p.title}${p.detail ? ': ' + p.detail : ''}` : this.message;
+    const fields = Array.isArray(p.errors) ? p.errors.map(e => `${e.pointer || '?'}: ${e.detail || ''}`) : [];
+    return fields.length ? `${head}\n${fields.join('\n')}` : head;
+  }
+}
+
+let accessKey = null;
+try { accessKey = sessionStorage.getItem(KEY_STORAGE); } catch { accessKey = null; }
+const authListeners = new Set();
+
+export function getKey() { return accessKey; }
+export function setKey(key) {
+  accessKey = key ? String(key) : null;
+  try {
+    if (accessKey) sessionStorage.setItem(KEY_STORAGE, accessKey);
+    else sessionStorage.removeItem(KEY_STORAGE);
+  } catch { /* storage may be disabled: keep the key in memory only */ }
+}
+// Called with the status when the server answers 401/403 (a key is needed or wrong).
+export function onAuthProblem(fn) { authListeners.add(fn); }
+
+export async function request(method, path, body, { contentType = 'application/json', headers = {}, accept } = {}) {
+  const h = { ...headers };
+  if (accept) h.Accept = accept;
+  if (accessKey) h.Authorization = `Bearer ${accessKey}`;
+  const init = { method, headers: h, cache: 'no-store' };
+  if (body !== undefined) {
+    h['Content-Type'] = contentType;
+    init.body = JSON.stringify(body);
+  }
+  let res;
+  try {
+    res = await fetch(path.startsWith('/') ? path : `${API}/${path}`, init);
+  } catch (e) {
+    throw new ApiError(0, null, `network error (${e.message || e})`);
+  }
+  if (res.status === 401 || res.status === 403) authListeners.forEach(fn => fn(res.status));
+  const type = res.headers.get('Content-Type') || '';
+  let data = null;
+  if (res.status !== 204) {
+    const text = await res.text();
+    if (type.includes('json') && text) {
+      try { data = JSON.parse(text); } catch { data = null; }
+    } else {
+      data = text;
+    }
+  }
+  if (!res.ok) throw new ApiError(res.status, data, `${method} ${path}: HTTP ${res.status}`);
+  return { status: res.status, data, headers: res.headers };
+}
+
+const enc = encodeURIComponent;
+export const api = {
+  listTwins: (limit = 500, cursor) => request('GET', `${API}/twins?limit=${limit}${cursor ? '&cursor=' + enc(cursor) : ''}`),
+  getTwin: id => request('GET', `${API}/twins/${enc(id)}`),
+  createTwin: (config, id) => request('POST', `${API}/twins`, config, { headers: id ? { 'X-Twin-Id': id } : {} }),
+  deleteTwin: id => request('DELETE', `${API}/twins/${enc(id)}`),
+  patchTwin: (id, patch) => request('PATCH', `${API}/twins/${enc(id)}`, patch, { contentType: 'application/merge-patch+json' }),
+  setHeading: (id, deg) => request('PUT', `${API}/twins/${enc(id)}/heading`, { setpoint_deg: deg }),
+  setSea: (id, sea) => request('PUT', `${API}/twins/${enc(id)}/sea-state`, sea),
+  setController: (id, ctrl) => request('PUT', `${API}/twins/${enc(id)}/controller`, ctrl),
+  action: (id, what) => request('POST', `${API}/twins/${enc(id)}/${what}`),   // pause | resume | reset
+  fork: (id, changes) => request('POST', `${API}/twins/${enc(id)}/fork`, changes || {}),
+  forecast: (id, body) => request('POST', `${API}/twins/${enc(id)}/forecast`, body),
+  telemetry: (id, lastS) => request('GET', `${API}/twins/${enc(id)}/telemetry?last_s=${lastS}`, undefined, { accept: 'application/json' }),
+  events: id => request('GET', `${API}/twins/${enc(id)}/events`),
+  version: () => request('GET', `${API}/version`),
+};
+
+// The items of a list answer ({"items": [...]}) or of a bare array.
+export function itemsOf(data, ...keys) {
+  if (Array.isArray(data)) return data;
+  if (data && typeof data === 'object') {
+    for (const k of ['items', ...keys]) if (Array.isArray(data[k])) return data[k];
+  }
+  return [];
+}
+
+// ws:// or wss:// URL for a stream path; the key travels as ?access_token= (browsers cannot set
+// headers on a WebSocket upgrade; api-contract.md).
+export function wsUrl(path) {
+  const proto = location.protocol === 'https:' ? 'wss:' : 'ws:';
+  const q = accessKey ? `${path.includes('?') ? '&' : '?'}access_token=${enc(accessKey)}` : '';
+  return `${proto}//${location.host}${path}${q}`;
+}

@@ -1,0 +1,178 @@
+// The live charts, all drawn by uPlot (vendor/uPlot.iife.min.js, pinned in package.json).
+// This module only configures uPlot and hands it columns from the TelemetryBuffer; limits are
+// ordinary dashed series at the actuator limits. x = simulated time t_s, shown as min:s.
+
+const C = {
+  axis: '#7f98b2', grid: '#172c42',
+  ship: '#4fd1ff', shadow: '#ffb347', setpoint: '#ff5fa2',
+  rudder: '#3ddc97', fin: '#b78cff', cmd: '#5d7894', limit: '#ff5d5d', eta: '#ffd84d',
+};
+const REDRAW_MIN_MS = 80;   // at most ~12 redraws per second, whatever the frame rate
+
+export function fmtClock(t) {
+  if (t === null || !Number.isFinite(t)) return '—';
+  const neg = t < 0; t = Math.abs(t);
+  const h = Math.floor(t / 3600), m = Math.floor((t % 3600) / 60), s = Math.floor(t % 60);
+  const mm = h ? String(m).padStart(2, '0') : String(m);
+  return `${neg ? '-' : ''}${h ? h + ':' : ''}${mm}:${String(s).padStart(2, '0')}`;
+}
+
+function axes(yLabel, yValues) {
+  return [
+    { stroke: C.axis, grid: { stroke: C.grid, width: 1 }, ticks: { stroke: C.grid, width: 1 },
+      values: (u, splits) => splits.map(fmtClock), size: 28, font: '11px system-ui, sans-serif' },
+    { stroke: C.axis, grid: { stroke: C.grid, width: 1 }, ticks: { stroke: C.grid, width: 1 },
+      label: yLabel, labelSize: 14, labelFont: '11px system-ui, sans-serif', size: 46, space: 22,
+      font: '11px system-ui, sans-serif', values: yValues },
+  ];
+}
+
+const symmetric = floor => (u, min, max) => {
+  const m = Math.max(floor, Math.abs(min ?? 0), Math.abs(max ?? 0)) * 1.1;
+  return [-m, m];
+};
+const padded = pad => (u, min, max) => {
+  if (min === null || max === null || !Number.isFinite(min) || !Number.isFinite(max)) return [-pad, pad];
+  const mid = (min + max) / 2, half = Math.max(max - min, pad) * 0.6;
+  return [mid - half, mid + half];
+};
+
+// Chart specifications: which buffer columns go where.
+const SPECS = {
+  roll: {
+    height: 150,
+    series: [
+      { label: 'φ controlled', stroke: C.ship, width: 1.6 },
+      { label: 'φ uncontrolled shadow', stroke: C.shadow, width: 1.2, dash: [5, 3] },
+    ],
+    y: symmetric(1), yLabel: '°',
+    columns: b => [b.cols.phi_deg, b.cols.phi_shadow_deg],
+  },
+  yaw: {
+    height: 115,
+    series: [
+      { label: 'ψ heading', stroke: C.ship, width: 1.6 },
+      { label: 'ψd setpoint (from the server)', stroke: C.setpoint, width: 1.4, dash: [6, 4] },
+    ],
+    y: padded(4), yLabel: '°',
+    // psi is unwrapped; psi_d is drawn at the turn (multiple of 360°) nearest to psi.
+    columns: b => {
+      const psi = b.cols.psi_deg, sp = b.cols.psi_d_deg;
+      const out = new Array(sp.length);
+      for (let i = 0; i < sp.length; i++) {
+        const v = sp[i], p = psi[i];
+        out[i] = v === null || p === null ? v : v + 360 * Math.round((p - v) / 360);
+      }
+      return [psi, out];
+    },
+  },
+  rudder: {
+    height: 105,
+    series: [
+      { label: 'δ', stroke: C.rudder, width: 1.5 },
+      { label: 'δ cmd', stroke: C.cmd, width: 1 },
+      { label: 'limit', stroke: C.limit, width: 1, dash: [4, 4] },
+      { label: '−limit', stroke: C.limit, width: 1, dash: [4, 4] },
+    ],
+    y: symmetric(1), yLabel: '°',
+    columns: (b, lim) => [b.cols.delta_deg, b.cols.delta_cmd_deg,
+      constant(b.length, lim.rudderMaxDeg), constant(b.length, lim.rudderMaxDeg === null ? null : -lim.rudderMaxDeg)],
+  },
+  fin: {
+    height: 105,
+    series: [
+      { label: 'fin force', stroke: C.fin, width: 1.5 },
+      { label: 'cmd', stroke: C.cmd, width: 1 },
+      { label: 'limit', stroke: C.limit, width: 1, dash: [4, 4] },
+      { label: '−limit', stroke: C.limit, width: 1, dash: [4, 4] },
+    ],
+    y: symmetric(1), yLabel: 'kN',
+    columns: (b, lim) => {
+      const kn = col => col.map(v => (v === null ? null : v / 1000));
+      const l = lim.finMaxN === null ? null : lim.finMaxN / 1000;
+      return [kn(b.cols.fin_force_n), kn(b.cols.fin_force_cmd_n), constant(b.length, l), constant(b.length, l === null ? null : -l)];
+    },
+  },
+  eta: {
+    height: 85,
+    series: [{ label: 'η', stroke: C.eta, width: 1.4 }],
+    y: padded(0.002), yLabel: 'rad/s',
+    yValues: (u, splits) => splits.map(v => (Math.abs(v) < 1e-12 ? '0' : v.toPrecision(2))),
+    columns: b => [b.cols.eta],
+  },
+};
+
+function constant(n, v) { return new Array(n).fill(v); }
+
+export class Charts {
+  // figures: {roll: HTMLElement, yaw, rudder, fin, eta}
+  constructor(figures) {
+    if (typeof window.uPlot !== 'function') throw new Error('uPlot did not load (vendor/uPlot.iife.min.js)');
+    this.windowS = 60;
+    this.limits = { rudderMaxDeg: null, finMaxN: null };
+    this.buffer = null;
+    this.plots = {};
+    this.lastDraw = 0;
+    this.pending = false;
+    for (const [name, spec] of Object.entries(SPECS)) {
+      const el = figures[name];
+      const opts = {
+        width: Math.max(200, el.clientWidth),
+        height: spec.height,
+        pxAlign: false,
+        cursor: { sync: { key: 'shiptwin-x' }, drag: { x: false, y: false } },
+        legend: { live: true },
+        scales: { x: { time: false, range: () => this.xRange() }, y: { range: spec.y } },
+        axes: axes(spec.yLabel, spec.yValues),
+        series: [{ label: 't', value: (u, v) => fmtClock(v) },
+          ...spec.series.map(s => ({ spanGaps: false, points: { show: false }, ...s }))],
+      };
+      const empty = [[], ...spec.series.map(() => [])];
+      this.plots[name] = new window.uPlot(opts, empty, el);
+    }
+    this.resizer = new ResizeObserver(entries => {
+      for (const e of entries) {
+        const name = e.target.dataset.chart;
+        const plot = this.plots[name];
+        const w = Math.floor(e.contentRect.width);
+        if (plot && w > 0 && Math.abs(plot.width - w) > 1) plot.setSize({ width: w, height: SPECS[name].height });
+      }
+    });
+    for (const [name, el] of Object.entries(figures)) { el.dataset.chart = name; this.resizer.observe(el); }
+  }
+
+  xRange() {
+    const b = this.buffer;
+    const end = b && b.length ? b.lastT : 0;
+    if (end < this.windowS) return [Math.min(0, end), this.windowS];
+    return [end - this.windowS, end];
+  }
+
+  setWindow(seconds) { this.windowS = seconds; this.requestDraw(true); }
+  setLimits(l) { this.limits = { ...this.limits, ...l }; this.requestDraw(true); }
+  attach(buffer) { this.buffer = buffer; this.requestDraw(true); }
+
+  // Coalesces redraws to at most one per REDRAW_MIN_MS, on an animation frame.
+  requestDraw(now = false) {
+    if (this.pending) return;
+    this.pending = true;
+    const wait = now ? 0 : Math.max(0, REDRAW_MIN_MS - (performance.now() - this.lastDraw));
+    setTimeout(() => requestAnimationFrame(() => { this.pending = false; this.draw(); }), wait);
+  }
+
+  draw() {
+    this.lastDraw = performance.now();
+    const b = this.buffer;
+    for (const [name, spec] of Object.entries(SPECS)) {
+      const plot = this.plots[name];
+      if (!b) { plot.setData([[], ...spec.series.map(() => [])]); continue; }
+      plot.setData([b.cols.t_s, ...spec.columns(b, this.limits)]);
+    }
+  }
+
+  // Read-only view of what a chart currently holds (used by the end-to-end test).
+  data(name) {
+    const p = this.plots[name];
+    return p ? p.data.map(col => Array.from(col)) : null;
+  }
+}

@@ -1,0 +1,105 @@
+// "What if the sea gets worse in the next 10 min?": POST /twins/{id}/forecast runs a copy of
+// the watched twin ahead on the server with the chosen changes; the predicted metrics are shown
+// beside the live ones (the live twin is untouched).
+
+import { api } from './api.js';
+import { $, fmt, fmtPct, fmtKn, fillSeaSelect, say, seaLabel } from './format.js';
+
+const ROWS = [
+  ['RSR(φ)', m => fmtPct(m.rsr_roll_pct)],
+  ['RSR(φ̇)', m => fmtPct(m.rsr_roll_rate_pct)],
+  ['RMS roll', m => fmt(m.rms_roll_deg, 2, '°')],
+  ['RMS roll, no control', m => fmt(m.rms_roll_shadow_deg, 2, '°')],
+  ['rudder max', m => fmt(m.rudder_max_deg, 1, '°')],
+  ['fin force max', m => fmtKn(m.fin_force_max_n)],
+  ['rudder rate-limited', m => fmtPct(m.rudder_rate_limited_pct)],
+  ['heading error RMS', m => fmt(m.heading_error_rms_deg, 2, '°')],
+];
+
+export class Forecast {
+  constructor(app) {
+    this.app = app;
+    this.msg = $('fc-msg');
+    this.view = null;
+    this.lastSeaKey = null;
+    this.busy = false;
+    $('fc-run').addEventListener('click', () => this.run());
+    $('fc-sea').addEventListener('change', () => { this.userPicked = true; });
+    this.setEnabled(false);
+  }
+
+  setEnabled(on) {
+    for (const id of ['fc-sea', 'fc-mode', 'fc-horizon', 'fc-run']) $(id).disabled = !on || (id === 'fc-run' && this.busy);
+  }
+
+  // Rebuilds the sea choices around the twin's current sea: default = one sea state worse.
+  sync(view) {
+    this.view = view;
+    this.setEnabled(!!view);
+    const sea = view && view.config ? view.config.sea : null;
+    const key = sea ? JSON.stringify(sea) : null;
+    if (key === this.lastSeaKey) return;
+    this.lastSeaKey = key;
+    const sel = $('fc-sea');
+    const keep = this.userPicked ? sel.value : null;
+    fillSeaSelect(sel, { extra: [['', `as now (${seaLabel(sea)})`]] });
+    const worse = sea && Number.isInteger(sea.sea_state) ? Math.min(6, sea.sea_state + 1) : null;
+    sel.value = keep !== null && [...sel.options].some(o => o.value === keep) ? keep : worse !== null ? String(worse) : '';
+    $('fc-table').classList.add('hidden');
+  }
+
+  async run() {
+    const id = this.app.watchedId();
+    if (!id || this.busy) return;
+    const horizon = Number($('fc-horizon').value);
+    const changes = {};
+    const sea = $('fc-sea').value;
+    if (sea !== '') changes.sea = { sea_state: Number(sea) };
+    const mode = $('fc-mode').value;
+    if (mode) changes.controller = { mode };
+    const body = { horizon_s: horizon };
+    if (Object.keys(changes).length) body.changes = changes;
+    this.busy = true;
+    this.setEnabled(true);
+    say(this.msg, `Simulating ${horizon / 60} min ahead on the server…`, true);
+    const t0 = performance.now();
+    try {
+      const { data } = await api.forecast(id, body);
+      const predicted = blockOf(data);
+      const live = this.app.watch.view ? blockOf(this.app.watch.view) : null;
+      this.render(live, predicted, data, horizon, changes);
+      say(this.msg, `Predicted in ${((performance.now() - t0) / 1000).toFixed(1)} s (wall) for ${horizon} s of ship time.`, true);
+    } catch (e) {
+      say(this.msg, `Forecast refused: ${e.describe ? e.describe() : e}`);
+    } finally {
+      this.busy = false;
+      this.setEnabled(!!this.view);
+    }
+  }
+
+  render(live, predicted, data, horizon, changes) {
+    const body = $('fc-body');
+    body.textContent = '';
+    for (const [label, f] of ROWS) {
+      const tr = document.createElement('tr');
+      for (const text of [label, live ? f(live) : '—', predicted ? f(predicted) : '—']) {
+        const td = document.createElement('td');
+        td.textContent = text;
+        tr.append(td);
+      }
+      body.append(tr);
+    }
+    const what = [changes.sea ? `SS${changes.sea.sea_state}` : null, changes.controller ? changes.controller.mode : null].filter(Boolean).join(', ');
+    const at = Number.isFinite(data && data.t_s) ? ` (t = ${fmt(data.t_s, 0)} s)` : '';
+    $('fc-col').textContent = `in ${horizon / 60} min${what ? ', ' + what : ''}${at}`;
+    $('fc-table').classList.remove('hidden');
+  }
+}
+
+// The window metrics block of a twin view / forecast answer ({metrics: {window, since_reset}}).
+function blockOf(d) {
+  if (!d || typeof d !== 'object') return null;
+  const m = d.metrics || d.predicted_metrics || d.predicted || d;
+  if (m.window) return m.window;
+  return m;
+}

@@ -1,0 +1,351 @@
+// The watched twin: its own stream (/api/v1/twins/{id}/stream) feeding the charts, instruments
+// and RSR read-outs; history back-filled from GET /telemetry when it is picked (and when the
+// window grows); `resume since_seq` after every reconnect so no frame is lost or doubled; the
+// twin view polled for metrics, status and configuration.
+
+import { api, itemsOf, wsUrl } from './api.js';
+import { ReconnectingSocket } from './socket.js';
+import { TelemetryBuffer } from './series.js';
+import { fmtClock } from './charts.js';
+import { $, fmt, fmtPct, fmtKn, seaLabel, modeLabel, setText } from './format.js';
+
+const POLL_MS = 1000;
+const EVENT_LOG_MAX = 40;
+// Fin force per fin and radian of fin angle at 7 m/s (model.md §2.2: 1.5e5 N/s at 23°/s), ∝ U².
+const K_FIN_REF = 1.5e5 / (23 * Math.PI / 180);
+
+export class Watch {
+  constructor(app, charts, instruments) {
+    this.app = app;
+    this.charts = charts;
+    this.instruments = instruments;
+    this.id = null;
+    this.view = null;
+    this.buffer = null;
+    this.socket = null;
+    this.lastFrame = null;
+    this.wallSamples = [];
+    this.frameTimes = [];
+    this.pollTimer = null;
+    this.backfilledS = 0;
+    this.generation = 0;
+  }
+
+  get windowS() { return this.charts.windowS; }
+
+  async start(id) {
+    this.stop();
+    const gen = ++this.generation;
+    this.id = id;
+    this.reconnects = 0;
+    this.buffer = new TelemetryBuffer();
+    this.charts.attach(this.buffer);
+    this.clearEvents();
+    this.setHeader({ id, name: id, status: '…' });
+    // 1. the twin view (configuration, limits); 2. the history of the chart window;
+    // 3. the stream, resuming right after the last frame of the history.
+    try {
+      const { data } = await api.getTwin(id);
+      if (gen !== this.generation) return;
+      this.applyView(data);
+    } catch (e) {
+      if (gen !== this.generation) return;
+      this.app.onWatchLost(id, e.status === 404 ? `Twin ${id} does not exist.` : `Could not read ${id}: ${e.describe ? e.describe() : e}`);
+      return;
+    }
+    await this.backfill(this.windowS, gen);
+    if (gen !== this.generation) return;
+    this.loadEvents(gen);
+    this.socket = new ReconnectingSocket(() => wsUrl(`/api/v1/twins/${encodeURIComponent(id)}/stream`), {
+      onOpen: s => {
+        if (this.buffer.lastSeq !== null) s.send({ op: 'resume', since_seq: this.buffer.lastSeq });
+        this.reconnects = (this.reconnects || 0) + 1;
+      },
+      onMessage: m => this.onMessage(m),
+      onState: st => {
+        this.app.onSocketState('watch', st);
+        if (st.state === 'waiting' && st.attempt >= 3) this.checkExists(gen);
+      },
+    });
+    this.pollTimer = setInterval(() => this.poll(gen), POLL_MS);
+  }
+
+  stop() {
+    this.generation++;
+    if (this.socket) { this.socket.close(); this.socket = null; }
+    clearInterval(this.pollTimer);
+    this.pollTimer = null;
+    this.id = null;
+    this.view = null;
+    this.lastFrame = null;
+    this.wallSamples = [];
+    this.frameTimes = [];
+    this.backfilledS = 0;
+    this.app.onSocketState('watch', { state: 'idle' });
+  }
+
+  // Fetches the last `seconds` of telemetry and merges it into the buffer.
+  async backfill(seconds, gen = this.generation) {
+    if (!this.id) return;
+    try {
+      const { data } = await api.telemetry(this.id, seconds);
+      if (gen !== this.generation) return;
+      const frames = itemsOf(data, 'frames', 'telemetry');
+      this.buffer.merge(frames);
+      this.backfilledS = Math.max(this.backfilledS, seconds);
+      if (frames.length && !this.lastFrame) this.onFrame(frames.reduce((a, b) => (b.seq > a.seq ? b : a)), false);
+      this.charts.requestDraw(true);
+    } catch (e) {
+      if (gen === this.generation) this.app.note(`History not available: ${e.describe ? e.describe() : e}`);
+    }
+  }
+
+  setWindow(seconds) {
+    this.charts.setWindow(seconds);
+    if (this.id && seconds > this.backfilledS) this.backfill(seconds);
+  }
+
+  onMessage(m) {
+    if (!m || typeof m !== 'object') return;
+    switch (m.type) {
+      case 'telemetry':
+        if (m.twin && m.twin !== this.id) return;
+        this.onFrame(m, true);
+        break;
+      case 'hello':
+        if (m.twin) this.applyView({ ...(this.view || {}), ...m.twin });
+        break;
+      case 'event':
+        this.onEvent(m);
+        break;
+      case 'gap':
+        this.addEvent({ t_s: this.lastFrame ? this.lastFrame.t_s : null, text: `frames ${m.from_seq}–${m.to_seq} are no longer held by the server (gap in the charts)` });
+        break;
+      case 'error':
+        this.app.note(`Stream error: ${m.title || ''} ${m.detail || ''}`.trim());
+        break;
+      default:
+        break;
+    }
+  }
+
+  onFrame(f, live) {
+    const b = this.buffer;
+    if (!b.push(f)) {
+      if (b.lastSeq !== null && f.seq < b.lastSeq) b.merge([f]);   // a replayed older frame
+      else return;                                                  // a duplicate
+    }
+    if (!this.lastFrame || f.seq >= this.lastFrame.seq) this.lastFrame = f;
+    if (live) {
+      const now = performance.now();
+      this.frameTimes.push(now);
+      while (this.frameTimes.length && now - this.frameTimes[0] > 2000) this.frameTimes.shift();
+    }
+    if (Number.isFinite(f.tick_wall_unix_ns) && Number.isFinite(f.t_s)) {
+      this.wallSamples.push([f.tick_wall_unix_ns / 1e9, f.t_s]);
+      if (this.wallSamples.length > 400) this.wallSamples.splice(0, this.wallSamples.length - 400);
+    }
+    b.trim(Math.max(this.windowS, 60));
+    this.charts.requestDraw();
+    this.renderLive();
+  }
+
+  // Frames per second arriving on the stream (for the connection badge).
+  framesPerSecond() {
+    const n = this.frameTimes.length;
+    if (n < 2) return 0;
+    const span = (performance.now() - this.frameTimes[0]) / 1000;
+    return span > 0 ? n / Math.max(span, 1) : 0;
+  }
+
+  // Simulated seconds per wall second, from the frames' tick wall times (last ~2 s of wall time).
+  estimatedRealTimeFactor() {
+    const s = this.wallSamples;
+    if (s.length < 3) return null;
+    const last = s[s.length - 1];
+    let i = s.length - 2;
+    while (i > 0 && last[0] - s[i][0] < 2) i--;
+    const dw = last[0] - s[i][0], dt = last[1] - s[i][1];
+    return dw > 0.2 && dt >= 0 ? dt / dw : null;
+  }
+
+  onEvent(m) {
+    const kind = m.kind || 'event';
+    this.addEvent({ t_s: m.t_s, text: describeEvent(m) });
+    if (kind === 'deleted') {
+      this.app.onWatchLost(this.id, `Twin ${this.id} was deleted.`);
+      return;
+    }
+    if (kind === 'reset') {
+      this.buffer.clear();
+      this.lastFrame = null;
+      this.charts.attach(this.buffer);
+    }
+    this.poll(this.generation);
+  }
+
+  async poll(gen) {
+    if (!this.id || gen !== this.generation) return;
+    try {
+      const { data } = await api.getTwin(this.id);
+      if (gen !== this.generation) return;
+      this.applyView(data);
+      this.app.onRestOk();
+    } catch (e) {
+      if (gen !== this.generation) return;
+      if (e.status === 404) this.app.onWatchLost(this.id, `Twin ${this.id} no longer exists.`);
+      else this.app.onRestError(e);
+    }
+  }
+
+  async checkExists(gen) {
+    try { await api.getTwin(this.id); } catch (e) {
+      if (gen === this.generation && e.status === 404) this.app.onWatchLost(this.id, `Twin ${this.id} no longer exists.`);
+    }
+  }
+
+  applyView(v) {
+    if (!v || (this.id && v.id && v.id !== this.id)) return;
+    this.view = { ...(this.view || {}), ...v };
+    if (v.state && !this.lastFrame) this.lastFrame = { ...v.state };
+    this.setHeader(this.view);
+    const c = this.view.config || {};
+    this.charts.setLimits(limitsOf(this.view));
+    this.app.onViewChanged(this.view);
+    this.renderMetrics();
+    if (c.sea) this.renderLive();
+  }
+
+  setHeader(v) {
+    setText($('w-name'), v.name || v.id || '—');
+    setText($('w-id'), v.id && v.name && v.name !== v.id ? v.id : '');
+    const status = (this.lastFrame && this.lastFrame.status) || v.status || '—';
+    const badge = $('w-status');
+    setText(badge, status);
+    badge.className = `badge ${status}`;
+    const c = v.config || {};
+    const sea = c.sea;
+    setText($('w-sea'), sea ? `${seaLabel(sea)} · encounter ${fmt(sea.encounter_angle_deg, 0, '°')} · ${modeLabel(c.controller && c.controller.mode)} · ${Number.isFinite(c.time_scale) ? +c.time_scale.toFixed(2) : '—'}× time · ${fmt(c.speed_mps, 1)} m/s` : '');
+    const fault = $('w-fault');
+    fault.classList.toggle('hidden', !v.fault_reason);
+    setText(fault, v.fault_reason ? `Fault: ${v.fault_reason}` : '');
+    for (const b of ['b-pause', 'b-resume', 'b-reset', 'b-fork', 'b-delete']) $(b).disabled = !this.id;
+    if (this.id) {
+      $('b-pause').disabled = status !== 'running';
+      $('b-resume').disabled = status !== 'paused';
+    }
+  }
+
+  renderLive() {
+    const f = this.lastFrame;
+    if (!f) return;
+    setText($('w-t'), `${fmtClock(f.t_s)} (${fmt(f.t_s, 1)} s)`);
+    const rsr = $('r-rsr');
+    setText(rsr, fmtPct(f.rsr_roll_pct));
+    rsr.classList.toggle('low', Number.isFinite(f.rsr_roll_pct) && f.rsr_roll_pct < 30);
+    setText($('r-rsr-rate'), fmtPct(f.rsr_roll_rate_pct));
+    const mode = this.view && this.view.config && this.view.config.controller ? this.view.config.controller.mode : null;
+    setText($('rsr-now'), plainRsr(f.rsr_roll_pct, mode));
+    if (f.status && this.view && f.status !== this.view.status) {
+      this.view.status = f.status;
+      this.setHeader(this.view);
+    }
+    this.instruments.update(f, this.view && this.view.config ? this.view.config.sea : null);
+    this.renderRuntime();
+  }
+
+  renderMetrics() {
+    const m = this.view && this.view.metrics;
+    const w = m ? (m.window || m) : null;
+    if (!w) return;
+    setText($('r-rms'), `${fmt(w.rms_roll_deg, 2)}° / ${fmt(w.rms_roll_shadow_deg, 2)}°`);
+    setText($('r-max'), `${fmt(w.rudder_max_deg, 1, '°')} · ${fmtKn(w.fin_force_max_n)}`);
+    setText($('r-ratelim'), `${fmtPct(w.rudder_rate_limited_pct)} · ${fmtPct(w.fin_rate_limited_pct)}`);
+    if (Number.isFinite(w.duration_s)) setText($('r-window'), `${fmt(w.duration_s, 0)} s`);
+    this.renderRuntime();
+  }
+
+  renderRuntime() {
+    const rt = runtimeOf(this.view);
+    const rtf = Number.isFinite(rt.rtf) ? rt.rtf : this.estimatedRealTimeFactor();
+    const lat = Number.isFinite(rt.latencyMs) ? `${rt.latencyMs < 10 ? rt.latencyMs.toFixed(2) : rt.latencyMs.toFixed(0)} ms${rt.latencyLabel ? ' ' + rt.latencyLabel : ''}` : 'n/a';
+    const status = this.view ? this.view.status : null;
+    setText($('r-rt'), `${status === 'paused' ? 'paused' : fmt(rtf, 2, '×')} · ${lat}`);
+  }
+
+  clearEvents() { $('events').textContent = ''; }
+
+  addEvent({ t_s, text }) {
+    const list = $('events');
+    const li = document.createElement('li');
+    const t = document.createElement('span');
+    t.className = 'ev-t';
+    t.textContent = Number.isFinite(t_s) ? fmtClock(t_s) : '';
+    li.append(t, document.createTextNode(text));
+    list.prepend(li);
+    while (list.children.length > EVENT_LOG_MAX) list.lastChild.remove();
+  }
+
+  async loadEvents(gen) {
+    try {
+      const { data } = await api.events(this.id);
+      if (gen !== this.generation) return;
+      const items = itemsOf(data, 'events');
+      for (const ev of items.slice(-12)) this.addEvent({ t_s: ev.t_s, text: describeEvent(ev) });
+    } catch { /* the log is a convenience; the stream carries new events */ }
+  }
+}
+
+function limitsOf(view) {
+  const c = (view && view.config) || {};
+  const a = c.actuators || {};
+  const l = view && view.limits ? view.limits : {};
+  const rudder = Number.isFinite(l.rudder_max_deg) ? l.rudder_max_deg : Number.isFinite(a.rudder_max_deg) ? a.rudder_max_deg : null;
+  let fin = Number.isFinite(l.fin_force_max_n) ? l.fin_force_max_n : null;
+  if (fin === null && Number.isFinite(a.fin_max_deg)) {
+    const u = Number.isFinite(c.speed_mps) ? c.speed_mps : 7;
+    fin = K_FIN_REF * (u / 7) ** 2 * a.fin_max_deg * Math.PI / 180;
+  }
+  return { rudderMaxDeg: rudder, finMaxN: fin };
+}
+
+// Real-time factor and tick lateness as the server reports them in the twin view, whichever
+// of the names it uses (docs/api.md); null when it does not.
+function runtimeOf(view) {
+  const r = (view && (view.runtime || view.scheduler)) || {};
+  const pick = (...vals) => vals.find(v => Number.isFinite(v));
+  const lat = r.tick_lateness_ms && typeof r.tick_lateness_ms === 'object' ? r.tick_lateness_ms : null;
+  const latencyMs = lat ? pick(lat.p99, lat.last, lat.mean) : pick(r.tick_lateness_p99_ms, r.tick_lateness_ms, r.lateness_ms);
+  const latencyLabel = lat && Number.isFinite(lat.p99) ? 'p99' : Number.isFinite(r.tick_lateness_p99_ms) ? 'p99' : '';
+  return { rtf: pick(r.real_time_factor, view && view.real_time_factor), latencyMs, latencyLabel };
+}
+
+function plainRsr(rsr, mode) {
+  if (mode === 'off') return 'The controller is off: the ship rolls like its uncontrolled shadow.';
+  if (!Number.isFinite(rsr)) return '';
+  if (rsr >= 1) return `Right now the fins and rudder remove ${rsr.toFixed(0)} % of the roll.`;
+  if (rsr > -1) return 'Right now the controller makes no difference to the roll.';
+  return `Right now the ship rolls ${(-rsr).toFixed(0)} % more than without control.`;
+}
+
+function describeEvent(ev) {
+  const d = ev.details || ev;
+  switch (ev.kind) {
+    case 'setpoint_changed': {
+      const v = pickNum(d.setpoint_deg, d.psi_d_deg, d.heading && d.heading.setpoint_deg);
+      return `heading setpoint → ${fmt(v, 1, '°')}`;
+    }
+    case 'sea_changed': {
+      const s = d.sea || d;
+      return `sea → ${seaLabel(s)}${Number.isFinite(s.encounter_angle_deg) ? `, ${fmt(s.encounter_angle_deg, 0, '°')}` : ''}`;
+    }
+    case 'controller_changed': {
+      const c = d.controller || d;
+      return `controller → ${modeLabel(c.mode)}`;
+    }
+    case 'faulted': return `FAULT: ${d.reason || d.fault_reason || ''}`;
+    case 'paused': case 'resumed': case 'reset': case 'deleted': case 'restored': return ev.kind;
+    default: return ev.kind || 'event';
+  }
+}
+function pickNum(...v) { return v.find(x => Number.isFinite(x)); }
