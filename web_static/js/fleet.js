@@ -1,6 +1,6 @@
 // The fleet list: every twin on the server (GET /twins, refreshed every few seconds and after
 // events), with live RSR, setpoint and status from the multiplexed stream (/api/v1/stream,
-// subscribe at a low rate). Create (presets or custom), fork, delete, pick one to watch.
+// subscribe at a low rate). Create (presets or custom), delete, pick one to watch (fork: the watched twin's header).
 
 import { api, itemsOf, wsUrl } from './api.js';
 import { ReconnectingSocket } from './socket.js';
@@ -128,16 +128,12 @@ export class Fleet {
     const actions = document.createElement('td');
     const box = document.createElement('div');
     box.className = 'row-actions';
-    const fork = document.createElement('button');
-    fork.textContent = 'fork';
-    fork.title = 'New twin continuing from this one';
-    fork.addEventListener('click', ev => { ev.stopPropagation(); this.fork(id); });
     const del = document.createElement('button');
     del.textContent = '✕';
     del.title = 'Delete this twin';
     del.className = 'danger';
     del.addEventListener('click', ev => { ev.stopPropagation(); if (armed(del, '✕?')) this.remove(id); });
-    box.append(fork, del);
+    box.append(del);
     actions.append(box);
     tr.append(actions);
     tr.addEventListener('click', () => this.app.watch(id));
@@ -153,7 +149,7 @@ export class Fleet {
     const sea = c.sea || {};
     setText(row.cells.name, v.name || id);
     row.cells.name.title = `${v.name || id} (${id})`;
-    setText(row.cells.sea, `${seaLabel(sea)} · ${fmt(sea.encounter_angle_deg, 0, '°')}`);
+    setText(row.cells.sea, `${seaLabel(sea)} ${fmt(sea.encounter_angle_deg, 0, '°')}`);
     const sp = Number.isFinite(live.psi_d_deg) ? live.psi_d_deg : c.heading ? c.heading.setpoint_deg : null;
     setText(row.cells.sp, fmt(sp, 0, '°'));
     setText(row.cells.ctrl, modeLabel(c.controller && c.controller.mode));

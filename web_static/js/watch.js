@@ -113,6 +113,14 @@ export class Watch {
         this.onFrame(m, true);
         break;
       case 'hello':
+        // A twin whose seq went back is a new run (a server restarted without its state):
+        // start a fresh record instead of mixing the two.
+        if (m.twin && Number.isFinite(m.twin.seq) && this.buffer.lastSeq !== null && m.twin.seq < this.buffer.lastSeq) {
+          this.buffer.clear();
+          this.lastFrame = null;
+          this.charts.attach(this.buffer);
+          this.addEvent({ t_s: m.twin.t_s, text: 'the server restarted this twin from scratch' });
+        }
         if (m.twin) this.applyView({ ...(this.view || {}), ...m.twin });
         break;
       case 'event':
@@ -121,9 +129,11 @@ export class Watch {
       case 'gap':
         this.addEvent({ t_s: this.lastFrame ? this.lastFrame.t_s : null, text: `frames ${m.from_seq}–${m.to_seq} are no longer held by the server (gap in the charts)` });
         break;
-      case 'error':
-        this.app.note(`Stream error: ${m.title || ''} ${m.detail || ''}`.trim());
+      case 'error': {
+        const p = m.problem || m;
+        this.app.note(`Stream error: ${p.title || ''} ${p.detail || ''}`.trim());
         break;
+      }
       default:
         break;
     }
@@ -186,6 +196,8 @@ export class Watch {
 
   async poll(gen) {
     if (!this.id || gen !== this.generation) return;
+    // while the server is unreachable, poll every 5 s instead of every second
+    if (this.app.restDown && Date.now() - (this.lastPollFail || 0) < 5000) return;
     try {
       const { data } = await api.getTwin(this.id);
       if (gen !== this.generation) return;
@@ -193,6 +205,7 @@ export class Watch {
       this.app.onRestOk();
     } catch (e) {
       if (gen !== this.generation) return;
+      if (e.status === 0) this.lastPollFail = Date.now();
       if (e.status === 404) this.app.onWatchLost(this.id, `Twin ${this.id} no longer exists.`);
       else this.app.onRestError(e);
     }
@@ -309,15 +322,15 @@ function limitsOf(view) {
   return { rudderMaxDeg: rudder, finMaxN: fin };
 }
 
-// Real-time factor and tick lateness as the server reports them in the twin view, whichever
-// of the names it uses (docs/api.md); null when it does not.
+// Real-time factor and tick lateness as the server reports them in the twin view
+// (docs/api.md: `real_time_factor`, `tick_lateness_max_s` over the last measurement window).
+// A running twin's factor is 0 until its first window completes: then the page estimates it.
 function runtimeOf(view) {
-  const r = (view && (view.runtime || view.scheduler)) || {};
-  const pick = (...vals) => vals.find(v => Number.isFinite(v));
-  const lat = r.tick_lateness_ms && typeof r.tick_lateness_ms === 'object' ? r.tick_lateness_ms : null;
-  const latencyMs = lat ? pick(lat.p99, lat.last, lat.mean) : pick(r.tick_lateness_p99_ms, r.tick_lateness_ms, r.lateness_ms);
-  const latencyLabel = lat && Number.isFinite(lat.p99) ? 'p99' : Number.isFinite(r.tick_lateness_p99_ms) ? 'p99' : '';
-  return { rtf: pick(r.real_time_factor, view && view.real_time_factor), latencyMs, latencyLabel };
+  const v = view || {};
+  const running = v.status === 'running';
+  const rtf = Number.isFinite(v.real_time_factor) && (v.real_time_factor > 0 || !running) ? v.real_time_factor : null;
+  const lat = Number.isFinite(v.tick_lateness_max_s) ? v.tick_lateness_max_s * 1000 : null;
+  return { rtf, latencyMs: lat, latencyLabel: lat === null ? '' : 'max' };
 }
 
 function plainRsr(rsr, mode) {
