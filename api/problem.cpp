@@ -152,6 +152,15 @@ void ProblemCollector::ValueError(std::string pointer, std::string detail) {
   errors_.push_back({std::move(pointer), std::move(detail)});
 }
 
+void ProblemCollector::Merge(const Problem& problem) {
+  if (problem.status == 400) type_error_ = true;
+  if (problem.errors.empty()) {
+    errors_.push_back({"", problem.detail});
+    return;
+  }
+  errors_.insert(errors_.end(), problem.errors.begin(), problem.errors.end());
+}
+
 Problem ProblemCollector::Build(std::string detail) const {
   const int status = type_error_ ? 400 : 422;
   if (detail.empty()) {

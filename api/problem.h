@@ -52,6 +52,9 @@ class ProblemCollector {
  public:
   void TypeError(std::string pointer, std::string detail);   // -> 400
   void ValueError(std::string pointer, std::string detail);  // -> 422
+  // Adds the errors of a problem built elsewhere (a 400 counts as a type error; a problem
+  // without field errors adds one at "" with its detail).
+  void Merge(const Problem& problem);
   bool empty() const { return errors_.empty(); }
   bool has_type_error() const { return type_error_; }
   const std::vector<FieldProblem>& errors() const { return errors_; }

@@ -61,9 +61,10 @@ struct Route {
   std::string_view response_schema;        // component name ("" = no body)
   std::string_view response_content_type;  // "application/json", "text/plain", ...
   std::vector<std::string_view> alt_response_content_types;  // e.g. "text/csv" for telemetry
-  std::vector<FieldSpec> query;     // query parameters (pointer = the name)
-  std::vector<int> error_statuses;  // problem+json answers the route may give
-  bool websocket = false;           // a GET that upgrades to a WebSocket
+  std::vector<FieldSpec> query;                  // query parameters (pointer = the name)
+  std::vector<int> error_statuses;               // problem+json answers the route may give
+  bool websocket = false;                        // a GET that upgrades to a WebSocket
+  std::vector<int> other_success_statuses = {};  // e.g. PUT /twins/{id}: 200 when identical
 };
 
 std::span<const Route> Routes();

@@ -1,7 +1,8 @@
 // Client -> server WebSocket messages (api-contract.md "WebSocket"): {"op": "subscribe",
 // "twins": [...], "hz"?}, {"op": "unsubscribe", "twins": [...]}, {"op": "set_rate", "hz"},
-// {"op": "resume", "since_seq"}, {"op": "ping"}. Strict like every body: a problem names the
-// field. Never throws.
+// {"op": "resume", "since_seq", "twin"?}, {"op": "ping"}. On the fleet stream set_rate may name
+// "twins" (default: all subscribed) and resume names its "twin". Strict like every body: a problem
+// names the field. Never throws.
 #pragma once
 
 #include <cstdint>

@@ -6,7 +6,7 @@
 namespace shiptwin::api {
 
 inline constexpr const char* kApiVersion = "v1";
-// {"version", "api_version", "schema_version", "build": {"compiler", "type", "date"}}
+// {"version", "api_version", "schema_version", "build": {"compiler", "type"}}
 nlohmann::json VersionJson();
 
 }  // namespace shiptwin::api

@@ -1,0 +1,521 @@
+#include "api/openapi.h"
+
+#include <string>
+
+#include "api/config_schema.h"
+#include "api/problem.h"
+#include "api/routes.h"
+#include "api/twin_codec.h"
+#include "api/version.h"
+#include "api/views.h"
+
+namespace shiptwin::api {
+
+using nlohmann::json;
+
+namespace {
+
+json Ref(std::string_view component) {
+  return {{"$ref", "#/components/schemas/" + std::string(component)}};
+}
+
+std::string_view LastToken(std::string_view pointer) {
+  const size_t slash = pointer.rfind('/');
+  return slash == std::string_view::npos ? pointer : pointer.substr(slash + 1);
+}
+
+// "Unit: m/s. Range: [3, 10] m/s. Default: 7. Changeable at runtime: PATCH ...".
+std::string Describe(const FieldSpec& f) {
+  std::string d(f.description);
+  if (!d.empty() && d.back() != '.') d += ".";
+  if (!f.unit.empty()) d += " Unit: " + std::string(f.unit) + ".";
+  const std::string range = RangeText(f);
+  if (!range.empty() && f.type != FieldType::kEnum) d += " Range: " + range + ".";
+  if (!f.default_note.empty()) d += " Default: " + std::string(f.default_note) + ".";
+  if (f.runtime_changeable && !f.changed_by.empty()) {
+    d += " Changeable while running (" + std::string(f.changed_by) + ").";
+  }
+  return d;
+}
+
+// A table-driven schema; `refs` maps childless object rows to component schemas.
+json SchemaFor(std::span<const FieldSpec> table, const FieldSpec& f,
+               const std::vector<std::pair<std::string_view, std::string_view>>& refs);
+
+json ObjectSchema(std::span<const FieldSpec> table, std::string_view object_pointer,
+                  const std::vector<std::pair<std::string_view, std::string_view>>& refs) {
+  json props = json::object();
+  json required = json::array();
+  for (const FieldSpec* c : ChildFields(table, object_pointer)) {
+    props[std::string(LastToken(c->pointer))] = SchemaFor(table, *c, refs);
+    if (c->required) required.push_back(std::string(LastToken(c->pointer)));
+  }
+  json s = {{"type", "object"}, {"additionalProperties", false}, {"properties", props}};
+  if (!required.empty()) s["required"] = required;
+  return s;
+}
+
+json SchemaFor(std::span<const FieldSpec> table, const FieldSpec& f,
+               const std::vector<std::pair<std::string_view, std::string_view>>& refs) {
+  for (const auto& [ptr, component] : refs) {
+    if (ptr == f.pointer) return Ref(component);
+  }
+  json s = json::object();
+  switch (f.type) {
+    case FieldType::kNumber:
+    case FieldType::kInteger:
+      s["type"] = f.type == FieldType::kInteger ? "integer" : "number";
+      if (f.type == FieldType::kInteger) s["format"] = "int64";
+      if (f.min) {
+        s["minimum"] = *f.min;
+        if (f.min_exclusive) s["exclusiveMinimum"] = true;
+      }
+      if (f.max) {
+        s["maximum"] = *f.max;
+        if (f.max_exclusive) s["exclusiveMaximum"] = true;
+      }
+      break;
+    case FieldType::kString:
+      s["type"] = "string";
+      if (f.min) s["minLength"] = static_cast<int>(*f.min);
+      if (f.max) s["maxLength"] = static_cast<int>(*f.max);
+      if (!f.pattern.empty()) s["pattern"] = f.pattern;
+      break;
+    case FieldType::kBoolean:
+      s["type"] = "boolean";
+      break;
+    case FieldType::kEnum: {
+      s["type"] = "string";
+      json e = json::array();
+      for (std::string_view v : f.enum_values) e.push_back(v);
+      s["enum"] = e;
+      break;
+    }
+    case FieldType::kObject:
+      s = ObjectSchema(table, f.pointer, refs);
+      break;
+    case FieldType::kArray:
+      s["type"] = "array";
+      s["items"] = json::object();
+      break;
+  }
+  if (!f.default_json.empty()) s["default"] = json::parse(f.default_json);
+  const std::string d = Describe(f);
+  if (!d.empty()) s["description"] = d;
+  return s;
+}
+
+// Unit of a wire name from its suffix (api-contract.md "Conventions").
+std::string UnitOfName(std::string_view name) {
+  auto ends = [&](std::string_view suffix) { return name.ends_with(suffix); };
+  if (ends("_deg_s")) return "deg/s";
+  if (ends("_rad_s")) return "rad/s";
+  if (ends("_deg")) return "deg";
+  if (ends("_rad")) return "rad";
+  if (ends("_mps")) return "m/s";
+  if (ends("_unix_ns")) return "ns since the Unix epoch";
+  if (ends("_n")) return "N";
+  if (ends("_s")) return "s";
+  if (ends("_hz")) return "Hz";
+  if (ends("_pct")) return "%";
+  return "";
+}
+
+json NumberProp(std::string_view name, std::string_view what) {
+  std::string d(what);
+  const std::string unit = UnitOfName(name);
+  if (!unit.empty()) d += (d.empty() ? "" : " ") + std::string("Unit: ") + unit + ".";
+  json s = {{"type", "number"}, {"nullable", true}};
+  if (!d.empty()) s["description"] = d;
+  return s;
+}
+
+json TelemetryProps(bool frame) {
+  json props = json::object();
+  for (std::string_view n : TelemetryFieldNames()) {
+    const std::string name(n);
+    if (name == "twin") {
+      if (frame) props[name] = {{"type", "string"}, {"description", "Twin id"}};
+    } else if (name == "seq") {
+      props[name] = {{"type", "integer"},
+                     {"format", "int64"},
+                     {"minimum", 0},
+                     {"description", "Telemetry frame number, +1 per frame at telemetry_hz"}};
+    } else if (name == "status") {
+      props[name] = {{"type", "string"}, {"enum", {"running", "paused", "faulted"}}};
+    } else if (name == "tick_wall_unix_ns") {
+      if (frame) {
+        props[name] = {
+            {"type", "integer"},
+            {"format", "int64"},
+            {"description", "Wall-clock time of the tick. Unit: ns since the Unix epoch."}};
+      }
+    } else {
+      std::string what;
+      if (name == "psi_deg") what = "Heading, unwrapped.";
+      if (name == "rsr_roll_pct" || name == "rsr_roll_rate_pct") what = "Over the metrics window.";
+      if (name == "phi_shadow_deg") what = "Roll of the uncontrolled shadow plant.";
+      props[name] = NumberProp(name, what);
+    }
+  }
+  return props;
+}
+
+json RequiredAll(const json& props) {
+  json r = json::array();
+  for (auto it = props.begin(); it != props.end(); ++it) r.push_back(it.key());
+  return r;
+}
+
+json Components() {
+  json schemas = json::object();
+  const std::vector<std::pair<std::string_view, std::string_view>> no_refs;
+  const std::vector<std::pair<std::string_view, std::string_view>> change_ref = {
+      {"/changes", "RuntimeChange"}};
+
+  schemas["FieldProblem"] = {
+      {"type", "object"},
+      {"required", {"pointer", "detail"}},
+      {"properties",
+       {{"pointer", {{"type", "string"}, {"description", "JSON Pointer (RFC 6901) into the body"}}},
+        {"detail", {{"type", "string"}}}}}};
+  schemas["Problem"] = {{"type", "object"},
+                        {"description", "RFC 9457 problem details (application/problem+json)"},
+                        {"required", {"type", "title", "status", "detail"}},
+                        {"properties",
+                         {{"type", {{"type", "string"}}},
+                          {"title", {{"type", "string"}}},
+                          {"status", {{"type", "integer"}}},
+                          {"detail", {{"type", "string"}}},
+                          {"errors",
+                           {{"type", "array"},
+                            {"description", "Every bad field"},
+                            {"items", Ref("FieldProblem")}}}}}};
+
+  json config = ObjectSchema(TwinConfigFields(), "", no_refs);
+  config["description"] =
+      "Twin configuration: every field optional on input; the effective configuration (all "
+      "fields, seed included) on output. Degrees where names say _deg.";
+  schemas["TwinConfig"] = config;
+
+  json change = ObjectSchema(RuntimeChangeFields(), "", no_refs);
+  change["description"] =
+      "Runtime changes; partial sea and controller objects merge onto the "
+      "current values.";
+  schemas["RuntimeChange"] = change;
+
+  json heading = ObjectSchema(TwinConfigFields(), "/heading", no_refs);
+  heading["required"] = {"setpoint_deg"};
+  schemas["HeadingRequest"] = heading;
+  json sea = ObjectSchema(TwinConfigFields(), "/sea", no_refs);
+  sea["minProperties"] = 1;
+  sea["description"] =
+      "sea_state, or hs_m and t1_s (both or neither), and/or encounter_angle_deg, "
+      "encounter_mode; merges onto the current sea.";
+  schemas["SeaStateRequest"] = sea;
+  json ctl = ObjectSchema(TwinConfigFields(), "/controller", no_refs);
+  ctl["minProperties"] = 1;
+  schemas["ControllerRequest"] = ctl;
+  json patch = ObjectSchema(PatchFields(), "", no_refs);
+  patch["description"] = "RFC 7386 merge patch; null is not allowed for these fields (422).";
+  schemas["TwinPatch"] = patch;
+  schemas["ForkRequest"] = ObjectSchema(ForkFields(), "", change_ref);
+  schemas["ForecastRequest"] = ObjectSchema(ForecastFields(), "", change_ref);
+
+  json tprops = TelemetryProps(true);
+  json frame_props = {{"type", {{"type", "string"}, {"enum", {"telemetry"}}}}};
+  frame_props.update(tprops);
+  schemas["TelemetryFrame"] = {{"type", "object"},
+                               {"description", "One telemetry frame (WebSocket message)"},
+                               {"required", RequiredAll(frame_props)},
+                               {"properties", frame_props}};
+  json sprops = TelemetryProps(false);
+  schemas["TelemetryState"] = {{"type", "object"},
+                               {"description", "The latest telemetry fields"},
+                               {"required", RequiredAll(sprops)},
+                               {"properties", sprops}};
+  schemas["TelemetryHistory"] = {{"type", "object"},
+                                 {"required", {"items"}},
+                                 {"properties",
+                                  {{"items", {{"type", "array"}, {"items", Ref("TelemetryFrame")}}},
+                                   {"next_cursor", {{"type", "string"}, {"nullable", true}}}}}};
+
+  json mprops = json::object();
+  for (std::string_view n : MetricNames()) mprops[std::string(n)] = NumberProp(n, "");
+  schemas["MetricsBlock"] = {
+      {"type", "object"}, {"required", RequiredAll(mprops)}, {"properties", mprops}};
+  schemas["Metrics"] = {
+      {"type", "object"},
+      {"required", {"since_reset", "window"}},
+      {"properties", {{"since_reset", Ref("MetricsBlock")}, {"window", Ref("MetricsBlock")}}}};
+  json lprops = {
+      {"rudder_max_deg", NumberProp("rudder_max_deg", "")},
+      {"rudder_rate_deg_s", NumberProp("rudder_rate_deg_s", "")},
+      {"fin_force_max_n", NumberProp("fin_force_max_n", "K_fin(U) x fin_max.")},
+      {"fin_force_rate_n_s", NumberProp("fin_force_rate_n_s", "K_fin(U) x fin_rate. Unit: N/s.")}};
+  lprops["fin_force_rate_n_s"]["description"] = "K_fin(U) x fin_rate. Unit: N/s.";
+  schemas["Limits"] = {{"type", "object"},
+                       {"description", "Effective actuator limits at the current speed"},
+                       {"required", RequiredAll(lprops)},
+                       {"properties", lprops}};
+  json seaeff = {{"hs_m", NumberProp("hs_m", "Unit: m.")},
+                 {"t1_s", NumberProp("t1_s", "")},
+                 {"omega0_rad_s", NumberProp("omega0_rad_s", "Wave filter centre frequency.")},
+                 {"wave_rudder_sigma_deg", NumberProp("wave_rudder_sigma_deg", "")},
+                 {"wave_fin_sigma_n", NumberProp("wave_fin_sigma_n", "")},
+                 {"note", {{"type", "string"}, {"nullable", true}}}};
+  seaeff["hs_m"]["description"] = "Significant wave height in use. Unit: m.";
+  schemas["SeaEffective"] = {{"type", "object"},
+                             {"description", "The sea in use and its calibrated wave filter"},
+                             {"properties", seaeff}};
+
+  schemas["TwinView"] = {
+      {"type", "object"},
+      {"required", {"id", "name", "status", "fault_reason", "t_s", "seq", "config", "metrics"}},
+      {"properties",
+       {{"id", {{"type", "string"}, {"pattern", "^[a-z0-9][a-z0-9-]{0,35}$"}}},
+        {"name", {{"type", "string"}}},
+        {"status", {{"type", "string"}, {"enum", {"running", "paused", "faulted"}}}},
+        {"fault_reason", {{"type", "string"}, {"nullable", true}}},
+        {"t_s", NumberProp("t_s", "Simulated time since reset.")},
+        {"seq", {{"type", "integer"}, {"format", "int64"}}},
+        {"config", Ref("TwinConfig")},
+        {"state", Ref("TelemetryState")},
+        {"metrics", Ref("Metrics")},
+        {"limits", Ref("Limits")},
+        {"sea_effective", Ref("SeaEffective")}}}};
+  schemas["TwinList"] = {{"type", "object"},
+                         {"required", {"items", "next_cursor"}},
+                         {"properties",
+                          {{"items", {{"type", "array"}, {"items", Ref("TwinView")}}},
+                           {"next_cursor", {{"type", "string"}, {"nullable", true}}}}}};
+  json kinds = json::array();
+  for (EventKind k : AllEventKinds()) kinds.push_back(ToWire(k));
+  schemas["Event"] = {{"type", "object"},
+                      {"required", {"type", "kind", "twin", "t_s", "seq", "details"}},
+                      {"properties",
+                       {{"type", {{"type", "string"}, {"enum", {"event"}}}},
+                        {"kind", {{"type", "string"}, {"enum", kinds}}},
+                        {"twin", {{"type", "string"}}},
+                        {"t_s", NumberProp("t_s", "")},
+                        {"seq", {{"type", "integer"}, {"format", "int64"}}},
+                        {"details", {{"type", "object"}}}}}};
+  schemas["EventList"] = {{"type", "object"},
+                          {"required", {"items"}},
+                          {"properties",
+                           {{"items", {{"type", "array"}, {"items", Ref("Event")}}},
+                            {"next_cursor", {{"type", "string"}, {"nullable", true}}}}}};
+  schemas["ForecastResult"] = {
+      {"type", "object"},
+      {"required", {"horizon_s", "t_s", "seq", "status", "metrics", "state"}},
+      {"properties",
+       {{"horizon_s", NumberProp("horizon_s", "")},
+        {"t_s", NumberProp("t_s", "Predicted simulated time at the end.")},
+        {"seq", {{"type", "integer"}, {"format", "int64"}}},
+        {"status", {{"type", "string"}, {"enum", {"running", "paused", "faulted"}}}},
+        {"fault_reason", {{"type", "string"}, {"nullable", true}}},
+        {"config", Ref("TwinConfig")},
+        {"metrics", Ref("Metrics")},
+        {"state", Ref("TelemetryState")},
+        {"trajectory", {{"type", "array"}, {"items", Ref("TelemetryState")}}}}}};
+  schemas["Version"] = {{"type", "object"},
+                        {"required", {"version", "api_version", "schema_version"}},
+                        {"properties",
+                         {{"version", {{"type", "string"}}},
+                          {"api_version", {{"type", "string"}}},
+                          {"schema_version", {{"type", "string"}}},
+                          {"build", {{"type", "object"}}}}}};
+  schemas["Probe"] = {{"type", "object"}, {"properties", {{"status", {{"type", "string"}}}}}};
+  schemas["OpenApiDocument"] = {{"type", "object"}, {"description", "An OpenAPI 3.0 document"}};
+
+  // WebSocket messages (after the 101 upgrade).
+  schemas["HelloMessage"] = {{"type", "object"},
+                             {"required", {"type", "schema_version", "server_time_unix_ns"}},
+                             {"properties",
+                              {{"type", {{"type", "string"}, {"enum", {"hello"}}}},
+                               {"schema_version", {{"type", "string"}}},
+                               {"server_time_unix_ns", {{"type", "integer"}, {"format", "int64"}}},
+                               {"twin", Ref("TwinView")}}}};
+  schemas["GapMessage"] = {{"type", "object"},
+                           {"required", {"type", "from_seq", "to_seq"}},
+                           {"properties",
+                            {{"type", {{"type", "string"}, {"enum", {"gap"}}}},
+                             {"twin", {{"type", "string"}}},
+                             {"from_seq", {{"type", "integer"}, {"format", "int64"}}},
+                             {"to_seq", {{"type", "integer"}, {"format", "int64"}}}}}};
+  schemas["ErrorMessage"] = {
+      {"type", "object"},
+      {"required", {"type", "problem"}},
+      {"properties",
+       {{"type", {{"type", "string"}, {"enum", {"error"}}}}, {"problem", Ref("Problem")}}}};
+  schemas["PongMessage"] = {
+      {"type", "object"},
+      {"required", {"type"}},
+      {"properties",
+       {{"type", {{"type", "string"}, {"enum", {"pong"}}}},
+        {"server_time_unix_ns", {{"type", "integer"}, {"format", "int64"}}}}}};
+  schemas["ServerMessage"] = {
+      {"description", "Server-to-client WebSocket message, discriminated by type"},
+      {"oneOf",
+       {Ref("HelloMessage"), Ref("TelemetryFrame"), Ref("Event"), Ref("GapMessage"),
+        Ref("ErrorMessage"), Ref("PongMessage")}}};
+
+  json comps = {{"schemas", schemas}};
+  comps["securitySchemes"] = {
+      {"bearerAuth",
+       {{"type", "http"},
+        {"scheme", "bearer"},
+        {"description", "The --api-key / --read-key value, when the server is started with one"}}},
+      {"accessToken",
+       {{"type", "apiKey"},
+        {"in", "query"},
+        {"name", "access_token"},
+        {"description", "The key on a WebSocket upgrade (browsers cannot set headers)"}}}};
+  return comps;
+}
+
+json ProblemResponse(int status) {
+  return {{"description", std::string(StatusTitle(status))},
+          {"content", {{std::string(kProblemContentType), {{"schema", Ref("Problem")}}}}}};
+}
+
+json Operation(const Route& r) {
+  json op = {{"operationId", r.operation_id}, {"summary", r.summary}, {"tags", {r.tag}}};
+  json params = json::array();
+  if (r.path.find("{id}") != std::string_view::npos) {
+    params.push_back({{"name", "id"},
+                      {"in", "path"},
+                      {"required", true},
+                      {"description", "Twin id"},
+                      {"schema", {{"type", "string"}, {"pattern", "^[a-z0-9][a-z0-9-]{0,35}$"}}}});
+  }
+  if (r.id == RouteId::kCreateTwin) {
+    params.push_back({{"name", "X-Twin-Id"},
+                      {"in", "header"},
+                      {"required", false},
+                      {"description", "Client-chosen id (else the server makes one)"},
+                      {"schema", {{"type", "string"}, {"pattern", "^[a-z0-9][a-z0-9-]{0,35}$"}}}});
+  }
+  for (const FieldSpec& q : r.query) {
+    json schema = SchemaFor(r.query, q, {});
+    std::string desc = schema.value("description", "");
+    schema.erase("description");
+    params.push_back({{"name", q.pointer},
+                      {"in", "query"},
+                      {"required", false},
+                      {"description", desc},
+                      {"schema", schema}});
+  }
+  if (!params.empty()) op["parameters"] = params;
+  if (!r.request_schema.empty()) {
+    json content = json::object();
+    for (std::string_view ct : r.request_content_types) {
+      content[std::string(ct)] = {{"schema", Ref(r.request_schema)}};
+    }
+    op["requestBody"] = {{"required", r.request_body_required}, {"content", content}};
+  }
+  json responses = json::object();
+  auto success = [&](int status) {
+    json resp = {{"description", std::string(r.summary)}};
+    if (status == 201) resp["description"] = "Created";
+    if (status == 200 && r.id == RouteId::kPutTwin) {
+      resp["description"] = "Exists with an identical configuration";
+    }
+    if (status == 204) resp["description"] = "Deleted";
+    if (r.websocket) {
+      resp["description"] =
+          "Switching Protocols (WebSocket). Each server message is one ServerMessage object.";
+      resp["content"] = {{"application/json", {{"schema", Ref("ServerMessage")}}}};
+    } else if (!r.response_content_type.empty()) {
+      json content = json::object();
+      content[std::string(r.response_content_type)] = {{"schema", r.response_schema.empty()
+                                                                      ? json{{"type", "string"}}
+                                                                      : Ref(r.response_schema)}};
+      for (std::string_view alt : r.alt_response_content_types) {
+        content[std::string(alt)] = {{"schema", {{"type", "string"}}}};
+      }
+      resp["content"] = content;
+    }
+    if (status == 201) {
+      resp["headers"] = {
+          {"Location", {{"description", "URL of the new twin"}, {"schema", {{"type", "string"}}}}}};
+    }
+    responses[std::to_string(status)] = resp;
+  };
+  success(r.success_status);
+  for (int s : r.other_success_statuses) success(s);
+  for (int s : r.error_statuses) responses[std::to_string(s)] = ProblemResponse(s);
+  if (r.websocket) {
+    // Anything but the upgrade (a plain GET, a bad Origin, an unknown twin) is a problem.
+    responses["default"] = ProblemResponse(0);
+    responses["default"]["description"] = "The upgrade was refused";
+    op["description"] =
+        "Client messages, one JSON object each: {\"op\": \"subscribe\", \"twins\": [ids], "
+        "\"hz\"?} and {\"op\": \"unsubscribe\", \"twins\": [ids]} (fleet stream), "
+        "{\"op\": \"set_rate\", \"hz\"} with hz in (0, 100], {\"op\": \"resume\", "
+        "\"since_seq\", \"twin\"?} (replays held frames or sends a gap message), "
+        "{\"op\": \"ping\"} (answered by pong). An API key, when required, goes in "
+        "?access_token=.";
+  }
+  if (!responses.contains("429")) responses["429"] = ProblemResponse(429);
+  op["responses"] = responses;
+  if (r.websocket) {
+    op["security"] = {
+        json::object(), {{"bearerAuth", json::array()}}, {{"accessToken", json::array()}}};
+  }
+  return op;
+}
+
+std::string MethodKey(Method m) {
+  std::string s = ToString(m);
+  for (char& c : s) c = static_cast<char>(c - 'A' + 'a');
+  return s;
+}
+
+}  // namespace
+
+json OpenApiDocument() {
+  json doc;
+  doc["openapi"] = "3.0.3";
+  doc["info"] = {
+      {"title", "shiptwin API"},
+      {"version", std::string(kApiVersion) + ".schema" + std::string(kSchemaVersion)},
+      {"description",
+       "Live digital twins of a 51.5 m naval vessel (sway-roll-yaw model, wave disturbance, "
+       "fins-rudder VSC of Carletti et al. 2010). JSON everywhere, snake_case, units in the names "
+       "(_deg, _deg_s, _rad, _rad_s, _mps, _n, _s, _hz, _pct). Errors are RFC 9457 problem details "
+       "whose errors list every bad field as a JSON Pointer. X-Request-Id is accepted or made, and "
+       "echoed. Any route may answer 405 (with Allow) for a method it does not serve."},
+      {"license",
+       {{"name", "UNLICENSED (private)"},
+        {"url", "https://docs.npmjs.com/cli/v10/configuring-npm/package-json#license"}}}};
+  doc["servers"] = {
+      {{"url", "/"}, {"description", "The shiptwin-server that serves this document"}}};
+  doc["security"] = {json::object(), {{"bearerAuth", json::array()}}};
+  doc["tags"] = {
+      {{"name", "twins"}, {"description", "Create, list, read, fork, forecast and delete twins"}},
+      {{"name", "control"}, {"description", "Runtime changes: heading, sea, controller, pause"}},
+      {{"name", "stream"}, {"description", "WebSocket streams of telemetry and events"}},
+      {{"name", "meta"}, {"description", "The API's own description and version"}},
+      {{"name", "probes"}, {"description", "Liveness, readiness and Prometheus metrics"}}};
+  json paths = json::object();
+  for (const Route& r : Routes()) {
+    paths[std::string(r.path)][MethodKey(r.method)] = Operation(r);
+  }
+  doc["paths"] = paths;
+  doc["components"] = Components();
+  return doc;
+}
+
+std::string OpenApiJson() {
+  static const std::string text = [] {
+    try {
+      return OpenApiDocument().dump(2);
+    } catch (...) {
+      return std::string("{}");
+    }
+  }();
+  return text;
+}
+
+}  // namespace shiptwin::api

@@ -1,0 +1,503 @@
+#include "api/routes.h"
+
+#include <string>
+
+namespace shiptwin::api {
+
+const char* ToString(Method method) {
+  switch (method) {
+    case Method::kGet:
+      return "GET";
+    case Method::kPost:
+      return "POST";
+    case Method::kPut:
+      return "PUT";
+    case Method::kPatch:
+      return "PATCH";
+    case Method::kDelete:
+      return "DELETE";
+  }
+  return "GET";
+}
+
+std::optional<Method> ParseMethod(std::string_view text) {
+  if (text == "GET") return Method::kGet;
+  if (text == "POST") return Method::kPost;
+  if (text == "PUT") return Method::kPut;
+  if (text == "PATCH") return Method::kPatch;
+  if (text == "DELETE") return Method::kDelete;
+  return std::nullopt;
+}
+
+namespace {
+
+FieldSpec Query(std::string_view name, FieldType type, std::string_view description) {
+  FieldSpec f;
+  f.pointer = name;
+  f.type = type;
+  f.description = description;
+  return f;
+}
+
+std::vector<FieldSpec> ListQuery() {
+  FieldSpec limit = Query("limit", FieldType::kInteger, "Page size");
+  limit.min = 1;
+  limit.max = 500;
+  limit.default_json = "100";
+  FieldSpec cursor =
+      Query("cursor", FieldType::kString, "Opaque cursor from the previous page's next_cursor");
+  return {limit, cursor};
+}
+
+std::vector<FieldSpec> TelemetryQuery() {
+  FieldSpec last = Query("last_s", FieldType::kNumber,
+                         "Seconds of simulated history to return, from the newest frame back "
+                         "(at most --history-s)");
+  last.unit = "s";
+  last.min = 0;
+  last.min_exclusive = true;
+  last.default_note = "the whole ring buffer";
+  FieldSpec format =
+      Query("format", FieldType::kEnum, "json (frames) or csv (same as Accept: text/csv)");
+  format.enum_values = {"json", "csv"};
+  format.default_json = "\"json\"";
+  return {last, format};
+}
+
+const std::vector<Route>& BuildRoutes() {
+  using M = Method;
+  const std::vector<std::string_view> json_body = {"application/json"};
+  const std::vector<int> body_errors = {400, 404, 413, 415, 422};
+  static const std::vector<Route> routes = {
+      {RouteId::kCreateTwin,
+       M::kPost,
+       "/api/v1/twins",
+       "createTwin",
+       "Create a twin (id from X-Twin-Id or made by the server)",
+       "twins",
+       "TwinConfig",
+       json_body,
+       false,
+       201,
+       "TwinView",
+       "application/json",
+       {},
+       {},
+       {400, 409, 413, 415, 422, 429}},
+      {RouteId::kListTwins,
+       M::kGet,
+       "/api/v1/twins",
+       "listTwins",
+       "List twins (views without state), paged",
+       "twins",
+       "",
+       {},
+       false,
+       200,
+       "TwinList",
+       "application/json",
+       {},
+       ListQuery(),
+       {400, 422}},
+      {RouteId::kGetTwin,
+       M::kGet,
+       "/api/v1/twins/{id}",
+       "getTwin",
+       "Get a twin's view",
+       "twins",
+       "",
+       {},
+       false,
+       200,
+       "TwinView",
+       "application/json",
+       {},
+       {},
+       {404}},
+      {RouteId::kPutTwin,
+       M::kPut,
+       "/api/v1/twins/{id}",
+       "putTwin",
+       "Create a twin with this id (201), or confirm an identical one (200); 409 if it exists "
+       "with another configuration",
+       "twins",
+       "TwinConfig",
+       json_body,
+       true,
+       201,
+       "TwinView",
+       "application/json",
+       {},
+       {},
+       {400, 409, 413, 415, 422, 429},
+       false,
+       {200}},
+      {RouteId::kPatchTwin,
+       M::kPatch,
+       "/api/v1/twins/{id}",
+       "patchTwin",
+       "Merge patch (RFC 7386) over name, speed_mps, time_scale, telemetry_hz",
+       "twins",
+       "TwinPatch",
+       {"application/merge-patch+json", "application/json"},
+       true,
+       200,
+       "TwinView",
+       "application/json",
+       {},
+       {},
+       body_errors},
+      {RouteId::kDeleteTwin,
+       M::kDelete,
+       "/api/v1/twins/{id}",
+       "deleteTwin",
+       "Delete a twin; its streams get a deleted event and close with 1000",
+       "twins",
+       "",
+       {},
+       false,
+       204,
+       "",
+       "",
+       {},
+       {},
+       {404}},
+      {RouteId::kSetHeading,
+       M::kPut,
+       "/api/v1/twins/{id}/heading",
+       "setHeading",
+       "Set the heading setpoint",
+       "control",
+       "HeadingRequest",
+       json_body,
+       true,
+       200,
+       "TwinView",
+       "application/json",
+       {},
+       {},
+       body_errors},
+      {RouteId::kSetSeaState,
+       M::kPut,
+       "/api/v1/twins/{id}/sea-state",
+       "setSeaState",
+       "Change the sea (preset or hs_m + t1_s, encounter angle and mode); merges onto the "
+       "current sea",
+       "control",
+       "SeaStateRequest",
+       json_body,
+       true,
+       200,
+       "TwinView",
+       "application/json",
+       {},
+       {},
+       body_errors},
+      {RouteId::kSetController,
+       M::kPut,
+       "/api/v1/twins/{id}/controller",
+       "setController",
+       "Change controller mode and gains (bumpless: the command slews from the actual position "
+       "at the rate limits)",
+       "control",
+       "ControllerRequest",
+       json_body,
+       true,
+       200,
+       "TwinView",
+       "application/json",
+       {},
+       {},
+       body_errors},
+      {RouteId::kPauseTwin,
+       M::kPost,
+       "/api/v1/twins/{id}/pause",
+       "pauseTwin",
+       "Pause a twin",
+       "control",
+       "",
+       {},
+       false,
+       200,
+       "TwinView",
+       "application/json",
+       {},
+       {},
+       {404}},
+      {RouteId::kResumeTwin,
+       M::kPost,
+       "/api/v1/twins/{id}/resume",
+       "resumeTwin",
+       "Resume a paused twin",
+       "control",
+       "",
+       {},
+       false,
+       200,
+       "TwinView",
+       "application/json",
+       {},
+       {},
+       {404}},
+      {RouteId::kResetTwin,
+       M::kPost,
+       "/api/v1/twins/{id}/reset",
+       "resetTwin",
+       "Reset: t = 0, same seed, metrics and fault cleared (seq keeps counting)",
+       "control",
+       "",
+       {},
+       false,
+       200,
+       "TwinView",
+       "application/json",
+       {},
+       {},
+       {404}},
+      {RouteId::kForkTwin,
+       M::kPost,
+       "/api/v1/twins/{id}/fork",
+       "forkTwin",
+       "Fork: a new twin continuing from this one's exact state, with optional changes",
+       "twins",
+       "ForkRequest",
+       json_body,
+       false,
+       201,
+       "TwinView",
+       "application/json",
+       {},
+       {},
+       {400, 404, 409, 413, 415, 422, 429}},
+      {RouteId::kForecastTwin,
+       M::kPost,
+       "/api/v1/twins/{id}/forecast",
+       "forecastTwin",
+       "Predict metrics (and optionally the trajectory) over a horizon on a copy; with no "
+       "changes it equals the live twin at t + horizon, bit for bit",
+       "twins",
+       "ForecastRequest",
+       json_body,
+       true,
+       200,
+       "ForecastResult",
+       "application/json",
+       {},
+       {},
+       {400, 404, 413, 415, 422, 429, 503}},
+      {RouteId::kGetTelemetry,
+       M::kGet,
+       "/api/v1/twins/{id}/telemetry",
+       "getTelemetry",
+       "Telemetry history from the ring buffer, as JSON frames or CSV",
+       "twins",
+       "",
+       {},
+       false,
+       200,
+       "TelemetryHistory",
+       "application/json",
+       {"text/csv"},
+       TelemetryQuery(),
+       {400, 404, 422}},
+      {RouteId::kGetEvents,
+       M::kGet,
+       "/api/v1/twins/{id}/events",
+       "getEvents",
+       "The twin's event log",
+       "twins",
+       "",
+       {},
+       false,
+       200,
+       "EventList",
+       "application/json",
+       {},
+       {},
+       {404}},
+      {RouteId::kGetTwinMetrics,
+       M::kGet,
+       "/api/v1/twins/{id}/metrics",
+       "getTwinMetrics",
+       "Metrics since reset and over the sliding window",
+       "twins",
+       "",
+       {},
+       false,
+       200,
+       "Metrics",
+       "application/json",
+       {},
+       {},
+       {404}},
+      {RouteId::kStreamTwin,
+       M::kGet,
+       "/api/v1/twins/{id}/stream",
+       "streamTwin",
+       "WebSocket: hello, then telemetry frames and events of one twin",
+       "stream",
+       "",
+       {},
+       false,
+       101,
+       "",
+       "",
+       {},
+       {},
+       {400, 403, 404, 426, 429},
+       true},
+      {RouteId::kStreamFleet,
+       M::kGet,
+       "/api/v1/stream",
+       "streamFleet",
+       "WebSocket: subscribe to many twins ({\"op\":\"subscribe\",\"twins\":[...],\"hz\"})",
+       "stream",
+       "",
+       {},
+       false,
+       101,
+       "",
+       "",
+       {},
+       {},
+       {400, 403, 426, 429},
+       true},
+      {RouteId::kGetOpenApi,
+       M::kGet,
+       "/api/v1/openapi.json",
+       "getOpenApi",
+       "This OpenAPI 3 document",
+       "meta",
+       "",
+       {},
+       false,
+       200,
+       "OpenApiDocument",
+       "application/json",
+       {},
+       {},
+       {}},
+      {RouteId::kGetVersion,
+       M::kGet,
+       "/api/v1/version",
+       "getVersion",
+       "Version, build and schema version",
+       "meta",
+       "",
+       {},
+       false,
+       200,
+       "Version",
+       "application/json",
+       {},
+       {},
+       {}},
+      {RouteId::kLivez,
+       M::kGet,
+       "/livez",
+       "livez",
+       "Liveness probe",
+       "probes",
+       "",
+       {},
+       false,
+       200,
+       "Probe",
+       "application/json",
+       {},
+       {},
+       {}},
+      {RouteId::kReadyz,
+       M::kGet,
+       "/readyz",
+       "readyz",
+       "Readiness probe: 503 until restore is done and while draining",
+       "probes",
+       "",
+       {},
+       false,
+       200,
+       "Probe",
+       "application/json",
+       {},
+       {},
+       {503}},
+      {RouteId::kPrometheusMetrics,
+       M::kGet,
+       "/metrics",
+       "getPrometheusMetrics",
+       "Prometheus text exposition (no per-twin labels)",
+       "probes",
+       "",
+       {},
+       false,
+       200,
+       "",
+       "text/plain; version=0.0.4",
+       {},
+       {},
+       {}},
+  };
+  return routes;
+}
+
+// Segment-wise match of `path` against `tmpl`; {id} matches one non-empty segment.
+bool MatchTemplate(std::string_view tmpl, std::string_view path, std::string* id) {
+  while (true) {
+    if (tmpl.empty() || path.empty()) return tmpl.empty() && path.empty();
+    if (tmpl[0] != '/' || path[0] != '/') return false;
+    tmpl.remove_prefix(1);
+    path.remove_prefix(1);
+    const size_t te = tmpl.find('/'), pe = path.find('/');
+    const std::string_view tseg = tmpl.substr(0, te), pseg = path.substr(0, pe);
+    if (tseg == "{id}") {
+      if (pseg.empty()) return false;
+      if (id != nullptr) *id = std::string(pseg);
+    } else if (tseg != pseg) {
+      return false;
+    }
+    tmpl = te == std::string_view::npos ? std::string_view{} : tmpl.substr(te);
+    path = pe == std::string_view::npos ? std::string_view{} : path.substr(pe);
+  }
+}
+
+}  // namespace
+
+std::span<const Route> Routes() { return BuildRoutes(); }
+
+const Route& RouteFor(RouteId id) {
+  for (const Route& r : Routes()) {
+    if (r.id == id) return r;
+  }
+  return Routes().front();  // unreachable: every RouteId has a row (unit-tested)
+}
+
+RouteMatch MatchRoute(Method method, std::string_view path) {
+  RouteMatch m;
+  for (const Route& r : Routes()) {
+    std::string id;
+    if (!MatchTemplate(r.path, path, &id)) continue;
+    m.allowed.push_back(r.method);
+    if (r.method == method && m.route == nullptr) {
+      m.route = &r;
+      m.id = std::move(id);
+    }
+  }
+  if (m.route != nullptr) {
+    m.kind = RouteMatch::Kind::kFound;
+  } else if (!m.allowed.empty()) {
+    m.kind = RouteMatch::Kind::kMethodNotAllowed;
+  }
+  return m;
+}
+
+std::string AllowHeader(std::span<const Method> methods) {
+  std::string out;
+  for (Method m : methods) {
+    if (!out.empty()) out += ", ";
+    out += ToString(m);
+  }
+  return out;
+}
+
+}  // namespace shiptwin::api
