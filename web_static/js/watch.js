@@ -10,6 +10,9 @@ import { fmtClock } from './charts.js';
 import { $, fmt, fmtPct, fmtKn, seaLabel, modeLabel, setText } from './format.js';
 
 const POLL_MS = 1000;
+const LIVE_MS = 100;
+// Seconds of history the server holds (its --history-s; the contract's default until it says).
+let historyS = 300;
 const EVENT_LOG_MAX = 40;
 // Fin force per fin and radian of fin angle at 7 m/s (model.md §2.2: 1.5e5 N/s at 23°/s), ∝ U².
 const K_FIN_REF = 1.5e5 / (23 * Math.PI / 180);
@@ -25,8 +28,8 @@ export class Watch {
     this.socket = null;
     this.lastFrame = null;
     this.wallSamples = [];
-    this.frameTimes = [];
     this.pollTimer = null;
+    this.liveTimer = null;
     this.backfilledS = 0;
     this.generation = 0;
   }
@@ -79,7 +82,11 @@ export class Watch {
     this.view = null;
     this.lastFrame = null;
     this.wallSamples = [];
-    this.frameTimes = [];
+    this.rate = null;
+    this.lastRate = 0;
+    this.lastFrameAt = 0;
+    clearTimeout(this.liveTimer);
+    this.liveTimer = null;
     this.backfilledS = 0;
     this.app.onSocketState('watch', { state: 'idle' });
   }
@@ -87,12 +94,17 @@ export class Watch {
   // Fetches the last `seconds` of telemetry and merges it into the buffer.
   async backfill(seconds, gen = this.generation) {
     if (!this.id) return;
+    // The server holds --history-s of frames (default 300 s) and refuses a longer last_s; ask
+    // for at most what it is known to hold (it echoes `last_s`).
+    const askS = Math.min(seconds, historyS);
+    if (askS <= this.backfilledS) return;
     try {
-      const { data } = await api.telemetry(this.id, seconds);
+      const { data } = await api.telemetry(this.id, askS);
       if (gen !== this.generation) return;
+      if (data && Number.isFinite(data.history_s)) historyS = data.history_s;
       const frames = itemsOf(data, 'frames', 'telemetry');
       this.buffer.merge(frames);
-      this.backfilledS = Math.max(this.backfilledS, seconds);
+      this.backfilledS = Math.max(this.backfilledS, askS);
       if (frames.length && !this.lastFrame) this.onFrame(frames.reduce((a, b) => (b.seq > a.seq ? b : a)), false);
       this.charts.requestDraw(true);
     } catch (e) {
@@ -146,26 +158,31 @@ export class Watch {
       else return;                                                  // a duplicate
     }
     if (!this.lastFrame || f.seq >= this.lastFrame.seq) this.lastFrame = f;
-    if (live) {
-      const now = performance.now();
-      this.frameTimes.push(now);
-      while (this.frameTimes.length && now - this.frameTimes[0] > 2000) this.frameTimes.shift();
-    }
+    if (live) this.countFrame();
     if (Number.isFinite(f.tick_wall_unix_ns) && Number.isFinite(f.t_s)) {
       this.wallSamples.push([f.tick_wall_unix_ns / 1e9, f.t_s]);
       if (this.wallSamples.length > 400) this.wallSamples.splice(0, this.wallSamples.length - 400);
     }
     b.trim(Math.max(this.windowS, 60));
     this.charts.requestDraw();
-    this.renderLive();
+    // Text and instruments at most every LIVE_MS, however fast frames come (time scale 100).
+    if (!this.liveTimer) this.liveTimer = setTimeout(() => { this.liveTimer = null; this.renderLive(); }, LIVE_MS);
+  }
+
+  countFrame() {
+    const now = performance.now();
+    if (!this.rate || now - this.rate.start > 1000) {
+      if (this.rate) this.lastRate = this.rate.n / ((now - this.rate.start) / 1000);
+      this.rate = { start: now, n: 0 };
+    }
+    this.rate.n++;
+    this.lastFrameAt = now;
   }
 
   // Frames per second arriving on the stream (for the connection badge).
   framesPerSecond() {
-    const n = this.frameTimes.length;
-    if (n < 2) return 0;
-    const span = (performance.now() - this.frameTimes[0]) / 1000;
-    return span > 0 ? n / Math.max(span, 1) : 0;
+    if (!this.lastFrameAt || performance.now() - this.lastFrameAt > 2000) return 0;
+    return this.lastRate || 0;
   }
 
   // Simulated seconds per wall second, from the frames' tick wall times (last ~2 s of wall time).
