@@ -1,1 +1,26 @@
-# server: see README (filled in by the server work)
+# server: shiptwin-server (Beast/Asio). Only listener, http_session, websocket_session, server and
+# probe include Beast/Asio (build time); router, registry, scheduler, config, metrics, logging and
+# static files are plain C++ and unit-tested without sockets.
+add_library(shiptwin_server_lib STATIC
+  config.cpp
+  logging.cpp
+  prometheus.cpp
+  history_ring.cpp
+  stream_sink.cpp
+  twin_entry.cpp
+  scheduler.cpp
+  twin_registry.cpp
+  static_files.cpp
+  router.cpp
+  server_state.cpp
+  listener.cpp
+  http_session.cpp
+  websocket_session.cpp
+  server.cpp
+  probe.cpp)
+target_include_directories(shiptwin_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(shiptwin_server_lib PUBLIC shiptwin_api Boost::headers Threads::Threads
+                                                 shiptwin_flags)
+
+add_executable(shiptwin-server main.cpp)
+target_link_libraries(shiptwin-server PRIVATE shiptwin_server_lib)

@@ -1,0 +1,321 @@
+#include "server/config.h"
+
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace shiptwin::server {
+namespace {
+
+enum class Kind { kString, kInt, kNumber, kBool, kLogLevel, kLogFormat };
+
+// One row per flag: name (without dashes), kind, range for numbers, the member it sets, and
+// whether it is a secret (redacted when printed).
+struct Flag {
+  std::string_view name;
+  Kind kind;
+  double min;
+  double max;
+  bool min_exclusive;
+  std::function<void(ServerConfig&, const std::string&, double)> set;
+  std::function<std::string(const ServerConfig&)> show;
+  std::string_view help;
+  bool secret = false;
+  bool in_env = true;  // --probe / --version / --help are command-line only
+};
+
+std::string Num(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+
+const std::vector<Flag>& Flags() {
+  constexpr double kBig = 1e15;
+  static const std::vector<Flag> flags = {
+      {"host", Kind::kString, 0, 0, false,
+       [](ServerConfig& c, const std::string& s, double) { c.host = s; },
+       [](const ServerConfig& c) { return c.host; }, "address to listen on (127.0.0.1)"},
+      {"port", Kind::kInt, 0, 65535, false,
+       [](ServerConfig& c, const std::string&, double v) { c.port = static_cast<int>(v); },
+       [](const ServerConfig& c) { return std::to_string(c.port); },
+       "TCP port (8080; 0 = any free port)"},
+      {"static-dir", Kind::kString, 0, 0, false,
+       [](ServerConfig& c, const std::string& s, double) { c.static_dir = s; },
+       [](const ServerConfig& c) { return c.static_dir; },
+       "folder of the assembled dashboard served at / (web_static)"},
+      {"sim-threads", Kind::kInt, 1, 256, false,
+       [](ServerConfig& c, const std::string&, double v) { c.sim_threads = static_cast<int>(v); },
+       [](const ServerConfig& c) { return std::to_string(c.sim_threads); },
+       "simulation worker threads (hardware cores)"},
+      {"io-threads", Kind::kInt, 1, 64, false,
+       [](ServerConfig& c, const std::string&, double v) { c.io_threads = static_cast<int>(v); },
+       [](const ServerConfig& c) { return std::to_string(c.io_threads); },
+       "network I/O threads (1)"},
+      {"max-twins", Kind::kInt, 0, kBig, false,
+       [](ServerConfig& c, const std::string&, double v) { c.max_twins = static_cast<int64_t>(v); },
+       [](const ServerConfig& c) { return std::to_string(c.max_twins); },
+       "most twins hosted at once; creating more answers 429 (10000)"},
+      {"no-demo", Kind::kBool, 0, 0, false,
+       [](ServerConfig& c, const std::string&, double v) { c.no_demo = v != 0; },
+       [](const ServerConfig& c) { return std::string(c.no_demo ? "true" : "false"); },
+       "do not create the demo twin"},
+      {"state-dir", Kind::kString, 0, 0, false,
+       [](ServerConfig& c, const std::string& s, double) { c.state_dir = s; },
+       [](const ServerConfig& c) {
+         return c.state_dir.empty() ? std::string("(off)") : c.state_dir;
+       },
+       "folder for snapshots (off unless given)"},
+      {"snapshot-interval-s", Kind::kNumber, 0, kBig, true,
+       [](ServerConfig& c, const std::string&, double v) { c.snapshot_interval_s = v; },
+       [](const ServerConfig& c) { return Num(c.snapshot_interval_s); },
+       "seconds between snapshots (10)"},
+      {"api-key", Kind::kString, 0, 0, false,
+       [](ServerConfig& c, const std::string& s, double) { c.api_key = s; },
+       [](const ServerConfig& c) {
+         return std::string(c.api_key.empty() ? "(not set)" : "(set, redacted)");
+       },
+       "key required for every API call", true},
+      {"read-key", Kind::kString, 0, 0, false,
+       [](ServerConfig& c, const std::string& s, double) { c.read_key = s; },
+       [](const ServerConfig& c) {
+         return std::string(c.read_key.empty() ? "(not set)" : "(set, redacted)");
+       },
+       "key allowing read-only calls", true},
+      {"allowed-origins", Kind::kString, 0, 0, false,
+       [](ServerConfig& c, const std::string& s, double) { c.allowed_origins = s; },
+       [](const ServerConfig& c) {
+         return c.allowed_origins.empty() ? std::string("(none)") : c.allowed_origins;
+       },
+       "comma-separated Origins allowed on WebSocket upgrades"},
+      {"cors-origins", Kind::kString, 0, 0, false,
+       [](ServerConfig& c, const std::string& s, double) { c.cors_origins = s; },
+       [](const ServerConfig& c) {
+         return c.cors_origins.empty() ? std::string("(none)") : c.cors_origins;
+       },
+       "comma-separated Origins allowed by CORS"},
+      {"rate-limit-rps", Kind::kNumber, 0, kBig, false,
+       [](ServerConfig& c, const std::string&, double v) { c.rate_limit_rps = v; },
+       [](const ServerConfig& c) { return Num(c.rate_limit_rps); },
+       "requests per second per peer (0 = off)"},
+      {"trusted-proxy", Kind::kString, 0, 0, false,
+       [](ServerConfig& c, const std::string& s, double) { c.trusted_proxy = s; },
+       [](const ServerConfig& c) {
+         return c.trusted_proxy.empty() ? std::string("(none)") : c.trusted_proxy;
+       },
+       "proxy address whose X-Forwarded-For is believed"},
+      {"history-s", Kind::kNumber, 0, 86400, true,
+       [](ServerConfig& c, const std::string&, double v) { c.history_s = v; },
+       [](const ServerConfig& c) { return Num(c.history_s); },
+       "simulated seconds of telemetry kept per twin (300)"},
+      {"drain-delay-s", Kind::kNumber, 0, 3600, false,
+       [](ServerConfig& c, const std::string&, double v) { c.drain_delay_s = v; },
+       [](const ServerConfig& c) { return Num(c.drain_delay_s); },
+       "seconds to keep serving after SIGTERM with /readyz at 503 (0)"},
+      {"shutdown-timeout-s", Kind::kNumber, 0, 3600, true,
+       [](ServerConfig& c, const std::string&, double v) { c.shutdown_timeout_s = v; },
+       [](const ServerConfig& c) { return Num(c.shutdown_timeout_s); },
+       "most seconds from SIGTERM to exit (8)"},
+      {"log-level", Kind::kLogLevel, 0, 0, false,
+       [](ServerConfig& c, const std::string&, double v) {
+         c.log_level = static_cast<LogLevel>(static_cast<int>(v));
+       },
+       [](const ServerConfig& c) { return std::string(ToString(c.log_level)); },
+       "debug | info | warn | error (info)"},
+      {"log-format", Kind::kLogFormat, 0, 0, false,
+       [](ServerConfig& c, const std::string&, double v) {
+         c.log_format = static_cast<LogFormat>(static_cast<int>(v));
+       },
+       [](const ServerConfig& c) { return std::string(ToString(c.log_format)); },
+       "text | json (text)"},
+      {"probe", Kind::kString, 0, 0, false,
+       [](ServerConfig& c, const std::string& s, double) { c.probe_url = s; },
+       [](const ServerConfig& c) { return c.probe_url; },
+       "fetch URL, exit 0 if it answers 2xx, else 1 (health checks)", false, false},
+      {"version", Kind::kBool, 0, 0, false,
+       [](ServerConfig& c, const std::string&, double v) { c.show_version = v != 0; },
+       [](const ServerConfig& c) { return std::string(c.show_version ? "true" : "false"); },
+       "print the version and exit", false, false},
+      {"help", Kind::kBool, 0, 0, false,
+       [](ServerConfig& c, const std::string&, double v) { c.show_help = v != 0; },
+       [](const ServerConfig& c) { return std::string(c.show_help ? "true" : "false"); },
+       "print this help and exit", false, false},
+  };
+  return flags;
+}
+
+std::string EnvName(std::string_view flag) {
+  std::string n = "SHIPTWIN_";
+  for (char ch : flag)
+    n += ch == '-' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+  return n;
+}
+
+// Parses `text` for `flag`; returns an error message naming `source` or "".
+std::string Apply(const Flag& flag, const std::string& text, const std::string& source,
+                  ServerConfig& config) {
+  switch (flag.kind) {
+    case Kind::kString:
+      flag.set(config, text, 0);
+      return {};
+    case Kind::kBool: {
+      if (text == "1" || text == "true") {
+        flag.set(config, text, 1);
+      } else if (text == "0" || text == "false" || text.empty()) {
+        flag.set(config, text, 0);
+      } else {
+        return source + ": expected 1 or 0, got '" + text + "'";
+      }
+      return {};
+    }
+    case Kind::kLogLevel: {
+      static constexpr std::string_view kNames[] = {"debug", "info", "warn", "error"};
+      for (int i = 0; i < 4; ++i) {
+        if (text == kNames[i]) {
+          flag.set(config, text, i);
+          return {};
+        }
+      }
+      return source + ": expected one of debug, info, warn, error, got '" + text + "'";
+    }
+    case Kind::kLogFormat: {
+      if (text == "text") {
+        flag.set(config, text, static_cast<double>(LogFormat::kText));
+      } else if (text == "json") {
+        flag.set(config, text, static_cast<double>(LogFormat::kJson));
+      } else {
+        return source + ": expected text or json, got '" + text + "'";
+      }
+      return {};
+    }
+    case Kind::kInt:
+    case Kind::kNumber: {
+      double v = 0;
+      const char* b = text.data();
+      const char* e = b + text.size();
+      bool parsed = false;
+      if (flag.kind == Kind::kInt) {
+        long long i = 0;
+        auto [p, ec] = std::from_chars(b, e, i);
+        parsed = ec == std::errc() && p == e && !text.empty();
+        v = static_cast<double>(i);
+      } else {
+        auto [p, ec] = std::from_chars(b, e, v);
+        parsed = ec == std::errc() && p == e && !text.empty() && std::isfinite(v);
+      }
+      const std::string what = flag.kind == Kind::kInt ? "an integer" : "a number";
+      const std::string range =
+          std::string(flag.min_exclusive ? "(" : "[") + Num(flag.min) + ", " + Num(flag.max) + "]";
+      if (!parsed) return source + ": expected " + what + " in " + range + ", got '" + text + "'";
+      if (v < flag.min || (flag.min_exclusive && v == flag.min) || v > flag.max) {
+        return source + ": " + text + " is outside " + range;
+      }
+      flag.set(config, text, v);
+      return {};
+    }
+  }
+  return {};
+}
+
+}  // namespace
+
+std::string_view ToString(LogLevel level) {
+  switch (level) {
+    case LogLevel::kDebug:
+      return "debug";
+    case LogLevel::kInfo:
+      return "info";
+    case LogLevel::kWarn:
+      return "warn";
+    case LogLevel::kError:
+      return "error";
+  }
+  return "info";
+}
+
+std::string_view ToString(LogFormat format) { return format == LogFormat::kJson ? "json" : "text"; }
+
+ConfigOutcome ParseServerConfig(const std::vector<std::string>& args, const EnvLookup& env,
+                                int hardware_cores) {
+  ServerConfig config;
+  bool sim_threads_given = false;
+  // Environment first, then the command line overrides it.
+  for (const Flag& flag : Flags()) {
+    if (!flag.in_env || !env) continue;
+    const std::string name = EnvName(flag.name);
+    if (auto value = env(name)) {
+      if (std::string err = Apply(flag, *value, name, config); !err.empty()) {
+        return ConfigError{err};
+      }
+      if (flag.name == "sim-threads") sim_threads_given = true;
+    }
+  }
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& arg = args[i];
+    if (arg.rfind("--", 0) != 0)
+      return ConfigError{"unexpected argument '" + arg + "' (see --help)"};
+    std::string name = arg.substr(2);
+    std::optional<std::string> value;
+    if (auto eq = name.find('='); eq != std::string::npos) {
+      value = name.substr(eq + 1);
+      name.resize(eq);
+    }
+    const Flag* flag = nullptr;
+    for (const Flag& f : Flags()) {
+      if (f.name == name) flag = &f;
+    }
+    if (!flag) return ConfigError{"unknown flag --" + name + " (see --help)"};
+    if (flag->kind == Kind::kBool) {
+      if (!value) value = "1";
+    } else if (!value) {
+      if (i + 1 >= args.size()) return ConfigError{"--" + name + " needs a value"};
+      value = args[++i];
+    }
+    if (std::string err = Apply(*flag, *value, "--" + name, config); !err.empty()) {
+      return ConfigError{err};
+    }
+    if (name == "sim-threads") sim_threads_given = true;
+  }
+  if (!sim_threads_given) config.sim_threads = hardware_cores > 0 ? hardware_cores : 1;
+  return config;
+}
+
+std::string EffectiveConfigText(const ServerConfig& config) {
+  std::string out;
+  for (const Flag& flag : Flags()) {
+    if (!flag.in_env) continue;
+    std::string name(flag.name);
+    out += "  --" + name + std::string(name.size() < 20 ? 20 - name.size() : 1, ' ') +
+           flag.show(config) + "\n";
+  }
+  return out;
+}
+
+std::string UsageText() {
+  std::string out =
+      "usage: shiptwin-server [--flag value | --flag=value]...\n"
+      "Hosts live digital twins behind the REST + WebSocket API. Every flag is also read from\n"
+      "SHIPTWIN_<NAME> (dashes -> underscores, booleans 1/0); flag > environment > default.\n\n";
+  for (const Flag& flag : Flags()) {
+    std::string name(flag.name);
+    out += "  --" + name + std::string(name.size() < 22 ? 22 - name.size() : 1, ' ') +
+           std::string(flag.help) + "\n";
+  }
+  return out;
+}
+
+std::vector<std::string> NotYetEnforcedFlags(const ServerConfig& config) {
+  std::vector<std::string> out;
+  if (!config.state_dir.empty()) out.push_back("--state-dir");
+  if (!config.api_key.empty()) out.push_back("--api-key");
+  if (!config.read_key.empty()) out.push_back("--read-key");
+  if (!config.allowed_origins.empty()) out.push_back("--allowed-origins");
+  if (!config.cors_origins.empty()) out.push_back("--cors-origins");
+  if (config.rate_limit_rps > 0) out.push_back("--rate-limit-rps");
+  if (!config.trusted_proxy.empty()) out.push_back("--trusted-proxy");
+  return out;
+}
+
+}  // namespace shiptwin::server

@@ -1,0 +1,117 @@
+#include "server/history_ring.h"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+
+namespace shiptwin::server {
+
+size_t HistoryCapacity(double history_s, double telemetry_hz) {
+  const double frames = std::ceil(history_s * telemetry_hz - 1e-9);
+  return frames < 1 ? 1 : static_cast<size_t>(frames);
+}
+
+HistoryRing::HistoryRing(size_t capacity) : capacity_(capacity) {
+  chunks_.resize((capacity + kChunkRecords - 1) / kChunkRecords);
+}
+
+HistoryRecord& HistoryRing::Slot(size_t position) {
+  auto& chunk = chunks_[position / kChunkRecords];
+  if (!chunk) chunk = std::make_unique<Chunk>();
+  return (*chunk)[position % kChunkRecords];
+}
+
+const HistoryRecord& HistoryRing::Slot(size_t position) const {
+  return (*chunks_[position / kChunkRecords])[position % kChunkRecords];
+}
+
+void HistoryRing::Push(const core::TelemetrySample& sample, int64_t wall_unix_ns) {
+  if (capacity_ == 0) return;
+  size_t position;
+  if (size_ < capacity_) {
+    position = (start_ + size_) % capacity_;
+    ++size_;
+  } else {
+    position = start_;
+    start_ = (start_ + 1) % capacity_;
+  }
+  HistoryRecord& slot = Slot(position);
+  slot.sample = sample;
+  slot.wall_unix_ns = wall_unix_ns;
+}
+
+const HistoryRecord& HistoryRing::at(size_t i) const {
+  assert(i < size_);
+  return Slot((start_ + i) % capacity_);
+}
+
+void HistoryRing::Resize(size_t capacity) {
+  if (capacity == capacity_) return;
+  HistoryRing next(capacity);
+  const size_t keep = std::min(size_, capacity);
+  for (size_t i = size_ - keep; i < size_; ++i) next.Push(at(i).sample, at(i).wall_unix_ns);
+  *this = std::move(next);
+}
+
+void HistoryRing::Clear() {
+  size_ = 0;
+  start_ = 0;
+}
+
+size_t HistoryRing::allocated_bytes() const {
+  size_t n = 0;
+  for (const auto& c : chunks_) n += c ? sizeof(Chunk) : 0;
+  return n;
+}
+
+size_t HistoryRing::IndexOfSeq(uint64_t seq) const {
+  if (size_ == 0) return size_;
+  const uint64_t first = at(0).sample.seq;
+  // Frames are pushed once per seq, so seqs are consecutive; verify before trusting it.
+  if (seq >= first && seq - first < size_) {
+    const size_t i = static_cast<size_t>(seq - first);
+    if (at(i).sample.seq == seq) return i;
+  }
+  for (size_t i = 0; i < size_; ++i) {
+    if (at(i).sample.seq == seq) return i;
+  }
+  return size_;
+}
+
+std::vector<HistoryRecord> HistoryRing::Since(uint64_t since_seq, uint64_t stride) const {
+  std::vector<HistoryRecord> out;
+  if (size_ == 0) return out;
+  if (stride == 0) stride = 1;
+  const uint64_t first = at(0).sample.seq;
+  size_t i = 0;
+  if (since_seq >= first) {
+    i = static_cast<size_t>(std::min<uint64_t>(since_seq - first + 1, size_));
+    // Consecutive seqs assumed above; step back if that did not hold.
+    while (i > 0 && at(i - 1).sample.seq > since_seq) --i;
+  }
+  for (; i < size_; ++i) {
+    const HistoryRecord& r = at(i);
+    if (r.sample.seq > since_seq && r.sample.seq % stride == 0) out.push_back(r);
+  }
+  return out;
+}
+
+std::vector<HistoryRecord> HistoryRing::Last(double last_s) const {
+  std::vector<HistoryRecord> out;
+  if (size_ == 0) return out;
+  const double newest_t = newest().sample.t_s;
+  size_t i = size_;
+  double later_t = newest_t;
+  while (i > 0) {
+    const HistoryRecord& r = at(i - 1);
+    if (r.sample.t_s > later_t) break;  // a reset: t_s went back to 0 after this record
+    if (newest_t - r.sample.t_s > last_s + 1e-9) break;
+    later_t = r.sample.t_s;
+    --i;
+  }
+  out.reserve(size_ - i);
+  for (; i < size_; ++i) out.push_back(at(i));
+  return out;
+}
+
+}  // namespace shiptwin::server

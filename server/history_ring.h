@@ -1,0 +1,71 @@
+// A twin's bounded telemetry history: the last `capacity` frames (history_s x telemetry_hz),
+// kept as compact samples (core::TelemetrySample + the tick's wall time, 184 bytes) rather than
+// JSON, in fixed-size chunks allocated on first use. A twin that has run for 20 s holds 20 s of
+// memory, not 300 s; once full, the oldest frame is overwritten. Serves GET .../telemetry (JSON or
+// CSV), `resume since_seq` replays, and `gap` detection. Not thread-safe: the owning shard's lock
+// guards it.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "core/twin.h"
+
+namespace shiptwin::server {
+
+struct HistoryRecord {
+  core::TelemetrySample sample;
+  int64_t wall_unix_ns = 0;
+};
+
+class HistoryRing {
+ public:
+  static constexpr size_t kChunkRecords = 256;
+
+  explicit HistoryRing(size_t capacity = 0);
+  HistoryRing(const HistoryRing&) = delete;
+  HistoryRing& operator=(const HistoryRing&) = delete;
+  HistoryRing(HistoryRing&&) noexcept = default;
+  HistoryRing& operator=(HistoryRing&&) noexcept = default;
+
+  void Push(const core::TelemetrySample& sample, int64_t wall_unix_ns);
+  // Changes the capacity keeping the newest min(size, capacity) frames.
+  void Resize(size_t capacity);
+  void Clear();
+
+  size_t size() const { return size_; }
+  size_t capacity() const { return capacity_; }
+  bool empty() const { return size_ == 0; }
+  // i = 0 is the oldest record held.
+  const HistoryRecord& at(size_t i) const;
+  const HistoryRecord& newest() const { return at(size_ - 1); }
+  // Bytes allocated for records.
+  size_t allocated_bytes() const;
+
+  // Records with seq > since_seq, oldest first, keeping every `stride`-th seq (seq % stride == 0)
+  // when stride > 1.
+  std::vector<HistoryRecord> Since(uint64_t since_seq, uint64_t stride = 1) const;
+  // The records of the last `last_s` simulated seconds up to the newest (stops at a reset, where
+  // t_s goes back), oldest first.
+  std::vector<HistoryRecord> Last(double last_s) const;
+  // Index of the record with `seq`, or size() when not held.
+  size_t IndexOfSeq(uint64_t seq) const;
+
+ private:
+  using Chunk = std::array<HistoryRecord, kChunkRecords>;
+  HistoryRecord& Slot(size_t position);
+  const HistoryRecord& Slot(size_t position) const;
+
+  size_t capacity_ = 0;
+  size_t size_ = 0;
+  size_t start_ = 0;  // ring position of the oldest record
+  std::vector<std::unique_ptr<Chunk>> chunks_;
+};
+
+// Frames a ring for `history_s` simulated seconds at `telemetry_hz` holds (at least 1).
+size_t HistoryCapacity(double history_s, double telemetry_hz);
+
+}  // namespace shiptwin::server

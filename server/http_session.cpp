@@ -1,0 +1,258 @@
+#include "server/http_session.h"
+
+#include <chrono>
+#include <optional>
+#include <random>
+
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket/rfc6455.hpp>
+
+#include "api/json_body.h"
+#include "api/problem.h"
+#include "server/websocket_session.h"
+
+namespace shiptwin::server {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace net = boost::asio;
+using tcp = net::ip::tcp;
+
+std::string ResolveRequestId(std::string_view client_value) {
+  bool ok = !client_value.empty() && client_value.size() <= 128;
+  for (char c : client_value) {
+    const bool allowed = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
+                         (c >= '0' && c <= '9') || c == '.' || c == '_' || c == ':' || c == '-';
+    if (!allowed) ok = false;
+  }
+  if (ok) return std::string(client_value);
+  thread_local std::mt19937_64 rng{std::random_device{}()};
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string id(32, '0');
+  uint64_t a = rng(), b = rng();
+  for (int i = 0; i < 16; ++i) {
+    id[static_cast<size_t>(i)] = kHex[(a >> (4 * i)) & 0xf];
+    id[static_cast<size_t>(16 + i)] = kHex[(b >> (4 * i)) & 0xf];
+  }
+  return id;
+}
+
+namespace {
+
+constexpr auto kIdleTimeout = std::chrono::seconds(30);
+constexpr size_t kHeaderLimit = 16 * 1024;
+
+std::string_view Sv(beast::string_view s) { return {s.data(), s.size()}; }
+
+bool IsProbe(std::string_view route) {
+  return route == "/livez" || route == "/readyz" || route == "/metrics";
+}
+
+class HttpSession : public std::enable_shared_from_this<HttpSession>, public Closable {
+ public:
+  HttpSession(tcp::socket&& socket, ServerState& state)
+      : stream_(std::move(socket)), state_(state) {
+    beast::error_code ec;
+    const auto ep = stream_.socket().remote_endpoint(ec);
+    peer_ = ec ? std::string("?") : ep.address().to_string() + ":" + std::to_string(ep.port());
+    state_.metrics.http_connections.fetch_add(1);
+    state_.metrics.http_connections_total.fetch_add(1);
+  }
+  ~HttpSession() override {
+    state_.metrics.http_connections.fetch_sub(1);
+    state_.connections.Remove(tracker_id_);
+  }
+
+  void Run() {
+    tracker_id_ = state_.connections.Add(weak_from_this());
+    net::dispatch(stream_.get_executor(),
+                  beast::bind_front_handler(&HttpSession::DoRead, shared_from_this()));
+  }
+
+  void Shutdown() override {
+    net::dispatch(stream_.get_executor(), [self = shared_from_this()] {
+      self->shutdown_ = true;
+      if (!self->busy_) self->DoClose();  // idle keep-alive connection: cancel its read
+    });
+  }
+
+ private:
+  void DoRead() {
+    if (shutdown_) return DoClose();
+    busy_ = false;
+    parser_.emplace();
+    parser_->header_limit(kHeaderLimit);
+    parser_->body_limit(api::kMaxBodyBytes);
+    stream_.expires_after(kIdleTimeout);
+    http::async_read_header(stream_, buffer_, *parser_,
+                            beast::bind_front_handler(&HttpSession::OnHeader, shared_from_this()));
+  }
+
+  void OnHeader(beast::error_code ec, std::size_t) {
+    if (ec == http::error::end_of_stream || ec == beast::error::timeout ||
+        ec == net::error::operation_aborted || ec == net::error::connection_reset ||
+        ec == net::error::eof) {
+      return DoClose();
+    }
+    busy_ = true;
+    started_ = std::chrono::steady_clock::now();
+    auto& req = parser_->get();
+    request_id_ = ResolveRequestId(Sv(req["X-Request-Id"]));
+    method_ = std::string(req.method_string());
+    target_ = std::string(req.target());
+    if (ec) return Fail(ec == http::error::header_limit ? 431 : 400, ec.message());
+    if (const auto length = parser_->content_length(); length && *length > api::kMaxBodyBytes) {
+      return Fail(413, "the body exceeds " + std::to_string(api::kMaxBodyBytes) + " bytes");
+    }
+    if (beast::iequals(req[http::field::expect], "100-continue")) {
+      auto cont = std::make_shared<http::response<http::empty_body>>(http::status::continue_,
+                                                                     req.version());
+      http::async_write(stream_, *cont,
+                        [self = shared_from_this(), cont](beast::error_code wec, std::size_t) {
+                          if (wec) return self->DoClose();
+                          self->ReadBody();
+                        });
+      return;
+    }
+    ReadBody();
+  }
+
+  void ReadBody() {
+    http::async_read(stream_, buffer_, *parser_,
+                     beast::bind_front_handler(&HttpSession::OnBody, shared_from_this()));
+  }
+
+  void OnBody(beast::error_code ec, std::size_t) {
+    if (ec == http::error::body_limit) {
+      return Fail(413, "the body exceeds " + std::to_string(api::kMaxBodyBytes) + " bytes");
+    }
+    if (ec == http::error::end_of_stream || ec == beast::error::timeout ||
+        ec == net::error::operation_aborted || ec == net::error::connection_reset ||
+        ec == net::error::eof || ec == http::error::partial_message) {
+      return DoClose();
+    }
+    if (ec) return Fail(400, ec.message());
+    Handle(parser_->release());
+  }
+
+  // A request that cannot be parsed: answer and close, since the stream position is unknown.
+  void Fail(int status, const std::string& detail) {
+    HttpResponse r = Router::ProblemResponse(api::MakeProblem(status, detail));
+    close_after_ = true;
+    Send(std::move(r), 11, false);
+  }
+
+  void Handle(http::request<http::string_body>&& req) {
+    HttpRequest request;
+    request.method = std::string(req.method_string());
+    request.target = std::string(req.target());
+    request.content_type = std::string(req[http::field::content_type]);
+    request.accept = std::string(req[http::field::accept]);
+    request.twin_id_header = std::string(req["X-Twin-Id"]);
+    const unsigned version = req.version();
+    const bool keep_alive = req.keep_alive();
+
+    if (beast::websocket::is_upgrade(req)) {
+      auto resolved = state_.router.ResolveStream(request);
+      if (auto* target = std::get_if<StreamTarget>(&resolved)) {
+        state_.metrics.CountRequest("GET",
+                                    target->route == api::RouteId::kStreamTwin
+                                        ? "/api/v1/twins/{id}/stream"
+                                        : "/api/v1/stream",
+                                    101);
+        StartWebSocketSession(std::move(stream_), std::move(req), std::move(*target), state_, peer_,
+                              request_id_);
+        return;
+      }
+      close_after_ = true;
+      return Send(std::get<HttpResponse>(std::move(resolved)), version, false);
+    }
+    request.body = std::move(req.body());
+    HttpResponse out = state_.router.Handle(request);
+    if (out.deferred) {
+      auto job = std::move(out.deferred);
+      std::string route = out.route;
+      state_.run_blocking(
+          [self = shared_from_this(), job = std::move(job), route, version, keep_alive]() mutable {
+            HttpResponse answer = job();
+            answer.route = route;
+            net::post(self->stream_.get_executor(),
+                      [self, answer = std::move(answer), version, keep_alive]() mutable {
+                        self->Send(std::move(answer), version, keep_alive);
+                      });
+          });
+      return;
+    }
+    Send(std::move(out), version, keep_alive);
+  }
+
+  void Send(HttpResponse out, unsigned version, bool keep_alive) {
+    const bool keep = keep_alive && !close_after_ && !shutdown_ && !state_.draining.load();
+    auto res = std::make_shared<http::response<http::string_body>>();
+    res->version(version);
+    res->result(static_cast<unsigned>(out.status));
+    res->set(http::field::server, "shiptwin-server");
+    res->set("X-Request-Id", request_id_);
+    if (!out.content_type.empty()) res->set(http::field::content_type, out.content_type);
+    for (const auto& [name, value] : out.headers) res->set(name, value);
+    res->body() = std::move(out.body);
+    res->keep_alive(keep);
+    res->prepare_payload();
+
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+    state_.metrics.CountRequest(method_, out.route, out.status);
+    state_.metrics.http_request_duration.Observe(seconds);
+    const LogLevel level = IsProbe(out.route) && out.status < 400 ? LogLevel::kDebug
+                           : out.status >= 500                    ? LogLevel::kError
+                                                                  : LogLevel::kInfo;
+    state_.log.Log(level, "request",
+                   {{"request_id", request_id_},
+                    {"method", method_},
+                    {"target", target_},
+                    {"route", out.route},
+                    {"status", out.status},
+                    {"duration_ms", seconds * 1e3},
+                    {"peer", peer_}});
+
+    stream_.expires_after(kIdleTimeout);
+    http::async_write(stream_, *res,
+                      [self = shared_from_this(), res, keep](beast::error_code ec, std::size_t) {
+                        if (ec || !keep) return self->DoClose();
+                        self->DoRead();
+                      });
+  }
+
+  void DoClose() {
+    busy_ = false;
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    stream_.close();
+  }
+
+  beast::tcp_stream stream_;
+  ServerState& state_;
+  beast::flat_buffer buffer_;
+  std::optional<http::request_parser<http::string_body>> parser_;
+  std::string peer_;
+  std::string request_id_;
+  std::string method_;
+  std::string target_;
+  std::chrono::steady_clock::time_point started_;
+  uint64_t tracker_id_ = 0;
+  bool busy_ = false;
+  bool shutdown_ = false;
+  bool close_after_ = false;
+};
+
+}  // namespace
+
+void StartHttpSession(tcp::socket&& socket, ServerState& state) {
+  std::make_shared<HttpSession>(std::move(socket), state)->Run();
+}
+
+}  // namespace shiptwin::server

@@ -1,0 +1,35 @@
+// Accepts TCP connections and starts an HTTP session for each, every connection on its own
+// strand of the I/O context. Stop() closes the acceptor (shutdown: stop accepting).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/tcp.hpp>
+
+#include "server/server_state.h"
+
+namespace shiptwin::server {
+
+class Listener : public std::enable_shared_from_this<Listener> {
+ public:
+  Listener(boost::asio::io_context& ioc, ServerState& state);
+  // Binds and listens; returns an error message or "" on success.
+  std::string Open(const std::string& host, int port);
+  void Start();
+  void Stop();  // closes the acceptor (safe from any thread)
+  int port() const { return port_; }
+  std::string host() const { return host_; }
+
+ private:
+  void DoAccept();
+
+  boost::asio::io_context& ioc_;
+  boost::asio::ip::tcp::acceptor acceptor_;
+  ServerState& state_;
+  std::string host_;
+  int port_ = 0;
+};
+
+}  // namespace shiptwin::server

@@ -1,0 +1,220 @@
+#include "server/prometheus.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "api/views.h"
+
+namespace shiptwin::server {
+
+void DurationHistogram::Observe(double seconds) {
+  if (!(seconds >= 0)) seconds = 0;  // also catches NaN
+  size_t i = 0;
+  while (i < kBoundsS.size() && seconds > kBoundsS[i]) ++i;
+  counts_[i].fetch_add(1, std::memory_order_relaxed);
+  sum_ns_.fetch_add(static_cast<uint64_t>(std::llround(std::min(seconds, 1e6) * 1e9)),
+                    std::memory_order_relaxed);
+}
+
+DurationHistogram::Snapshot DurationHistogram::Read() const {
+  Snapshot s;
+  for (size_t i = 0; i < counts_.size(); ++i) {
+    s.counts[i] = counts_[i].load(std::memory_order_relaxed);
+    s.count += s.counts[i];
+  }
+  s.sum_s = static_cast<double>(sum_ns_.load(std::memory_order_relaxed)) * 1e-9;
+  return s;
+}
+
+double HistogramQuantile(const DurationHistogram::Snapshot& s, double q) {
+  if (s.count == 0) return 0;
+  const double rank = std::clamp(q, 0.0, 1.0) * static_cast<double>(s.count);
+  double below = 0;
+  for (size_t i = 0; i < s.counts.size(); ++i) {
+    const double in = static_cast<double>(s.counts[i]);
+    if (below + in >= rank && in > 0) {
+      const double lo = i == 0 ? 0.0 : DurationHistogram::kBoundsS[i - 1];
+      // The +Inf bucket has no upper edge: report its lower edge, as Prometheus does.
+      if (i == DurationHistogram::kBoundsS.size()) return lo;
+      const double hi = DurationHistogram::kBoundsS[i];
+      return lo + (hi - lo) * (rank - below) / in;
+    }
+    below += in;
+  }
+  return DurationHistogram::kBoundsS.back();
+}
+
+std::string PrometheusLabelValue(std::string_view text) {
+  std::string out;
+  for (char ch : text) {
+    if (ch == '\\') {
+      out += "\\\\";
+    } else if (ch == '"') {
+      out += "\\\"";
+    } else if (ch == '\n') {
+      out += "\\n";
+    } else {
+      out += ch;
+    }
+  }
+  return out;
+}
+
+void ServerMetrics::CountRequest(std::string_view method, std::string_view route, int status) {
+  std::string key(method);
+  key += ' ';
+  key += route;
+  std::lock_guard<std::mutex> lock(requests_mutex_);
+  ++requests_[{std::move(key), status}];
+}
+
+uint64_t ServerMetrics::RequestCount(std::string_view method, std::string_view route,
+                                     int status) const {
+  std::string key(method);
+  key += ' ';
+  key += route;
+  std::lock_guard<std::mutex> lock(requests_mutex_);
+  auto it = requests_.find({key, status});
+  return it == requests_.end() ? 0 : it->second;
+}
+
+namespace {
+
+void Header(std::string& out, std::string_view name, std::string_view type, std::string_view help) {
+  out += "# HELP ";
+  out += name;
+  out += ' ';
+  out += help;
+  out += "\n# TYPE ";
+  out += name;
+  out += ' ';
+  out += type;
+  out += '\n';
+}
+
+void Sample(std::string& out, std::string_view name, std::string_view labels, double value) {
+  out += name;
+  if (!labels.empty()) {
+    out += '{';
+    out += labels;
+    out += '}';
+  }
+  out += ' ';
+  if (std::isfinite(value)) {
+    api::AppendDouble(out, value);
+  } else {
+    out += std::isnan(value) ? "NaN" : (value > 0 ? "+Inf" : "-Inf");
+  }
+  out += '\n';
+}
+
+void Counter(std::string& out, std::string_view name, std::string_view help, uint64_t value) {
+  Header(out, name, "counter", help);
+  Sample(out, name, "", static_cast<double>(value));
+}
+
+void Gauge(std::string& out, std::string_view name, std::string_view help, double value) {
+  Header(out, name, "gauge", help);
+  Sample(out, name, "", value);
+}
+
+void Histogram(std::string& out, std::string_view name, std::string_view help,
+               const DurationHistogram::Snapshot& s) {
+  Header(out, name, "histogram", help);
+  uint64_t cumulative = 0;
+  const std::string bucket = std::string(name) + "_bucket";
+  for (size_t i = 0; i < DurationHistogram::kBoundsS.size(); ++i) {
+    cumulative += s.counts[i];
+    std::string le = "le=\"";
+    api::AppendDouble(le, DurationHistogram::kBoundsS[i]);
+    le += '"';
+    Sample(out, bucket, le, static_cast<double>(cumulative));
+  }
+  Sample(out, bucket, "le=\"+Inf\"", static_cast<double>(s.count));
+  Sample(out, std::string(name) + "_sum", "", s.sum_s);
+  Sample(out, std::string(name) + "_count", "", static_cast<double>(s.count));
+}
+
+}  // namespace
+
+std::string ServerMetrics::Render(const ScrapeFigures& f, bool ready,
+                                  std::string_view version) const {
+  std::string out;
+  out.reserve(8192);
+  Header(out, "shiptwin_build_info", "gauge", "Build of the running server (always 1).");
+  Sample(out, "shiptwin_build_info", "version=\"" + PrometheusLabelValue(version) + "\"", 1);
+  Gauge(out, "shiptwin_ready", "1 when /readyz answers 200, 0 while starting or draining.",
+        ready ? 1 : 0);
+
+  Header(out, "shiptwin_twins", "gauge", "Twins hosted, by status.");
+  Sample(out, "shiptwin_twins", "status=\"running\"", static_cast<double>(f.twins.running));
+  Sample(out, "shiptwin_twins", "status=\"paused\"", static_cast<double>(f.twins.paused));
+  Sample(out, "shiptwin_twins", "status=\"faulted\"", static_cast<double>(f.twins.faulted));
+  Counter(out, "shiptwin_twins_created_total", "Twins created (POST, PUT, fork, demo).",
+          twins_created_total.load());
+  Counter(out, "shiptwin_twins_deleted_total", "Twins deleted.", twins_deleted_total.load());
+  Counter(out, "shiptwin_twin_faults_total", "Twins that faulted (non-finite state, integrator).",
+          twin_faults_total.load());
+
+  Header(out, "shiptwin_connections", "gauge", "Open client connections, by kind.");
+  Sample(out, "shiptwin_connections", "kind=\"http\"",
+         static_cast<double>(http_connections.load()));
+  Sample(out, "shiptwin_connections", "kind=\"websocket\"",
+         static_cast<double>(websocket_connections.load()));
+  Header(out, "shiptwin_connections_total", "counter", "Client connections accepted, by kind.");
+  Sample(out, "shiptwin_connections_total", "kind=\"http\"",
+         static_cast<double>(http_connections_total.load()));
+  Sample(out, "shiptwin_connections_total", "kind=\"websocket\"",
+         static_cast<double>(websocket_connections_total.load()));
+  Gauge(out, "shiptwin_stream_subscriptions", "Twin subscriptions over all stream connections.",
+        static_cast<double>(f.subscriptions));
+
+  Counter(out, "shiptwin_ticks_total", "Control ticks stepped, all twins.", ticks_total.load());
+  Histogram(out, "shiptwin_tick_lateness_seconds",
+            "How late each control tick ran after its absolute deadline.", tick_lateness.Read());
+  Counter(out, "shiptwin_tick_overruns_total",
+          "Times a twin was still behind its deadlines after the bounded catch-up.",
+          tick_overruns_total.load());
+  Counter(out, "shiptwin_ticks_skipped_total",
+          "Control ticks given up because a twin fell too far behind real time.",
+          ticks_skipped_total.load());
+  Gauge(out, "shiptwin_real_time_factor_min",
+        "Smallest measured simulated-seconds-per-wall-second over running twins.",
+        f.real_time_factor_min);
+  Gauge(out, "shiptwin_real_time_factor_mean",
+        "Mean measured simulated-seconds-per-wall-second over running twins.",
+        f.real_time_factor_mean);
+  Counter(out, "shiptwin_telemetry_frames_total", "Telemetry frames produced, all twins.",
+          telemetry_frames_total.load());
+  Gauge(out, "shiptwin_history_frames", "Telemetry frames held in the history rings.",
+        static_cast<double>(f.history_frames));
+  Counter(out, "shiptwin_stream_frames_sent_total", "WebSocket messages written to clients.",
+          frames_sent_total.load());
+  Counter(out, "shiptwin_stream_frames_dropped_total",
+          "Stream messages dropped because a client's bounded queue was full (newest wins).",
+          frames_dropped_total.load());
+  Counter(out, "shiptwin_events_total", "Twin events (setpoint, sea, controller, ...).",
+          events_total.load());
+  Counter(out, "shiptwin_forecasts_total", "Forecasts computed.", forecasts_total.load());
+  Gauge(out, "shiptwin_forecasts_in_flight", "Forecasts queued or running.",
+        static_cast<double>(forecasts_in_flight.load()));
+
+  Header(out, "shiptwin_http_requests_total", "counter",
+         "HTTP requests, by method, route and code.");
+  {
+    std::lock_guard<std::mutex> lock(requests_mutex_);
+    for (const auto& [key, count] : requests_) {
+      const auto space = key.first.find(' ');
+      std::string labels = "method=\"" + PrometheusLabelValue(key.first.substr(0, space)) +
+                           "\",route=\"" + PrometheusLabelValue(key.first.substr(space + 1)) +
+                           "\",code=\"" + std::to_string(key.second) + "\"";
+      Sample(out, "shiptwin_http_requests_total", labels, static_cast<double>(count));
+    }
+  }
+  Histogram(out, "shiptwin_http_request_duration_seconds",
+            "Time from a complete request to its answer being handed to the socket.",
+            http_request_duration.Read());
+  return out;
+}
+
+}  // namespace shiptwin::server

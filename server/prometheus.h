@@ -1,0 +1,91 @@
+// Server-wide counters and the Prometheus text exposition of GET /metrics (Prometheus
+// "Exposition formats", text format 0.0.4: # HELP / # TYPE lines, cumulative `le` buckets with
+// +Inf, _sum and _count). No per-twin labels: twins appear only as counts by status.
+// Counters are relaxed atomics so simulation workers and I/O threads update them without locks;
+// HTTP requests by (route, code) sit in a small mutex-guarded map (requests are rare next to
+// ticks).
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <string>
+#include <string_view>
+#include <utility>
+
+namespace shiptwin::server {
+
+// A fixed-bucket histogram of durations in seconds; Observe() is lock-free.
+class DurationHistogram {
+ public:
+  static constexpr std::array<double, 16> kBoundsS = {1e-5, 2.5e-5, 5e-5, 1e-4, 2.5e-4, 5e-4,
+                                                      1e-3, 2.5e-3, 5e-3, 1e-2, 2.5e-2, 5e-2,
+                                                      0.1,  0.25,   0.5,  1.0};
+  struct Snapshot {
+    std::array<uint64_t, kBoundsS.size() + 1> counts{};  // per bucket (not cumulative); last = +Inf
+    uint64_t count = 0;
+    double sum_s = 0;
+  };
+  void Observe(double seconds);
+  Snapshot Read() const;
+
+ private:
+  std::array<std::atomic<uint64_t>, kBoundsS.size() + 1> counts_{};
+  std::atomic<uint64_t> sum_ns_{0};
+};
+
+// Quantile q in [0, 1] of a histogram snapshot, linearly interpolated inside the bucket (as
+// Prometheus' histogram_quantile does); 0 when empty.
+double HistogramQuantile(const DurationHistogram::Snapshot& snapshot, double q);
+
+struct TwinCounts {
+  uint64_t running = 0, paused = 0, faulted = 0;
+};
+
+// Figures the registry computes at scrape time.
+struct ScrapeFigures {
+  TwinCounts twins;
+  double real_time_factor_min = 0;  // over running twins (0 when none)
+  double real_time_factor_mean = 0;
+  uint64_t history_frames = 0;  // telemetry frames held in all history rings
+  uint64_t subscriptions = 0;   // stream subscriptions over all twins
+};
+
+class ServerMetrics {
+ public:
+  std::atomic<uint64_t> ticks_total{0};
+  std::atomic<uint64_t> tick_overruns_total{0};  // a twin still behind after the catch-up bound
+  std::atomic<uint64_t> ticks_skipped_total{0};  // ticks given up when too far behind
+  std::atomic<uint64_t> telemetry_frames_total{0};
+  std::atomic<uint64_t> frames_sent_total{0};
+  std::atomic<uint64_t> frames_dropped_total{0};
+  std::atomic<uint64_t> events_total{0};
+  std::atomic<int64_t> http_connections{0};
+  std::atomic<int64_t> websocket_connections{0};
+  std::atomic<uint64_t> http_connections_total{0};
+  std::atomic<uint64_t> websocket_connections_total{0};
+  std::atomic<uint64_t> forecasts_total{0};
+  std::atomic<int64_t> forecasts_in_flight{0};
+  std::atomic<uint64_t> twins_created_total{0};
+  std::atomic<uint64_t> twins_deleted_total{0};
+  std::atomic<uint64_t> twin_faults_total{0};
+  DurationHistogram tick_lateness;
+  DurationHistogram http_request_duration;
+
+  // route = the route's path template ("/api/v1/twins/{id}") or "static" / "unmatched".
+  void CountRequest(std::string_view method, std::string_view route, int status);
+  uint64_t RequestCount(std::string_view method, std::string_view route, int status) const;
+
+  std::string Render(const ScrapeFigures& figures, bool ready, std::string_view version) const;
+
+ private:
+  mutable std::mutex requests_mutex_;
+  std::map<std::pair<std::string, int>, uint64_t> requests_;  // ("GET /path", status)
+};
+
+// Escapes a Prometheus label value (backslash, quote, newline).
+std::string PrometheusLabelValue(std::string_view text);
+
+}  // namespace shiptwin::server

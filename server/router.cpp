@@ -1,0 +1,668 @@
+#include "server/router.h"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <memory>
+
+#include "api/json_body.h"
+#include "api/openapi.h"
+#include "api/requests.h"
+#include "api/stream_messages.h"
+#include "api/twin_codec.h"
+#include "api/units.h"
+#include "api/version.h"
+#include "api/views.h"
+
+namespace shiptwin::server {
+
+using nlohmann::json;
+
+namespace {
+
+std::string Lower(std::string_view s) {
+  std::string out(s);
+  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+// The media type without parameters, lower case: "application/json; charset=utf-8" ->
+// "application/json".
+std::string MediaType(std::string_view content_type) {
+  const auto semi = content_type.find(';');
+  std::string_view t = content_type.substr(0, semi);
+  while (!t.empty() && t.back() == ' ') t.remove_suffix(1);
+  while (!t.empty() && t.front() == ' ') t.remove_prefix(1);
+  return Lower(t);
+}
+
+std::optional<double> ParseNumber(const std::string& text) {
+  double v = 0;
+  auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || p != text.data() + text.size() || text.empty() || !std::isfinite(v)) {
+    return std::nullopt;
+  }
+  return v;
+}
+
+std::optional<uint64_t> ParseUnsigned(const std::string& text) {
+  uint64_t v = 0;
+  auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || p != text.data() + text.size() || text.empty()) return std::nullopt;
+  return v;
+}
+
+api::Problem QueryProblem(const std::string& name, const std::string& detail) {
+  return api::MakeProblem(422, "query parameter " + name + ": " + detail,
+                          {{"/query/" + name, detail}});
+}
+
+api::Problem NoTwin(const std::string& id) { return api::MakeProblem(404, "no twin '" + id + "'"); }
+
+std::string TwinLocation(const std::string& id) { return "/api/v1/twins/" + id; }
+
+// Accepts text/csv when the Accept header names it before (or instead of) JSON.
+bool WantsCsv(const HttpRequest& request, const QueryParams& query) {
+  if (auto f = QueryValue(query, "format")) return *f == "csv";
+  const std::string accept = Lower(request.accept);
+  const auto csv = accept.find("text/csv");
+  if (csv == std::string::npos) return false;
+  const auto js = accept.find("application/json");
+  return js == std::string::npos || csv < js;
+}
+
+}  // namespace
+
+std::optional<QueryParams> ParseQuery(std::string_view query) {
+  QueryParams out;
+  while (!query.empty()) {
+    const auto amp = query.find('&');
+    std::string_view pair = query.substr(0, amp);
+    query = amp == std::string_view::npos ? std::string_view{} : query.substr(amp + 1);
+    if (pair.empty()) continue;
+    const auto eq = pair.find('=');
+    auto key = PercentDecode(pair.substr(0, eq), true);
+    auto value = PercentDecode(eq == std::string_view::npos ? "" : pair.substr(eq + 1), true);
+    if (!key || !value) return std::nullopt;
+    out.emplace_back(std::move(*key), std::move(*value));
+  }
+  return out;
+}
+
+std::optional<std::string> QueryValue(const QueryParams& params, std::string_view name) {
+  for (const auto& [k, v] : params) {
+    if (k == name) return v;
+  }
+  return std::nullopt;
+}
+
+api::Result<json> ReadJsonBody(const HttpRequest& request,
+                               const std::vector<std::string_view>& allowed, bool required) {
+  if (request.body.empty()) {
+    if (required) return api::MakeProblem(400, "a JSON body is required", {{"", "missing body"}});
+    return json::object();
+  }
+  const std::string type = MediaType(request.content_type);
+  const bool ok =
+      std::any_of(allowed.begin(), allowed.end(), [&](std::string_view a) { return type == a; });
+  if (!ok) {
+    std::string names;
+    for (auto a : allowed) names += (names.empty() ? "" : ", ") + std::string(a);
+    return api::MakeProblem(
+        415, "Content-Type '" + request.content_type + "' is not accepted here; send " + names);
+  }
+  return api::ParseJsonBody(request.body);
+}
+
+Router::Router(RouterContext context) : ctx_(std::move(context)) {}
+
+HttpResponse Router::ProblemResponse(const api::Problem& problem) {
+  HttpResponse r;
+  r.status = problem.status;
+  r.content_type = std::string(api::kProblemContentType);
+  r.body = api::ProblemJson(problem);
+  return r;
+}
+
+HttpResponse Router::JsonResponse(int status, const json& body) {
+  HttpResponse r;
+  r.status = status;
+  r.content_type = "application/json";
+  r.body = body.dump(-1, ' ', false, json::error_handler_t::replace);
+  return r;
+}
+
+HttpResponse Router::Handle(const HttpRequest& request) const {
+  const std::string_view target = request.target;
+  const auto qpos = target.find('?');
+  const std::string_view path = target.substr(0, qpos);
+  const std::string_view query_text =
+      qpos == std::string_view::npos ? std::string_view{} : target.substr(qpos + 1);
+
+  const auto method = api::ParseMethod(request.method);
+  api::RouteMatch match;
+  if (method) {
+    match = api::MatchRoute(*method, path);
+  } else {
+    // An unknown method on a known path is a 405 listing the ones that are.
+    match = api::MatchRoute(api::Method::kGet, path);
+    if (match.kind == api::RouteMatch::Kind::kFound) {
+      match.kind = api::RouteMatch::Kind::kMethodNotAllowed;
+    }
+  }
+  if (match.kind == api::RouteMatch::Kind::kMethodNotAllowed) {
+    HttpResponse r = ProblemResponse(api::MakeProblem(
+        405, "method " + request.method + " is not allowed on " + std::string(path)));
+    r.headers.emplace_back("Allow", api::AllowHeader(match.allowed));
+    return r;
+  }
+  if (match.kind == api::RouteMatch::Kind::kNotFound) {
+    const bool api_path = path == "/api" || path.rfind("/api/", 0) == 0;
+    if (!api_path) {
+      if (method == api::Method::kGet) return Static(request, path);
+      HttpResponse r = ProblemResponse(api::MakeProblem(
+          405, "method " + request.method + " is not allowed on " + std::string(path)));
+      r.headers.emplace_back("Allow", "GET");
+      r.route = "static";
+      return r;
+    }
+    return ProblemResponse(api::MakeProblem(404, "no route " + std::string(path)));
+  }
+  auto query = ParseQuery(query_text);
+  HttpResponse response;
+  if (!query) {
+    response = ProblemResponse(api::MakeProblem(400, "malformed query string"));
+  } else {
+    response = Dispatch(*match.route, match.id, *query, request);
+  }
+  response.route = std::string(match.route->path);
+  return response;
+}
+
+HttpResponse Router::Dispatch(const api::Route& route, const std::string& id,
+                              const QueryParams& query, const HttpRequest& request) const {
+  using api::RouteId;
+  switch (route.id) {
+    case RouteId::kCreateTwin:
+      return CreateTwin(request);
+    case RouteId::kListTwins:
+      return ListTwins(query);
+    case RouteId::kGetTwin:
+      return GetTwin(id);
+    case RouteId::kPutTwin:
+      return PutTwin(id, request);
+    case RouteId::kPatchTwin:
+      return PatchTwin(id, request);
+    case RouteId::kDeleteTwin:
+      return DeleteTwin(id);
+    case RouteId::kSetHeading:
+    case RouteId::kSetSeaState:
+    case RouteId::kSetController:
+      return Change(id, request, route.id);
+    case RouteId::kPauseTwin:
+    case RouteId::kResumeTwin:
+    case RouteId::kResetTwin:
+      return PauseResumeReset(id, route.id);
+    case RouteId::kForkTwin:
+      return ForkTwin(id, request);
+    case RouteId::kForecastTwin:
+      return ForecastTwin(id, request);
+    case RouteId::kGetTelemetry:
+      return Telemetry(id, query, request);
+    case RouteId::kGetEvents:
+      return Events(id, query);
+    case RouteId::kGetTwinMetrics:
+      return TwinMetrics(id);
+    case RouteId::kStreamTwin:
+    case RouteId::kStreamFleet: {
+      HttpResponse r = ProblemResponse(api::MakeProblem(
+          426, "this is a WebSocket endpoint: send an Upgrade: websocket request"));
+      r.headers.emplace_back("Upgrade", "websocket");
+      return r;
+    }
+    case RouteId::kGetOpenApi: {
+      HttpResponse r;
+      r.content_type = "application/json";
+      r.body = api::OpenApiJson();
+      return r;
+    }
+    case RouteId::kGetVersion:
+      return JsonResponse(200, api::VersionJson());
+    case RouteId::kLivez:
+      return JsonResponse(200, {{"status", "live"}});
+    case RouteId::kReadyz:
+      if (ctx_.ready.load()) return JsonResponse(200, {{"status", "ready"}});
+      return ProblemResponse(api::MakeProblem(503, "not ready: starting or draining"));
+    case RouteId::kPrometheusMetrics: {
+      HttpResponse r;
+      r.content_type = "text/plain; version=0.0.4; charset=utf-8";
+      r.body = ctx_.metrics.Render(ctx_.registry.Scrape(), ctx_.ready.load(), ctx_.version);
+      return r;
+    }
+  }
+  return ProblemResponse(api::MakeProblem(500, "route without a handler"));
+}
+
+HttpResponse Router::CreateTwin(const HttpRequest& request) const {
+  const api::Route& route = api::RouteFor(api::RouteId::kCreateTwin);
+  auto body = ReadJsonBody(request, route.request_content_types, false);
+  if (!body) return ProblemResponse(body.problem());
+  auto spec = api::ParseTwinSpec(*body);
+  if (!spec) return ProblemResponse(spec.problem());
+  if (!request.twin_id_header.empty()) {
+    if (!api::IsValidTwinId(request.twin_id_header)) {
+      return ProblemResponse(api::MakeProblem(
+          422, "X-Twin-Id header: '" + request.twin_id_header + "' is not a valid id",
+          {{"/id", "must match ^[a-z0-9][a-z0-9-]{0,35}$ (from the X-Twin-Id header)"}}));
+    }
+    if (spec->id_given && spec->id != request.twin_id_header) {
+      return ProblemResponse(
+          api::MakeProblem(422, "the body's id differs from the X-Twin-Id header",
+                           {{"/id", "differs from X-Twin-Id '" + request.twin_id_header + "'"}}));
+    }
+    spec->id = request.twin_id_header;
+    spec->id_given = true;
+  }
+  auto created = ctx_.registry.Create(std::move(*spec), TwinRegistry::CreateMode::kPost);
+  if (!created) return ProblemResponse(created.problem());
+  HttpResponse r = JsonResponse(created->status, created->view);
+  r.headers.emplace_back("Location", TwinLocation(created->id));
+  return r;
+}
+
+HttpResponse Router::PutTwin(const std::string& id, const HttpRequest& request) const {
+  const api::Route& route = api::RouteFor(api::RouteId::kPutTwin);
+  if (!api::IsValidTwinId(id)) {
+    return ProblemResponse(api::MakeProblem(422, "'" + id + "' is not a valid twin id",
+                                            {{"/id", "must match ^[a-z0-9][a-z0-9-]{0,35}$"}}));
+  }
+  auto body = ReadJsonBody(request, route.request_content_types, false);
+  if (!body) return ProblemResponse(body.problem());
+  auto spec = api::ParseTwinSpec(*body);
+  if (!spec) return ProblemResponse(spec.problem());
+  if (spec->id_given && spec->id != id) {
+    return ProblemResponse(api::MakeProblem(422, "the body's id differs from the path's",
+                                            {{"/id", "differs from the path id '" + id + "'"}}));
+  }
+  spec->id = id;
+  spec->id_given = true;
+  auto created = ctx_.registry.Create(std::move(*spec), TwinRegistry::CreateMode::kPut);
+  if (!created) return ProblemResponse(created.problem());
+  HttpResponse r = JsonResponse(created->status, created->view);
+  if (created->status == 201) r.headers.emplace_back("Location", TwinLocation(created->id));
+  return r;
+}
+
+HttpResponse Router::ListTwins(const QueryParams& query) const {
+  size_t limit = 100;
+  if (auto l = QueryValue(query, "limit")) {
+    auto v = ParseUnsigned(*l);
+    if (!v || *v < 1 || *v > 500) {
+      return ProblemResponse(QueryProblem("limit", "an integer in [1, 500], got '" + *l + "'"));
+    }
+    limit = static_cast<size_t>(*v);
+  }
+  std::string cursor;
+  if (auto c = QueryValue(query, "cursor")) {
+    if (!c->empty() && !api::IsValidTwinId(*c)) {
+      return ProblemResponse(QueryProblem("cursor", "not a cursor this server made"));
+    }
+    cursor = *c;
+  }
+  TwinRegistry::Page page = ctx_.registry.List(cursor, limit);
+  json items = json::array();
+  for (auto& v : page.items) items.push_back(std::move(v));
+  return JsonResponse(
+      200, {{"items", std::move(items)},
+            {"next_cursor", page.next_cursor ? json(*page.next_cursor) : json(nullptr)}});
+}
+
+HttpResponse Router::GetTwin(const std::string& id) const {
+  json view;
+  if (!ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) { view = TwinView(e, true); })) {
+    return ProblemResponse(NoTwin(id));
+  }
+  return JsonResponse(200, view);
+}
+
+HttpResponse Router::PatchTwin(const std::string& id, const HttpRequest& request) const {
+  const api::Route& route = api::RouteFor(api::RouteId::kPatchTwin);
+  auto body = ReadJsonBody(request, route.request_content_types, true);
+  if (!body) return ProblemResponse(body.problem());
+  std::optional<api::Problem> problem;
+  json view;
+  const bool found = ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard& shard) {
+    auto patch = api::ParseTwinPatch(*body, e.twin.config());
+    if (!patch) {
+      problem = patch.problem();
+      return;
+    }
+    const double old_scale = e.twin.config().time_scale;
+    const double old_hz = e.twin.config().telemetry_hz;
+    api::ApplyPatch(e.identity, e.twin, *patch);
+    if (e.twin.config().telemetry_hz != old_hz) {
+      e.history.Resize(HistoryCapacity(ctx_.history_s, e.twin.config().telemetry_hz));
+    }
+    if (e.twin.config().time_scale != old_scale) {
+      Reanchor(e, SteadyNowNs());
+      shard.WakeLocked();
+    }
+    view = TwinView(e, true);
+  });
+  if (!found) return ProblemResponse(NoTwin(id));
+  if (problem) return ProblemResponse(*problem);
+  return JsonResponse(200, view);
+}
+
+HttpResponse Router::DeleteTwin(const std::string& id) const {
+  if (!ctx_.registry.Delete(id)) return ProblemResponse(NoTwin(id));
+  HttpResponse r;
+  r.status = 204;
+  return r;
+}
+
+HttpResponse Router::Change(const std::string& id, const HttpRequest& request,
+                            api::RouteId kind) const {
+  const api::Route& route = api::RouteFor(kind);
+  auto body = ReadJsonBody(request, route.request_content_types, true);
+  if (!body) return ProblemResponse(body.problem());
+  std::optional<api::Problem> problem;
+  json view;
+  const bool found = ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
+    const core::TwinConfig before = e.twin.config();
+    api::Result<api::RuntimeChange> change =
+        kind == api::RouteId::kSetHeading    ? api::ParseHeadingBody(*body, before)
+        : kind == api::RouteId::kSetSeaState ? api::ParseSeaBody(*body, before)
+                                             : api::ParseControllerBody(*body, before);
+    if (!change) {
+      problem = change.problem();
+      return;
+    }
+    api::ApplyChange(e.twin, *change);
+    const core::TwinConfig& after = e.twin.config();
+    if (kind == api::RouteId::kSetHeading) {
+      EmitEvent(e, api::EventKind::kSetpointChanged,
+                {{"setpoint_deg", api::WireDegrees(after.heading_setpoint_rad)},
+                 {"previous_deg", api::WireDegrees(before.heading_setpoint_rad)}},
+                ctx_.metrics);
+    } else if (kind == api::RouteId::kSetSeaState) {
+      EmitEvent(e, api::EventKind::kSeaChanged,
+                {{"sea", api::SeaJson(after.sea)}, {"previous", api::SeaJson(before.sea)}},
+                ctx_.metrics);
+    } else {
+      EmitEvent(e, api::EventKind::kControllerChanged,
+                {{"controller", api::ControllerJson(after.controller)},
+                 {"previous", api::ControllerJson(before.controller)}},
+                ctx_.metrics);
+    }
+    view = TwinView(e, true);
+  });
+  if (!found) return ProblemResponse(NoTwin(id));
+  if (problem) return ProblemResponse(*problem);
+  return JsonResponse(200, view);
+}
+
+HttpResponse Router::PauseResumeReset(const std::string& id, api::RouteId kind) const {
+  std::optional<api::Problem> problem;
+  json view;
+  const bool found = ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard& shard) {
+    const core::TwinStatus status = e.twin.state().status;
+    if (kind == api::RouteId::kResetTwin) {
+      e.twin.Reset();
+      if (status == core::TwinStatus::kPaused) e.twin.SetPaused(true);  // stays paused, at t 0
+      Reanchor(e, SteadyNowNs());
+      shard.WakeLocked();
+      EmitEvent(e, api::EventKind::kReset, json::object(), ctx_.metrics);
+    } else if (status == core::TwinStatus::kFaulted) {
+      problem = api::MakeProblem(409, "twin '" + id + "' is faulted (" +
+                                          e.twin.state().fault_reason + "); reset it first");
+      return;
+    } else if (kind == api::RouteId::kPauseTwin && status == core::TwinStatus::kRunning) {
+      e.twin.SetPaused(true);
+      EmitEvent(e, api::EventKind::kPaused, json::object(), ctx_.metrics);
+    } else if (kind == api::RouteId::kResumeTwin && status == core::TwinStatus::kPaused) {
+      e.twin.SetPaused(false);
+      Reanchor(e, SteadyNowNs());
+      shard.WakeLocked();
+      EmitEvent(e, api::EventKind::kResumed, json::object(), ctx_.metrics);
+    }
+    view = TwinView(e, true);
+  });
+  if (!found) return ProblemResponse(NoTwin(id));
+  if (problem) return ProblemResponse(*problem);
+  return JsonResponse(200, view);
+}
+
+HttpResponse Router::ForkTwin(const std::string& id, const HttpRequest& request) const {
+  const api::Route& route = api::RouteFor(api::RouteId::kForkTwin);
+  auto body = ReadJsonBody(request, route.request_content_types, false);
+  if (!body) return ProblemResponse(body.problem());
+  std::optional<api::Problem> problem;
+  std::optional<core::Twin> copy;
+  api::TwinSpec identity;
+  const bool found = ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
+    auto fork = api::ParseForkBody(*body, e.twin.config());
+    if (!fork) {
+      problem = fork.problem();
+      return;
+    }
+    copy.emplace(e.twin);  // copying a twin forks it: same state, RNG included
+    api::ApplyChange(*copy, fork->changes);
+    identity.id = fork->id.value_or("");
+    identity.id_given = fork->id.has_value();
+    identity.name = fork->name.value_or("");
+    identity.name_given = fork->name.has_value();
+    identity.seed_given = true;
+  });
+  if (!found) return ProblemResponse(NoTwin(id));
+  if (problem) return ProblemResponse(*problem);
+  auto created = ctx_.registry.Adopt(std::move(identity), std::move(*copy));
+  if (!created) return ProblemResponse(created.problem());
+  json view = created->view;
+  view["forked_from"] = id;
+  HttpResponse r = JsonResponse(201, view);
+  r.headers.emplace_back("Location", TwinLocation(created->id));
+  return r;
+}
+
+HttpResponse Router::ForecastTwin(const std::string& id, const HttpRequest& request) const {
+  const api::Route& route = api::RouteFor(api::RouteId::kForecastTwin);
+  auto body = ReadJsonBody(request, route.request_content_types, true);
+  if (!body) return ProblemResponse(body.problem());
+  std::optional<api::Problem> problem;
+  std::shared_ptr<core::Twin> copy;
+  api::ForecastRequest forecast;
+  const bool found = ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
+    if (e.twin.state().status == core::TwinStatus::kFaulted) {
+      problem = api::MakeProblem(409, "twin '" + id + "' is faulted; reset it first");
+      return;
+    }
+    auto parsed = api::ParseForecastBody(*body, e.twin.config());
+    if (!parsed) {
+      problem = parsed.problem();
+      return;
+    }
+    forecast = std::move(*parsed);
+    copy = std::make_shared<core::Twin>(e.twin);
+  });
+  if (!found) return ProblemResponse(NoTwin(id));
+  if (problem) return ProblemResponse(*problem);
+  if (ctx_.metrics.forecasts_in_flight.fetch_add(1) >= ctx_.max_forecasts_in_flight) {
+    ctx_.metrics.forecasts_in_flight.fetch_sub(1);
+    HttpResponse r = ProblemResponse(api::MakeProblem(
+        429, "too many forecasts in progress (" + std::to_string(ctx_.max_forecasts_in_flight) +
+                 "); retry shortly"));
+    r.headers.emplace_back("Retry-After", "1");
+    return r;
+  }
+  // The in-flight count drops when the job is destroyed, run or not.
+  struct InFlight {
+    ServerMetrics* metrics;
+    ~InFlight() { metrics->forecasts_in_flight.fetch_sub(1); }
+  };
+  std::shared_ptr<InFlight> in_flight(new InFlight{&ctx_.metrics});
+  HttpResponse r;
+  ServerMetrics* metrics = &ctx_.metrics;
+  r.deferred = [copy, forecast, metrics, id, in_flight]() {
+    const double from_t_s = copy->state().t_s;
+    const uint64_t from_seq = copy->state().seq;
+    api::ForecastOutcome out = api::RunForecast(*copy, forecast);
+    json answer = api::ForecastJson(forecast.horizon_s, out.twin, out.trajectory,
+                                    forecast.include_trajectory);
+    answer["twin"] = id;
+    answer["from_t_s"] = from_t_s;
+    answer["from_seq"] = from_seq;
+    metrics->forecasts_total.fetch_add(1);
+    return JsonResponse(200, answer);
+  };
+  return r;
+}
+
+HttpResponse Router::Telemetry(const std::string& id, const QueryParams& query,
+                               const HttpRequest& request) const {
+  // last_s beyond --history-s is clamped (the answer says what it covers), so a client asking for
+  // a longer window than this server keeps gets what there is rather than an error.
+  double last_s = ctx_.history_s;
+  if (auto l = QueryValue(query, "last_s")) {
+    auto v = ParseNumber(*l);
+    if (!v || *v <= 0) {
+      return ProblemResponse(QueryProblem("last_s", "a number of seconds > 0, got '" + *l + "'"));
+    }
+    last_s = std::min(*v, ctx_.history_s);
+  }
+  if (auto f = QueryValue(query, "format"); f && *f != "csv" && *f != "json") {
+    return ProblemResponse(QueryProblem("format", "one of json, csv, got '" + *f + "'"));
+  }
+  std::vector<HistoryRecord> records;
+  double telemetry_hz = 0;
+  if (!ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
+        records = e.history.Last(last_s);
+        telemetry_hz = e.twin.config().telemetry_hz;
+      })) {
+    return ProblemResponse(NoTwin(id));
+  }
+  HttpResponse r;
+  if (WantsCsv(request, query)) {
+    r.content_type = "text/csv; charset=utf-8; header=present";
+    r.body = api::TelemetryCsvHeader();
+    r.body.reserve(r.body.size() + records.size() * 320);
+    for (const HistoryRecord& rec : records) {
+      api::AppendTelemetryCsvRow(r.body, id, rec.sample, rec.wall_unix_ns);
+    }
+    return r;
+  }
+  r.content_type = "application/json";
+  r.body.reserve(128 + records.size() * 560);
+  r.body = "{\"twin\":";
+  r.body += json(id).dump();
+  r.body += ",\"telemetry_hz\":";
+  api::AppendDouble(r.body, telemetry_hz);
+  r.body += ",\"last_s\":";
+  api::AppendDouble(r.body, last_s);
+  r.body += ",\"history_s\":";
+  api::AppendDouble(r.body, ctx_.history_s);
+  r.body += ",\"items\":[";
+  for (size_t i = 0; i < records.size(); ++i) {
+    if (i) r.body += ',';
+    api::AppendTelemetryFrameJson(r.body, id, records[i].sample, records[i].wall_unix_ns);
+  }
+  r.body += "],\"next_cursor\":null}";
+  return r;
+}
+
+HttpResponse Router::Events(const std::string& id, const QueryParams&) const {
+  std::vector<SharedText> events;
+  if (!ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
+        for (const EventRecord& ev : e.events) events.push_back(ev.json);
+      })) {
+    return ProblemResponse(NoTwin(id));
+  }
+  HttpResponse r;
+  r.content_type = "application/json";
+  r.body = "{\"twin\":" + json(id).dump() + ",\"items\":[";
+  for (size_t i = 0; i < events.size(); ++i) {
+    if (i) r.body += ',';
+    r.body += *events[i];
+  }
+  r.body += "],\"next_cursor\":null}";
+  return r;
+}
+
+HttpResponse Router::TwinMetrics(const std::string& id) const {
+  json body;
+  if (!ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
+        body = api::MetricsJson(e.twin.Metrics());
+        body["twin"] = id;
+        body["t_s"] = e.twin.state().t_s;
+        body["metrics_window_s"] = e.twin.config().metrics_window_s;
+      })) {
+    return ProblemResponse(NoTwin(id));
+  }
+  return JsonResponse(200, body);
+}
+
+HttpResponse Router::Static(const HttpRequest&, std::string_view path) const {
+  auto file = ctx_.static_files.Load(path);
+  HttpResponse r;
+  if (!file) {
+    r = ProblemResponse(api::MakeProblem(404, "no file " + std::string(path)));
+  } else {
+    r.content_type = std::move(file->content_type);
+    r.body = std::move(file->body);
+    r.headers.emplace_back("Cache-Control", "no-cache");
+  }
+  r.route = "static";
+  return r;
+}
+
+std::variant<StreamTarget, HttpResponse> Router::ResolveStream(const HttpRequest& request) const {
+  const std::string_view target = request.target;
+  const auto qpos = target.find('?');
+  const std::string_view path = target.substr(0, qpos);
+  const std::string_view query_text =
+      qpos == std::string_view::npos ? std::string_view{} : target.substr(qpos + 1);
+  auto label = [](HttpResponse r, std::string_view route) {
+    r.route = std::string(route);
+    return r;
+  };
+  if (request.method != "GET") {
+    HttpResponse r = ProblemResponse(api::MakeProblem(405, "a WebSocket upgrade is a GET"));
+    r.headers.emplace_back("Allow", "GET");
+    return r;
+  }
+  const api::RouteMatch match = api::MatchRoute(api::Method::kGet, path);
+  if (match.kind != api::RouteMatch::Kind::kFound || !match.route->websocket) {
+    return ProblemResponse(api::MakeProblem(404, "no WebSocket endpoint at " + std::string(path)));
+  }
+  auto query = ParseQuery(query_text);
+  if (!query)
+    return label(ProblemResponse(api::MakeProblem(400, "malformed query string")),
+                 match.route->path);
+  StreamTarget t;
+  t.route = match.route->id;
+  t.twin_id = match.id;
+  if (auto hz = QueryValue(*query, "hz")) {
+    auto v = ParseNumber(*hz);
+    if (!v || *v <= 0 || *v > api::kMaxStreamHz) {
+      return label(ProblemResponse(QueryProblem("hz", "a rate in (0, 100] Hz, got '" + *hz + "'")),
+                   match.route->path);
+    }
+    t.hz = *v;
+  }
+  if (auto s = QueryValue(*query, "since_seq")) {
+    auto v = ParseUnsigned(*s);
+    if (!v) {
+      return label(ProblemResponse(QueryProblem("since_seq", "an integer >= 0, got '" + *s + "'")),
+                   match.route->path);
+    }
+    t.since_seq = *v;
+  }
+  if (t.route == api::RouteId::kStreamTwin) {
+    bool exists = ctx_.registry.WithTwin(t.twin_id, [](TwinEntry&, Shard&) {});
+    if (!exists) return label(ProblemResponse(NoTwin(t.twin_id)), match.route->path);
+  }
+  return t;
+}
+
+}  // namespace shiptwin::server

@@ -1,0 +1,111 @@
+// The HTTP router: a pure function from a request to a response, testable without sockets.
+// It dispatches from api/routes.h's table (MatchRoute), so the routes it serves are exactly the
+// OpenAPI document's; paths outside the table fall back to the static dashboard for GET.
+// Work that would block an I/O thread (forecasts) comes back as a deferred job that the HTTP
+// session runs on the forecast pool; calling it directly (tests) gives the same answer.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "api/problem.h"
+#include "api/routes.h"
+#include "server/config.h"
+#include "server/prometheus.h"
+#include "server/static_files.h"
+#include "server/twin_registry.h"
+
+namespace shiptwin::server {
+
+struct HttpRequest {
+  std::string method;  // as sent: "GET", "POST", ...
+  std::string target;  // path and query, as sent
+  std::string body;
+  std::string content_type;
+  std::string accept;
+  std::string twin_id_header;  // X-Twin-Id
+};
+
+struct HttpResponse {
+  int status = 200;
+  std::string content_type;
+  std::string body;
+  std::vector<std::pair<std::string, std::string>> headers;  // Location, Allow, Retry-After...
+  std::string route = "unmatched";  // metrics label: the route template, "static", "unmatched"
+  // Run off the I/O thread; its answer replaces this one (route label kept).
+  std::function<HttpResponse()> deferred;
+};
+
+// Server state the router reads; all owned elsewhere.
+struct RouterContext {
+  TwinRegistry& registry;
+  ServerMetrics& metrics;
+  const StaticFiles& static_files;
+  const std::atomic<bool>& ready;  // false while starting and draining
+  double history_s = 300;
+  int64_t max_forecasts_in_flight = 8;
+  std::string version = "0.0.0";
+};
+
+// A WebSocket upgrade the router accepted: which stream, for which twin, and its options from
+// the query string (`hz`, `since_seq`).
+struct StreamTarget {
+  api::RouteId route = api::RouteId::kStreamTwin;
+  std::string twin_id;  // kStreamTwin
+  double hz = 0;        // 0 = the twin's telemetry rate
+  std::optional<uint64_t> since_seq;
+};
+
+// Query string parameters, percent-decoded, in order.
+using QueryParams = std::vector<std::pair<std::string, std::string>>;
+std::optional<QueryParams> ParseQuery(std::string_view query);
+std::optional<std::string> QueryValue(const QueryParams& params, std::string_view name);
+
+class Router {
+ public:
+  explicit Router(RouterContext context);
+
+  HttpResponse Handle(const HttpRequest& request) const;
+  // For an upgrade request: the stream it opens, or the HTTP answer refusing it (404 twin,
+  // 422 query, 405 method).
+  std::variant<StreamTarget, HttpResponse> ResolveStream(const HttpRequest& request) const;
+
+  static HttpResponse ProblemResponse(const api::Problem& problem);
+  static HttpResponse JsonResponse(int status, const nlohmann::json& body);
+
+ private:
+  HttpResponse Dispatch(const api::Route& route, const std::string& id, const QueryParams& query,
+                        const HttpRequest& request) const;
+  HttpResponse CreateTwin(const HttpRequest& request) const;
+  HttpResponse PutTwin(const std::string& id, const HttpRequest& request) const;
+  HttpResponse ListTwins(const QueryParams& query) const;
+  HttpResponse GetTwin(const std::string& id) const;
+  HttpResponse PatchTwin(const std::string& id, const HttpRequest& request) const;
+  HttpResponse DeleteTwin(const std::string& id) const;
+  HttpResponse Change(const std::string& id, const HttpRequest& request, api::RouteId kind) const;
+  HttpResponse PauseResumeReset(const std::string& id, api::RouteId kind) const;
+  HttpResponse ForkTwin(const std::string& id, const HttpRequest& request) const;
+  HttpResponse ForecastTwin(const std::string& id, const HttpRequest& request) const;
+  HttpResponse Telemetry(const std::string& id, const QueryParams& query,
+                         const HttpRequest& request) const;
+  HttpResponse Events(const std::string& id, const QueryParams& query) const;
+  HttpResponse TwinMetrics(const std::string& id) const;
+  HttpResponse Static(const HttpRequest& request, std::string_view path) const;
+
+  RouterContext ctx_;
+};
+
+// Body checks shared by the handlers: the content type must be one of `allowed` when a body is
+// present (415 otherwise); an empty body is `{}` unless `required` (then 400).
+api::Result<nlohmann::json> ReadJsonBody(const HttpRequest& request,
+                                         const std::vector<std::string_view>& allowed,
+                                         bool required);
+
+}  // namespace shiptwin::server

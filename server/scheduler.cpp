@@ -1,0 +1,166 @@
+#include "server/scheduler.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+namespace shiptwin::server {
+
+namespace {
+constexpr int64_t kNever = std::numeric_limits<int64_t>::max();
+constexpr int64_t kTimingWindowNs = 1'000'000'000;
+}  // namespace
+
+TwinEntry* Shard::Find(const std::string& id) {
+  auto it = index_.find(id);
+  return it == index_.end() ? nullptr : &twins_[it->second];
+}
+
+TwinEntry& Shard::Insert(TwinEntry&& entry) {
+  const std::string id = entry.identity.id;
+  twins_.push_back(std::move(entry));
+  index_[id] = twins_.size() - 1;
+  WakeLocked();
+  return twins_.back();
+}
+
+bool Shard::Remove(const std::string& id) {
+  auto it = index_.find(id);
+  if (it == index_.end()) return false;
+  const size_t pos = it->second;
+  index_.erase(it);
+  if (pos != twins_.size() - 1) {
+    twins_[pos] = std::move(twins_.back());
+    index_[twins_[pos].identity.id] = pos;
+  }
+  twins_.pop_back();
+  return true;
+}
+
+void Shard::WakeLocked() {
+  woken_ = true;
+  cv_.notify_one();
+}
+
+void Shard::Stop() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  stop_ = true;
+  cv_.notify_one();
+}
+
+void Shard::StepTwin(TwinEntry& e, int64_t now) {
+  if (!e.Runnable()) return;
+  uint64_t n = 0;
+  while (e.next_deadline_ns <= now && n < kMaxCatchUpTicks) {
+    const double late_s = static_cast<double>(now - e.next_deadline_ns) * 1e-9;
+    metrics_.tick_lateness.Observe(late_s);
+    e.lateness_window_max_s = std::max(e.lateness_window_max_s, late_s);
+    const core::StepResult r = e.twin.Step();
+    ++n;
+    if (!r.advanced && !r.faulted) return;  // paused or faulted before the tick
+    metrics_.ticks_total.fetch_add(1, std::memory_order_relaxed);
+    ++e.ticks_since_anchor;
+    e.next_deadline_ns =
+        e.anchor_ns + std::llround(static_cast<double>(e.ticks_since_anchor) * e.period_ns);
+    if (r.faulted) {
+      metrics_.twin_faults_total.fetch_add(1, std::memory_order_relaxed);
+      EmitEvent(e, api::EventKind::kFaulted, {{"reason", e.twin.state().fault_reason}}, metrics_);
+      return;
+    }
+    if (r.telemetry_due) {
+      e.last_tick_wall_unix_ns = WallNowNs();
+      PublishTelemetry(e, e.last_tick_wall_unix_ns, metrics_);
+    }
+    now = SteadyNowNs();
+  }
+  if (e.next_deadline_ns <= now) {
+    metrics_.tick_overruns_total.fetch_add(1, std::memory_order_relaxed);
+    const double behind_ns = static_cast<double>(now - e.next_deadline_ns);
+    if (behind_ns > kMaxLagS * 1e9) {
+      // Too far behind to catch up: give the missed ticks up and start a fresh schedule, keeping
+      // the timing window so the real-time factor shows the loss.
+      metrics_.ticks_skipped_total.fetch_add(static_cast<uint64_t>(behind_ns / e.period_ns),
+                                             std::memory_order_relaxed);
+      const int64_t mark_ns = e.rtf_mark_ns;
+      const double mark_t = e.rtf_mark_t_s;
+      const double late_max = e.lateness_window_max_s;
+      Reanchor(e, now);
+      e.rtf_mark_ns = mark_ns;
+      e.rtf_mark_t_s = mark_t;
+      e.lateness_window_max_s = late_max;
+    }
+  }
+  if (now - e.rtf_mark_ns >= kTimingWindowNs) {
+    const double wall_s = static_cast<double>(now - e.rtf_mark_ns) * 1e-9;
+    e.real_time_factor = (e.twin.state().t_s - e.rtf_mark_t_s) / wall_s;
+    e.tick_lateness_max_s = e.lateness_window_max_s;
+    e.rtf_mark_ns = now;
+    e.rtf_mark_t_s = e.twin.state().t_s;
+    e.lateness_window_max_s = 0;
+  }
+}
+
+int64_t Shard::StepDue(size_t begin, size_t end) {
+  int64_t next = kNever;
+  int64_t now = SteadyNowNs();
+  for (size_t i = begin; i < end; ++i) {
+    TwinEntry& e = twins_[i];
+    if (!e.Runnable()) continue;
+    if (e.next_deadline_ns <= now) {
+      StepTwin(e, now);
+      now = SteadyNowNs();
+    }
+    if (e.Runnable()) next = std::min(next, e.next_deadline_ns);
+  }
+  return next;
+}
+
+void Shard::Run() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!stop_) {
+    woken_ = false;
+    int64_t next = kNever;
+    for (size_t i = 0; i < twins_.size();) {
+      const size_t end = std::min(i + kTwinsPerLock, twins_.size());
+      next = std::min(next, StepDue(i, end));
+      i = end;
+      if (i < twins_.size()) {
+        // Let REST handlers in between chunks; entries may move meanwhile (a missed one is
+        // still due at the next pass, which starts at once since its deadline has passed).
+        lock.unlock();
+        lock.lock();
+        if (stop_) return;
+      }
+    }
+    if (woken_) continue;
+    if (next == kNever) {
+      cv_.wait(lock, [&] { return stop_ || woken_; });
+    } else if (next > SteadyNowNs()) {
+      const auto deadline = std::chrono::steady_clock::time_point(std::chrono::nanoseconds(next));
+      cv_.wait_until(lock, deadline, [&] { return stop_ || woken_; });
+    }
+  }
+}
+
+Scheduler::Scheduler(int threads, ServerMetrics& metrics) {
+  const int n = std::max(1, threads);
+  for (int i = 0; i < n; ++i) shards_.push_back(std::make_unique<Shard>(metrics));
+}
+
+Scheduler::~Scheduler() { Stop(); }
+
+void Scheduler::Start() {
+  if (!workers_.empty()) return;
+  for (auto& shard : shards_) workers_.emplace_back([s = shard.get()] { s->Run(); });
+}
+
+void Scheduler::Stop() {
+  for (auto& shard : shards_) shard->Stop();
+  for (auto& w : workers_) {
+    if (w.joinable()) w.join();
+  }
+  workers_.clear();
+}
+
+}  // namespace shiptwin::server

@@ -1,0 +1,97 @@
+#include "server/static_files.h"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <system_error>
+
+namespace shiptwin::server {
+
+namespace fs = std::filesystem;
+
+std::optional<std::string> PercentDecode(std::string_view text, bool plus_is_space) {
+  auto hex = [](char c) -> int {
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+  };
+  std::string out;
+  out.reserve(text.size());
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '%') {
+      if (i + 2 >= text.size()) return std::nullopt;
+      const int hi = hex(text[i + 1]);
+      const int lo = hex(text[i + 2]);
+      if (hi < 0 || lo < 0) return std::nullopt;
+      out += static_cast<char>(hi * 16 + lo);
+      i += 2;
+    } else if (c == '+' && plus_is_space) {
+      out += ' ';
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+std::string_view ContentTypeFor(std::string_view path) {
+  const auto dot = path.rfind('.');
+  const std::string_view ext = dot == std::string_view::npos ? "" : path.substr(dot + 1);
+  if (ext == "html" || ext == "htm") return "text/html; charset=utf-8";
+  if (ext == "js" || ext == "mjs") return "text/javascript; charset=utf-8";
+  if (ext == "css") return "text/css; charset=utf-8";
+  if (ext == "json" || ext == "map") return "application/json";
+  if (ext == "svg") return "image/svg+xml";
+  if (ext == "png") return "image/png";
+  if (ext == "jpg" || ext == "jpeg") return "image/jpeg";
+  if (ext == "gif") return "image/gif";
+  if (ext == "ico") return "image/x-icon";
+  if (ext == "webp") return "image/webp";
+  if (ext == "woff2") return "font/woff2";
+  if (ext == "woff") return "font/woff";
+  if (ext == "txt" || ext == "md") return "text/plain; charset=utf-8";
+  if (ext == "csv") return "text/csv; charset=utf-8";
+  if (ext == "webmanifest") return "application/manifest+json";
+  if (ext == "wasm") return "application/wasm";
+  return "application/octet-stream";
+}
+
+StaticFiles::StaticFiles(std::string root) : root_(std::move(root)) {}
+
+std::optional<StaticFile> StaticFiles::Load(std::string_view path) const {
+  if (root_.empty() || path.empty() || path.front() != '/') return std::nullopt;
+  auto decoded = PercentDecode(path);
+  if (!decoded) return std::nullopt;
+  std::string rel = decoded->substr(1);
+  if (rel.empty() || rel.back() == '/') rel += "index.html";
+  // Reject anything that could climb out or confuse the file system before touching it.
+  if (rel.find('\0') != std::string::npos || rel.find('\\') != std::string::npos) {
+    return std::nullopt;
+  }
+  std::stringstream segments(rel);
+  for (std::string seg; std::getline(segments, seg, '/');) {
+    if (seg.empty() || seg == "." || seg == "..") return std::nullopt;
+  }
+  std::error_code ec;
+  const fs::path base = fs::canonical(root_, ec);
+  if (ec) return std::nullopt;
+  fs::path file = fs::canonical(base / rel, ec);
+  if (ec) return std::nullopt;
+  if (fs::is_directory(file, ec)) {
+    file = fs::canonical(file / "index.html", ec);
+    if (ec) return std::nullopt;
+  }
+  // The real path must lie inside the real root (symlinks followed).
+  const std::string b = base.string() + "/";
+  if (file.string().compare(0, b.size(), b) != 0) return std::nullopt;
+  if (!fs::is_regular_file(file, ec)) return std::nullopt;
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::ostringstream body;
+  body << in.rdbuf();
+  return StaticFile{body.str(), std::string(ContentTypeFor(file.string()))};
+}
+
+}  // namespace shiptwin::server

@@ -1,0 +1,88 @@
+#include "server/twin_entry.h"
+
+#include <chrono>
+#include <cmath>
+
+namespace shiptwin::server {
+
+int64_t WallNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+int64_t SteadyNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+uint64_t StreamStride(double telemetry_hz, double hz) {
+  if (!(hz > 0) || hz >= telemetry_hz) return 1;
+  const double s = std::round(telemetry_hz / hz);
+  return s < 1 ? 1 : static_cast<uint64_t>(s);
+}
+
+TwinEntry::TwinEntry(uint64_t uid_in, api::TwinSpec identity_in, core::Twin twin_in,
+                     size_t history_capacity)
+    : uid(uid_in),
+      identity(std::move(identity_in)),
+      twin(std::move(twin_in)),
+      history(history_capacity) {}
+
+double TickPeriodNs(const core::TwinConfig& config) {
+  return 1e9 / (config.control_hz * config.time_scale);
+}
+
+void Reanchor(TwinEntry& entry, int64_t now_ns) {
+  entry.period_ns = TickPeriodNs(entry.twin.config());
+  // The grid is k * period from the steady clock's epoch; the first tick is the next grid point.
+  const double k = std::ceil(static_cast<double>(now_ns) / entry.period_ns);
+  entry.anchor_ns = static_cast<int64_t>(std::llround(k * entry.period_ns));
+  if (entry.anchor_ns < now_ns) entry.anchor_ns = now_ns;
+  entry.ticks_since_anchor = 0;
+  entry.next_deadline_ns = entry.anchor_ns;
+  entry.rtf_mark_ns = now_ns;
+  entry.rtf_mark_t_s = entry.twin.state().t_s;
+  entry.lateness_window_max_s = 0;
+}
+
+void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& metrics) {
+  const core::TelemetrySample sample = entry.twin.Telemetry();
+  entry.history.Push(sample, wall_unix_ns);
+  metrics.telemetry_frames_total.fetch_add(1, std::memory_order_relaxed);
+  if (entry.subscribers.empty()) return;
+  const double telemetry_hz = entry.twin.config().telemetry_hz;
+  SharedText frame;
+  for (const Subscription& s : entry.subscribers) {
+    if (sample.seq < s.min_seq) continue;
+    if (sample.seq % StreamStride(telemetry_hz, s.hz) != 0) continue;
+    if (!frame) {
+      frame = std::make_shared<const std::string>(
+          api::TelemetryFrameJson(entry.identity.id, sample, wall_unix_ns));
+    }
+    s.sink->PushTelemetry(frame, entry.uid, sample.seq);
+  }
+}
+
+void EmitEvent(TwinEntry& entry, api::EventKind kind, const nlohmann::json& details,
+               ServerMetrics& metrics) {
+  const core::TwinState& st = entry.twin.state();
+  nlohmann::json ev = api::EventJson(kind, entry.identity.id, st.t_s, st.seq, details);
+  ev["event_id"] = ++entry.events_emitted;
+  ev["wall_unix_ns"] = WallNowNs();
+  auto text = std::make_shared<const std::string>(ev.dump());
+  entry.events.push_back({entry.events_emitted, text});
+  while (entry.events.size() > kEventLogCapacity) entry.events.pop_front();
+  metrics.events_total.fetch_add(1, std::memory_order_relaxed);
+  for (const Subscription& s : entry.subscribers) s.sink->PushControl(text);
+}
+
+nlohmann::json TwinView(const TwinEntry& entry, bool include_state) {
+  nlohmann::json view = api::TwinViewJson(entry.identity, entry.twin, include_state);
+  view["real_time_factor"] = entry.Runnable() ? entry.real_time_factor : 0.0;
+  view["tick_lateness_max_s"] = entry.tick_lateness_max_s;
+  return view;
+}
+
+}  // namespace shiptwin::server

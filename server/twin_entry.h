@@ -1,0 +1,97 @@
+// A hosted twin as the server holds it: the core engine's Twin (a copyable value), its identity,
+// its pacing against absolute wall-clock deadlines, its telemetry history ring, its bounded event
+// log and the stream subscriptions that receive its frames. Entries live contiguously in their
+// shard (scheduler.h) and are touched only under that shard's lock.
+//
+// Pacing: tick n of a twin is due at anchor + n * period, period = 1 / (control_hz * time_scale)
+// seconds of wall time (absolute deadlines, so rounding never accumulates into drift). The anchor
+// is placed on a grid shared by all twins of the same period, so twins created at different
+// moments wake their worker together.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "api/twin_codec.h"
+#include "api/views.h"
+#include "core/twin.h"
+#include "server/history_ring.h"
+#include "server/prometheus.h"
+#include "server/stream_sink.h"
+
+namespace shiptwin::server {
+
+inline constexpr size_t kEventLogCapacity = 1000;
+
+struct Subscription {
+  std::shared_ptr<StreamSink> sink;
+  double hz = 0;                 // requested rate; 0 = the twin's telemetry_hz
+  uint64_t min_seq = 0;          // frames below it are not offered (after a resume replay)
+  bool close_on_delete = false;  // the per-twin stream closes with 1000 after `deleted`
+};
+
+// Frames per delivered frame for a subscriber asking `hz` of a twin producing `telemetry_hz`:
+// round(telemetry_hz / hz), at least 1 (a client at a lower rate sees regular strides).
+uint64_t StreamStride(double telemetry_hz, double hz);
+
+struct EventRecord {
+  uint64_t event_id = 0;  // per twin, from 1
+  SharedText json;        // the event message as streamed
+};
+
+struct TwinEntry {
+  TwinEntry(uint64_t uid, api::TwinSpec identity, core::Twin twin, size_t history_capacity);
+
+  uint64_t uid;
+  api::TwinSpec identity;  // id and name (the live configuration is twin.config())
+  core::Twin twin;
+  HistoryRing history;
+  std::deque<EventRecord> events;
+  uint64_t events_emitted = 0;
+  std::vector<Subscription> subscribers;
+
+  // Pacing (steady clock, ns).
+  int64_t anchor_ns = 0;
+  uint64_t ticks_since_anchor = 0;
+  double period_ns = 2e7;
+  int64_t next_deadline_ns = 0;
+
+  // Measured timing.
+  int64_t rtf_mark_ns = 0;  // start of the current measurement window
+  double rtf_mark_t_s = 0;
+  double real_time_factor = 0;       // simulated s per wall s over the last completed window
+  double lateness_window_max_s = 0;  // max tick lateness in the current window
+  double tick_lateness_max_s = 0;    // ... in the last completed window
+  int64_t last_tick_wall_unix_ns = 0;
+
+  bool Runnable() const { return twin.state().status == core::TwinStatus::kRunning; }
+};
+
+// Places the next tick on the shared grid at or after `now_ns` for the twin's current period
+// and restarts the timing window. Call after creation, resume, reset or a time_scale change.
+void Reanchor(TwinEntry& entry, int64_t now_ns);
+// The wall-clock period of one control tick, ns.
+double TickPeriodNs(const core::TwinConfig& config);
+
+// Records a telemetry frame: history ring, and (only when someone listens) one serialisation
+// shared by every subscriber whose stride and resume point accept this seq.
+void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& metrics);
+
+// Appends an event (kind + details) to the bounded log and sends it to every subscriber.
+void EmitEvent(TwinEntry& entry, api::EventKind kind, const nlohmann::json& details,
+               ServerMetrics& metrics);
+
+// The twin view (api/views.h) plus the server's measured timing: real_time_factor and
+// tick_lateness_max_s.
+nlohmann::json TwinView(const TwinEntry& entry, bool include_state);
+
+// Unix time now, ns, and the steady clock, ns.
+int64_t WallNowNs();
+int64_t SteadyNowNs();
+
+}  // namespace shiptwin::server

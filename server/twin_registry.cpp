@@ -1,0 +1,294 @@
+#include "server/twin_registry.h"
+
+#include <algorithm>
+#include <limits>
+
+namespace shiptwin::server {
+
+TwinRegistry::TwinRegistry(Scheduler& scheduler, ServerMetrics& metrics, RegistryOptions options)
+    : scheduler_(scheduler), metrics_(metrics), options_(options), rng_(std::random_device{}()) {}
+
+uint64_t TwinRegistry::DrawSeed() {
+  std::lock_guard<std::mutex> lock(rng_mutex_);
+  return rng_() & api::kMaxSeed;
+}
+
+std::string TwinRegistry::MakeId() {
+  static constexpr char kAlphabet[] = "abcdefghijklmnopqrstuvwxyz0123456789";
+  std::string id;
+  std::lock_guard<std::mutex> lock(rng_mutex_);
+  for (int i = 0; i < 10; ++i) id += kAlphabet[rng_() % 36];
+  return id;
+}
+
+std::optional<size_t> TwinRegistry::ShardOf(std::string_view id) const {
+  std::shared_lock<std::shared_mutex> lock(map_mutex_);
+  auto it = shard_of_.find(id);
+  if (it == shard_of_.end()) return std::nullopt;
+  return it->second;
+}
+
+Shard& TwinRegistry::LeastLoadedShard() {
+  size_t best = 0;
+  size_t best_size = std::numeric_limits<size_t>::max();
+  for (size_t i = 0; i < scheduler_.shard_count(); ++i) {
+    Shard& s = scheduler_.shard(i);
+    std::lock_guard<std::mutex> lock(s.mutex());
+    if (s.size() < best_size) {
+      best = i;
+      best_size = s.size();
+    }
+  }
+  return scheduler_.shard(best);
+}
+
+api::Result<CreateOutcome> TwinRegistry::InsertLocked(api::TwinSpec identity, core::Twin twin) {
+  if (static_cast<int64_t>(count_.load()) >= options_.max_twins) {
+    return api::MakeProblem(429, "this server hosts at most " + std::to_string(options_.max_twins) +
+                                     " twins (--max-twins); delete one first");
+  }
+  size_t shard_index = 0;
+  {
+    Shard& s = LeastLoadedShard();
+    for (size_t i = 0; i < scheduler_.shard_count(); ++i) {
+      if (&scheduler_.shard(i) == &s) shard_index = i;
+    }
+  }
+  Shard& shard = scheduler_.shard(shard_index);
+  CreateOutcome out;
+  out.status = 201;
+  out.id = identity.id;
+  {
+    std::lock_guard<std::mutex> lock(shard.mutex());
+    const size_t capacity = HistoryCapacity(options_.history_s, twin.config().telemetry_hz);
+    TwinEntry entry(next_uid_.fetch_add(1), std::move(identity), std::move(twin), capacity);
+    Reanchor(entry, SteadyNowNs());
+    TwinEntry& placed = shard.Insert(std::move(entry));
+    out.view = TwinView(placed, true);
+  }
+  shard_of_.emplace(out.id, shard_index);
+  count_.fetch_add(1);
+  metrics_.twins_created_total.fetch_add(1);
+  return out;
+}
+
+api::Result<CreateOutcome> TwinRegistry::Create(api::TwinSpec spec, CreateMode mode) {
+  std::unique_lock<std::shared_mutex> lock(map_mutex_);
+  if (spec.id.empty()) {
+    do {
+      spec.id = MakeId();
+    } while (shard_of_.count(spec.id));
+  }
+  if (auto it = shard_of_.find(spec.id); it != shard_of_.end()) {
+    if (mode == CreateMode::kPost) {
+      return api::MakeProblem(409, "a twin with id '" + spec.id + "' exists",
+                              {{"/id", "id taken"}});
+    }
+    // PUT: identical -> 200 with the existing twin, different -> 409.
+    Shard& shard = scheduler_.shard(it->second);
+    std::lock_guard<std::mutex> shard_lock(shard.mutex());
+    TwinEntry* e = shard.Find(spec.id);
+    if (!e) return api::MakeProblem(500, "registry out of step for '" + spec.id + "'");
+    api::TwinSpec current = e->identity;
+    current.config = e->twin.config();
+    api::TwinSpec wanted = spec;
+    if (!wanted.name_given) wanted.name = current.name;
+    if (!wanted.seed_given) wanted.config.seed = current.config.seed;
+    if (!api::SameConfiguration(wanted, current)) {
+      return api::MakeProblem(409,
+                              "a twin with id '" + spec.id + "' exists with another configuration",
+                              {{"/id", "id taken"}});
+    }
+    CreateOutcome out;
+    out.status = 200;
+    out.id = spec.id;
+    out.view = TwinView(*e, true);
+    return out;
+  }
+  api::ResolveDefaults(spec, spec.id, spec.seed_given ? spec.config.seed : DrawSeed());
+  core::Twin twin(spec.config);
+  return InsertLocked(std::move(spec), std::move(twin));
+}
+
+api::Result<CreateOutcome> TwinRegistry::Adopt(api::TwinSpec identity, core::Twin twin) {
+  std::unique_lock<std::shared_mutex> lock(map_mutex_);
+  if (identity.id.empty()) {
+    do {
+      identity.id = MakeId();
+    } while (shard_of_.count(identity.id));
+  } else if (shard_of_.count(identity.id)) {
+    return api::MakeProblem(409, "a twin with id '" + identity.id + "' exists",
+                            {{"/id", "id taken"}});
+  }
+  if (identity.name.empty()) identity.name = identity.id;
+  identity.config = twin.config();
+  return InsertLocked(std::move(identity), std::move(twin));
+}
+
+bool TwinRegistry::WithTwin(std::string_view id,
+                            const std::function<void(TwinEntry&, Shard&)>& fn) {
+  // Hold the map lock shared so a concurrent Delete cannot move the twin between the lookup and
+  // the shard lock.
+  std::shared_lock<std::shared_mutex> map_lock(map_mutex_);
+  auto it = shard_of_.find(id);
+  if (it == shard_of_.end()) return false;
+  Shard& shard = scheduler_.shard(it->second);
+  std::lock_guard<std::mutex> lock(shard.mutex());
+  TwinEntry* e = shard.Find(std::string(id));
+  if (!e) return false;
+  fn(*e, shard);
+  return true;
+}
+
+TwinRegistry::Page TwinRegistry::List(const std::string& cursor, size_t limit) {
+  Page page;
+  std::shared_lock<std::shared_mutex> map_lock(map_mutex_);
+  auto it = cursor.empty() ? shard_of_.begin() : shard_of_.upper_bound(cursor);
+  for (; it != shard_of_.end() && page.items.size() < limit; ++it) {
+    Shard& shard = scheduler_.shard(it->second);
+    std::lock_guard<std::mutex> lock(shard.mutex());
+    if (TwinEntry* e = shard.Find(it->first)) page.items.push_back(TwinView(*e, false));
+  }
+  if (it != shard_of_.end() && !page.items.empty()) {
+    page.next_cursor = page.items.back()["id"].get<std::string>();
+  }
+  return page;
+}
+
+bool TwinRegistry::Delete(const std::string& id) {
+  std::unique_lock<std::shared_mutex> map_lock(map_mutex_);
+  auto it = shard_of_.find(id);
+  if (it == shard_of_.end()) return false;
+  Shard& shard = scheduler_.shard(it->second);
+  {
+    std::lock_guard<std::mutex> lock(shard.mutex());
+    if (TwinEntry* e = shard.Find(id)) {
+      EmitEvent(*e, api::EventKind::kDeleted, nlohmann::json::object(), metrics_);
+      for (const Subscription& s : e->subscribers) {
+        if (s.close_on_delete) s.sink->PushClose(1000);
+      }
+    }
+    shard.Remove(id);
+  }
+  shard_of_.erase(it);
+  count_.fetch_sub(1);
+  metrics_.twins_deleted_total.fetch_add(1);
+  return true;
+}
+
+void TwinRegistry::PrepareReplay(TwinEntry& e, Subscription& sub, uint64_t since_seq,
+                                 Replay& replay) {
+  const uint64_t current = e.twin.state().seq;
+  replay.twin_id = e.identity.id;
+  replay.twin_uid = e.uid;
+  replay.gap.reset();
+  replay.records.clear();
+  if (since_seq < current) {
+    const uint64_t oldest = e.history.empty() ? current + 1 : e.history.at(0).sample.seq;
+    if (since_seq + 1 < oldest) replay.gap = std::make_pair(since_seq + 1, oldest - 1);
+    replay.records = e.history.Since(since_seq, StreamStride(e.twin.config().telemetry_hz, sub.hz));
+  }
+  sub.sink->DiscardTelemetry(e.uid, current);
+  sub.min_seq = current + 1;
+  sub.sink->PushReplayMarker(e.uid);
+}
+
+api::Result<nlohmann::json> TwinRegistry::Subscribe(std::string_view id,
+                                                    const std::shared_ptr<StreamSink>& sink,
+                                                    double hz, bool close_on_delete,
+                                                    std::optional<uint64_t> since_seq,
+                                                    Replay* replay) {
+  nlohmann::json hello;
+  const bool found = WithTwin(id, [&](TwinEntry& e, Shard&) {
+    auto it = std::find_if(e.subscribers.begin(), e.subscribers.end(),
+                           [&](const Subscription& s) { return s.sink == sink; });
+    if (it == e.subscribers.end()) {
+      e.subscribers.push_back({sink, hz, 0, close_on_delete});
+      it = e.subscribers.end() - 1;
+    } else {
+      it->hz = hz;
+    }
+    hello = api::HelloJson(e.identity, e.twin, WallNowNs());
+    // Queued under the lock, so it precedes every frame a worker pushes afterwards.
+    sink->PushControl(std::make_shared<const std::string>(hello.dump()));
+    if (since_seq && replay) PrepareReplay(e, *it, *since_seq, *replay);
+  });
+  if (!found) {
+    return api::MakeProblem(404, "no twin '" + std::string(id) + "'");
+  }
+  return hello;
+}
+
+void TwinRegistry::Unsubscribe(std::string_view id, const StreamSink* sink) {
+  WithTwin(id, [&](TwinEntry& e, Shard&) {
+    std::erase_if(e.subscribers, [&](const Subscription& s) { return s.sink.get() == sink; });
+  });
+}
+
+bool TwinRegistry::SetRate(std::string_view id, const StreamSink* sink, double hz) {
+  bool subscribed = false;
+  WithTwin(id, [&](TwinEntry& e, Shard&) {
+    for (Subscription& s : e.subscribers) {
+      if (s.sink.get() == sink) {
+        s.hz = hz;
+        subscribed = true;
+      }
+    }
+  });
+  return subscribed;
+}
+
+api::Result<Replay> TwinRegistry::Resume(std::string_view id,
+                                         const std::shared_ptr<StreamSink>& sink,
+                                         uint64_t since_seq) {
+  Replay replay;
+  bool subscribed = false;
+  const bool found = WithTwin(id, [&](TwinEntry& e, Shard&) {
+    for (Subscription& s : e.subscribers) {
+      if (s.sink == sink) {
+        subscribed = true;
+        PrepareReplay(e, s, since_seq, replay);
+      }
+    }
+  });
+  if (!found) return api::MakeProblem(404, "no twin '" + std::string(id) + "'");
+  if (!subscribed) {
+    return api::MakeProblem(422, "not subscribed to twin '" + std::string(id) + "'",
+                            {{"/twin", "subscribe first"}});
+  }
+  return replay;
+}
+
+ScrapeFigures TwinRegistry::Scrape() {
+  ScrapeFigures f;
+  double rtf_sum = 0;
+  double rtf_min = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < scheduler_.shard_count(); ++i) {
+    Shard& shard = scheduler_.shard(i);
+    std::lock_guard<std::mutex> lock(shard.mutex());
+    for (const TwinEntry& e : shard.twins()) {
+      switch (e.twin.state().status) {
+        case core::TwinStatus::kRunning:
+          ++f.twins.running;
+          rtf_sum += e.real_time_factor;
+          rtf_min = std::min(rtf_min, e.real_time_factor);
+          break;
+        case core::TwinStatus::kPaused:
+          ++f.twins.paused;
+          break;
+        case core::TwinStatus::kFaulted:
+          ++f.twins.faulted;
+          break;
+      }
+      f.history_frames += e.history.size();
+      f.subscriptions += e.subscribers.size();
+    }
+  }
+  if (f.twins.running) {
+    f.real_time_factor_min = rtf_min;
+    f.real_time_factor_mean = rtf_sum / static_cast<double>(f.twins.running);
+  }
+  return f;
+}
+
+}  // namespace shiptwin::server

@@ -1,0 +1,113 @@
+// The twin registry: which twins exist (id -> shard, sorted for paging), their creation and
+// deletion, --max-twins, and the stream subscriptions (subscribe, set_rate, resume with
+// replay/gap, unsubscribe). Everything that touches a twin does it under the twin's shard lock
+// through WithTwin(), so REST changes land between ticks. Lock order: the id map, then a shard.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <random>
+#include <shared_mutex>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "api/problem.h"
+#include "api/twin_codec.h"
+#include "core/twin.h"
+#include "server/prometheus.h"
+#include "server/scheduler.h"
+#include "server/stream_sink.h"
+
+namespace shiptwin::server {
+
+struct RegistryOptions {
+  int64_t max_twins = 10000;
+  double history_s = 300;
+};
+
+struct CreateOutcome {
+  int status = 201;  // 201 created, 200 PUT of an identical twin
+  std::string id;
+  nlohmann::json view;
+};
+
+// What a resume or a since_seq subscription sends before live frames continue.
+struct Replay {
+  std::string twin_id;
+  uint64_t twin_uid = 0;                             // matches the sink's replay marker
+  std::optional<std::pair<uint64_t, uint64_t>> gap;  // [from_seq, to_seq] no longer held
+  std::vector<HistoryRecord> records;                // oldest first, stride applied
+};
+
+class TwinRegistry {
+ public:
+  TwinRegistry(Scheduler& scheduler, ServerMetrics& metrics, RegistryOptions options);
+
+  enum class CreateMode { kPost, kPut };
+  // POST: 409 when the id is taken. PUT: 200 when a twin with the same configuration exists,
+  // 409 when one with another configuration does. 429 over --max-twins.
+  api::Result<CreateOutcome> Create(api::TwinSpec spec, CreateMode mode);
+  // Hosts an already-built twin (fork): a copy continuing from another twin's exact state.
+  api::Result<CreateOutcome> Adopt(api::TwinSpec identity, core::Twin twin);
+
+  // Runs `fn` with the twin under its shard's lock; false when there is no such twin.
+  bool WithTwin(std::string_view id, const std::function<void(TwinEntry&, Shard&)>& fn);
+
+  struct Page {
+    std::vector<nlohmann::json> items;
+    std::optional<std::string> next_cursor;
+  };
+  // Twin views without state, ordered by id, starting after `cursor` ("" = the first).
+  Page List(const std::string& cursor, size_t limit);
+
+  // Sends `deleted` to the twin's streams (per-twin streams then close 1000) and removes it.
+  bool Delete(const std::string& id);
+
+  // Streams. Queues the hello (and, with `since_seq`, a replay marker; the session keeps the
+  // replay and sends it where the marker pops) ahead of any frame; returns the hello.
+  api::Result<nlohmann::json> Subscribe(std::string_view id,
+                                        const std::shared_ptr<StreamSink>& sink, double hz,
+                                        bool close_on_delete, std::optional<uint64_t> since_seq,
+                                        Replay* replay);
+  void Unsubscribe(std::string_view id, const StreamSink* sink);
+  bool SetRate(std::string_view id, const StreamSink* sink, double hz);
+  // Frames after since_seq still held (and a gap for those no longer held); queued live frames
+  // up to now are discarded from the sink, a replay marker is queued, and live frames continue
+  // after it.
+  api::Result<Replay> Resume(std::string_view id, const std::shared_ptr<StreamSink>& sink,
+                             uint64_t since_seq);
+
+  ScrapeFigures Scrape();
+  size_t size() const { return count_.load(); }
+  const RegistryOptions& options() const { return options_; }
+
+  uint64_t DrawSeed();
+  std::string MakeId();
+
+ private:
+  api::Result<CreateOutcome> InsertLocked(api::TwinSpec identity, core::Twin twin);
+  Shard& LeastLoadedShard();
+  std::optional<size_t> ShardOf(std::string_view id) const;
+  // Fills `replay` for a subscription of `entry` (lock held) and moves its resume point.
+  void PrepareReplay(TwinEntry& entry, Subscription& sub, uint64_t since_seq, Replay& replay);
+
+  Scheduler& scheduler_;
+  ServerMetrics& metrics_;
+  RegistryOptions options_;
+  mutable std::shared_mutex map_mutex_;
+  std::map<std::string, size_t, std::less<>> shard_of_;  // id -> shard
+  std::atomic<size_t> count_{0};
+  std::atomic<uint64_t> next_uid_{1};
+  std::mutex rng_mutex_;
+  std::mt19937_64 rng_;
+};
+
+}  // namespace shiptwin::server

@@ -1,0 +1,367 @@
+#include "server/websocket_session.h"
+
+#include <chrono>
+#include <optional>
+#include <set>
+#include <unordered_map>
+
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include "api/stream_messages.h"
+#include "api/version.h"
+#include "api/views.h"
+#include "server/wake.h"
+
+namespace shiptwin::server {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+namespace net = boost::asio;
+using nlohmann::json;
+
+namespace {
+
+constexpr auto kIdleTimeout = std::chrono::seconds(20);
+constexpr auto kCloseGrace = std::chrono::seconds(2);
+
+SharedText Text(const json& j) {
+  return std::make_shared<const std::string>(
+      j.dump(-1, ' ', false, json::error_handler_t::replace));
+}
+
+class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, public Closable {
+ public:
+  WebSocketSession(beast::tcp_stream&& stream, StreamTarget target, ServerState& state,
+                   std::string peer, std::string request_id)
+      : ws_(std::move(stream)),
+        io_executor_(
+            static_cast<net::io_context&>(net::query(ws_.get_executor(), net::execution::context))
+                .get_executor()),
+        close_timer_(ws_.get_executor()),
+        state_(state),
+        target_(std::move(target)),
+        peer_(std::move(peer)),
+        request_id_(std::move(request_id)),
+        sink_(std::make_shared<StreamSink>(&state.metrics.frames_dropped_total)) {
+    state_.metrics.websocket_connections.fetch_add(1);
+    state_.metrics.websocket_connections_total.fetch_add(1);
+  }
+
+  ~WebSocketSession() override { state_.metrics.websocket_connections.fetch_sub(1); }
+
+  void Run(http::request<http::string_body> request) {
+    // The sink wakes this session from producer threads: post one preallocated handler to the
+    // io_context, then hop onto the strand from an I/O thread (whose handler memory is recycled).
+    sink_->SetWaker([weak = weak_from_this()] {
+      if (auto self = weak.lock()) self->Wake();
+    });
+    tracker_id_ = state_.connections.Add(weak_from_this());
+    beast::get_lowest_layer(ws_).expires_never();
+    websocket::stream_base::timeout timeouts =
+        websocket::stream_base::timeout::suggested(beast::role_type::server);
+    timeouts.idle_timeout = kIdleTimeout;
+    timeouts.keep_alive_pings = true;
+    ws_.set_option(timeouts);
+    ws_.set_option(websocket::stream_base::decorator(
+        [](websocket::response_type& res) { res.set(http::field::server, "shiptwin-server"); }));
+    ws_.read_message_max(api::kMaxStreamMessageBytes);
+    ws_.async_accept(request,
+                     beast::bind_front_handler(&WebSocketSession::OnAccept, shared_from_this()));
+  }
+
+  void Shutdown() override {
+    net::dispatch(ws_.get_executor(), [self = shared_from_this()] { self->BeginShutdown(); });
+  }
+
+ private:
+  void Wake() {
+    net::post(io_executor_, SlotHandler(&wake_slot_, [self = shared_from_this()] {
+                net::dispatch(self->ws_.get_executor(), [self] { self->DoWrite(); });
+              }));
+  }
+
+  void OnAccept(beast::error_code ec) {
+    if (ec) {
+      state_.log.Debug("websocket handshake failed",
+                       {{"request_id", request_id_}, {"peer", peer_}, {"error", ec.message()}});
+      return Finish();
+    }
+    accepted_ = true;
+    state_.log.Info("websocket open",
+                    {{"request_id", request_id_},
+                     {"peer", peer_},
+                     {"stream", target_.route == api::RouteId::kStreamTwin ? "twin" : "fleet"},
+                     {"twin", target_.twin_id}});
+    hz_ = target_.hz;
+    if (target_.route == api::RouteId::kStreamTwin) {
+      Replay replay;
+      auto hello =
+          state_.registry.Subscribe(target_.twin_id, sink_, hz_, true, target_.since_seq, &replay);
+      if (!hello) {
+        sink_->PushControl(Text(api::ErrorMessageJson(hello.problem())));
+        sink_->PushClose(1000);
+      } else {
+        twins_.insert(target_.twin_id);
+        if (target_.since_seq) replays_[replay.twin_uid] = std::move(replay);
+      }
+    } else {
+      sink_->PushControl(Text(api::FleetHelloJson(WallNowNs())));
+    }
+    if (state_.connections.shutting_down()) BeginShutdown();
+    DoRead();
+    DoWrite();
+  }
+
+  void DoRead() {
+    ws_.async_read(read_buffer_,
+                   beast::bind_front_handler(&WebSocketSession::OnRead, shared_from_this()));
+  }
+
+  void OnRead(beast::error_code ec, std::size_t) {
+    if (ec) {
+      if (ec != websocket::error::closed && ec != net::error::operation_aborted &&
+          ec != beast::error::timeout && ec != net::error::eof &&
+          ec != net::error::connection_reset) {
+        state_.log.Debug("websocket read ended",
+                         {{"request_id", request_id_}, {"error", ec.message()}});
+      }
+      return Finish();
+    }
+    const std::string text = beast::buffers_to_string(read_buffer_.data());
+    read_buffer_.consume(read_buffer_.size());
+    if (!ws_.got_text()) {
+      Error(api::MakeProblem(400, "client messages are JSON text, not binary"));
+    } else {
+      Handle(text);
+    }
+    if (!finished_) DoRead();
+  }
+
+  void Error(const api::Problem& problem) {
+    sink_->PushControl(Text(api::ErrorMessageJson(problem)));
+  }
+
+  void Handle(const std::string& text) {
+    auto op = api::ParseClientOp(text);
+    if (!op) return Error(op.problem());
+    const bool fleet = target_.route == api::RouteId::kStreamFleet;
+    switch (op->kind) {
+      case api::ClientOpKind::kPing:
+        sink_->PushControl(Text(api::PongJson(WallNowNs())));
+        return;
+      case api::ClientOpKind::kSetRate:
+        if (op->twins.empty()) {
+          hz_ = op->hz.value_or(0);
+          for (const std::string& id : twins_) state_.registry.SetRate(id, sink_.get(), hz_);
+        } else {
+          for (const std::string& id : op->twins) {
+            if (!state_.registry.SetRate(id, sink_.get(), op->hz.value_or(0))) {
+              Error(api::MakeProblem(422, "not subscribed to twin '" + id + "'",
+                                     {{"/twins", "subscribe first"}}));
+            }
+          }
+        }
+        return;
+      case api::ClientOpKind::kSubscribe: {
+        if (!fleet) {
+          return Error(api::MakeProblem(422, "subscribe is for the fleet stream /api/v1/stream",
+                                        {{"/op", "this stream follows one twin"}}));
+        }
+        if (op->hz) hz_ = *op->hz;
+        const size_t n = twins_.size() + op->twins.size();
+        sink_->SetCapacity(StreamSink::kCapacity + 2 * n, StreamSink::kCapacity + 2 * n);
+        for (size_t i = 0; i < op->twins.size(); ++i) {
+          const std::string& id = op->twins[i];
+          auto hello = state_.registry.Subscribe(id, sink_, hz_, false, std::nullopt, nullptr);
+          if (!hello) {
+            api::Problem p = hello.problem();
+            p.errors.push_back({api::JsonPointerAppend("/twins", i), "no twin '" + id + "'"});
+            Error(p);
+            continue;
+          }
+          twins_.insert(id);
+        }
+        return;
+      }
+      case api::ClientOpKind::kUnsubscribe:
+        if (!fleet) {
+          return Error(api::MakeProblem(422, "unsubscribe is for the fleet stream /api/v1/stream",
+                                        {{"/op", "this stream follows one twin"}}));
+        }
+        for (const std::string& id : op->twins) {
+          state_.registry.Unsubscribe(id, sink_.get());
+          twins_.erase(id);
+        }
+        return;
+      case api::ClientOpKind::kResume: {
+        std::vector<std::string> ids;
+        if (fleet) {
+          ids = op->twins;
+          if (ids.empty()) {
+            return Error(api::MakeProblem(422, "resume on the fleet stream names its twin",
+                                          {{"/twin", "required on /api/v1/stream"}}));
+          }
+        } else {
+          ids.push_back(target_.twin_id);
+        }
+        for (const std::string& id : ids) {
+          auto replay = state_.registry.Resume(id, sink_, op->since_seq.value_or(0));
+          if (!replay) {
+            Error(replay.problem());
+            continue;
+          }
+          replays_[replay->twin_uid] = std::move(*replay);
+        }
+        return;
+      }
+    }
+  }
+
+  // Picks the next message: the replay being sent, else the sink's next item.
+  void DoWrite() {
+    if (writing_ || finished_ || !accepted_ || closing_) return;
+    SharedText next;
+    while (!next) {
+      if (active_replay_) {
+        Replay& r = *active_replay_;
+        if (r.gap && !gap_sent_) {
+          next = Text(api::GapJson(r.twin_id, r.gap->first, r.gap->second));
+          gap_sent_ = true;
+        } else if (replay_index_ < r.records.size()) {
+          const HistoryRecord& rec = r.records[replay_index_++];
+          next = std::make_shared<const std::string>(
+              api::TelemetryFrameJson(r.twin_id, rec.sample, rec.wall_unix_ns));
+        }
+        if (!r.gap || gap_sent_) {
+          if (replay_index_ >= r.records.size()) active_replay_.reset();
+        }
+        continue;
+      }
+      StreamItem item;
+      if (!sink_->Pop(item)) return;  // idle: the next push wakes us
+      switch (item.kind) {
+        case StreamItem::Kind::kTelemetry:
+        case StreamItem::Kind::kControl:
+          next = std::move(item.text);
+          break;
+        case StreamItem::Kind::kReplay: {
+          auto it = replays_.find(item.twin_uid);
+          if (it != replays_.end()) {
+            active_replay_ = std::move(it->second);
+            replays_.erase(it);
+            replay_index_ = 0;
+            gap_sent_ = false;
+          }
+          break;
+        }
+        case StreamItem::Kind::kClose:
+          return StartClose(item.close_code);
+        case StreamItem::Kind::kNone:
+          break;
+      }
+    }
+    writing_ = true;
+    in_flight_ = std::move(next);
+    ws_.text(true);
+    ws_.async_write(net::buffer(*in_flight_),
+                    beast::bind_front_handler(&WebSocketSession::OnWrite, shared_from_this()));
+  }
+
+  void OnWrite(beast::error_code ec, std::size_t) {
+    writing_ = false;
+    in_flight_.reset();
+    if (ec) return Finish();
+    state_.metrics.frames_sent_total.fetch_add(1, std::memory_order_relaxed);
+    DoWrite();
+  }
+
+  void StartClose(uint16_t code) {
+    closing_ = true;
+    ArmCloseTimer();
+    ws_.async_close(websocket::close_reason(code),
+                    beast::bind_front_handler(&WebSocketSession::OnClose, shared_from_this()));
+  }
+
+  void OnClose(beast::error_code) { Finish(); }
+
+  void BeginShutdown() {
+    if (finished_) return;
+    if (!accepted_) {
+      beast::get_lowest_layer(ws_).close();
+      return;
+    }
+    sink_->PushClose(1001, true);
+    ArmCloseTimer();
+    if (!writing_) DoWrite();
+  }
+
+  // A peer that stops reading cannot receive the close frame: drop the socket after a grace.
+  void ArmCloseTimer() {
+    if (close_timer_armed_) return;
+    close_timer_armed_ = true;
+    close_timer_.expires_after(kCloseGrace);
+    close_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (!ec && !self->finished_) beast::get_lowest_layer(self->ws_).close();
+    });
+  }
+
+  void Finish() {
+    if (finished_) return;
+    finished_ = true;
+    for (const std::string& id : twins_) state_.registry.Unsubscribe(id, sink_.get());
+    twins_.clear();
+    sink_->Detach();
+    replays_.clear();
+    active_replay_.reset();
+    close_timer_.cancel();
+    state_.connections.Remove(tracker_id_);
+    if (accepted_) {
+      state_.log.Info(
+          "websocket closed",
+          {{"request_id", request_id_}, {"peer", peer_}, {"dropped", sink_->dropped()}});
+    }
+  }
+
+  websocket::stream<beast::tcp_stream> ws_;
+  net::io_context::executor_type io_executor_;  // wakes land here, then hop onto the strand
+  net::steady_timer close_timer_;
+  ServerState& state_;
+  StreamTarget target_;
+  std::string peer_;
+  std::string request_id_;
+  std::shared_ptr<StreamSink> sink_;
+  WakeSlot wake_slot_;
+  beast::flat_buffer read_buffer_;
+  SharedText in_flight_;
+  std::set<std::string> twins_;
+  std::unordered_map<uint64_t, Replay> replays_;  // by twin uid, sent where the marker pops
+  std::optional<Replay> active_replay_;
+  size_t replay_index_ = 0;
+  bool gap_sent_ = false;
+  double hz_ = 0;
+  uint64_t tracker_id_ = 0;
+  bool accepted_ = false;
+  bool writing_ = false;
+  bool closing_ = false;
+  bool finished_ = false;
+  bool close_timer_armed_ = false;
+};
+
+}  // namespace
+
+void StartWebSocketSession(beast::tcp_stream&& stream, http::request<http::string_body>&& request,
+                           StreamTarget target, ServerState& state, std::string peer,
+                           std::string request_id) {
+  auto session = std::make_shared<WebSocketSession>(std::move(stream), std::move(target), state,
+                                                    std::move(peer), std::move(request_id));
+  session->Run(std::move(request));
+}
+
+}  // namespace shiptwin::server
