@@ -13,15 +13,9 @@ set(_api_sources
   openapi.cpp
   stream_messages.cpp
   version.cpp)
-# While the sources land one by one (headers first, for the server work), list only those present.
-set(_api_present "")
-foreach(src ${_api_sources})
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${src})
-    list(APPEND _api_present ${src})
-  endif()
-endforeach()
-add_library(shiptwin_api ${_api_present})
+add_library(shiptwin_api ${_api_sources})
 target_include_directories(shiptwin_api PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shiptwin_api PUBLIC shiptwin_core nlohmann_json::nlohmann_json shiptwin_flags)
-target_compile_definitions(shiptwin_api PRIVATE
-  SHIPTWIN_VERSION="${PROJECT_VERSION}" SHIPTWIN_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+# Only version.cpp sees the version facts, so changing them rebuilds one file.
+set_source_files_properties(version.cpp PROPERTIES COMPILE_DEFINITIONS
+  "SHIPTWIN_VERSION=\"${PROJECT_VERSION}\";SHIPTWIN_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\"")

@@ -89,6 +89,7 @@ class LimitedDomBuilder {
                   "duplicate member \"" + k + "\"");
     }
     f.key = std::move(k);
+    f.key_pending = true;
     return true;
   }
 
@@ -102,7 +103,13 @@ class LimitedDomBuilder {
     const size_t close = what.find("] ");
     if (close != std::string::npos) what = what.substr(close + 2);
     (void)position;
-    return Fail(400, CurrentPointer(), "malformed JSON: " + what);
+    // Inside a member's value: name the member; elsewhere the innermost container.
+    const bool in_value = !frames_.empty() && frames_.back().key_pending;
+    return Fail(400,
+                in_value          ? CurrentPointer()
+                : frames_.empty() ? ""
+                                  : PointerOf(frames_.size() - 1),
+                "malformed JSON: " + what);
   }
 
   bool failed() const { return error_; }
@@ -112,7 +119,8 @@ class LimitedDomBuilder {
  private:
   struct Frame {
     json* node;
-    std::string key;  // pending member name (objects)
+    std::string key;           // member name of the value being read (objects)
+    bool key_pending = false;  // a key was read and its value not yet
   };
 
   // Pointer of the container at frames_[depth] (from the keys / indices of the outer frames).
@@ -144,6 +152,7 @@ class LimitedDomBuilder {
       f.node->push_back(std::move(v));
       return &f.node->back();
     }
+    f.key_pending = false;
     json& slot = (*f.node)[f.key];
     slot = std::move(v);
     return &slot;

@@ -1,0 +1,275 @@
+// The routes table (routes.h) against the contract, the matcher, and the OpenAPI document
+// (openapi.h) against both the routes table and the schema table (config_schema.h).
+#include <gtest/gtest.h>
+
+#include <functional>
+#include <set>
+#include <string>
+#include <utility>
+
+#include "api/config_schema.h"
+#include "api/openapi.h"
+#include "api/routes.h"
+#include "api/views.h"
+
+namespace shiptwin::api {
+namespace {
+
+using nlohmann::json;
+
+std::string Lower(const char* s) {
+  std::string out(s);
+  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+TEST(Routes, TheContractsRoutesAndNoOthers) {
+  // api-contract.md "REST" (under /api/v1), the WebSocket routes and the probes.
+  const std::set<std::pair<std::string, std::string>> want = {
+      {"POST", "/api/v1/twins"},
+      {"PUT", "/api/v1/twins/{id}"},
+      {"GET", "/api/v1/twins"},
+      {"GET", "/api/v1/twins/{id}"},
+      {"PATCH", "/api/v1/twins/{id}"},
+      {"DELETE", "/api/v1/twins/{id}"},
+      {"PUT", "/api/v1/twins/{id}/heading"},
+      {"PUT", "/api/v1/twins/{id}/sea-state"},
+      {"PUT", "/api/v1/twins/{id}/controller"},
+      {"POST", "/api/v1/twins/{id}/pause"},
+      {"POST", "/api/v1/twins/{id}/resume"},
+      {"POST", "/api/v1/twins/{id}/reset"},
+      {"POST", "/api/v1/twins/{id}/fork"},
+      {"POST", "/api/v1/twins/{id}/forecast"},
+      {"GET", "/api/v1/twins/{id}/telemetry"},
+      {"GET", "/api/v1/twins/{id}/events"},
+      {"GET", "/api/v1/twins/{id}/metrics"},
+      {"GET", "/api/v1/openapi.json"},
+      {"GET", "/api/v1/version"},
+      {"GET", "/api/v1/stream"},
+      {"GET", "/api/v1/twins/{id}/stream"},
+      {"GET", "/livez"},
+      {"GET", "/readyz"},
+      {"GET", "/metrics"}};
+  std::set<std::pair<std::string, std::string>> got;
+  std::set<std::string_view> op_ids;
+  std::set<int> ids;
+  for (const Route& r : Routes()) {
+    EXPECT_TRUE(got.insert({ToString(r.method), std::string(r.path)}).second) << r.path;
+    EXPECT_TRUE(op_ids.insert(r.operation_id).second) << r.operation_id;
+    EXPECT_TRUE(ids.insert(static_cast<int>(r.id)).second) << r.operation_id;
+    EXPECT_EQ(&RouteFor(r.id), &r);
+    EXPECT_FALSE(r.summary.empty());
+  }
+  EXPECT_EQ(got, want);
+  EXPECT_EQ(ids.size(), static_cast<size_t>(RouteId::kPrometheusMetrics) + 1);
+}
+
+TEST(Routes, Matching) {
+  auto m = MatchRoute(Method::kPut, "/api/v1/twins/ship-7/heading");
+  ASSERT_EQ(m.kind, RouteMatch::Kind::kFound);
+  EXPECT_EQ(m.route->id, RouteId::kSetHeading);
+  EXPECT_EQ(m.id, "ship-7");
+
+  m = MatchRoute(Method::kGet, "/api/v1/twins");
+  ASSERT_EQ(m.kind, RouteMatch::Kind::kFound);
+  EXPECT_EQ(m.route->id, RouteId::kListTwins);
+
+  m = MatchRoute(Method::kDelete, "/api/v1/twins/a");
+  ASSERT_EQ(m.kind, RouteMatch::Kind::kFound);
+  EXPECT_EQ(m.route->id, RouteId::kDeleteTwin);
+
+  m = MatchRoute(Method::kPost, "/api/v1/twins/a/heading");
+  EXPECT_EQ(m.kind, RouteMatch::Kind::kMethodNotAllowed);
+  EXPECT_EQ(AllowHeader(m.allowed), "PUT");
+
+  m = MatchRoute(Method::kPost, "/api/v1/twins/a");
+  EXPECT_EQ(m.kind, RouteMatch::Kind::kMethodNotAllowed);
+  EXPECT_EQ(AllowHeader(m.allowed), "GET, PUT, PATCH, DELETE");
+
+  m = MatchRoute(Method::kGet, "/api/v1/twins/a/stream");
+  ASSERT_EQ(m.kind, RouteMatch::Kind::kFound);
+  EXPECT_TRUE(m.route->websocket);
+
+  for (const char* p : {"/api/v1/twins/", "/api/v1/twins//heading", "/api/v1/twins/a/heading/x",
+                        "/api/v1", "/", "/api/v2/twins", "/livez/", "api/v1/twins"}) {
+    EXPECT_EQ(MatchRoute(Method::kGet, p).kind, RouteMatch::Kind::kNotFound) << p;
+  }
+  EXPECT_EQ(ParseMethod("PATCH"), Method::kPatch);
+  EXPECT_FALSE(ParseMethod("get"));
+  EXPECT_FALSE(ParseMethod("TRACE"));
+}
+
+TEST(OpenApi, ListsExactlyTheRoutes) {
+  const json doc = json::parse(OpenApiJson());
+  EXPECT_EQ(doc["openapi"], "3.0.3");
+  std::set<std::pair<std::string, std::string>> in_doc, in_table;
+  for (auto p = doc["paths"].begin(); p != doc["paths"].end(); ++p) {
+    for (auto op = p.value().begin(); op != p.value().end(); ++op) {
+      in_doc.insert({op.key(), p.key()});
+    }
+  }
+  for (const Route& r : Routes()) {
+    in_table.insert({Lower(ToString(r.method)), std::string(r.path)});
+    const json& op = doc["paths"][std::string(r.path)][Lower(ToString(r.method))];
+    EXPECT_EQ(op["operationId"], std::string(r.operation_id));
+    EXPECT_TRUE(op["responses"].contains(std::to_string(r.success_status))) << r.operation_id;
+    for (int s : r.error_statuses) {
+      EXPECT_TRUE(op["responses"].contains(std::to_string(s))) << r.operation_id << " " << s;
+      EXPECT_TRUE(
+          op["responses"][std::to_string(s)]["content"].contains("application/problem+json"));
+    }
+    if (!r.request_schema.empty()) {
+      EXPECT_TRUE(op.contains("requestBody")) << r.operation_id;
+    }
+  }
+  EXPECT_EQ(in_doc, in_table);
+}
+
+// Each table row's type, range, exclusivity, enum and default appear in `schema`.
+void ExpectRowsIn(std::span<const FieldSpec> table, const json& root_schema, const json& doc) {
+  auto resolve = [&](const json& s) -> const json& {
+    if (s.contains("$ref")) {
+      const std::string ref = s["$ref"];
+      return doc["components"]["schemas"][ref.substr(ref.rfind('/') + 1)];
+    }
+    return s;
+  };
+  for (const FieldSpec& f : table) {
+    // Walk the pointer's tokens through "properties".
+    const json* s = &root_schema;
+    std::string_view rest = f.pointer;
+    while (!rest.empty()) {
+      rest.remove_prefix(1);
+      const size_t slash = rest.find('/');
+      const std::string token(rest.substr(0, slash));
+      rest = slash == std::string_view::npos ? std::string_view{} : rest.substr(slash);
+      const json& obj = resolve(*s);
+      ASSERT_TRUE(obj.contains("properties") && obj["properties"].contains(token)) << f.pointer;
+      s = &obj["properties"][token];
+    }
+    const json& got = resolve(*s);
+    switch (f.type) {
+      case FieldType::kNumber:
+        EXPECT_EQ(got["type"], "number") << f.pointer;
+        break;
+      case FieldType::kInteger:
+        EXPECT_EQ(got["type"], "integer") << f.pointer;
+        break;
+      case FieldType::kEnum:
+      case FieldType::kString:
+        EXPECT_EQ(got["type"], "string") << f.pointer;
+        break;
+      case FieldType::kBoolean:
+        EXPECT_EQ(got["type"], "boolean") << f.pointer;
+        break;
+      case FieldType::kObject:
+        EXPECT_EQ(got["type"], "object") << f.pointer;
+        break;
+      case FieldType::kArray:
+        EXPECT_EQ(got["type"], "array") << f.pointer;
+        break;
+    }
+    if (f.type == FieldType::kNumber || f.type == FieldType::kInteger) {
+      if (f.min) {
+        EXPECT_EQ(got["minimum"].get<double>(), *f.min) << f.pointer;
+        EXPECT_EQ(got.value("exclusiveMinimum", false), f.min_exclusive) << f.pointer;
+      } else {
+        EXPECT_FALSE(got.contains("minimum")) << f.pointer;
+      }
+      if (f.max) {
+        EXPECT_EQ(got["maximum"].get<double>(), *f.max) << f.pointer;
+        EXPECT_EQ(got.value("exclusiveMaximum", false), f.max_exclusive) << f.pointer;
+      } else {
+        EXPECT_FALSE(got.contains("maximum")) << f.pointer;
+      }
+    }
+    if (f.type == FieldType::kEnum) {
+      std::vector<std::string> want(f.enum_values.begin(), f.enum_values.end());
+      EXPECT_EQ(got["enum"].get<std::vector<std::string>>(), want) << f.pointer;
+    }
+    if (f.type == FieldType::kString) {
+      if (f.max) {
+        EXPECT_EQ(got["maxLength"].get<double>(), *f.max) << f.pointer;
+      }
+      if (!f.pattern.empty()) {
+        EXPECT_EQ(got["pattern"], std::string(f.pattern)) << f.pointer;
+      }
+    }
+    if (!f.default_json.empty() && !s->contains("$ref")) {
+      EXPECT_EQ(got["default"], json::parse(f.default_json)) << f.pointer;
+    }
+    if (!f.unit.empty() && !s->contains("$ref")) {
+      EXPECT_NE(got["description"].get<std::string>().find("Unit: " + std::string(f.unit)),
+                std::string::npos)
+          << f.pointer;
+    }
+  }
+}
+
+TEST(OpenApi, EverySchemaRowIsInTheDocument) {
+  const json doc = json::parse(OpenApiJson());
+  const json& schemas = doc["components"]["schemas"];
+  ExpectRowsIn(TwinConfigFields(), schemas["TwinConfig"], doc);
+  ExpectRowsIn(RuntimeChangeFields(), schemas["RuntimeChange"], doc);
+  ExpectRowsIn(PatchFields(), schemas["TwinPatch"], doc);
+  ExpectRowsIn(ForecastFields(), schemas["ForecastRequest"], doc);
+  ExpectRowsIn(ForkFields(), schemas["ForkRequest"], doc);
+  EXPECT_EQ(schemas["ForecastRequest"]["required"], json::array({"horizon_s"}));
+  EXPECT_EQ(schemas["HeadingRequest"]["required"], json::array({"setpoint_deg"}));
+  EXPECT_EQ(schemas["TwinConfig"]["additionalProperties"], false);
+  EXPECT_EQ(schemas["TwinConfig"]["properties"]["sea"]["additionalProperties"], false);
+  // Sub-bodies are the same rows as the configuration's.
+  EXPECT_EQ(schemas["SeaStateRequest"]["properties"],
+            schemas["TwinConfig"]["properties"]["sea"]["properties"]);
+  EXPECT_EQ(schemas["ControllerRequest"]["properties"],
+            schemas["TwinConfig"]["properties"]["controller"]["properties"]);
+}
+
+TEST(OpenApi, ViewSchemasMatchTheViews) {
+  const json doc = json::parse(OpenApiJson());
+  const json& schemas = doc["components"]["schemas"];
+  std::set<std::string> frame;
+  for (auto it = schemas["TelemetryFrame"]["properties"].begin();
+       it != schemas["TelemetryFrame"]["properties"].end(); ++it) {
+    frame.insert(it.key());
+  }
+  std::set<std::string> want = {"type"};
+  for (std::string_view n : TelemetryFieldNames()) want.insert(std::string(n));
+  EXPECT_EQ(frame, want);
+  std::set<std::string> metrics;
+  for (auto it = schemas["MetricsBlock"]["properties"].begin();
+       it != schemas["MetricsBlock"]["properties"].end(); ++it) {
+    metrics.insert(it.key());
+  }
+  std::set<std::string> want_m;
+  for (std::string_view n : MetricNames()) want_m.insert(std::string(n));
+  EXPECT_EQ(metrics, want_m);
+  std::vector<std::string> kinds;
+  for (EventKind k : AllEventKinds()) kinds.push_back(ToWire(k));
+  EXPECT_EQ(schemas["Event"]["properties"]["kind"]["enum"].get<std::vector<std::string>>(), kinds);
+  EXPECT_EQ(schemas["Problem"]["properties"]["errors"]["items"]["$ref"],
+            "#/components/schemas/FieldProblem");
+}
+
+TEST(OpenApi, EveryRefResolves) {
+  const json doc = json::parse(OpenApiJson());
+  int refs = 0;
+  std::function<void(const json&)> walk = [&](const json& j) {
+    if (j.is_object()) {
+      if (j.contains("$ref")) {
+        const std::string ref = j["$ref"];
+        ASSERT_EQ(ref.rfind("#/components/schemas/", 0), 0u) << ref;
+        EXPECT_TRUE(doc["components"]["schemas"].contains(ref.substr(21))) << ref;
+        ++refs;
+      }
+      for (auto it = j.begin(); it != j.end(); ++it) walk(it.value());
+    } else if (j.is_array()) {
+      for (const json& e : j) walk(e);
+    }
+  };
+  walk(doc);
+  EXPECT_GT(refs, 50);
+}
+
+}  // namespace
+}  // namespace shiptwin::api

@@ -1,0 +1,466 @@
+// Twin configuration codec (twin_codec.h) and the schema table it is driven by.
+#include "api/twin_codec.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <set>
+#include <string>
+
+#include "api/config_schema.h"
+#include "api/json_body.h"
+#include "api/units.h"
+
+namespace shiptwin::api {
+namespace {
+
+using nlohmann::json;
+
+Result<TwinSpec> Parse(const std::string& text, const ParseOptions& opts = {}) {
+  auto body = ParseJsonBody(text);
+  if (!body.ok()) return std::move(body).problem();
+  return ParseTwinSpec(body.value(), opts);
+}
+
+bool HasPointer(const Problem& p, const std::string& pointer) {
+  return std::any_of(p.errors.begin(), p.errors.end(),
+                     [&](const FieldProblem& e) { return e.pointer == pointer; });
+}
+
+// Every wire-visible field of two configurations, compared exactly (radians included).
+void ExpectSameConfig(const core::TwinConfig& a, const core::TwinConfig& b) {
+  EXPECT_EQ(a.speed_mps, b.speed_mps);
+  EXPECT_EQ(a.vessel.variant, b.vessel.variant);
+  EXPECT_EQ(a.sea.sea_state, b.sea.sea_state);
+  EXPECT_EQ(a.sea.custom, b.sea.custom);
+  if (a.sea.custom) {
+    EXPECT_EQ(a.sea.hs_m, b.sea.hs_m);
+    EXPECT_EQ(a.sea.t1_s, b.sea.t1_s);
+  }
+  EXPECT_EQ(a.sea.encounter_angle_rad, b.sea.encounter_angle_rad);
+  EXPECT_EQ(a.sea.encounter_mode, b.sea.encounter_mode);
+  EXPECT_EQ(a.heading_setpoint_rad, b.heading_setpoint_rad);
+  EXPECT_EQ(a.controller.mode, b.controller.mode);
+  EXPECT_EQ(a.controller.vsc.lambda_roll_per_s, b.controller.vsc.lambda_roll_per_s);
+  EXPECT_EQ(a.controller.vsc.k_roll_rad_s2, b.controller.vsc.k_roll_rad_s2);
+  EXPECT_EQ(a.controller.vsc.eps_roll_s_per_rad, b.controller.vsc.eps_roll_s_per_rad);
+  EXPECT_EQ(a.controller.vsc.lambda_yaw_per_s, b.controller.vsc.lambda_yaw_per_s);
+  EXPECT_EQ(a.controller.vsc.k_yaw_rad_s2, b.controller.vsc.k_yaw_rad_s2);
+  EXPECT_EQ(a.controller.vsc.eps_yaw_s_per_rad, b.controller.vsc.eps_yaw_s_per_rad);
+  EXPECT_EQ(a.controller.baseline.k_psi, b.controller.baseline.k_psi);
+  EXPECT_EQ(a.controller.baseline.k_r_s, b.controller.baseline.k_r_s);
+  EXPECT_EQ(a.controller.baseline.k_phi_n_per_rad, b.controller.baseline.k_phi_n_per_rad);
+  EXPECT_EQ(a.controller.baseline.k_p_n_s_per_rad, b.controller.baseline.k_p_n_s_per_rad);
+  EXPECT_EQ(a.actuators.rudder_max_rad, b.actuators.rudder_max_rad);
+  EXPECT_EQ(a.actuators.rudder_rate_rad_s, b.actuators.rudder_rate_rad_s);
+  EXPECT_EQ(a.actuators.fin_max_rad, b.actuators.fin_max_rad);
+  EXPECT_EQ(a.actuators.fin_rate_rad_s, b.actuators.fin_rate_rad_s);
+  EXPECT_EQ(a.actuators.time_constant_s, b.actuators.time_constant_s);
+  EXPECT_EQ(a.integrator, b.integrator);
+  EXPECT_EQ(a.control_hz, b.control_hz);
+  EXPECT_EQ(a.telemetry_hz, b.telemetry_hz);
+  EXPECT_EQ(a.time_scale, b.time_scale);
+  EXPECT_EQ(a.seed, b.seed);
+  EXPECT_EQ(a.metrics_window_s, b.metrics_window_s);
+  EXPECT_EQ(a.initial_state.v_mps, b.initial_state.v_mps);
+  EXPECT_EQ(a.initial_state.p_rad_s, b.initial_state.p_rad_s);
+  EXPECT_EQ(a.initial_state.r_rad_s, b.initial_state.r_rad_s);
+  EXPECT_EQ(a.initial_state.phi_rad, b.initial_state.phi_rad);
+  EXPECT_EQ(a.initial_state.psi_rad, b.initial_state.psi_rad);
+}
+
+TEST(TwinCodec, EmptyBodyGivesCoreDefaults) {
+  auto r = Parse("{}");
+  ASSERT_TRUE(r.ok()) << r.problem().detail;
+  ExpectSameConfig(r->config, core::TwinConfig{});
+  EXPECT_FALSE(r->seed_given);
+  EXPECT_FALSE(r->id_given);
+  EXPECT_FALSE(r->name_given);
+}
+
+TEST(TwinCodec, TableDefaultsAreTheEffectiveDefaults) {
+  TwinSpec spec;
+  spec.id = "d";
+  spec.name = "d";
+  const json effective = TwinConfigJson(spec);
+  int checked = 0;
+  for (const FieldSpec& f : TwinConfigFields()) {
+    if (f.default_json.empty()) continue;
+    const json want = json::parse(f.default_json);
+    const json::json_pointer ptr{std::string(f.pointer)};
+    ASSERT_TRUE(effective.contains(ptr)) << f.pointer;
+    EXPECT_EQ(effective[ptr], want) << f.pointer;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 33);  // every row with a literal default
+}
+
+TEST(TwinCodec, ContractDefaultsAndRanges) {
+  // The contract's table, restated as the oracle for the schema table.
+  struct Want {
+    const char* ptr;
+    double min;
+    bool min_ex;
+    double max;
+    bool max_ex;
+  };
+  const Want wants[] = {
+      {"/speed_mps", 3, false, 10, false},
+      {"/sea/sea_state", 0, false, 6, false},
+      {"/sea/hs_m", 0, true, 14, false},
+      {"/sea/t1_s", 2, false, 20, false},
+      {"/sea/encounter_angle_deg", 0, false, 180, false},
+      {"/heading/setpoint_deg", -180, false, 180, true},
+      {"/actuators/rudder_max_deg", 0, true, 45, false},
+      {"/actuators/rudder_rate_deg_s", 0, true, 30, false},
+      {"/actuators/fin_max_deg", 0, true, 35, false},
+      {"/actuators/fin_rate_deg_s", 0, true, 30, false},
+      {"/actuators/time_constant_s", 0.01, false, 1, false},
+      {"/control_hz", 10, false, 100, false},
+      {"/time_scale", 0, true, 100, false},
+      {"/seed", 0, false, 9007199254740991.0, false},
+      {"/initial_state/phi_deg", -60, true, 60, true},
+  };
+  for (const Want& w : wants) {
+    const FieldSpec* f = FindField(TwinConfigFields(), w.ptr);
+    ASSERT_NE(f, nullptr) << w.ptr;
+    ASSERT_TRUE(f->min && f->max) << w.ptr;
+    EXPECT_EQ(*f->min, w.min) << w.ptr;
+    EXPECT_EQ(f->min_exclusive, w.min_ex) << w.ptr;
+    EXPECT_EQ(*f->max, w.max) << w.ptr;
+    EXPECT_EQ(f->max_exclusive, w.max_ex) << w.ptr;
+  }
+  for (const char* gain : {"lambda_roll_per_s", "k_roll_rad_s2", "eps_roll_s_per_rad",
+                           "lambda_yaw_per_s", "k_yaw_rad_s2", "eps_yaw_s_per_rad"}) {
+    const FieldSpec* f = FindField(TwinConfigFields(), std::string("/controller/vsc/") + gain);
+    ASSERT_NE(f, nullptr) << gain;
+    EXPECT_TRUE(f->min && *f->min == 0 && f->min_exclusive && !f->max) << gain;
+  }
+  for (const char* gain : {"k_psi", "k_r_s", "k_phi_n_per_rad", "k_p_n_s_per_rad"}) {
+    const FieldSpec* f = FindField(TwinConfigFields(), std::string("/controller/baseline/") + gain);
+    ASSERT_NE(f, nullptr) << gain;
+    EXPECT_TRUE(f->min && *f->min == 0 && !f->min_exclusive && !f->max) << gain;
+  }
+  EXPECT_EQ(FindField(TwinConfigFields(), "/model_variant")->enum_values,
+            (std::vector<std::string_view>{"paper", "mss"}));
+  EXPECT_EQ(FindField(TwinConfigFields(), "/integrator")->enum_values,
+            (std::vector<std::string_view>{"rk4", "cvode"}));
+  EXPECT_EQ(FindField(TwinConfigFields(), "/controller/mode")->enum_values,
+            (std::vector<std::string_view>{"vsc", "baseline", "off"}));
+  EXPECT_EQ(FindField(TwinConfigFields(), "/sea/encounter_mode")->enum_values,
+            (std::vector<std::string_view>{"fixed", "follows_heading"}));
+  EXPECT_EQ(FindField(TwinConfigFields(), "/sea/model")->enum_values,
+            (std::vector<std::string_view>{"filtered_noise"}));
+  EXPECT_EQ(*FindField(TwinConfigFields(), "/name")->max, 64);
+}
+
+TEST(TwinCodec, BindingsCoverEveryLeafRow) {
+  std::set<std::string_view> leaves, bound;
+  for (const FieldSpec& f : TwinConfigFields()) {
+    if (f.type != FieldType::kObject) leaves.insert(f.pointer);
+  }
+  for (std::string_view p : TwinConfigBindingPointers()) {
+    EXPECT_TRUE(bound.insert(p).second) << "bound twice: " << p;
+  }
+  EXPECT_EQ(leaves, bound);
+}
+
+TEST(TwinCodec, DegreesBecomeRadians) {
+  auto r = Parse(R"({"sea": {"encounter_angle_deg": 90}, "heading": {"setpoint_deg": -45},
+                     "actuators": {"rudder_max_deg": 30}, "initial_state": {"phi_deg": 5,
+                     "p_deg_s": 1}})");
+  ASSERT_TRUE(r.ok()) << r.problem().detail;
+  EXPECT_DOUBLE_EQ(r->config.sea.encounter_angle_rad, core::kPi / 2);
+  EXPECT_DOUBLE_EQ(r->config.heading_setpoint_rad, -core::kPi / 4);
+  EXPECT_DOUBLE_EQ(r->config.actuators.rudder_max_rad, 30 * core::kPi / 180);
+  EXPECT_DOUBLE_EQ(r->config.initial_state.phi_rad, 5 * core::kPi / 180);
+  EXPECT_DOUBLE_EQ(r->config.initial_state.p_rad_s, core::kPi / 180);
+}
+
+TEST(TwinCodec, EnumsAndCustomSea) {
+  auto r = Parse(R"({"model_variant": "mss", "integrator": "cvode",
+                     "controller": {"mode": "baseline", "baseline": {"k_psi": 2}},
+                     "sea": {"hs_m": 3, "t1_s": 8, "encounter_mode": "follows_heading"}})");
+  ASSERT_TRUE(r.ok()) << r.problem().detail;
+  EXPECT_EQ(r->config.vessel.variant, core::ModelVariant::kMss);
+  EXPECT_EQ(r->config.integrator, core::IntegratorKind::kCvode);
+  EXPECT_EQ(r->config.controller.mode, core::ControllerMode::kBaseline);
+  EXPECT_EQ(r->config.controller.baseline.k_psi, 2);
+  EXPECT_TRUE(r->config.sea.custom);
+  EXPECT_EQ(r->config.sea.hs_m, 3);
+  EXPECT_EQ(r->config.sea.t1_s, 8);
+  EXPECT_EQ(r->config.sea.encounter_mode, core::EncounterMode::kFollowsHeading);
+}
+
+TEST(TwinCodec, RoundTripOfHandPickedSpecs) {
+  for (const char* text :
+       {R"({})", R"({"id": "a", "name": "Ship A", "seed": 42})",
+        R"({"id": "x-1", "speed_mps": 3.3, "sea": {"sea_state": 0}, "heading": {"setpoint_deg":
+           -180}, "seed": 9007199254740991, "telemetry_hz": 25, "control_hz": 100})",
+        R"({"sea": {"hs_m": 0.001, "t1_s": 19.99, "encounter_angle_deg": 0.1},
+            "initial_state": {"phi_deg": -59.999, "psi_deg": 720, "v_mps": -1.5,
+            "r_deg_s": 0.3}, "actuators": {"fin_max_deg": 0.7, "time_constant_s": 0.01},
+            "metrics_window_s": 10, "time_scale": 100, "model_variant": "mss"})"}) {
+    auto first = Parse(text);
+    ASSERT_TRUE(first.ok()) << text << ": " << first.problem().detail;
+    TwinSpec spec = first.value();
+    ResolveDefaults(spec, "made", 77);
+    const json wire = TwinConfigJson(spec);
+    auto again = ParseTwinSpec(wire);
+    ASSERT_TRUE(again.ok()) << wire.dump() << ": " << again.problem().detail;
+    EXPECT_EQ(again->id, spec.id);
+    EXPECT_EQ(again->name, spec.name);
+    ExpectSameConfig(again->config, spec.config);
+    EXPECT_EQ(TwinConfigJson(again.value()), wire);
+  }
+}
+
+TEST(TwinCodec, RoundTripOfRandomSpecs) {
+  std::mt19937_64 rng(12345);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  for (int iter = 0; iter < 300; ++iter) {
+    json body = json::object();
+    for (const FieldSpec& f : TwinConfigFields()) {
+      if (f.pointer == "/id" || f.pointer == "/name" || f.pointer == "/telemetry_hz" ||
+          f.pointer == "/control_hz" || f.pointer == "/sea/hs_m" || f.pointer == "/sea/t1_s") {
+        continue;
+      }
+      if (u01(rng) < 0.4) continue;
+      const json::json_pointer ptr{std::string(f.pointer)};
+      if (f.type == FieldType::kNumber) {
+        const double lo = f.min.value_or(-1000), hi = f.max.value_or(1000);
+        double v = lo + (hi - lo) * u01(rng);
+        if ((f.min_exclusive && v <= lo) || (f.max_exclusive && v >= hi)) continue;
+        body[ptr] = v;
+      } else if (f.type == FieldType::kInteger) {
+        body[ptr] = static_cast<uint64_t>(
+            f.min.value_or(0) + std::floor((f.max.value_or(1e6) - f.min.value_or(0)) * u01(rng)));
+      } else if (f.type == FieldType::kEnum) {
+        body[ptr] = f.enum_values[rng() % f.enum_values.size()];
+      }
+    }
+    if (u01(rng) < 0.5) {
+      body["sea"]["hs_m"] = 14 * (1 - u01(rng));
+      body["sea"]["t1_s"] = 2 + 18 * u01(rng);
+    }
+    const double ctl[] = {10, 20, 25, 50, 100};
+    body["control_hz"] = ctl[rng() % 5];
+    body["telemetry_hz"] = 1.0 * (body["control_hz"].get<double>() / 10.0);
+    body["id"] = "t" + std::to_string(iter);
+    auto first = ParseTwinSpec(body);
+    ASSERT_TRUE(first.ok()) << body.dump() << ": " << first.problem().detail;
+    TwinSpec spec = first.value();
+    ResolveDefaults(spec, "unused", rng());
+    auto again = ParseTwinSpec(TwinConfigJson(spec));
+    ASSERT_TRUE(again.ok()) << again.problem().detail;
+    ExpectSameConfig(again->config, spec.config);
+    EXPECT_TRUE(SameConfiguration(again.value(), spec));
+  }
+}
+
+TEST(TwinCodec, WireDegreesRoundTripsAndStaysShort) {
+  for (double d : {0.0, 10.0, 135.0, -180.0, 28.8, 23.0, 0.1, 179.99999, 45.0, -59.999}) {
+    const double rad = DegToRad(d);
+    EXPECT_EQ(DegToRad(WireDegrees(rad)), rad) << d;
+    EXPECT_EQ(WireDegrees(rad), d) << d;  // these decimals are the shortest forms
+  }
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> deg(-720, 720);
+  for (int i = 0; i < 100000; ++i) {
+    const double rad = DegToRad(deg(rng));
+    ASSERT_EQ(DegToRad(WireDegrees(rad)), rad);
+  }
+}
+
+struct BadCase {
+  const char* body;
+  int status;
+  const char* pointer;
+};
+
+TEST(TwinCodec, EveryErrorNamesItsPointer) {
+  const BadCase cases[] = {
+      {R"({"speed_mps": -3})", 422, "/speed_mps"},
+      {R"({"speed_mps": 10.5})", 422, "/speed_mps"},
+      {R"({"speed_mps": "7"})", 400, "/speed_mps"},
+      {R"({"speed_mps": null})", 400, "/speed_mps"},
+      {R"({"sped_mps": 7})", 422, "/sped_mps"},
+      {R"({"model_variant": "fast"})", 422, "/model_variant"},
+      {R"({"model_variant": 1})", 400, "/model_variant"},
+      {R"({"sea": 5})", 400, "/sea"},
+      {R"({"sea": {"sea_state": 7}})", 422, "/sea/sea_state"},
+      {R"({"sea": {"sea_state": 2.5}})", 422, "/sea/sea_state"},
+      {R"({"sea": {"sea_state": -1}})", 422, "/sea/sea_state"},
+      {R"({"sea": {"hs_m": 0, "t1_s": 5}})", 422, "/sea/hs_m"},
+      {R"({"sea": {"hs_m": 14.01, "t1_s": 5}})", 422, "/sea/hs_m"},
+      {R"({"sea": {"hs_m": 2, "t1_s": 1.9}})", 422, "/sea/t1_s"},
+      {R"({"sea": {"hs_m": 2}})", 422, "/sea/t1_s"},
+      {R"({"sea": {"t1_s": 6}})", 422, "/sea/hs_m"},
+      {R"({"sea": {"encounter_angle_deg": 181}})", 422, "/sea/encounter_angle_deg"},
+      {R"({"sea": {"encounter_angle_deg": -0.5}})", 422, "/sea/encounter_angle_deg"},
+      {R"({"sea": {"encounter_mode": "drift"}})", 422, "/sea/encounter_mode"},
+      {R"({"sea": {"model": "jonswap_sines"}})", 422, "/sea/model"},
+      {R"({"sea": {"wind": 3}})", 422, "/sea/wind"},
+      {R"({"heading": {"setpoint_deg": 180}})", 422, "/heading/setpoint_deg"},
+      {R"({"heading": {"setpoint_deg": -180.01}})", 422, "/heading/setpoint_deg"},
+      {R"({"heading": {"setpoint_deg": "north"}})", 400, "/heading/setpoint_deg"},
+      {R"({"controller": {"mode": "pid"}})", 422, "/controller/mode"},
+      {R"({"controller": {"vsc": {"k_roll_rad_s2": 0}}})", 422, "/controller/vsc/k_roll_rad_s2"},
+      {R"({"controller": {"vsc": {"lambda_yaw": 1}}})", 422, "/controller/vsc/lambda_yaw"},
+      {R"({"controller": {"baseline": {"k_psi": -1}}})", 422, "/controller/baseline/k_psi"},
+      {R"({"controller": {"baseline": []}})", 400, "/controller/baseline"},
+      {R"({"actuators": {"rudder_max_deg": 0}})", 422, "/actuators/rudder_max_deg"},
+      {R"({"actuators": {"rudder_max_deg": 46}})", 422, "/actuators/rudder_max_deg"},
+      {R"({"actuators": {"rudder_rate_deg_s": 31}})", 422, "/actuators/rudder_rate_deg_s"},
+      {R"({"actuators": {"fin_max_deg": 35.5}})", 422, "/actuators/fin_max_deg"},
+      {R"({"actuators": {"fin_rate_deg_s": 0}})", 422, "/actuators/fin_rate_deg_s"},
+      {R"({"actuators": {"time_constant_s": 0.009}})", 422, "/actuators/time_constant_s"},
+      {R"({"integrator": "euler"})", 422, "/integrator"},
+      {R"({"control_hz": 9})", 422, "/control_hz"},
+      {R"({"control_hz": 101})", 422, "/control_hz"},
+      {R"({"telemetry_hz": 0.5})", 422, "/telemetry_hz"},
+      {R"({"telemetry_hz": 60})", 422, "/telemetry_hz"},
+      {R"({"telemetry_hz": 7})", 422, "/telemetry_hz"},
+      {R"({"control_hz": 20, "telemetry_hz": 25})", 422, "/telemetry_hz"},
+      {R"({"time_scale": 0})", 422, "/time_scale"},
+      {R"({"time_scale": 100.5})", 422, "/time_scale"},
+      {R"({"seed": -1})", 422, "/seed"},
+      {R"({"seed": 1.5})", 422, "/seed"},
+      {R"({"seed": 9007199254740992})", 422, "/seed"},
+      {R"({"seed": 18446744073709551615})", 422, "/seed"},
+      {R"({"seed": "3"})", 400, "/seed"},
+      {R"({"id": "Bad_Id"})", 422, "/id"},
+      {R"({"id": "-leading"})", 422, "/id"},
+      {R"({"id": "abcdefghijklmnopqrstuvwxyz0123456789x"})", 422, "/id"},
+      {R"({"id": 5})", 400, "/id"},
+      {R"({"name": "01234567890123456789012345678901234567890123456789012345678901234"})", 422,
+       "/name"},
+      {R"({"metrics_window_s": 5})", 422, "/metrics_window_s"},
+      {R"({"initial_state": {"phi_deg": 60}})", 422, "/initial_state/phi_deg"},
+      {R"({"initial_state": {"phi_deg": -60}})", 422, "/initial_state/phi_deg"},
+      {R"({"initial_state": {"theta_deg": 1}})", 422, "/initial_state/theta_deg"},
+      {R"({"initial_state": {"v_mps": true}})", 400, "/initial_state/v_mps"},
+  };
+  for (const BadCase& c : cases) {
+    auto r = Parse(c.body);
+    ASSERT_FALSE(r.ok()) << c.body;
+    EXPECT_EQ(r.problem().status, c.status) << c.body << ": " << r.problem().detail;
+    EXPECT_TRUE(HasPointer(r.problem(), c.pointer))
+        << c.body << " should name " << c.pointer << "; got " << ProblemJson(r.problem());
+  }
+}
+
+TEST(TwinCodec, EveryBadFieldIsListed) {
+  auto r = Parse(R"({"speed_mps": 11, "sea": {"sea_state": 9, "colour": "blue"},
+                     "controller": {"mode": "x"}, "bogus": 1, "time_scale": -1})");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.problem().status, 422);
+  for (const char* p : {"/speed_mps", "/sea/sea_state", "/sea/colour", "/controller/mode", "/bogus",
+                        "/time_scale"}) {
+    EXPECT_TRUE(HasPointer(r.problem(), p)) << p;
+  }
+  EXPECT_EQ(r.problem().errors.size(), 6u);
+  // One wrong type among range errors makes the whole answer a 400, still listing all.
+  auto mixed = Parse(R"({"speed_mps": "fast", "control_hz": 1})");
+  ASSERT_FALSE(mixed.ok());
+  EXPECT_EQ(mixed.problem().status, 400);
+  EXPECT_EQ(mixed.problem().errors.size(), 2u);
+}
+
+TEST(TwinCodec, BoundaryValuesAreAccepted) {
+  for (const char* ok :
+       {R"({"speed_mps": 3})", R"({"speed_mps": 10})", R"({"sea": {"hs_m": 14, "t1_s": 2}})",
+        R"({"sea": {"hs_m": 1e-9, "t1_s": 20}})", R"({"heading": {"setpoint_deg": -180}})",
+        R"({"heading": {"setpoint_deg": 179.999999}})", R"({"time_scale": 100})", R"({"seed": 0})",
+        R"({"seed": 9007199254740991})", R"({"seed": 3.0})",
+        R"({"control_hz": 10, "telemetry_hz": 10})", R"({"control_hz": 100, "telemetry_hz": 1})",
+        R"({"actuators": {"rudder_max_deg": 45, "time_constant_s": 1}})",
+        R"({"initial_state": {"phi_deg": 59.99}})", R"({"id": "a"})",
+        R"({"id": "abcdefghijklmnopqrstuvwxyz0123456789"})",
+        R"({"controller": {"baseline": {"k_psi": 0}}})", R"({"control_hz": 30})"}) {
+    auto r = Parse(ok);
+    EXPECT_TRUE(r.ok()) << ok << ": " << (r.ok() ? "" : ProblemJson(r.problem()));
+  }
+}
+
+TEST(TwinCodec, NameCountsCodePoints) {
+  std::string name;
+  for (int i = 0; i < 64; ++i) name += "\xC3\xA9";  // 64 x U+00E9, 128 bytes
+  EXPECT_TRUE(Parse(R"({"name": ")" + name + "\"}").ok());
+  EXPECT_FALSE(Parse(R"({"name": ")" + name + "e\"}").ok());
+}
+
+TEST(TwinCodec, SeedFlagAndResolveDefaults) {
+  auto r = Parse(R"({"name": "n"})");
+  ASSERT_TRUE(r.ok());
+  TwinSpec spec = r.value();
+  EXPECT_FALSE(spec.seed_given);
+  ResolveDefaults(spec, "made-1", 0xFFFFFFFFFFFFFFFFull);
+  EXPECT_EQ(spec.id, "made-1");
+  EXPECT_EQ(spec.name, "n");
+  EXPECT_EQ(spec.config.seed, kMaxSeed);  // drawn seeds are folded into [0, 2^53 - 1]
+  EXPECT_EQ(TwinConfigJson(spec)["seed"], kMaxSeed);
+
+  auto given = Parse(R"({"id": "mine", "seed": 5})");
+  ASSERT_TRUE(given.ok());
+  spec = given.value();
+  EXPECT_TRUE(spec.seed_given);
+  ResolveDefaults(spec, "ignored", 99);
+  EXPECT_EQ(spec.id, "mine");
+  EXPECT_EQ(spec.name, "mine");  // name defaults to the id
+  EXPECT_EQ(spec.config.seed, 5u);
+}
+
+TEST(TwinCodec, IdCanBeRefused) {
+  ParseOptions opts;
+  opts.allow_id = false;
+  auto r = Parse(R"({"id": "abc"})", opts);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.problem().status, 422);
+  EXPECT_TRUE(HasPointer(r.problem(), "/id"));
+}
+
+TEST(TwinCodec, NotAnObject) {
+  for (const char* text : {"[]", "3", "\"x\"", "null"}) {
+    auto r = Parse(text);
+    ASSERT_FALSE(r.ok()) << text;
+    EXPECT_EQ(r.problem().status, 400) << text;
+  }
+}
+
+TEST(TwinCodec, SameConfiguration) {
+  TwinSpec a = Parse(R"({"id": "a", "seed": 1})").value();
+  TwinSpec b = Parse(R"({"id": "a", "seed": 1, "speed_mps": 7})").value();
+  EXPECT_TRUE(SameConfiguration(a, b));
+  TwinSpec c = Parse(R"({"id": "a", "seed": 2})").value();
+  EXPECT_FALSE(SameConfiguration(a, c));
+  EXPECT_TRUE(SameConfiguration(a, c, true));
+  TwinSpec d = Parse(R"({"id": "a", "seed": 1, "sea": {"sea_state": 3}})").value();
+  EXPECT_FALSE(SameConfiguration(a, d));
+}
+
+TEST(TwinCodec, ConfigJsonOmitsHsT1ForPresets) {
+  const json j = ConfigJson(core::TwinConfig{});
+  EXPECT_FALSE(j["sea"].contains("hs_m"));
+  EXPECT_FALSE(j.contains("id"));
+  EXPECT_EQ(j["sea"]["sea_state"], 5);
+  EXPECT_EQ(j["sea"]["encounter_angle_deg"], 135.0);
+  EXPECT_EQ(j["actuators"]["fin_max_deg"], 28.8);
+  EXPECT_EQ(SeaJson(core::SeaConfig{})["encounter_mode"], "fixed");
+  EXPECT_EQ(ControllerJson(core::ControllerConfig{})["vsc"]["k_yaw_rad_s2"], 0.003);
+}
+
+TEST(TwinCodec, ValidIds) {
+  EXPECT_TRUE(IsValidTwinId("a"));
+  EXPECT_TRUE(IsValidTwinId("0-a-"));
+  EXPECT_FALSE(IsValidTwinId(""));
+  EXPECT_FALSE(IsValidTwinId("-a"));
+  EXPECT_FALSE(IsValidTwinId("aB"));
+  EXPECT_FALSE(IsValidTwinId(std::string(37, 'a')));
+  EXPECT_TRUE(IsValidTwinId(std::string(36, 'a')));
+}
+
+}  // namespace
+}  // namespace shiptwin::api

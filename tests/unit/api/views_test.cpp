@@ -1,0 +1,269 @@
+// Views (views.h): telemetry frames, CSV, metrics, twin view and stream messages carry exactly
+// the contract's names (api-contract.md "WebSocket", "Metrics block", "Twin view").
+#include "api/views.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "api/units.h"
+
+namespace shiptwin::api {
+namespace {
+
+using nlohmann::json;
+
+// The contract's lists, restated here as the oracle.
+const std::vector<std::string> kContractTelemetry = {"twin",         "seq",
+                                                     "t_s",          "phi_deg",
+                                                     "p_deg_s",      "psi_deg",
+                                                     "r_deg_s",      "v_mps",
+                                                     "psi_d_deg",    "delta_cmd_deg",
+                                                     "delta_deg",    "fin_force_cmd_n",
+                                                     "fin_force_n",  "fin_angle_deg",
+                                                     "w_rudder_deg", "w_fin_n",
+                                                     "s1",           "s2",
+                                                     "eta",          "phi_shadow_deg",
+                                                     "rsr_roll_pct", "rsr_roll_rate_pct",
+                                                     "status",       "tick_wall_unix_ns"};
+const std::vector<std::string> kContractMetrics = {"rms_roll_deg",
+                                                   "rms_roll_rate_deg_s",
+                                                   "rms_roll_shadow_deg",
+                                                   "rms_roll_rate_shadow_deg_s",
+                                                   "rsr_roll_pct",
+                                                   "rsr_roll_rate_pct",
+                                                   "rudder_max_deg",
+                                                   "rudder_rms_deg",
+                                                   "fin_force_max_n",
+                                                   "fin_force_rms_n",
+                                                   "rudder_rate_limited_pct",
+                                                   "fin_rate_limited_pct",
+                                                   "heading_error_rms_deg",
+                                                   "eta_max",
+                                                   "duration_s"};
+
+core::TelemetrySample Sample() {
+  core::TelemetrySample s;
+  s.seq = 42;
+  s.t_s = 12.5;
+  s.v_mps = 0.25;
+  s.p_rad_s = 0.01;
+  s.r_rad_s = -0.002;
+  s.phi_rad = 0.1;
+  s.psi_rad = 7.0;  // unwrapped, > 2 pi
+  s.psi_d_rad = DegToRad(10);
+  s.delta_cmd_rad = 0.05;
+  s.delta_rad = 0.04;
+  s.fin_force_cmd_n = 1.5e4;
+  s.fin_force_n = 1.25e4;
+  s.fin_angle_rad = 0.2;
+  s.w_rudder_rad = 0.001;
+  s.w_fin_n = -300.5;
+  s.s1 = 0.3;
+  s.s2 = -0.4;
+  s.eta = 1e-3;
+  s.phi_shadow_rad = 0.3;
+  s.rsr_roll_pct = 91.5;
+  s.rsr_roll_rate_pct = 88.25;
+  s.status = core::TwinStatus::kPaused;
+  return s;
+}
+
+std::vector<std::string> Keys(const json& j) {
+  std::vector<std::string> k;
+  for (auto it = j.begin(); it != j.end(); ++it) k.push_back(it.key());
+  return k;
+}
+
+TEST(Views, TelemetryFieldNamesAreTheContracts) {
+  std::vector<std::string> names(TelemetryFieldNames().begin(), TelemetryFieldNames().end());
+  EXPECT_EQ(names, kContractTelemetry);
+}
+
+TEST(Views, TelemetryFrameHasExactlyTheFieldsInOrder) {
+  const std::string text = TelemetryFrameJson("ship-1", Sample(), 1700000000123456789);
+  const json j = json::parse(text);
+  std::vector<std::string> want = {"type"};
+  want.insert(want.end(), kContractTelemetry.begin(), kContractTelemetry.end());
+  std::set<std::string> got_set;
+  for (const auto& k : Keys(j)) got_set.insert(k);
+  EXPECT_EQ(got_set, std::set<std::string>(want.begin(), want.end()));
+  // Order on the wire: parse keys in textual order.
+  size_t pos = 0;
+  for (const std::string& k : want) {
+    const size_t at = text.find("\"" + k + "\":", pos);
+    ASSERT_NE(at, std::string::npos) << k;
+    pos = at;
+  }
+  EXPECT_EQ(j["type"], "telemetry");
+  EXPECT_EQ(j["twin"], "ship-1");
+  EXPECT_EQ(j["seq"], 42);
+  EXPECT_EQ(j["status"], "paused");
+  EXPECT_EQ(j["tick_wall_unix_ns"], 1700000000123456789);
+  EXPECT_EQ(j["phi_deg"].get<double>(), RadToDeg(0.1));
+  EXPECT_EQ(j["psi_deg"].get<double>(), RadToDeg(7.0));
+  EXPECT_EQ(j["psi_d_deg"].get<double>(), RadToDeg(DegToRad(10)));
+  EXPECT_EQ(j["fin_force_n"].get<double>(), 1.25e4);
+  EXPECT_EQ(j["w_fin_n"].get<double>(), -300.5);
+  EXPECT_EQ(j["t_s"].get<double>(), 12.5);
+  EXPECT_EQ(j["rsr_roll_rate_pct"].get<double>(), 88.25);
+}
+
+TEST(Views, DoublesAreShortestRoundTrip) {
+  core::TelemetrySample s = Sample();
+  s.t_s = 0.1 + 0.2;  // 0.30000000000000004
+  s.v_mps = 1e-300;
+  const std::string text = TelemetryFrameJson("a", s, 0);
+  EXPECT_NE(text.find("\"t_s\":0.30000000000000004,"), std::string::npos) << text;
+  EXPECT_EQ(json::parse(text)["v_mps"].get<double>(), 1e-300);
+  std::string out;
+  AppendDouble(out, 7.0);
+  EXPECT_EQ(out, "7");
+}
+
+TEST(Views, NonFiniteValuesAreNull) {
+  core::TelemetrySample s = Sample();
+  s.phi_rad = std::numeric_limits<double>::quiet_NaN();
+  s.p_rad_s = std::numeric_limits<double>::infinity();
+  const json j = json::parse(TelemetryFrameJson("a", s, 0));
+  EXPECT_TRUE(j["phi_deg"].is_null());
+  EXPECT_TRUE(j["p_deg_s"].is_null());
+}
+
+TEST(Views, CsvColumnsAreTheTelemetryNames) {
+  std::string header = TelemetryCsvHeader();
+  ASSERT_EQ(header.back(), '\n');
+  header.pop_back();
+  std::vector<std::string> cols;
+  size_t start = 0;
+  while (true) {
+    const size_t comma = header.find(',', start);
+    cols.push_back(header.substr(start, comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  EXPECT_EQ(cols, kContractTelemetry);
+  std::string rows;
+  AppendTelemetryCsvRow(rows, "ship-1", Sample(), 99);
+  AppendTelemetryCsvRow(rows, "ship-1", Sample(), 100);
+  EXPECT_EQ(std::count(rows.begin(), rows.end(), '\n'), 2);
+  const std::string first = rows.substr(0, rows.find('\n'));
+  EXPECT_EQ(std::count(first.begin(), first.end(), ','), static_cast<long>(cols.size() - 1));
+  EXPECT_EQ(first.rfind("ship-1,42,12.5,", 0), 0u) << first;
+  EXPECT_NE(first.find(",paused,99"), std::string::npos) << first;
+}
+
+TEST(Views, StateOmitsFrameMetadata) {
+  const json st = TelemetryStateJson(Sample());
+  EXPECT_FALSE(st.contains("type"));
+  EXPECT_FALSE(st.contains("twin"));
+  EXPECT_FALSE(st.contains("tick_wall_unix_ns"));
+  EXPECT_EQ(st.size(), kContractTelemetry.size() - 2);
+  EXPECT_EQ(st["phi_deg"].get<double>(), RadToDeg(0.1));
+}
+
+TEST(Views, MetricsBlocks) {
+  std::vector<std::string> names(MetricNames().begin(), MetricNames().end());
+  EXPECT_EQ(names, kContractMetrics);
+  core::MetricsReport rep;
+  rep.since_reset.rms_roll = DegToRad(2);
+  rep.since_reset.fin_force_max = 5e4;
+  rep.window.rsr_roll_pct = 90;
+  rep.window.duration_s = 60;
+  const json m = MetricsJson(rep);
+  EXPECT_EQ(Keys(m), (std::vector<std::string>{"since_reset", "window"}));
+  std::set<std::string> got;
+  for (const auto& k : Keys(m["window"])) got.insert(k);
+  EXPECT_EQ(got, std::set<std::string>(kContractMetrics.begin(), kContractMetrics.end()));
+  EXPECT_NEAR(m["since_reset"]["rms_roll_deg"].get<double>(), 2.0, 1e-12);
+  EXPECT_EQ(m["since_reset"]["fin_force_max_n"], 5e4);
+  EXPECT_EQ(m["window"]["rsr_roll_pct"], 90.0);
+  EXPECT_EQ(m["window"]["duration_s"], 60.0);
+}
+
+TEST(Views, TwinView) {
+  core::TwinConfig cfg;
+  cfg.seed = 9;
+  core::Twin twin(cfg);
+  for (int i = 0; i < 25; ++i) twin.Step();
+  TwinSpec id;
+  id.id = "v1";
+  id.name = "Viewed";
+  const json v = TwinViewJson(id, twin, true);
+  for (const char* k :
+       {"id", "name", "status", "fault_reason", "t_s", "seq", "config", "state", "metrics"}) {
+    EXPECT_TRUE(v.contains(k)) << k;
+  }
+  EXPECT_EQ(v["id"], "v1");
+  EXPECT_EQ(v["name"], "Viewed");
+  EXPECT_EQ(v["status"], "running");
+  EXPECT_TRUE(v["fault_reason"].is_null());
+  EXPECT_EQ(v["t_s"].get<double>(), twin.state().t_s);
+  EXPECT_EQ(v["seq"], 5);
+  EXPECT_EQ(v["config"]["seed"], 9);
+  EXPECT_EQ(v["config"]["id"], "v1");
+  EXPECT_EQ(v["state"]["seq"], 5);
+  EXPECT_TRUE(v["metrics"].contains("window"));
+  EXPECT_EQ(v["limits"]["rudder_max_deg"], 40.0);
+  EXPECT_NEAR(v["limits"]["fin_force_max_n"].get<double>(), 1.5e5 / 23.0 * 28.8, 1e-6);
+  EXPECT_EQ(v["sea_effective"]["hs_m"], 2.5);
+  EXPECT_FALSE(TwinViewJson(id, twin, false).contains("state"));
+
+  twin.Fault("test fault");
+  const json f = TwinViewJson(id, twin, false);
+  EXPECT_EQ(f["status"], "faulted");
+  EXPECT_EQ(f["fault_reason"], "test fault");
+}
+
+TEST(Views, Events) {
+  std::vector<std::string> kinds;
+  for (EventKind k : AllEventKinds()) kinds.push_back(ToWire(k));
+  EXPECT_EQ(kinds, (std::vector<std::string>{"setpoint_changed", "sea_changed",
+                                             "controller_changed", "paused", "resumed", "reset",
+                                             "faulted", "deleted", "restored"}));
+  const json e = EventJson(EventKind::kSetpointChanged, "a", 3.5, 7, {{"setpoint_deg", 10}});
+  EXPECT_EQ(e["type"], "event");
+  EXPECT_EQ(e["kind"], "setpoint_changed");
+  EXPECT_EQ(e["twin"], "a");
+  EXPECT_EQ(e["t_s"], 3.5);
+  EXPECT_EQ(e["seq"], 7);
+  EXPECT_EQ(e["details"]["setpoint_deg"], 10);
+}
+
+TEST(Views, StreamMessages) {
+  core::Twin twin{core::TwinConfig{}};
+  TwinSpec id;
+  id.id = "h";
+  const json hello = HelloJson(id, twin, 123);
+  EXPECT_EQ(hello["type"], "hello");
+  EXPECT_EQ(hello["schema_version"], std::string(kSchemaVersion));
+  EXPECT_EQ(hello["server_time_unix_ns"], 123);
+  EXPECT_FALSE(hello["twin"].contains("state"));
+  EXPECT_EQ(hello["twin"]["name"], "h");
+  EXPECT_EQ(FleetHelloJson(5)["type"], "hello");
+  const json gap = GapJson("h", 3, 9);
+  EXPECT_EQ(gap["type"], "gap");
+  EXPECT_EQ(gap["from_seq"], 3);
+  EXPECT_EQ(gap["to_seq"], 9);
+  const json err = ErrorMessageJson(MakeProblem(404, "no such twin"));
+  EXPECT_EQ(err["type"], "error");
+  EXPECT_EQ(err["problem"]["status"], 404);
+  EXPECT_EQ(PongJson(1)["type"], "pong");
+}
+
+TEST(Views, ForecastResult) {
+  core::Twin twin{core::TwinConfig{}};
+  std::vector<core::TelemetrySample> traj = {twin.Telemetry(), twin.Telemetry()};
+  const json f = ForecastJson(10, twin, traj, true);
+  EXPECT_EQ(f["horizon_s"], 10.0);
+  EXPECT_EQ(f["trajectory"].size(), 2u);
+  EXPECT_TRUE(f["metrics"].contains("since_reset"));
+  EXPECT_FALSE(ForecastJson(10, twin, traj, false).contains("trajectory"));
+}
+
+}  // namespace
+}  // namespace shiptwin::api
