@@ -71,8 +71,8 @@ async function until(what, fn, timeoutMs, everyMs = 200) {
 
 function startServer(bin, staticDir) {
   return new Promise((resolve, reject) => {
-    const proc = spawn(bin, ['--host', '127.0.0.1', '--port', '0', '--no-demo', '--static-dir', staticDir,
-      '--log-level', 'warn'], { stdio: ['ignore', 'pipe', 'pipe'] });
+    const proc = spawn(bin, ['--host', '127.0.0.1', '--port', '0', '--no-demo', '--static-dir', staticDir],
+      { stdio: ['ignore', 'pipe', 'pipe'] });
     let out = '', err = '';
     const timer = setTimeout(() => reject(new Error(`server did not print its address in 20 s:\n${out}\n${err}`)), 20000);
     proc.stdout.on('data', d => {
@@ -179,23 +179,33 @@ async function main() {
       checkedPsiD++;
     }
     if (checkedPsiD < 10) throw new Error(`only ${checkedPsiD} ψd points found in the server's telemetry`);
+    // the change is in the first frame after the server applied it (its setpoint_changed event)
+    const events = itemsOf(await getJson(`${api}/twins/${id}/events`)).filter(e => e.kind === 'setpoint_changed');
+    if (!events.length) throw new Error('the server logged no setpoint_changed event');
+    const ev = events[events.length - 1];
+    let firstMoved = null;
+    for (let i = 0; i < n; i++) if (moved[0][i] >= tSent && Math.abs(moved[2][i] - psiD0) > 1e-9) { firstMoved = moved[0][i]; break; }
+    const framePeriod = 1 / view.config.telemetry_hz;
+    if (firstMoved === null || firstMoved > ev.t_s + framePeriod + 1e-9) {
+      throw new Error(`ψd changed in the chart at t=${firstMoved}, more than one frame after the server's event at t=${ev.t_s}`);
+    }
     const final = await until(`ψd to reach ${target}°`, async () => {
       const y = await page.evaluate(() => window.shiptwin.chartData('yaw'));
       const v = y[2][y[2].length - 1];
       return Math.abs(v - target) < 1e-6 ? v : null;
     }, 10000, 100);
-    log(`heading: sent ${target}°, ψd series moved from ${psiD0}° to ${psiDNow}° at t=${tMoved.toFixed(2)} s (sent at t≈${tSent.toFixed(2)} s), reached ${final}°; ${checkedPsiD} points equal to the server's psi_d_deg`);
+    log(`heading: typed ${target}°; server event setpoint_changed at t=${ev.t_s.toFixed(2)} s, first ψd point moved at t=${firstMoved.toFixed(2)} s (from ${psiD0}° to ${psiDNow}°; seen by the test at t=${tMoved.toFixed(2)} s), reached ${final}°; ${checkedPsiD} points equal to the server's psi_d_deg`);
 
     // 4. controller off: the windowed RSR(φ) falls
     const rsrText = async () => {
       const m = /(-?[0-9.]+)\s*%/.exec(await page.textContent('#r-rsr'));
       return m ? Number(m[1]) : null;
     };
-    const windowS = (view.metrics && view.metrics.window && view.metrics.window.duration_s) || 60;
+    const windowS = view.config.metrics_window_s || 60;
     const on = await until('the VSC window RSR(φ) to be established (> 50 %, window full)', async () => {
       const v = await getJson(`${api}/twins/${id}`);
       const r = await rsrText();
-      return v.t_s > 70 && r !== null && r > 50 ? { r, t: v.t_s } : null;
+      return v.t_s > windowS + 10 && r !== null && r > 50 ? { r, t: v.t_s } : null;
     }, 60000, 250);
     log(`VSC on: RSR(φ) read-out ${on.r} % at t=${on.t.toFixed(1)} s (window ${windowS} s)`);
     await page.click('#mode-seg button[data-mode="off"]');
@@ -209,8 +219,14 @@ async function main() {
     if (!(srvRsr < on.r - 20)) throw new Error(`server's window RSR ${srvRsr} % did not fall from ${on.r} %`);
     log(`controller off: RSR(φ) read-out fell from ${on.r} % to ${off} % (server window metrics now ${srvRsr.toFixed(1)} %)`);
 
-    // 5. screenshot; no console errors
-    await sleep(1500);
+    // 5. screenshot with the 5-min window (back-filled from the history), so it shows the VSC
+    // period, the heading step and the roll growing after the switch-off; no console errors
+    await page.click('#window-seg button[data-window="300"]');
+    await until('the 5-min window to be back-filled', async () => {
+      const r = await page.evaluate(() => window.shiptwin.chartData('roll'));
+      return r[0].length && r[0][0] < on.t - windowS;
+    }, 10000);
+    await sleep(800);
     fs.mkdirSync(path.dirname(opt.screenshot), { recursive: true });
     await page.screenshot({ path: opt.screenshot, fullPage: true });
     log(`screenshot: ${opt.screenshot}`);

@@ -15,7 +15,9 @@ export const $ = id => document.getElementById(id);
 
 export function fmt(v, digits = 1, unit = '') {
   if (v === null || v === undefined || !Number.isFinite(v)) return '—';
-  return `${v.toFixed(digits)}${unit}`;
+  let t = v.toFixed(digits);
+  if (/^-0(\.0*)?$/.test(t)) t = t.slice(1);   // no "-0" for a value that rounds to zero
+  return `${t}${unit}`;
 }
 export function fmtPct(v) { return fmt(v, 1, ' %'); }
 export function fmtKn(n) { return Number.isFinite(n) ? `${(n / 1000).toFixed(1)} kN` : '—'; }

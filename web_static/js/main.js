@@ -77,7 +77,9 @@ function boot() {
   renderConnection();
 
   api.version().then(({ data }) => {
-    if (data && typeof data === 'object') setText($('version'), [data.version, data.build, data.schema_version && `schema ${data.schema_version}`].filter(Boolean).join(' · '));
+    if (!data || typeof data !== 'object') return;
+    const build = data.build && typeof data.build === 'object' ? [data.build.type, data.build.compiler && `gcc ${data.build.compiler}`].filter(Boolean).join(', ') : data.build;
+    setText($('version'), [data.version, build, data.schema_version && `schema ${data.schema_version}`].filter(Boolean).join(' · '));
   }).catch(() => {});
 
   // First view: the twin named in the URL, else the first twin of the fleet (the demo twin).

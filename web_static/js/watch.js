@@ -291,7 +291,11 @@ export class Watch {
     setText($('r-rms'), `${fmt(w.rms_roll_deg, 2)}° / ${fmt(w.rms_roll_shadow_deg, 2)}°`);
     setText($('r-max'), `${fmt(w.rudder_max_deg, 1, '°')} · ${fmtKn(w.fin_force_max_n)}`);
     setText($('r-ratelim'), `${fmtPct(w.rudder_rate_limited_pct)} · ${fmtPct(w.fin_rate_limited_pct)}`);
-    if (Number.isFinite(w.duration_s)) setText($('r-window'), `${fmt(w.duration_s, 0)} s`);
+    const cfgWindow = this.view.config && this.view.config.metrics_window_s;
+    if (Number.isFinite(cfgWindow)) {
+      const sofar = Number.isFinite(w.duration_s) && w.duration_s < cfgWindow - 0.5 ? ` (${fmt(w.duration_s, 0)} s so far)` : '';
+      setText($('r-window'), `${fmt(cfgWindow, 0)} s${sofar}`);
+    } else if (Number.isFinite(w.duration_s)) setText($('r-window'), `${fmt(w.duration_s, 0)} s`);
     this.renderRuntime();
   }
 
