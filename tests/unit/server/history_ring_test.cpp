@@ -1,0 +1,90 @@
+// server/history_ring: bounded, oldest overwritten, chunks allocated on first use, replay by
+// seq (with strides), last_s windows that stop at a reset, capacity changes.
+#include "server/history_ring.h"
+
+#include <gtest/gtest.h>
+
+namespace shiptwin::server {
+namespace {
+
+core::TelemetrySample Sample(uint64_t seq, double t) {
+  core::TelemetrySample s;
+  s.seq = seq;
+  s.t_s = t;
+  s.phi_rad = 0.001 * static_cast<double>(seq);
+  return s;
+}
+
+TEST(HistoryRing, CapacityFromHistoryAndRate) {
+  EXPECT_EQ(HistoryCapacity(300, 10), 3000u);
+  EXPECT_EQ(HistoryCapacity(300, 50), 15000u);
+  EXPECT_EQ(HistoryCapacity(0.05, 10), 1u);
+  EXPECT_EQ(HistoryCapacity(1.25, 10), 13u);
+}
+
+TEST(HistoryRing, KeepsTheNewestAndAllocatesLazily) {
+  HistoryRing ring(1000);
+  EXPECT_EQ(ring.allocated_bytes(), 0u);
+  for (uint64_t i = 1; i <= 10; ++i) ring.Push(Sample(i, 0.1 * static_cast<double>(i)), 100 + i);
+  EXPECT_EQ(ring.size(), 10u);
+  // Only the first chunk exists after 10 frames.
+  EXPECT_EQ(ring.allocated_bytes(), HistoryRing::kChunkRecords * sizeof(HistoryRecord));
+  for (uint64_t i = 11; i <= 2500; ++i) ring.Push(Sample(i, 0.1 * static_cast<double>(i)), 100 + i);
+  EXPECT_EQ(ring.size(), 1000u);
+  EXPECT_EQ(ring.at(0).sample.seq, 1501u);
+  EXPECT_EQ(ring.newest().sample.seq, 2500u);
+  EXPECT_EQ(ring.newest().wall_unix_ns, 2600);
+  EXPECT_LE(ring.allocated_bytes(), (1000 / HistoryRing::kChunkRecords + 1) *
+                                        HistoryRing::kChunkRecords * sizeof(HistoryRecord));
+  EXPECT_EQ(ring.IndexOfSeq(1501), 0u);
+  EXPECT_EQ(ring.IndexOfSeq(2000), 499u);
+  EXPECT_EQ(ring.IndexOfSeq(1500), ring.size());
+}
+
+TEST(HistoryRing, SinceReplaysAfterASeqWithStrides) {
+  HistoryRing ring(100);
+  for (uint64_t i = 1; i <= 150; ++i) ring.Push(Sample(i, static_cast<double>(i)), 0);
+  auto all = ring.Since(140);
+  ASSERT_EQ(all.size(), 10u);
+  EXPECT_EQ(all.front().sample.seq, 141u);
+  EXPECT_EQ(all.back().sample.seq, 150u);
+  // Older than held: everything held.
+  EXPECT_EQ(ring.Since(3).size(), 100u);
+  EXPECT_EQ(ring.Since(3).front().sample.seq, 51u);
+  EXPECT_TRUE(ring.Since(150).empty());
+  EXPECT_TRUE(ring.Since(1000).empty());
+  auto strided = ring.Since(130, 5);
+  ASSERT_EQ(strided.size(), 4u);
+  EXPECT_EQ(strided[0].sample.seq, 135u);
+  EXPECT_EQ(strided[3].sample.seq, 150u);
+}
+
+TEST(HistoryRing, LastStopsAtAReset) {
+  HistoryRing ring(100);
+  for (uint64_t i = 1; i <= 30; ++i) ring.Push(Sample(i, 0.1 * static_cast<double>(i)), 0);
+  auto last = ring.Last(1.0);
+  ASSERT_EQ(last.size(), 11u);  // t 2.0 .. 3.0
+  EXPECT_DOUBLE_EQ(last.front().sample.t_s, 2.0);
+  EXPECT_DOUBLE_EQ(last.back().sample.t_s, 3.0);
+  // A reset: t goes back to 0 while seq keeps counting.
+  for (uint64_t i = 31; i <= 35; ++i) ring.Push(Sample(i, 0.1 * static_cast<double>(i - 30)), 0);
+  last = ring.Last(10.0);
+  ASSERT_EQ(last.size(), 5u);
+  EXPECT_EQ(last.front().sample.seq, 31u);
+}
+
+TEST(HistoryRing, ResizeKeepsTheNewest) {
+  HistoryRing ring(10);
+  for (uint64_t i = 1; i <= 10; ++i) ring.Push(Sample(i, static_cast<double>(i)), 0);
+  ring.Resize(4);
+  ASSERT_EQ(ring.size(), 4u);
+  EXPECT_EQ(ring.at(0).sample.seq, 7u);
+  ring.Resize(20);
+  EXPECT_EQ(ring.size(), 4u);
+  ring.Push(Sample(11, 11), 0);
+  EXPECT_EQ(ring.newest().sample.seq, 11u);
+  EXPECT_EQ(ring.capacity(), 20u);
+}
+
+}  // namespace
+}  // namespace shiptwin::server

@@ -1,0 +1,578 @@
+// server/router without sockets: every route of api/routes.h's table is dispatched, every error
+// status of the contract comes back as problem+json naming the field, and the twin operations
+// (create, PUT, list/paging, PATCH, heading/sea/controller with events, pause/resume/reset, fork,
+// forecast, telemetry JSON/CSV, events, metrics, delete) do what the contract says. Twins are
+// stepped by hand here (the scheduler's workers are not started) so results are exact.
+#include "server/router.h"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include "api/routes.h"
+#include "api/views.h"
+#include "server/scheduler.h"
+#include "server/twin_registry.h"
+
+namespace shiptwin::server {
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+class RouterTest : public ::testing::Test {
+ protected:
+  RouterTest()
+      : scheduler_(1, metrics_),
+        registry_(scheduler_, metrics_, {20, 30.0}),
+        static_root_(fs::temp_directory_path() /
+                     ("shiptwin-router-test-" + std::to_string(::getpid()))),
+        static_files_(static_root_.string()),
+        router_(RouterContext{registry_, metrics_, static_files_, ready_, 30.0, 2, "9.9.9"}) {
+    fs::create_directories(static_root_ / "js");
+    std::ofstream(static_root_ / "index.html") << "<!doctype html><title>shiptwin</title>";
+    std::ofstream(static_root_ / "js" / "app.js") << "console.log(1)";
+    std::ofstream(static_root_.parent_path() / "shiptwin-router-secret.txt") << "TOP-SECRET-BYTES";
+    ready_ = true;
+  }
+  ~RouterTest() override {
+    std::error_code ec;
+    fs::remove_all(static_root_, ec);
+    fs::remove(static_root_.parent_path() / "shiptwin-router-secret.txt", ec);
+  }
+
+  HttpResponse Call(const std::string& method, const std::string& target,
+                    const std::string& body = "", const std::string& type = "application/json") {
+    HttpRequest r;
+    r.method = method;
+    r.target = target;
+    r.body = body;
+    if (!body.empty()) r.content_type = type;
+    return router_.Handle(r);
+  }
+  static json Json(const HttpResponse& r) { return json::parse(r.body); }
+
+  std::string Create(const json& body = json::object()) {
+    HttpResponse r = Call("POST", "/api/v1/twins", body.dump());
+    EXPECT_EQ(r.status, 201) << r.body;
+    return Json(r)["id"].get<std::string>();
+  }
+
+  // Steps a twin `ticks` control ticks as a worker would (history + fan-out).
+  void Advance(const std::string& id, int ticks) {
+    ASSERT_TRUE(registry_.WithTwin(id, [&](TwinEntry& e, Shard&) {
+      for (int i = 0; i < ticks; ++i) {
+        const core::StepResult s = e.twin.Step();
+        if (s.telemetry_due) PublishTelemetry(e, 1000 + i, metrics_);
+      }
+    }));
+  }
+
+  void ExpectProblem(const HttpResponse& r, int status, const std::string& pointer = "") {
+    EXPECT_EQ(r.status, status) << r.body;
+    EXPECT_EQ(r.content_type, "application/problem+json");
+    const json p = Json(r);
+    EXPECT_EQ(p["status"], status);
+    EXPECT_TRUE(p.contains("type") && p.contains("title") && p.contains("detail")) << r.body;
+    if (!pointer.empty()) {
+      bool named = false;
+      for (const auto& e : p["errors"]) named = named || e["pointer"] == pointer;
+      EXPECT_TRUE(named) << "no error at " << pointer << " in " << r.body;
+    }
+  }
+
+  ServerMetrics metrics_;
+  Scheduler scheduler_;
+  TwinRegistry registry_;
+  fs::path static_root_;
+  StaticFiles static_files_;
+  std::atomic<bool> ready_{false};
+  Router router_;
+};
+
+TEST_F(RouterTest, EveryRouteOfTheTableIsDispatched) {
+  const std::string id = Create({{"name", "probe"}});
+  for (const api::Route& route : api::Routes()) {
+    std::string path(route.path);
+    if (auto p = path.find("{id}"); p != std::string::npos) path.replace(p, 4, id);
+    std::string body;
+    if (route.id == api::RouteId::kForecastTwin) body = R"({"horizon_s":0.1})";
+    if (route.id == api::RouteId::kSetHeading) body = R"({"setpoint_deg":1})";
+    if (route.id == api::RouteId::kSetSeaState) body = R"({"sea_state":2})";
+    if (route.id == api::RouteId::kSetController) body = R"({"mode":"off"})";
+    if (route.id == api::RouteId::kPatchTwin) body = R"({"name":"x"})";
+    if (route.id == api::RouteId::kPutTwin)
+      path = "/api/v1/twins/put-" + std::to_string(&route - api::Routes().data());
+    HttpRequest r;
+    r.method = api::ToString(route.method);
+    r.target = path;
+    r.body = body;
+    if (!body.empty())
+      r.content_type = route.request_content_types.empty()
+                           ? "application/json"
+                           : std::string(route.request_content_types.front());
+    HttpResponse res = router_.Handle(r);
+    if (res.deferred) res = res.deferred();
+    EXPECT_NE(res.status, 500) << route.path << ": " << res.body;
+    EXPECT_NE(res.status, 404) << route.path << ": " << res.body;
+    if (route.websocket) {
+      EXPECT_EQ(res.status, 426) << route.path;  // a plain GET on a WebSocket endpoint
+    } else {
+      EXPECT_EQ(res.status, route.success_status) << route.path << ": " << res.body;
+    }
+    if (route.id == api::RouteId::kDeleteTwin) break;  // the twin is gone after this one
+  }
+}
+
+TEST_F(RouterTest, RouteLabelsAreTemplates) {
+  const std::string id = Create();
+  EXPECT_EQ(Call("GET", "/api/v1/twins/" + id).route, "/api/v1/twins/{id}");
+  EXPECT_EQ(Call("GET", "/").route, "static");
+  EXPECT_EQ(Call("GET", "/api/v1/nothing").route, "unmatched");
+}
+
+TEST_F(RouterTest, CreateAnswers201WithLocationAndTheEffectiveConfiguration) {
+  HttpResponse r =
+      Call("POST", "/api/v1/twins", R"({"name":"alpha","seed":3,"sea":{"sea_state":3}})");
+  ASSERT_EQ(r.status, 201) << r.body;
+  const json v = Json(r);
+  const std::string id = v["id"];
+  EXPECT_TRUE(api::IsValidTwinId(id));
+  bool located = false;
+  for (const auto& [k, val] : r.headers) located |= k == "Location" && val == "/api/v1/twins/" + id;
+  EXPECT_TRUE(located);
+  EXPECT_EQ(v["name"], "alpha");
+  EXPECT_EQ(v["status"], "running");
+  EXPECT_EQ(v["config"]["seed"], 3);
+  EXPECT_EQ(v["config"]["sea"]["sea_state"], 3);
+  EXPECT_TRUE(v.contains("state"));
+  EXPECT_TRUE(v.contains("real_time_factor"));
+  EXPECT_TRUE(v.contains("tick_lateness_max_s"));
+  // No seed given: the server draws one and echoes it.
+  const json drawn = Json(Call("POST", "/api/v1/twins", "{}"));
+  EXPECT_TRUE(drawn["config"]["seed"].is_number_unsigned());
+  // An empty body is the default configuration.
+  EXPECT_EQ(Call("POST", "/api/v1/twins").status, 201);
+}
+
+TEST_F(RouterTest, CreateTakesTheIdFromXTwinId) {
+  HttpRequest r;
+  r.method = "POST";
+  r.target = "/api/v1/twins";
+  r.twin_id_header = "my-ship";
+  EXPECT_EQ(router_.Handle(r).status, 201);
+  ExpectProblem(router_.Handle(r), 409, "/id");
+  r.twin_id_header = "Bad Id";
+  ExpectProblem(router_.Handle(r), 422, "/id");
+}
+
+TEST_F(RouterTest, PutCreatesIsIdempotentAndRefusesAnotherConfiguration) {
+  const std::string body = R"({"name":"p","seed":9,"heading":{"setpoint_deg":5}})";
+  HttpResponse a = Call("PUT", "/api/v1/twins/fixed-1", body);
+  EXPECT_EQ(a.status, 201) << a.body;
+  EXPECT_EQ(Call("PUT", "/api/v1/twins/fixed-1", body).status, 200);
+  ExpectProblem(Call("PUT", "/api/v1/twins/fixed-1", R"({"name":"p","seed":10})"), 409, "/id");
+  ExpectProblem(Call("PUT", "/api/v1/twins/fixed-2", R"({"id":"other"})"), 422, "/id");
+  ExpectProblem(Call("PUT", "/api/v1/twins/UPPER", "{}"), 422, "/id");
+}
+
+TEST_F(RouterTest, ListPagesWithACursor) {
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(Call("PUT", "/api/v1/twins/t" + std::to_string(i), "{}").status, 201);
+  }
+  std::vector<std::string> seen;
+  std::string cursor;
+  for (int page = 0; page < 10; ++page) {
+    HttpResponse r =
+        Call("GET", "/api/v1/twins?limit=2" + (cursor.empty() ? "" : "&cursor=" + cursor));
+    ASSERT_EQ(r.status, 200);
+    const json j = Json(r);
+    for (const auto& item : j["items"]) {
+      seen.push_back(item["id"]);
+      EXPECT_FALSE(item.contains("state"));
+    }
+    if (j["next_cursor"].is_null()) break;
+    cursor = j["next_cursor"];
+  }
+  EXPECT_EQ(seen, (std::vector<std::string>{"t0", "t1", "t2", "t3", "t4"}));
+  EXPECT_EQ(Json(Call("GET", "/api/v1/twins"))["items"].size(), 5u);
+  ExpectProblem(Call("GET", "/api/v1/twins?limit=501"), 422, "/query/limit");
+  ExpectProblem(Call("GET", "/api/v1/twins?limit=0"), 422, "/query/limit");
+  ExpectProblem(Call("GET", "/api/v1/twins?cursor=%20x"), 422, "/query/cursor");
+}
+
+TEST_F(RouterTest, ErrorStatusesAreProblemsNamingTheField) {
+  const std::string id = Create();
+  ExpectProblem(Call("POST", "/api/v1/twins", "{not json"), 400);
+  ExpectProblem(Call("POST", "/api/v1/twins", R"({"speed_mps":"fast"})"), 400, "/speed_mps");
+  ExpectProblem(Call("POST", "/api/v1/twins", R"({"speed_mps":-3})"), 422, "/speed_mps");
+  ExpectProblem(Call("POST", "/api/v1/twins", R"({"sea":{"hs_m":99}})"), 422, "/sea/hs_m");
+  ExpectProblem(Call("POST", "/api/v1/twins", R"({"bogus":1})"), 422, "/bogus");
+  ExpectProblem(Call("POST", "/api/v1/twins", "{}", "text/plain"), 415);
+  ExpectProblem(Call("POST", "/api/v1/twins", "{\"name\":\"" + std::string(70000, 'x') + "\"}"),
+                413);
+  ExpectProblem(Call("GET", "/api/v1/twins/nope"), 404);
+  ExpectProblem(Call("PUT", "/api/v1/twins/" + id + "/heading", R"({"setpoint_deg":"north"})"), 400,
+                "/setpoint_deg");
+  ExpectProblem(Call("PUT", "/api/v1/twins/" + id + "/heading", R"({"setpoint_deg":180})"), 422,
+                "/setpoint_deg");
+  ExpectProblem(Call("PUT", "/api/v1/twins/" + id + "/heading", ""), 400);
+  ExpectProblem(Call("PATCH", "/api/v1/twins/" + id, R"({"time_scale":null})",
+                     "application/merge-patch+json"),
+                422, "/time_scale");
+  ExpectProblem(Call("POST", "/api/v1/twins/" + id + "/forecast", R"({"horizon_s":4000})"), 422,
+                "/horizon_s");
+  HttpResponse not_allowed = Call("DELETE", "/api/v1/twins");
+  ExpectProblem(not_allowed, 405);
+  bool allow = false;
+  for (const auto& [k, v] : not_allowed.headers) {
+    allow |=
+        k == "Allow" && v.find("GET") != std::string::npos && v.find("POST") != std::string::npos;
+  }
+  EXPECT_TRUE(allow);
+  ExpectProblem(Call("BREW", "/api/v1/twins"), 405);
+  ExpectProblem(Call("GET", "/api/v1/nothing"), 404);
+}
+
+TEST_F(RouterTest, MaxTwinsAnswers429) {
+  for (int i = 0; i < 20; ++i) Create();
+  ExpectProblem(Call("POST", "/api/v1/twins", "{}"), 429);
+  EXPECT_EQ(
+      Call("DELETE",
+           "/api/v1/twins/" +
+               Json(Call("GET", "/api/v1/twins?limit=1"))["items"][0]["id"].get<std::string>())
+          .status,
+      204);
+  EXPECT_EQ(Call("POST", "/api/v1/twins", "{}").status, 201);
+}
+
+TEST_F(RouterTest, HeadingSeaAndControllerChangesEmitEventsAndReachTelemetry) {
+  const std::string id = Create({{"seed", 1}});
+  HttpResponse h = Call("PUT", "/api/v1/twins/" + id + "/heading", R"({"setpoint_deg":10})");
+  ASSERT_EQ(h.status, 200) << h.body;
+  EXPECT_EQ(Json(h)["config"]["heading"]["setpoint_deg"], 10.0);
+  ASSERT_EQ(Call("PUT", "/api/v1/twins/" + id + "/sea-state",
+                 R"({"sea_state":3,"encounter_angle_deg":90})")
+                .status,
+            200);
+  ASSERT_EQ(Call("PUT", "/api/v1/twins/" + id + "/controller", R"({"mode":"baseline"})").status,
+            200);
+  Advance(id, 10);
+  const json events = Json(Call("GET", "/api/v1/twins/" + id + "/events"));
+  ASSERT_EQ(events["items"].size(), 3u);
+  EXPECT_EQ(events["items"][0]["kind"], "setpoint_changed");
+  EXPECT_EQ(events["items"][0]["details"]["setpoint_deg"], 10.0);
+  EXPECT_EQ(events["items"][1]["kind"], "sea_changed");
+  EXPECT_EQ(events["items"][1]["details"]["sea"]["encounter_angle_deg"], 90.0);
+  EXPECT_EQ(events["items"][2]["kind"], "controller_changed");
+  EXPECT_EQ(events["items"][2]["details"]["controller"]["mode"], "baseline");
+  for (const auto& e : events["items"]) {
+    EXPECT_EQ(e["type"], "event");
+    EXPECT_EQ(e["twin"], id);
+    EXPECT_TRUE(e.contains("t_s") && e.contains("seq"));
+  }
+  const json tel = Json(Call("GET", "/api/v1/twins/" + id + "/telemetry"));
+  ASSERT_EQ(tel["items"].size(), 2u);  // 10 ticks at 50 Hz, frames at 10 Hz
+  EXPECT_EQ(tel["items"][1]["psi_d_deg"], 10.0);
+  const json view = Json(Call("GET", "/api/v1/twins/" + id));
+  EXPECT_EQ(view["config"]["sea"]["sea_state"], 3);
+  EXPECT_EQ(view["config"]["controller"]["mode"], "baseline");
+}
+
+TEST_F(RouterTest, PauseResumeReset) {
+  const std::string id = Create();
+  Advance(id, 50);
+  EXPECT_EQ(Json(Call("POST", "/api/v1/twins/" + id + "/pause"))["status"], "paused");
+  EXPECT_EQ(Call("POST", "/api/v1/twins/" + id + "/pause").status, 200);  // idempotent
+  Advance(id, 50);  // paused: does not advance
+  EXPECT_DOUBLE_EQ(Json(Call("GET", "/api/v1/twins/" + id))["t_s"].get<double>(), 1.0);
+  EXPECT_EQ(Json(Call("POST", "/api/v1/twins/" + id + "/resume"))["status"], "running");
+  const json reset = Json(Call("POST", "/api/v1/twins/" + id + "/reset"));
+  EXPECT_EQ(reset["t_s"], 0.0);
+  EXPECT_EQ(reset["seq"], 10);  // 1 s at 10 Hz; seq keeps counting across a reset
+  std::vector<std::string> kinds;
+  const json events = Json(Call("GET", "/api/v1/twins/" + id + "/events"));
+  for (const auto& e : events["items"]) kinds.push_back(e["kind"]);
+  EXPECT_EQ(kinds, (std::vector<std::string>{"paused", "resumed", "reset"}));
+  // A faulted twin cannot be paused or resumed, only reset.
+  registry_.WithTwin(id, [](TwinEntry& e, Shard&) { e.twin.Fault("injected"); });
+  const json faulted = Json(Call("GET", "/api/v1/twins/" + id));
+  EXPECT_EQ(faulted["status"], "faulted");
+  EXPECT_EQ(faulted["fault_reason"], "injected");
+  ExpectProblem(Call("POST", "/api/v1/twins/" + id + "/resume"), 409);
+  EXPECT_EQ(Json(Call("POST", "/api/v1/twins/" + id + "/reset"))["status"], "running");
+}
+
+TEST_F(RouterTest, PatchChangesNameSpeedTimeScaleAndTelemetryRate) {
+  const std::string id = Create();
+  HttpResponse r = Call("PATCH", "/api/v1/twins/" + id,
+                        R"({"name":"renamed","time_scale":4,"telemetry_hz":25,"speed_mps":5})",
+                        "application/merge-patch+json");
+  ASSERT_EQ(r.status, 200) << r.body;
+  const json v = Json(r);
+  EXPECT_EQ(v["name"], "renamed");
+  EXPECT_EQ(v["config"]["time_scale"], 4.0);
+  EXPECT_EQ(v["config"]["telemetry_hz"], 25.0);
+  EXPECT_EQ(v["config"]["speed_mps"], 5.0);
+  registry_.WithTwin(id, [](TwinEntry& e, Shard&) {
+    EXPECT_EQ(e.history.capacity(), HistoryCapacity(30.0, 25.0));
+    EXPECT_NEAR(e.period_ns, 1e9 / (50.0 * 4.0), 1e-6);
+  });
+  ExpectProblem(
+      Call("PATCH", "/api/v1/twins/" + id, R"({"telemetry_hz":7})", "application/merge-patch+json"),
+      422, "/telemetry_hz");
+  ExpectProblem(
+      Call("PATCH", "/api/v1/twins/" + id, R"({"seed":1})", "application/merge-patch+json"), 422,
+      "/seed");
+  ExpectProblem(Call("PATCH", "/api/v1/twins/" + id, R"({"name":"x"})", "text/plain"), 415);
+}
+
+TEST_F(RouterTest, ForkContinuesFromTheExactState) {
+  const std::string id = Create({{"seed", 4}});
+  Advance(id, 123);
+  HttpResponse r = Call("POST", "/api/v1/twins/" + id + "/fork", R"({"id":"copy","name":"copy"})");
+  ASSERT_EQ(r.status, 201) << r.body;
+  const json fork = Json(r);
+  const json src = Json(Call("GET", "/api/v1/twins/" + id));
+  EXPECT_EQ(fork["id"], "copy");
+  EXPECT_EQ(fork["t_s"], src["t_s"]);
+  EXPECT_EQ(fork["seq"], src["seq"]);
+  EXPECT_EQ(fork["state"], src["state"]);
+  EXPECT_EQ(fork["config"]["seed"], src["config"]["seed"]);
+  // Same future, bit for bit, until one of them changes.
+  Advance(id, 77);
+  Advance("copy", 77);
+  EXPECT_EQ(Json(Call("GET", "/api/v1/twins/copy"))["state"],
+            Json(Call("GET", "/api/v1/twins/" + id))["state"]);
+  // A fork with changes diverges; the source is untouched.
+  HttpResponse changed = Call("POST", "/api/v1/twins/" + id + "/fork",
+                              R"({"changes":{"heading":{"setpoint_deg":30}}})");
+  ASSERT_EQ(changed.status, 201) << changed.body;
+  EXPECT_EQ(Json(changed)["config"]["heading"]["setpoint_deg"], 30.0);
+  EXPECT_EQ(Json(Call("GET", "/api/v1/twins/" + id))["config"]["heading"]["setpoint_deg"], 0.0);
+  ExpectProblem(Call("POST", "/api/v1/twins/" + id + "/fork", R"({"id":"copy"})"), 409, "/id");
+  ExpectProblem(Call("POST", "/api/v1/twins/nope/fork", "{}"), 404);
+}
+
+TEST_F(RouterTest, ForecastWithoutChangesEqualsTheLiveTwinLaterAndLeavesItUntouched) {
+  const std::string id = Create({{"seed", 8}, {"telemetry_hz", 50}});
+  Advance(id, 37);
+  const json before = Json(Call("GET", "/api/v1/twins/" + id));
+  HttpResponse pending =
+      Call("POST", "/api/v1/twins/" + id + "/forecast",
+           R"({"horizon_s":2,"include_trajectory":true,"output_interval_s":0.5})");
+  ASSERT_TRUE(static_cast<bool>(pending.deferred)) << pending.status << pending.body;
+  EXPECT_EQ(metrics_.forecasts_in_flight.load(), 1);
+  HttpResponse done = pending.deferred();
+  pending.deferred = nullptr;
+  EXPECT_EQ(metrics_.forecasts_in_flight.load(), 0);
+  ASSERT_EQ(done.status, 200) << done.body;
+  const json f = Json(done);
+  EXPECT_EQ(f["twin"], id);
+  EXPECT_EQ(f["from_t_s"], before["t_s"]);
+  EXPECT_EQ(f["trajectory"].size(), 5u);  // start + every 0.5 s over 2 s
+  // The live twin did not move.
+  EXPECT_EQ(Json(Call("GET", "/api/v1/twins/" + id))["state"], before["state"]);
+  // Stepped 100 ticks (2 s at 50 Hz), the live twin is where the forecast said, bit for bit.
+  Advance(id, 100);
+  const json later = Json(Call("GET", "/api/v1/twins/" + id));
+  EXPECT_EQ(f["t_s"], later["t_s"]);
+  EXPECT_EQ(f["seq"], later["seq"]);
+  EXPECT_EQ(f["state"], later["state"]);
+  EXPECT_EQ(f["metrics"], later["metrics"]);
+  // With a change the prediction differs.
+  HttpResponse worse = Call("POST", "/api/v1/twins/" + id + "/forecast",
+                            R"({"horizon_s":2,"changes":{"sea":{"sea_state":6}}})");
+  ASSERT_TRUE(static_cast<bool>(worse.deferred));
+  EXPECT_NE(Json(worse.deferred())["state"], f["state"]);
+}
+
+TEST_F(RouterTest, ForecastsInFlightAreBounded) {
+  const std::string id = Create();
+  HttpResponse a = Call("POST", "/api/v1/twins/" + id + "/forecast", R"({"horizon_s":1})");
+  HttpResponse b = Call("POST", "/api/v1/twins/" + id + "/forecast", R"({"horizon_s":1})");
+  ASSERT_TRUE(a.deferred && b.deferred);
+  ExpectProblem(Call("POST", "/api/v1/twins/" + id + "/forecast", R"({"horizon_s":1})"), 429);
+  a.deferred = nullptr;  // dropping a job releases its slot
+  EXPECT_TRUE(static_cast<bool>(
+      Call("POST", "/api/v1/twins/" + id + "/forecast", R"({"horizon_s":1})").deferred));
+}
+
+TEST_F(RouterTest, TelemetryAsJsonAndCsv) {
+  const std::string id = Create({{"seed", 2}});
+  Advance(id, 500);  // 10 s, 100 frames
+  const json all = Json(Call("GET", "/api/v1/twins/" + id + "/telemetry"));
+  EXPECT_EQ(all["items"].size(), 100u);
+  EXPECT_EQ(all["history_s"], 30.0);
+  EXPECT_TRUE(all["next_cursor"].is_null());
+  const json last = Json(Call("GET", "/api/v1/twins/" + id + "/telemetry?last_s=2"));
+  ASSERT_EQ(last["items"].size(), 21u);  // t 8.0 .. 10.0
+  EXPECT_EQ(last["items"][0]["type"], "telemetry");
+  EXPECT_EQ(last["items"][20]["seq"], 100);
+  // Beyond --history-s is clamped, not refused.
+  EXPECT_EQ(Json(Call("GET", "/api/v1/twins/" + id + "/telemetry?last_s=900"))["last_s"], 30.0);
+
+  HttpResponse csv = Call("GET", "/api/v1/twins/" + id + "/telemetry?last_s=1&format=csv");
+  ASSERT_EQ(csv.status, 200);
+  EXPECT_EQ(csv.content_type.rfind("text/csv", 0), 0u);
+  std::istringstream lines(csv.body);
+  std::string header;
+  std::getline(lines, header);
+  std::string expected;
+  for (auto name : api::TelemetryFieldNames())
+    expected += (expected.empty() ? "" : ",") + std::string(name);
+  EXPECT_EQ(header, expected);
+  int rows = 0;
+  for (std::string line; std::getline(lines, line);) ++rows;
+  EXPECT_EQ(rows, 11);
+  HttpRequest accept;
+  accept.method = "GET";
+  accept.target = "/api/v1/twins/" + id + "/telemetry?last_s=1";
+  accept.accept = "text/csv";
+  EXPECT_EQ(router_.Handle(accept).body, csv.body);
+  ExpectProblem(Call("GET", "/api/v1/twins/" + id + "/telemetry?format=xml"), 422, "/query/format");
+  ExpectProblem(Call("GET", "/api/v1/twins/" + id + "/telemetry?last_s=-1"), 422, "/query/last_s");
+  ExpectProblem(Call("GET", "/api/v1/twins/nope/telemetry"), 404);
+}
+
+TEST_F(RouterTest, TwinMetricsHaveBothBlocks) {
+  const std::string id = Create();
+  Advance(id, 100);
+  const json m = Json(Call("GET", "/api/v1/twins/" + id + "/metrics"));
+  for (const char* block : {"since_reset", "window"}) {
+    for (auto name : api::MetricNames()) EXPECT_TRUE(m[block].contains(std::string(name))) << name;
+  }
+  EXPECT_DOUBLE_EQ(m["since_reset"]["duration_s"].get<double>(), 2.0);
+}
+
+TEST_F(RouterTest, DeleteTellsStreamsAndRemovesTheTwin) {
+  const std::string id = Create();
+  auto per_twin = std::make_shared<StreamSink>();
+  auto fleet = std::make_shared<StreamSink>();
+  ASSERT_TRUE(registry_.Subscribe(id, per_twin, 0, true, std::nullopt, nullptr).ok());
+  ASSERT_TRUE(registry_.Subscribe(id, fleet, 0, false, std::nullopt, nullptr).ok());
+  EXPECT_EQ(Call("DELETE", "/api/v1/twins/" + id).status, 204);
+  ExpectProblem(Call("GET", "/api/v1/twins/" + id), 404);
+  ExpectProblem(Call("DELETE", "/api/v1/twins/" + id), 404);
+  StreamItem item;
+  ASSERT_TRUE(per_twin->Pop(item));  // hello
+  ASSERT_TRUE(per_twin->Pop(item));
+  EXPECT_NE(item.text->find("\"deleted\""), std::string::npos);
+  ASSERT_TRUE(per_twin->Pop(item));
+  EXPECT_EQ(item.kind, StreamItem::Kind::kClose);
+  EXPECT_EQ(item.close_code, 1000);
+  ASSERT_TRUE(fleet->Pop(item));  // hello
+  ASSERT_TRUE(fleet->Pop(item));
+  EXPECT_NE(item.text->find("\"deleted\""), std::string::npos);
+  EXPECT_FALSE(fleet->Pop(item));  // the fleet stream stays open
+}
+
+TEST_F(RouterTest, ProbesMetricsOpenApiVersion) {
+  EXPECT_EQ(Call("GET", "/livez").status, 200);
+  EXPECT_EQ(Call("GET", "/readyz").status, 200);
+  ready_ = false;
+  ExpectProblem(Call("GET", "/readyz"), 503);
+  EXPECT_EQ(Call("GET", "/livez").status, 200);
+  ready_ = true;
+  HttpResponse m = Call("GET", "/metrics");
+  EXPECT_EQ(m.content_type.rfind("text/plain; version=0.0.4", 0), 0u);
+  EXPECT_NE(m.body.find("# TYPE shiptwin_twins gauge"), std::string::npos);
+  const json doc = Json(Call("GET", "/api/v1/openapi.json"));
+  EXPECT_EQ(doc["openapi"].get<std::string>().substr(0, 1), "3");
+  const json v = Json(Call("GET", "/api/v1/version"));
+  EXPECT_TRUE(v.contains("version") && v.contains("schema_version"));
+}
+
+TEST_F(RouterTest, StaticFilesStayInsideTheirFolder) {
+  HttpResponse index = Call("GET", "/");
+  EXPECT_EQ(index.status, 200);
+  EXPECT_EQ(index.content_type, "text/html; charset=utf-8");
+  EXPECT_NE(index.body.find("shiptwin"), std::string::npos);
+  HttpResponse js = Call("GET", "/js/app.js?v=2");
+  EXPECT_EQ(js.status, 200);
+  EXPECT_EQ(js.content_type, "text/javascript; charset=utf-8");
+  for (const std::string bad :
+       {"/../shiptwin-router-secret.txt", "/%2e%2e/shiptwin-router-secret.txt",
+        "/js/../../shiptwin-router-secret.txt", "/js/%2E%2E/%2e%2e/shiptwin-router-secret.txt",
+        "/nope.html", "/js/", "/%00", "/js\\..\\x"}) {
+    HttpResponse r = Call("GET", bad);
+    EXPECT_EQ(r.status, 404) << bad;
+    EXPECT_EQ(r.body.find("TOP-SECRET-BYTES"), std::string::npos) << bad;
+  }
+  fs::create_symlink(static_root_.parent_path() / "shiptwin-router-secret.txt",
+                     static_root_ / "link.txt");
+  EXPECT_EQ(Call("GET", "/link.txt").status, 404);  // a symlink out of the folder
+  EXPECT_EQ(Call("POST", "/", "{}").status, 405);
+  EXPECT_EQ(ContentTypeFor("a.svg"), "image/svg+xml");
+  EXPECT_EQ(ContentTypeFor("a.css"), "text/css; charset=utf-8");
+  EXPECT_EQ(ContentTypeFor("a.png"), "image/png");
+  EXPECT_EQ(ContentTypeFor("a.ico"), "image/x-icon");
+}
+
+TEST_F(RouterTest, StreamUpgradesAreResolved) {
+  const std::string id = Create();
+  HttpRequest r;
+  r.method = "GET";
+  r.target = "/api/v1/twins/" + id + "/stream?hz=2&since_seq=5";
+  auto ok = router_.ResolveStream(r);
+  ASSERT_TRUE(std::holds_alternative<StreamTarget>(ok));
+  EXPECT_EQ(std::get<StreamTarget>(ok).twin_id, id);
+  EXPECT_EQ(std::get<StreamTarget>(ok).hz, 2.0);
+  EXPECT_EQ(std::get<StreamTarget>(ok).since_seq, 5u);
+  r.target = "/api/v1/stream";
+  ASSERT_TRUE(std::holds_alternative<StreamTarget>(router_.ResolveStream(r)));
+  EXPECT_EQ(std::get<StreamTarget>(router_.ResolveStream(r)).route, api::RouteId::kStreamFleet);
+  r.target = "/api/v1/twins/nope/stream";
+  EXPECT_EQ(std::get<HttpResponse>(router_.ResolveStream(r)).status, 404);
+  r.target = "/api/v1/twins/" + id + "/stream?hz=0";
+  EXPECT_EQ(std::get<HttpResponse>(router_.ResolveStream(r)).status, 422);
+  r.target = "/api/v1/twins/" + id + "/stream?since_seq=x";
+  EXPECT_EQ(std::get<HttpResponse>(router_.ResolveStream(r)).status, 422);
+  r.target = "/api/v1/twins/" + id;
+  EXPECT_EQ(std::get<HttpResponse>(router_.ResolveStream(r)).status, 404);
+}
+
+TEST_F(RouterTest, StreamsGetStridedFramesAndResumeWithAGap) {
+  const std::string id = Create({{"telemetry_hz", 10}});
+  auto sink = std::make_shared<StreamSink>();
+  ASSERT_TRUE(registry_.Subscribe(id, sink, 5.0, true, std::nullopt, nullptr).ok());
+  Advance(id, 100);  // 20 frames at 10 Hz; a 5 Hz client sees every second one
+  std::vector<uint64_t> seqs;
+  StreamItem item;
+  while (sink->Pop(item)) {
+    if (item.kind == StreamItem::Kind::kTelemetry) seqs.push_back(item.seq);
+  }
+  ASSERT_EQ(seqs.size(), 10u);
+  for (size_t i = 1; i < seqs.size(); ++i) EXPECT_EQ(seqs[i] - seqs[i - 1], 2u);
+  EXPECT_TRUE(registry_.SetRate(id, sink.get(), 0));
+  // 30 s history at 10 Hz = 300 frames; after 500 frames, asking since 10 gives a gap 11..200.
+  Advance(id, 2400);
+  auto replay = registry_.Resume(id, sink, 10);
+  ASSERT_TRUE(replay.ok());
+  ASSERT_TRUE(replay->gap.has_value());
+  EXPECT_EQ(replay->gap->first, 11u);
+  EXPECT_EQ(replay->gap->second, 200u);
+  EXPECT_EQ(replay->records.size(), 300u);
+  EXPECT_EQ(replay->records.front().sample.seq, 201u);
+  // Queued live frames up to now were discarded; the marker follows; new frames continue after.
+  bool marker = false;
+  while (sink->Pop(item)) {
+    EXPECT_NE(item.kind, StreamItem::Kind::kTelemetry);
+    marker |= item.kind == StreamItem::Kind::kReplay;
+  }
+  EXPECT_TRUE(marker);
+  Advance(id, 5);
+  ASSERT_TRUE(sink->Pop(item));
+  EXPECT_EQ(item.seq, 501u);
+  // Not subscribed / unknown twin.
+  auto other = std::make_shared<StreamSink>();
+  EXPECT_EQ(registry_.Resume(id, other, 1).problem().status, 422);
+  EXPECT_EQ(registry_.Resume("nope", sink, 1).problem().status, 404);
+}
+
+}  // namespace
+}  // namespace shiptwin::server
