@@ -283,7 +283,16 @@ json Components() {
         {"state", Ref("TelemetryState")},
         {"metrics", Ref("Metrics")},
         {"limits", Ref("Limits")},
-        {"sea_effective", Ref("SeaEffective")}}}};
+        {"sea_effective", Ref("SeaEffective")},
+        {"real_time_factor",
+         {{"type", "number"},
+          {"description",
+           "Simulated seconds per wall second over the last completed second of "
+           "scheduling (0 when not running)"}}},
+        {"tick_lateness_max_s",
+         {{"type", "number"}, {"description", "Worst tick lateness in that window. Unit: s."}}},
+        {"forked_from",
+         {{"type", "string"}, {"description", "The parent's id (in the answer to a fork)"}}}}}};
   schemas["TwinList"] = {{"type", "object"},
                          {"required", {"items", "next_cursor"}},
                          {"properties",
@@ -299,11 +308,14 @@ json Components() {
                         {"twin", {{"type", "string"}}},
                         {"t_s", NumberProp("t_s", "")},
                         {"seq", {{"type", "integer"}, {"format", "int64"}}},
-                        {"details", {{"type", "object"}}}}}};
+                        {"details", {{"type", "object"}}},
+                        {"event_id", {{"type", "integer"}, {"format", "int64"}}},
+                        {"wall_unix_ns", {{"type", "integer"}, {"format", "int64"}}}}}};
   schemas["EventList"] = {{"type", "object"},
                           {"required", {"items"}},
                           {"properties",
-                           {{"items", {{"type", "array"}, {"items", Ref("Event")}}},
+                           {{"twin", {{"type", "string"}}},
+                            {"items", {{"type", "array"}, {"items", Ref("Event")}}},
                             {"next_cursor", {{"type", "string"}, {"nullable", true}}}}}};
   schemas["ForecastResult"] = {
       {"type", "object"},
@@ -317,7 +329,10 @@ json Components() {
         {"config", Ref("TwinConfig")},
         {"metrics", Ref("Metrics")},
         {"state", Ref("TelemetryState")},
-        {"trajectory", {{"type", "array"}, {"items", Ref("TelemetryState")}}}}}};
+        {"trajectory", {{"type", "array"}, {"items", Ref("TelemetryState")}}},
+        {"twin", {{"type", "string"}}},
+        {"from_t_s", NumberProp("from_t_s", "Simulated time the forecast started from.")},
+        {"from_seq", {{"type", "integer"}, {"format", "int64"}}}}}};
   schemas["Version"] = {{"type", "object"},
                         {"required", {"version", "api_version", "schema_version"}},
                         {"properties",
@@ -325,7 +340,9 @@ json Components() {
                           {"api_version", {{"type", "string"}}},
                           {"schema_version", {{"type", "string"}}},
                           {"build", {{"type", "object"}}}}}};
-  schemas["Probe"] = {{"type", "object"}, {"properties", {{"status", {{"type", "string"}}}}}};
+  schemas["Probe"] = {
+      {"type", "object"},
+      {"properties", {{"status", {{"type", "string"}, {"enum", {"live", "ready"}}}}}}};
   schemas["OpenApiDocument"] = {{"type", "object"}, {"description", "An OpenAPI 3.0 document"}};
 
   // WebSocket messages (after the 101 upgrade).

@@ -49,6 +49,24 @@ std::vector<FieldSpec> ListQuery() {
   return {limit, cursor};
 }
 
+FieldSpec StreamHz(std::string_view description) {
+  FieldSpec hz = Query("hz", FieldType::kNumber, description);
+  hz.unit = "Hz";
+  hz.min = 0;
+  hz.min_exclusive = true;
+  hz.max = 100;
+  hz.default_note = "the twin's telemetry_hz";
+  return hz;
+}
+
+std::vector<FieldSpec> TwinStreamQuery() {
+  FieldSpec since = Query("since_seq", FieldType::kInteger,
+                          "Start with a replay of the held frames after this seq (a gap message "
+                          "for those no longer held), then live frames");
+  since.min = 0;
+  return {StreamHz("Frame rate for this client (regular strides of the twin's frames)"), since};
+}
+
 std::vector<FieldSpec> TelemetryQuery() {
   FieldSpec last = Query("last_s", FieldType::kNumber,
                          "Seconds of simulated history to return, from the newest frame back "
@@ -223,7 +241,7 @@ const std::vector<Route>& BuildRoutes() {
        "application/json",
        {},
        {},
-       {404}},
+       {404, 409}},
       {RouteId::kResumeTwin,
        M::kPost,
        "/api/v1/twins/{id}/resume",
@@ -238,7 +256,7 @@ const std::vector<Route>& BuildRoutes() {
        "application/json",
        {},
        {},
-       {404}},
+       {404, 409}},
       {RouteId::kResetTwin,
        M::kPost,
        "/api/v1/twins/{id}/reset",
@@ -284,7 +302,7 @@ const std::vector<Route>& BuildRoutes() {
        "application/json",
        {},
        {},
-       {400, 404, 413, 415, 422, 429, 503}},
+       {400, 404, 409, 413, 415, 422, 429, 503}},
       {RouteId::kGetTelemetry,
        M::kGet,
        "/api/v1/twins/{id}/telemetry",
@@ -343,8 +361,8 @@ const std::vector<Route>& BuildRoutes() {
        "",
        "",
        {},
-       {},
-       {400, 403, 404, 426, 429},
+       TwinStreamQuery(),
+       {400, 403, 404, 422, 426, 429},
        true},
       {RouteId::kStreamFleet,
        M::kGet,
@@ -359,8 +377,8 @@ const std::vector<Route>& BuildRoutes() {
        "",
        "",
        {},
-       {},
-       {400, 403, 426, 429},
+       {StreamHz("Default rate of later subscribes")},
+       {400, 403, 422, 426, 429},
        true},
       {RouteId::kGetOpenApi,
        M::kGet,

@@ -14,6 +14,7 @@ size_t ShortestLength(double v) {
 }  // namespace
 
 double WireDegrees(double rad) {
+  if (rad == 0) return 0.0;  // +0 for either zero: "-0" on the wire only confuses
   const double guess = RadToDeg(rad);
   if (!std::isfinite(guess)) return guess;
   // deg -> rad rounds once; the degrees that map back to `rad` lie within a few ulps of guess.

@@ -123,6 +123,22 @@ TEST(OpenApi, ListsExactlyTheRoutes) {
     }
   }
   EXPECT_EQ(in_doc, in_table);
+  // Query parameters come from the table too (with their ranges).
+  const json& stream = doc["paths"]["/api/v1/twins/{id}/stream"]["get"]["parameters"];
+  std::set<std::string> names;
+  for (const json& p : stream) names.insert(p["name"]);
+  EXPECT_EQ(names, (std::set<std::string>{"id", "hz", "since_seq"}));
+  for (const json& p : stream) {
+    if (p["name"] == "hz") {
+      EXPECT_EQ(p["schema"]["maximum"], 100.0);
+      EXPECT_EQ(p["schema"]["exclusiveMinimum"], true);
+    }
+  }
+  const json& list = doc["paths"]["/api/v1/twins"]["get"]["parameters"];
+  ASSERT_EQ(list.size(), 2u);
+  EXPECT_EQ(list[0]["name"], "limit");
+  EXPECT_EQ(list[0]["schema"]["maximum"], 500.0);
+  EXPECT_EQ(list[0]["schema"]["default"], 100);
 }
 
 // Each table row's type, range, exclusivity, enum and default appear in `schema`.

@@ -266,6 +266,10 @@ TEST(TwinCodec, WireDegreesRoundTripsAndStaysShort) {
     EXPECT_EQ(DegToRad(WireDegrees(rad)), rad) << d;
     EXPECT_EQ(WireDegrees(rad), d) << d;  // these decimals are the shortest forms
   }
+  // Zero prints as 0, never -0.
+  EXPECT_FALSE(std::signbit(WireDegrees(0.0)));
+  EXPECT_FALSE(std::signbit(WireDegrees(-0.0)));
+  EXPECT_EQ(TwinConfigJson(TwinSpec{})["heading"]["setpoint_deg"].dump(), "0.0");
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> deg(-720, 720);
   for (int i = 0; i < 100000; ++i) {
