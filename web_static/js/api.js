@@ -15,9 +15,9 @@ export class ApiError extends Error {
   // A one-paragraph explanation naming every bad field, for a message line in the UI.
   describe() {
     const p = this.problem;
-    const head = p.title ? `${p.title}${p.detail ? ': ' + p.detail : ''}` : this.message;
     const fields = Array.isArray(p.errors) ? p.errors.map(e => `${e.pointer || '?'}: ${e.detail || ''}`) : [];
-    return fields.length ? `${head}\n${fields.join('\n')}` : head;
+    if (fields.length) return `${p.title || `HTTP ${this.status}`}\n${fields.join('\n')}`;
+    return p.title ? `${p.title}${p.detail ? ': ' + p.detail : ''}` : this.message;
   }
 }
 

@@ -95,10 +95,9 @@ const SPECS = {
   },
   eta: {
     height: 85,
-    series: [{ label: 'η', stroke: C.eta, width: 1.4 }],
-    y: padded(0.002), yLabel: 'rad/s',
-    yValues: (u, splits) => splits.map(v => (Math.abs(v) < 1e-12 ? '0' : v.toPrecision(2))),
-    columns: b => [b.cols.eta],
+    series: [{ label: 'η (10⁻³ rad/s)', stroke: C.eta, width: 1.4 }],
+    y: padded(2), yLabel: '10⁻³ rad/s',
+    columns: b => [b.cols.eta.map(v => (v === null ? null : v * 1000))],
   },
 };
 

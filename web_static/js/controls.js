@@ -142,6 +142,19 @@ export class Controls {
     if (this.app.forecast) this.app.forecast.sync(view);
   }
 
+  // The browser's own range check of the inputs (min/max/step from the contract) before a
+  // request: a refused request is a console error, and the message here is quicker.
+  invalid(label, ids) {
+    for (const id of ids) {
+      const el = typeof id === 'string' ? $(id) : id;
+      if (!el.disabled && !el.checkValidity()) {
+        say(this.msg, `${label}: ${el.getAttribute('aria-label') || el.id} — ${el.validationMessage}`);
+        return true;
+      }
+    }
+    return false;
+  }
+
   async run(label, fn, dirtyKey, okText) {
     const id = this.id();
     if (!id) return;
@@ -164,6 +177,11 @@ export class Controls {
   }
 
   sendSea() {
+    if (this.invalid('Sea', ['sea-hs', 'sea-t1', 'enc-num'])) return;
+    if ($('sea-select').value === 'custom' && ($('sea-hs').value === '' || $('sea-t1').value === '')) {
+      say(this.msg, 'Sea: give both Hs and T1 for a custom sea.');
+      return;
+    }
     const body = {};
     const sel = $('sea-select').value;
     if (sel === 'custom') { body.hs_m = Number($('sea-hs').value); body.t1_s = Number($('sea-t1').value); }
@@ -179,6 +197,7 @@ export class Controls {
   }
 
   sendGains() {
+    if (this.invalid('Gains', [...document.querySelectorAll('#gains-vsc input, #gains-baseline input')])) return;
     const ctrl = (this.view && this.view.config && this.view.config.controller) || {};
     const body = { mode: ctrl.mode || 'vsc', vsc: {}, baseline: {} };
     for (const input of document.querySelectorAll('#gains-vsc input, #gains-baseline input')) {
@@ -189,7 +208,7 @@ export class Controls {
   }
 
   sendTimeScale(v) {
-    if (!Number.isFinite(v) || v <= 0) { say(this.msg, 'Time scale: a number in (0, 100].'); return; }
+    if (!Number.isFinite(v) || v <= 0 || v > 100) { say(this.msg, 'Time scale: a number in (0, 100].'); return; }
     this.run('Time scale', id => api.patchTwin(id, { time_scale: v }), 'ts', `Time scale ${v}×.`);
   }
 

@@ -80,6 +80,8 @@ export class Watch {
     this.pollTimer = null;
     this.id = null;
     this.view = null;
+    this.status = null;
+    this.statusSeq = null;
     this.lastFrame = null;
     this.wallSamples = [];
     this.rate = null;
@@ -132,6 +134,8 @@ export class Watch {
           this.lastFrame = null;
           this.charts.attach(this.buffer);
           this.addEvent({ t_s: m.twin.t_s, text: 'the server restarted this twin from scratch' });
+          this.backfilledS = 0;
+          this.backfill(this.windowS);   // the frames of the new run sent before we reconnected
         }
         if (m.twin) this.applyView({ ...(this.view || {}), ...m.twin });
         break;
@@ -158,6 +162,11 @@ export class Watch {
       else return;                                                  // a duplicate
     }
     if (!this.lastFrame || f.seq >= this.lastFrame.seq) this.lastFrame = f;
+    if (f.status && f.status !== this.status && f.seq > (this.statusSeq ?? -1)) {
+      this.status = f.status;
+      this.statusSeq = f.seq;
+      if (this.view) this.setHeader(this.view);
+    }
     if (live) this.countFrame();
     if (Number.isFinite(f.tick_wall_unix_ns) && Number.isFinite(f.t_s)) {
       this.wallSamples.push([f.tick_wall_unix_ns / 1e9, f.t_s]);
@@ -237,6 +246,8 @@ export class Watch {
   applyView(v) {
     if (!v || (this.id && v.id && v.id !== this.id)) return;
     this.view = { ...(this.view || {}), ...v };
+    // The status is the newest word on it: this view, or a frame with a later seq.
+    if (v.status) { this.status = v.status; if (Number.isFinite(v.seq)) this.statusSeq = v.seq; }
     if (v.state && !this.lastFrame) this.lastFrame = { ...v.state };
     this.setHeader(this.view);
     const c = this.view.config || {};
@@ -249,7 +260,7 @@ export class Watch {
   setHeader(v) {
     setText($('w-name'), v.name || v.id || '—');
     setText($('w-id'), v.id && v.name && v.name !== v.id ? v.id : '');
-    const status = (this.lastFrame && this.lastFrame.status) || v.status || '—';
+    const status = this.status || v.status || '—';
     const badge = $('w-status');
     setText(badge, status);
     badge.className = `badge ${status}`;
@@ -276,10 +287,7 @@ export class Watch {
     setText($('r-rsr-rate'), fmtPct(f.rsr_roll_rate_pct));
     const mode = this.view && this.view.config && this.view.config.controller ? this.view.config.controller.mode : null;
     setText($('rsr-now'), plainRsr(f.rsr_roll_pct, mode));
-    if (f.status && this.view && f.status !== this.view.status) {
-      this.view.status = f.status;
-      this.setHeader(this.view);
-    }
+
     this.instruments.update(f, this.view && this.view.config ? this.view.config.sea : null);
     this.renderRuntime();
   }
