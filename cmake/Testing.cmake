@@ -9,7 +9,11 @@ function(shiptwin_add_gtest name)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 600)
   endif()
+  # gtest_discover_tests passes PROPERTIES through a generated script that splits lists, so only
+  # a first label would survive: join them into one ("unit-core"). `ctest -L` matches labels as
+  # regular expressions, so `ctest -L core` and `ctest -L unit` both select it.
+  list(JOIN T_LABELS "-" _labels)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES LABELS "${T_LABELS}" TIMEOUT ${T_TIMEOUT}
+    PROPERTIES LABELS "${_labels}" TIMEOUT ${T_TIMEOUT}
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endfunction()

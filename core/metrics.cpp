@@ -104,4 +104,20 @@ MetricsBlock MetricsTracker::Window() const {
   return Summarise(acc, dt_);
 }
 
+MetricsTracker::Contents MetricsTracker::contents() const {
+  return {dt_, bucket_ticks_, ticks_in_current_, current_, filled_, total_, buckets_};
+}
+
+MetricsTracker MetricsTracker::FromContents(const Contents& c) {
+  MetricsTracker t;
+  t.dt_ = c.dt;
+  t.bucket_ticks_ = c.bucket_ticks;
+  t.ticks_in_current_ = c.ticks_in_current;
+  t.current_ = c.current;
+  t.filled_ = c.filled;
+  t.total_ = c.total;
+  t.buckets_ = c.buckets;
+  return t;
+}
+
 }  // namespace shiptwin::core

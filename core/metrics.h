@@ -41,13 +41,28 @@ double Rsr(double rms_controlled, double rms_uncontrolled);
 class MetricsTracker {
  public:
   static constexpr int kWindowBuckets = 60;
+
+  // The tracker's whole content as plain data (for snapshots; api/ serialises it).
+  struct Contents {
+    double dt = 0.02;
+    uint64_t bucket_ticks = 50;
+    uint64_t ticks_in_current = 0;
+    int current = 0;
+    int filled = 0;
+    MetricsAccumulator total;
+    std::array<MetricsAccumulator, kWindowBuckets> buckets{};
+  };
+
   MetricsTracker() = default;
-  // window_ticks: window length in control ticks (split into kWindowBuckets buckets).
+  // The window (window_s of simulated time) is split into kWindowBuckets - 1 whole buckets.
   void Configure(double dt_s, double window_s);
   void Add(const MetricsSample& s);
   void Reset();
   MetricsBlock SinceReset() const { return Summarise(total_, dt_); }
   MetricsBlock Window() const;
+
+  Contents contents() const;
+  static MetricsTracker FromContents(const Contents& c);
 
  private:
   double dt_ = 0.02;

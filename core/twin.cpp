@@ -117,21 +117,26 @@ StepResult Twin::Step() {
   }
   Vec2 cmd(std::clamp(out.u[kRudder], -system_.rudder.max, system_.rudder.max),
            std::clamp(out.u[kFin], -system_.fin.max, system_.fin.max));
+  // Bumpless transfer: slew from the previous command at the actuator rate limits. A tick
+  // whose command the slew holds back counts as rate-limited time.
+  bool rudder_slewed = false, fin_slewed = false;
   if (state_.bumpless.active) {
-    // Bumpless transfer: slew from the previous command at the actuator rate limits.
     const Vec2 step(system_.rudder.rate * dt, system_.fin.rate * dt);
     const Vec2 lo = state_.bumpless.last_command - step;
     const Vec2 hi = state_.bumpless.last_command + step;
     const Vec2 slewed = cmd.cwiseMax(lo).cwiseMin(hi);
-    if (slewed == cmd) state_.bumpless.active = false;
+    rudder_slewed = slewed[kRudder] != cmd[kRudder];
+    fin_slewed = slewed[kFin] != cmd[kFin];
+    if (!rudder_slewed && !fin_slewed) state_.bumpless.active = false;
     cmd = slewed;
   }
   state_.bumpless.last_command = cmd;
   state_.command = cmd;
   state_.last_control = out;
   const bool rudder_limited =
-      ActuatorRateLimited(cmd[kRudder], state_.x[kActRudder], system_.rudder);
-  const bool fin_limited = ActuatorRateLimited(cmd[kFin], state_.x[kActFin], system_.fin);
+      rudder_slewed || ActuatorRateLimited(cmd[kRudder], state_.x[kActRudder], system_.rudder);
+  const bool fin_limited =
+      fin_slewed || ActuatorRateLimited(cmd[kFin], state_.x[kActFin], system_.fin);
 
   // Unit-intensity white noise, one sample per tick and channel: N(0,1)/sqrt(dt) (§5.1).
   const NormalPair n = DrawNormalPair(state_.rng);

@@ -47,5 +47,15 @@ TEST(Metrics, WindowIsNeverEmptyAfterTheFirstTick) {
   EXPECT_NEAR(t.Window().rsr_roll_pct, 50.0, 1e-12);
 }
 
+TEST(Metrics, ContentsRoundTrip) {
+  MetricsTracker t;
+  t.Configure(0.02, 30.0);
+  for (int i = 0; i < 4000; ++i) t.Add(Sample(0.01 * (i % 7), 0.1));
+  const MetricsTracker copy = MetricsTracker::FromContents(t.contents());
+  EXPECT_EQ(copy.Window().rms_roll, t.Window().rms_roll);
+  EXPECT_EQ(copy.SinceReset().rms_roll, t.SinceReset().rms_roll);
+  EXPECT_EQ(copy.contents().current, t.contents().current);
+}
+
 }  // namespace
 }  // namespace shiptwin::core
