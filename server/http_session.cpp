@@ -104,6 +104,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     request_id_ = ResolveRequestId(Sv(req["X-Request-Id"]));
     method_ = std::string(req.method_string());
     target_ = std::string(req.target());
+    if (ec == http::error::body_limit) {
+      return Fail(413, "the body exceeds " + std::to_string(api::kMaxBodyBytes) + " bytes");
+    }
     if (ec) return Fail(ec == http::error::header_limit ? 431 : 400, ec.message());
     if (const auto length = parser_->content_length(); length && *length > api::kMaxBodyBytes) {
       return Fail(413, "the body exceeds " + std::to_string(api::kMaxBodyBytes) + " bytes");

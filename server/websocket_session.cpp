@@ -30,6 +30,7 @@ namespace {
 
 constexpr auto kIdleTimeout = std::chrono::seconds(20);
 constexpr auto kCloseGrace = std::chrono::seconds(2);
+constexpr int kSendBuffer = 128 * 1024;
 
 SharedText Text(const json& j) {
   return std::make_shared<const std::string>(
@@ -63,6 +64,11 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
       if (auto self = weak.lock()) self->Wake();
     });
     tracker_id_ = state_.connections.Add(weak_from_this());
+    // A fixed kernel send buffer: a peer that stops reading holds at most this much in the
+    // kernel, and our bounded queue (newest wins) takes over from there.
+    beast::error_code ec;
+    beast::get_lowest_layer(ws_).socket().set_option(
+        net::socket_base::send_buffer_size(kSendBuffer), ec);
     beast::get_lowest_layer(ws_).expires_never();
     websocket::stream_base::timeout timeouts =
         websocket::stream_base::timeout::suggested(beast::role_type::server);
