@@ -11,8 +11,9 @@ import { $, fmt, fmtPct, fmtKn, seaLabel, modeLabel, setText } from './format.js
 
 const POLL_MS = 1000;
 const LIVE_MS = 100;
-// Seconds of history the server holds (its --history-s; the contract's default until it says).
-let historyS = 300;
+// Seconds of history the server holds (its --history-s), learnt from the first answer; the
+// server clamps a longer last_s to it.
+let historyS = Infinity;
 const EVENT_LOG_MAX = 40;
 // Fin force per fin and radian of fin angle at 7 m/s (model.md §2.2: 1.5e5 N/s at 23°/s), ∝ U².
 const K_FIN_REF = 1.5e5 / (23 * Math.PI / 180);
@@ -96,8 +97,8 @@ export class Watch {
   // Fetches the last `seconds` of telemetry and merges it into the buffer.
   async backfill(seconds, gen = this.generation) {
     if (!this.id) return;
-    // The server holds --history-s of frames (default 300 s) and refuses a longer last_s; ask
-    // for at most what it is known to hold (it echoes `last_s`).
+    // The server holds --history-s of frames (default 300 s) and says so (`history_s`); once
+    // known, a wider window does not ask again for what cannot be there.
     const askS = Math.min(seconds, historyS);
     if (askS <= this.backfilledS) return;
     try {
