@@ -122,6 +122,7 @@ HttpResponse Router::ProblemResponse(const api::Problem& problem) {
   r.status = problem.status;
   r.content_type = std::string(api::kProblemContentType);
   r.body = api::ProblemJson(problem);
+  r.body += '\n';  // curl users see the next prompt on its own line
   return r;
 }
 
@@ -130,6 +131,7 @@ HttpResponse Router::JsonResponse(int status, const json& body) {
   r.status = status;
   r.content_type = "application/json";
   r.body = body.dump(-1, ' ', false, json::error_handler_t::replace);
+  r.body += '\n';
   return r;
 }
 
@@ -567,7 +569,7 @@ HttpResponse Router::Telemetry(const std::string& id, const QueryParams& query,
     if (i) r.body += ',';
     api::AppendTelemetryFrameJson(r.body, id, records[i].sample, records[i].wall_unix_ns);
   }
-  r.body += "],\"next_cursor\":null}";
+  r.body += "],\"next_cursor\":null}\n";
   return r;
 }
 
@@ -585,7 +587,7 @@ HttpResponse Router::Events(const std::string& id, const QueryParams&) const {
     if (i) r.body += ',';
     r.body += *events[i];
   }
-  r.body += "],\"next_cursor\":null}";
+  r.body += "],\"next_cursor\":null}\n";
   return r;
 }
 
