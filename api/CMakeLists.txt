@@ -1,5 +1,6 @@
 # api: the wire contract (DTOs, strict JSON codec, validation with problem+json, units, views,
-# routes, OpenAPI). Depends on core/ and nlohmann-json only; no Boost, no I/O, no exceptions escape.
+# routes, OpenAPI), snapshot codec. Depends on core/ and nlohmann-json only; no Boost, no exceptions
+# escape, and no I/O except snapshot_file.cpp (the snapshot files of --state-dir).
 set(_api_sources
   units.cpp
   problem.cpp
@@ -12,6 +13,8 @@ set(_api_sources
   routes.cpp
   openapi.cpp
   stream_messages.cpp
+  snapshot.cpp
+  snapshot_file.cpp
   version.cpp)
 add_library(shiptwin_api ${_api_sources})
 target_include_directories(shiptwin_api PUBLIC ${PROJECT_SOURCE_DIR})

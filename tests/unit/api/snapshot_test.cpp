@@ -1,0 +1,477 @@
+// Snapshot codec (snapshot.h, snapshot_file.h): a restored twin continues exactly like one that
+// was never interrupted (RK4 and CVODE, follows_heading, paused, faulted, mid-bumpless), and a
+// damaged file loses only the damaged records, each reported with its offset and twin id.
+#include "api/snapshot.h"
+
+#include <gtest/gtest.h>
+
+#include <bit>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include "api/snapshot_file.h"
+#include "api/twin_codec.h"
+
+namespace shiptwin::api {
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+TwinSpec Spec(const std::string& id, const json& body = json::object()) {
+  json b = body;
+  b["id"] = id;
+  if (!b.contains("seed")) b["seed"] = 42;
+  Result<TwinSpec> r = ParseTwinSpec(b);
+  EXPECT_TRUE(r.ok()) << ProblemJson(r.problem());
+  TwinSpec s = r.ok() ? r.value() : TwinSpec{};
+  ResolveDefaults(s, id, 0);
+  return s;
+}
+
+void StepN(core::Twin& twin, int n) {
+  for (int i = 0; i < n; ++i) twin.Step();
+}
+
+// Bitwise equality of two twins' whole state and configuration: the records they encode to are
+// byte-identical (every double by its bits, the engine by its words), and, independently of the
+// codec, the state vectors and the next random numbers agree.
+void ExpectSameTwin(const core::Twin& a, const core::Twin& b, const std::string& what) {
+  TwinSpec id;
+  id.id = "x";
+  EXPECT_EQ(EncodeSnapshotRecord(id, a), EncodeSnapshotRecord(id, b)) << what;
+  for (int i = 0; i < core::kTwinStates; ++i) {
+    EXPECT_EQ(std::bit_cast<uint64_t>(a.state().x[i]), std::bit_cast<uint64_t>(b.state().x[i]))
+        << what << " x[" << i << "]";
+  }
+  EXPECT_EQ(a.state().t_s, b.state().t_s) << what;
+  EXPECT_EQ(a.state().seq, b.state().seq) << what;
+  EXPECT_EQ(a.state().status, b.state().status) << what;
+  EXPECT_EQ(a.state().fault_reason, b.state().fault_reason) << what;
+  std::mt19937_64 ra = a.state().rng, rb = b.state().rng;
+  EXPECT_EQ(ra(), rb()) << what;
+  const core::MetricsReport ma = a.Metrics(), mb = b.Metrics();
+  EXPECT_EQ(ma.since_reset.rms_roll, mb.since_reset.rms_roll) << what;
+  EXPECT_EQ(ma.window.rsr_roll_pct, mb.window.rsr_roll_pct) << what;
+}
+
+// Snapshot `twin` into a one-record file, decode it and restore it.
+core::Twin RoundTrip(const TwinSpec& spec, const core::Twin& twin) {
+  const std::vector<std::string> records = {EncodeSnapshotRecord(spec, twin)};
+  const SnapshotReadResult read = DecodeSnapshot(EncodeSnapshot(records, 123));
+  EXPECT_TRUE(read.header_ok);
+  EXPECT_TRUE(read.problems.empty()) << (read.problems.empty() ? "" : read.problems[0].Text());
+  EXPECT_EQ(read.twins.size(), 1u);
+  if (read.twins.empty()) return twin;
+  const DecodedRecord& rec = read.twins[0];
+  EXPECT_EQ(rec.spec.id, spec.id);
+  EXPECT_EQ(rec.spec.name, spec.name);
+  EXPECT_TRUE(SameConfiguration(rec.spec, TwinSpec{spec.id, spec.name, twin.config()}));
+  return rec.Restore();
+}
+
+// Runs `twin` for `before` ticks, snapshots and restores it, then runs the original and the
+// restored copy `after` more ticks each and checks they stay bit-identical.
+void ExpectContinuesExactly(const TwinSpec& spec, core::Twin twin, int after,
+                            const std::string& what) {
+  core::Twin restored = RoundTrip(spec, twin);
+  ExpectSameTwin(twin, restored, what + " (at restore)");
+  StepN(twin, after);
+  StepN(restored, after);
+  ExpectSameTwin(twin, restored, what + " (after " + std::to_string(after) + " ticks)");
+}
+
+TEST(Snapshot, Crc32CheckValue) {
+  EXPECT_EQ(Crc32("123456789"), 0xCBF43926u);
+  EXPECT_EQ(Crc32(""), 0u);
+  // Incremental use gives the same value.
+  EXPECT_EQ(Crc32("56789", Crc32("1234")), 0xCBF43926u);
+}
+
+TEST(Snapshot, Rk4TwinContinuesBitForBit) {
+  const TwinSpec spec = Spec("rk4", {{"name", "Rk4 twin"}, {"heading", {{"setpoint_deg", 10}}}});
+  core::Twin twin(spec.config);
+  StepN(twin, 777);  // not a multiple of the telemetry stride nor of a metrics bucket
+  ExpectContinuesExactly(spec, twin, 2000, "rk4");
+}
+
+TEST(Snapshot, ContinuesLikeAnUninterruptedTwin) {
+  // The reference runs 1500 ticks without a break; the other is snapshotted at 600.
+  const TwinSpec spec = Spec("ref", {{"sea", {{"sea_state", 6}, {"encounter_angle_deg", 90}}}});
+  core::Twin uninterrupted(spec.config);
+  StepN(uninterrupted, 1500);
+  core::Twin first(spec.config);
+  StepN(first, 600);
+  core::Twin restored = RoundTrip(spec, first);
+  StepN(restored, 900);
+  ExpectSameTwin(uninterrupted, restored, "uninterrupted vs restored");
+}
+
+TEST(Snapshot, CvodeTwinContinuesBitForBit) {
+  const TwinSpec spec = Spec("cvode", {{"integrator", "cvode"}, {"control_hz", 20}});
+  core::Twin twin(spec.config);
+  StepN(twin, 150);
+  ExpectContinuesExactly(spec, twin, 150, "cvode");
+}
+
+TEST(Snapshot, FollowsHeadingAfterAHeadingChange) {
+  const TwinSpec spec =
+      Spec("follow", {{"sea", {{"encounter_mode", "follows_heading"}, {"sea_state", 4}}},
+                      {"model_variant", "mss"},
+                      {"metrics_window_s", 20}});
+  core::Twin twin(spec.config);
+  StepN(twin, 300);
+  twin.SetHeadingSetpoint(0.6);
+  StepN(twin, 400);  // the ship turns: the encounter angle moves with it
+  ExpectContinuesExactly(spec, twin, 1500, "follows_heading");
+}
+
+TEST(Snapshot, PausedTwinStaysPausedThenResumesIdentically) {
+  const TwinSpec spec = Spec("paused");
+  core::Twin twin(spec.config);
+  StepN(twin, 250);
+  twin.SetPaused(true);
+  core::Twin restored = RoundTrip(spec, twin);
+  EXPECT_EQ(restored.state().status, core::TwinStatus::kPaused);
+  EXPECT_FALSE(restored.Step().advanced);
+  twin.SetPaused(false);
+  restored.SetPaused(false);
+  StepN(twin, 500);
+  StepN(restored, 500);
+  ExpectSameTwin(twin, restored, "paused then resumed");
+}
+
+TEST(Snapshot, FaultedTwinKeepsItsReasonAndResetsIdentically) {
+  const TwinSpec spec = Spec("faulted", {{"controller", {{"mode", "baseline"}}}});
+  core::Twin twin(spec.config);
+  StepN(twin, 120);
+  twin.Fault("injected: non-finite state");
+  core::Twin restored = RoundTrip(spec, twin);
+  EXPECT_EQ(restored.state().status, core::TwinStatus::kFaulted);
+  EXPECT_EQ(restored.state().fault_reason, "injected: non-finite state");
+  twin.Reset();
+  restored.Reset();
+  StepN(twin, 300);
+  StepN(restored, 300);
+  ExpectSameTwin(twin, restored, "faulted then reset");
+}
+
+TEST(Snapshot, MidBumplessTransferAfterAControllerSwitch) {
+  const TwinSpec spec = Spec("bumpless", {{"sea", {{"sea_state", 6}}}});
+  core::Twin twin(spec.config);
+  StepN(twin, 500);
+  core::ControllerConfig off = twin.config().controller;
+  off.mode = core::ControllerMode::kOff;
+  twin.SetController(off);
+  StepN(twin, 500);
+  core::ControllerConfig vsc = twin.config().controller;
+  vsc.mode = core::ControllerMode::kVsc;
+  vsc.vsc.k_roll_rad_s2 = 0.3;
+  twin.SetController(vsc);
+  StepN(twin, 2);
+  ASSERT_TRUE(twin.state().bumpless.active) << "the slew should still be running";
+  ExpectContinuesExactly(spec, twin, 1000, "mid-bumpless");
+}
+
+TEST(Snapshot, CustomSeaAndEveryConfigurationFieldRoundTrip) {
+  const TwinSpec spec = Spec(
+      "custom",
+      {{"name", "ünïcode name ⛵"},
+       {"speed_mps", 9.5},
+       {"sea", {{"hs_m", 3.25}, {"t1_s", 9.5}, {"encounter_angle_deg", 33.3}}},
+       {"controller",
+        {{"mode", "vsc"}, {"vsc", {{"lambda_roll_per_s", 1.1}, {"eps_yaw_s_per_rad", 7.5}}}}},
+       {"actuators", {{"rudder_max_deg", 35}, {"fin_rate_deg_s", 11.5}, {"time_constant_s", 0.2}}},
+       {"control_hz", 40},
+       {"telemetry_hz", 8},
+       {"time_scale", 12.5},
+       {"seed", 9007199254740991ull},
+       {"initial_state", {{"phi_deg", 12.5}, {"r_deg_s", -0.5}}}});
+  core::TwinConfig config = spec.config;
+  config.vessel.k_p = -4.9e5;  // not settable on the wire, still kept
+  config.integrator_options.rk4_max_step_s = 0.005;
+  core::Twin twin(config);
+  StepN(twin, 333);
+  TwinSpec identity = spec;
+  const SnapshotReadResult read =
+      DecodeSnapshot(EncodeSnapshot(std::vector{EncodeSnapshotRecord(identity, twin)}, 7));
+  ASSERT_EQ(read.twins.size(), 1u);
+  const DecodedRecord& rec = read.twins[0];
+  EXPECT_EQ(rec.spec.name, "ünïcode name ⛵");
+  EXPECT_TRUE(rec.spec.id_given && rec.spec.name_given && rec.spec.seed_given);
+  EXPECT_EQ(rec.spec.config.vessel.k_p, -4.9e5);
+  EXPECT_EQ(rec.spec.config.integrator_options.rk4_max_step_s, 0.005);
+  EXPECT_EQ(rec.spec.config.seed, 9007199254740991ull);
+  EXPECT_EQ(TwinConfigJson(rec.spec), TwinConfigJson(TwinSpec{spec.id, spec.name, config}));
+  EXPECT_EQ(read.created_unix_ns, 7);
+  ExpectContinuesExactly(spec, twin, 500, "custom");
+}
+
+TEST(Snapshot, ExtrasRoundTrip) {
+  const TwinSpec spec = Spec("extras");
+  core::Twin twin(spec.config);
+  const json extras = {{"events_emitted", 17},
+                       {"events", json::array({{{"kind", "paused"}, {"t_s", 1.5}}})}};
+  const SnapshotReadResult read =
+      DecodeSnapshot(EncodeSnapshot(std::vector{EncodeSnapshotRecord(spec, twin, extras)}, 0));
+  ASSERT_EQ(read.twins.size(), 1u);
+  EXPECT_EQ(read.twins[0].extras, extras);
+  const SnapshotReadResult none =
+      DecodeSnapshot(EncodeSnapshot(std::vector{EncodeSnapshotRecord(spec, twin)}, 0));
+  ASSERT_EQ(none.twins.size(), 1u);
+  EXPECT_TRUE(none.twins[0].extras.is_null());
+}
+
+// Three twins a, b, c in one file; returns the file and the offsets of the records.
+std::string ThreeTwins(std::vector<size_t>* offsets) {
+  std::vector<std::string> records;
+  for (const char* id : {"alpha", "bravo", "charlie"}) {
+    core::Twin twin(Spec(id).config);
+    StepN(twin, 50);
+    records.push_back(EncodeSnapshotRecord(Spec(id), twin));
+  }
+  size_t at = kSnapshotHeaderBytes;
+  for (const std::string& r : records) {
+    offsets->push_back(at);
+    at += r.size();
+  }
+  return EncodeSnapshot(records, 1);
+}
+
+std::vector<std::string> Ids(const SnapshotReadResult& r) {
+  std::vector<std::string> ids;
+  for (const DecodedRecord& d : r.twins) ids.push_back(d.spec.id);
+  return ids;
+}
+
+TEST(Snapshot, ACorruptByteInRecordTwoLosesOnlyThatTwin) {
+  std::vector<size_t> off;
+  const std::string file = ThreeTwins(&off);
+  const size_t len2 = off[2] - off[1];
+  // Marker, length, checksum, the id, the middle of the state, the last byte.
+  for (size_t rel : {size_t{0}, size_t{5}, size_t{9}, size_t{kSnapshotRecordHeaderBytes + 5},
+                     len2 / 2, len2 - 1}) {
+    std::string bad = file;
+    bad[off[1] + rel] = static_cast<char>(bad[off[1] + rel] ^ 0x5A);
+    const SnapshotReadResult r = DecodeSnapshot(bad);
+    EXPECT_EQ(Ids(r), (std::vector<std::string>{"alpha", "charlie"})) << "byte " << rel;
+    ASSERT_EQ(r.problems.size(), 1u)
+        << "byte " << rel << ": " << (r.problems.size() > 1 ? r.problems[1].Text() : "");
+    EXPECT_EQ(r.problems[0].offset, off[1]) << r.problems[0].Text();
+    // The id is named when the damage left it readable.
+    if (rel != 0 && rel != kSnapshotRecordHeaderBytes + 5) {
+      EXPECT_EQ(r.problems[0].twin_id, "bravo") << r.problems[0].Text();
+    }
+    // The twins that loaded are usable.
+    for (const DecodedRecord& d : r.twins) {
+      core::Twin t = d.Restore();
+      EXPECT_TRUE(t.Step().advanced);
+    }
+  }
+}
+
+TEST(Snapshot, TruncatedFiles) {
+  std::vector<size_t> off;
+  const std::string file = ThreeTwins(&off);
+  // Inside the third record: two twins and a "truncated record" problem.
+  SnapshotReadResult r = DecodeSnapshot(std::string_view(file).substr(0, off[2] + 100));
+  EXPECT_EQ(Ids(r), (std::vector<std::string>{"alpha", "bravo"}));
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_NE(r.problems[0].reason.find("truncated"), std::string::npos) << r.problems[0].Text();
+  EXPECT_EQ(r.problems[0].offset, off[2]);
+  EXPECT_EQ(r.problems[0].twin_id, "charlie");
+  // Exactly at a record boundary: the header's count tells.
+  r = DecodeSnapshot(std::string_view(file).substr(0, off[2]));
+  EXPECT_EQ(Ids(r), (std::vector<std::string>{"alpha", "bravo"}));
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_NE(r.problems[0].reason.find("announces 3 records"), std::string::npos)
+      << r.problems[0].Text();
+  // Inside a record header, inside the file header.
+  r = DecodeSnapshot(std::string_view(file).substr(0, off[1] + 5));
+  EXPECT_EQ(Ids(r), (std::vector<std::string>{"alpha"}));
+  EXPECT_FALSE(r.problems.empty());
+  r = DecodeSnapshot(std::string_view(file).substr(0, 10));
+  EXPECT_TRUE(r.twins.empty());
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_NE(r.problems[0].reason.find("truncated header"), std::string::npos);
+  // Every prefix decodes without crashing and never invents a twin.
+  for (size_t n = 0; n < file.size(); n += 97) {
+    const SnapshotReadResult p = DecodeSnapshot(std::string_view(file).substr(0, n));
+    EXPECT_LE(p.twins.size(), 3u);
+    EXPECT_FALSE(p.problems.empty()) << n;
+  }
+}
+
+TEST(Snapshot, WrongMagicWrongVersionEmptyFile) {
+  std::vector<size_t> off;
+  const std::string file = ThreeTwins(&off);
+  std::string magic = file;
+  magic[0] = 'X';
+  SnapshotReadResult r = DecodeSnapshot(magic);
+  EXPECT_TRUE(r.twins.empty());
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_NE(r.problems[0].reason.find("magic"), std::string::npos);
+
+  std::string version = file;
+  version[8] = 2;
+  r = DecodeSnapshot(version);
+  EXPECT_TRUE(r.twins.empty());
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_NE(r.problems[0].reason.find("schema version 2"), std::string::npos);
+
+  r = DecodeSnapshot("");
+  EXPECT_TRUE(r.twins.empty());
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_EQ(r.problems[0].reason, "empty file");
+
+  r = DecodeSnapshot(std::string(5000, '\0'));
+  EXPECT_TRUE(r.twins.empty());
+  EXPECT_EQ(r.problems.size(), 1u);
+}
+
+TEST(Snapshot, CorruptHeaderChecksumStillLoadsTheRecords) {
+  std::vector<size_t> off;
+  std::string file = ThreeTwins(&off);
+  file[12] = 9;  // the record count
+  const SnapshotReadResult r = DecodeSnapshot(file);
+  EXPECT_FALSE(r.header_ok);
+  EXPECT_EQ(r.twins.size(), 3u);
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_NE(r.problems[0].reason.find("header checksum"), std::string::npos);
+}
+
+TEST(Snapshot, GarbageBetweenRecordsIsSkipped) {
+  std::vector<size_t> off;
+  const std::string file = ThreeTwins(&off);
+  const std::string garbage("TWRC garbage TWRC\x10\0\0\0more", 25);
+  const std::string bad = file.substr(0, off[1]) + garbage + file.substr(off[1]);
+  const SnapshotReadResult r = DecodeSnapshot(bad);
+  EXPECT_EQ(r.twins.size(), 3u);
+  EXPECT_EQ(r.problems.size(), 2u);  // the garbage, and the count (4 blocks seen, 3 announced)
+}
+
+TEST(Snapshot, DuplicateIdKeepsTheFirst) {
+  core::Twin a(Spec("same").config), b(Spec("same").config);
+  StepN(b, 10);
+  const std::vector<std::string> records = {EncodeSnapshotRecord(Spec("same"), a),
+                                            EncodeSnapshotRecord(Spec("same"), b)};
+  const SnapshotReadResult r = DecodeSnapshot(EncodeSnapshot(records, 0));
+  ASSERT_EQ(r.twins.size(), 1u);
+  EXPECT_EQ(r.twins[0].state.tick, 0u);
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_EQ(r.problems[0].twin_id, "same");
+}
+
+// A record with a valid checksum but content the engine cannot run is refused, not restored.
+TEST(Snapshot, ImpossibleRecordsAreRefused) {
+  const TwinSpec spec = Spec("odd");
+  core::Twin twin(spec.config);
+  StepN(twin, 20);
+  auto payload_of = [](const std::string& record) {
+    return record.substr(kSnapshotRecordHeaderBytes);
+  };
+  struct Case {
+    const char* what;
+    std::function<void(TwinSpec&, core::TwinConfig&, core::TwinState&)> change;
+  } cases[] = {
+      {"control_hz 0", [](TwinSpec&, core::TwinConfig& c, core::TwinState&) { c.control_hz = 0; }},
+      {"sea_state 9",
+       [](TwinSpec&, core::TwinConfig& c, core::TwinState&) { c.sea.sea_state = 9; }},
+      {"bad id", [](TwinSpec& s, core::TwinConfig&, core::TwinState&) { s.id = "Bad/Id"; }},
+      {"NaN speed",
+       [](TwinSpec&, core::TwinConfig& c, core::TwinState&) { c.speed_mps = std::nan(""); }},
+      {"rk4 step 0", [](TwinSpec&, core::TwinConfig& c,
+                        core::TwinState&) { c.integrator_options.rk4_max_step_s = 0; }},
+      {"vessel inf",
+       [](TwinSpec&, core::TwinConfig& c, core::TwinState&) {
+         c.vessel.iz_kg_m2 = std::numeric_limits<double>::infinity();
+       }},
+      {"NaN state while running",
+       [](TwinSpec&, core::TwinConfig&, core::TwinState& s) { s.x[3] = std::nan(""); }},
+      {"metrics window of another config",
+       [](TwinSpec&, core::TwinConfig& c, core::TwinState&) { c.metrics_window_s = 600; }},
+  };
+  for (const Case& k : cases) {
+    TwinSpec s = spec;
+    core::TwinConfig c = twin.config();
+    core::TwinState st = twin.state();
+    k.change(s, c, st);
+    const std::string record = EncodeSnapshotRecord(s, c, st);
+    EXPECT_FALSE(DecodeSnapshotPayload(payload_of(record)).ok()) << k.what;
+    const SnapshotReadResult r = DecodeSnapshot(EncodeSnapshot(std::vector{record}, 0));
+    EXPECT_TRUE(r.twins.empty()) << k.what;
+    EXPECT_EQ(r.problems.size(), 1u) << k.what;
+  }
+  // A faulted twin may carry the non-finite state that faulted it.
+  core::TwinState faulted = twin.state();
+  faulted.x[3] = std::nan("");
+  faulted.status = core::TwinStatus::kFaulted;
+  faulted.fault_reason = "non-finite state";
+  EXPECT_TRUE(
+      DecodeSnapshotPayload(payload_of(EncodeSnapshotRecord(spec, twin.config(), faulted))).ok());
+  // Status byte out of range, and trailing bytes, with the checksum recomputed.
+  std::string payload = payload_of(EncodeSnapshotRecord(spec, twin));
+  EXPECT_TRUE(DecodeSnapshotPayload(payload).ok());
+  EXPECT_FALSE(DecodeSnapshotPayload(payload + "x").ok());
+  // Every prefix of a valid payload is refused cleanly.
+  for (size_t n = 0; n < payload.size(); n += 13) {
+    EXPECT_FALSE(DecodeSnapshotPayload(std::string_view(payload).substr(0, n)).ok()) << n;
+  }
+}
+
+class SnapshotFileTest : public ::testing::Test {
+ protected:
+  SnapshotFileTest()
+      : dir_(fs::temp_directory_path() / ("shiptwin-snapshot-" + std::to_string(::getpid()))) {
+    fs::create_directories(dir_);
+  }
+  ~SnapshotFileTest() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  fs::path dir_;
+};
+
+TEST_F(SnapshotFileTest, WriteReadReplaceAndKeepAside) {
+  const std::string path = (dir_ / "snapshot.stw").string();
+  SnapshotFileRead none = ReadSnapshotFile(path);
+  EXPECT_FALSE(none.exists);
+  EXPECT_TRUE(none.error.empty());
+
+  std::vector<size_t> off;
+  const std::string file = ThreeTwins(&off);
+  ASSERT_TRUE(WriteSnapshotFile(path, file).ok);
+  EXPECT_FALSE(fs::exists(path + ".tmp"));
+  SnapshotFileRead read = ReadSnapshotFile(path);
+  EXPECT_TRUE(read.exists);
+  EXPECT_EQ(read.result.twins.size(), 3u);
+
+  // A new snapshot replaces the old one whole.
+  core::Twin one(Spec("solo").config);
+  ASSERT_TRUE(WriteSnapshotFile(
+                  path, EncodeSnapshot(std::vector{EncodeSnapshotRecord(Spec("solo"), one)}, 2))
+                  .ok);
+  read = ReadSnapshotFile(path);
+  EXPECT_EQ(Ids(read.result), (std::vector<std::string>{"solo"}));
+
+  const std::string aside = KeepSnapshotAside(path, 1700000000);
+  EXPECT_EQ(aside, path + ".bad-1700000000");
+  EXPECT_EQ(KeepSnapshotAside(path, 1700000000), path + ".bad-1700000000-1");
+  std::ifstream in(aside, std::ios::binary);
+  const std::string copy((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(DecodeSnapshot(copy).twins.size(), 1u);
+
+  const SnapshotWriteResult bad = WriteSnapshotFile((dir_ / "no" / "such" / "x").string(), file);
+  EXPECT_FALSE(bad.ok);
+  EXPECT_NE(bad.error.find("open"), std::string::npos) << bad.error;
+}
+
+}  // namespace
+}  // namespace shiptwin::api
