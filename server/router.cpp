@@ -97,6 +97,46 @@ std::optional<std::string> QueryValue(const QueryParams& params, std::string_vie
   return std::nullopt;
 }
 
+api::Result<json> ValidateQuery(const api::Route& route, const QueryParams& query) {
+  api::ProblemCollector problems;
+  json out = json::object();
+  for (const api::FieldSpec& spec : route.query) {
+    const std::string name(spec.pointer);
+    auto text = QueryValue(query, name);
+    if (!text) continue;
+    const std::string at = "/query/" + name;
+    json value;
+    if (spec.type == api::FieldType::kInteger) {
+      if (auto u = ParseUnsigned(*text)) {
+        value = *u;
+      } else if (auto d = ParseNumber(*text)) {
+        value = *d;  // CheckField reports non-integral or negative values against the table
+      } else {
+        problems.TypeError(at, "must be an integer, got '" + *text + "'");
+        continue;
+      }
+    } else if (spec.type == api::FieldType::kNumber) {
+      auto d = ParseNumber(*text);
+      if (!d) {
+        problems.TypeError(at, "must be a number, got '" + *text + "'");
+        continue;
+      }
+      value = *d;
+    } else if (spec.type == api::FieldType::kBoolean) {
+      if (*text != "true" && *text != "false") {
+        problems.TypeError(at, "must be true or false, got '" + *text + "'");
+        continue;
+      }
+      value = *text == "true";
+    } else {
+      value = *text;
+    }
+    if (api::CheckField(spec, value, at, problems)) out[name] = std::move(value);
+  }
+  if (!problems.empty()) return problems.Build("invalid query parameters");
+  return out;
+}
+
 api::Result<json> ReadJsonBody(const HttpRequest& request,
                                const std::vector<std::string_view>& allowed, bool required) {
   if (request.body.empty()) {
@@ -175,6 +215,8 @@ HttpResponse Router::Handle(const HttpRequest& request) const {
   HttpResponse response;
   if (!query) {
     response = ProblemResponse(api::MakeProblem(400, "malformed query string"));
+  } else if (auto checked = ValidateQuery(*match.route, *query); !checked) {
+    response = ProblemResponse(checked.problem());
   } else {
     response = Dispatch(*match.route, match.id, *query, request);
   }
@@ -297,14 +339,8 @@ HttpResponse Router::PutTwin(const std::string& id, const HttpRequest& request) 
 }
 
 HttpResponse Router::ListTwins(const QueryParams& query) const {
-  size_t limit = 100;
-  if (auto l = QueryValue(query, "limit")) {
-    auto v = ParseUnsigned(*l);
-    if (!v || *v < 1 || *v > 500) {
-      return ProblemResponse(QueryProblem("limit", "an integer in [1, 500], got '" + *l + "'"));
-    }
-    limit = static_cast<size_t>(*v);
-  }
+  size_t limit = 100;  // types and ranges were checked against the routes table
+  if (auto l = QueryValue(query, "limit")) limit = static_cast<size_t>(*ParseUnsigned(*l));
   std::string cursor;
   if (auto c = QueryValue(query, "cursor")) {
     if (!c->empty() && !api::IsValidTwinId(*c)) {
@@ -525,17 +561,8 @@ HttpResponse Router::Telemetry(const std::string& id, const QueryParams& query,
                                const HttpRequest& request) const {
   // last_s beyond --history-s is clamped (the answer says what it covers), so a client asking for
   // a longer window than this server keeps gets what there is rather than an error.
-  double last_s = ctx_.history_s;
-  if (auto l = QueryValue(query, "last_s")) {
-    auto v = ParseNumber(*l);
-    if (!v || *v <= 0) {
-      return ProblemResponse(QueryProblem("last_s", "a number of seconds > 0, got '" + *l + "'"));
-    }
-    last_s = std::min(*v, ctx_.history_s);
-  }
-  if (auto f = QueryValue(query, "format"); f && *f != "csv" && *f != "json") {
-    return ProblemResponse(QueryProblem("format", "one of json, csv, got '" + *f + "'"));
-  }
+  double last_s = ctx_.history_s;  // range and format enum checked against the routes table
+  if (auto l = QueryValue(query, "last_s")) last_s = std::min(*ParseNumber(*l), ctx_.history_s);
   std::vector<HistoryRecord> records;
   double telemetry_hz = 0;
   if (!ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
@@ -638,28 +665,17 @@ std::variant<StreamTarget, HttpResponse> Router::ResolveStream(const HttpRequest
     return ProblemResponse(api::MakeProblem(404, "no WebSocket endpoint at " + std::string(path)));
   }
   auto query = ParseQuery(query_text);
-  if (!query)
+  if (!query) {
     return label(ProblemResponse(api::MakeProblem(400, "malformed query string")),
                  match.route->path);
+  }
+  auto checked = ValidateQuery(*match.route, *query);
+  if (!checked) return label(ProblemResponse(checked.problem()), match.route->path);
   StreamTarget t;
   t.route = match.route->id;
   t.twin_id = match.id;
-  if (auto hz = QueryValue(*query, "hz")) {
-    auto v = ParseNumber(*hz);
-    if (!v || *v <= 0 || *v > api::kMaxStreamHz) {
-      return label(ProblemResponse(QueryProblem("hz", "a rate in (0, 100] Hz, got '" + *hz + "'")),
-                   match.route->path);
-    }
-    t.hz = *v;
-  }
-  if (auto s = QueryValue(*query, "since_seq")) {
-    auto v = ParseUnsigned(*s);
-    if (!v) {
-      return label(ProblemResponse(QueryProblem("since_seq", "an integer >= 0, got '" + *s + "'")),
-                   match.route->path);
-    }
-    t.since_seq = *v;
-  }
+  if (checked->contains("hz")) t.hz = (*checked)["hz"].get<double>();
+  if (checked->contains("since_seq")) t.since_seq = (*checked)["since_seq"].get<uint64_t>();
   if (t.route == api::RouteId::kStreamTwin) {
     bool exists = ctx_.registry.WithTwin(t.twin_id, [](TwinEntry&, Shard&) {});
     if (!exists) return label(ProblemResponse(NoTwin(t.twin_id)), match.route->path);

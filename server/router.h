@@ -102,6 +102,12 @@ class Router {
   RouterContext ctx_;
 };
 
+// Checks the query parameters `route` declares in api/routes.h's table with the table's types and
+// ranges (api::CheckField), so the OpenAPI document and the router cannot disagree; problems name
+// `/query/<name>`. Parameters the route does not declare are ignored (cache busters). Returns the
+// valid values by name.
+api::Result<nlohmann::json> ValidateQuery(const api::Route& route, const QueryParams& query);
+
 // Body checks shared by the handlers: the content type must be one of `allowed` when a body is
 // present (415 otherwise); an empty body is `{}` unless `required` (then 400).
 api::Result<nlohmann::json> ReadJsonBody(const HttpRequest& request,

@@ -531,9 +531,63 @@ TEST_F(RouterTest, StreamUpgradesAreResolved) {
   r.target = "/api/v1/twins/" + id + "/stream?hz=0";
   EXPECT_EQ(std::get<HttpResponse>(router_.ResolveStream(r)).status, 422);
   r.target = "/api/v1/twins/" + id + "/stream?since_seq=x";
-  EXPECT_EQ(std::get<HttpResponse>(router_.ResolveStream(r)).status, 422);
+  EXPECT_EQ(std::get<HttpResponse>(router_.ResolveStream(r)).status, 400);  // wrong type
   r.target = "/api/v1/twins/" + id;
   EXPECT_EQ(std::get<HttpResponse>(router_.ResolveStream(r)).status, 404);
+}
+
+// The router checks query parameters from the same table the OpenAPI document is generated
+// from: for every declared parameter, a value past each bound (and outside each enum) is refused
+// naming /query/<name>, and a value inside is accepted.
+TEST_F(RouterTest, QueryParametersAreCheckedAgainstTheRoutesTable) {
+  const std::string id = Create();
+  int checked = 0;
+  for (const api::Route& route : api::Routes()) {
+    if (route.method != api::Method::kGet || route.query.empty()) continue;
+    std::string path(route.path);
+    if (auto p = path.find("{id}"); p != std::string::npos) path.replace(p, 4, id);
+    for (const api::FieldSpec& spec : route.query) {
+      const std::string name(spec.pointer);
+      std::vector<std::string> bad;
+      std::string good;
+      if (spec.min) {
+        std::string v;
+        api::AppendDouble(v, spec.min_exclusive ? *spec.min : *spec.min - 1);
+        bad.push_back(v);
+        api::AppendDouble(good, *spec.min + 1);
+      }
+      if (spec.max) {
+        std::string v;
+        api::AppendDouble(v, spec.max_exclusive ? *spec.max : *spec.max + 1);
+        bad.push_back(v);
+      }
+      if (spec.type == api::FieldType::kEnum) {
+        bad.push_back("not-a-member");
+        good = std::string(spec.enum_values.front());
+      }
+      for (const std::string& v : bad) {
+        HttpRequest r;
+        r.method = "GET";
+        r.target = path + "?" + name + "=" + v;
+        HttpResponse res =
+            route.websocket ? std::get<HttpResponse>(router_.ResolveStream(r)) : router_.Handle(r);
+        ExpectProblem(res, 422, "/query/" + name);
+        ++checked;
+      }
+      if (!good.empty() && !route.websocket) {
+        EXPECT_EQ(Call("GET", path + "?" + name + "=" + good).status, 200) << path << " " << name;
+      }
+      if (spec.type == api::FieldType::kNumber || spec.type == api::FieldType::kInteger) {
+        HttpRequest r;
+        r.method = "GET";
+        r.target = path + "?" + name + "=abc";
+        HttpResponse res =
+            route.websocket ? std::get<HttpResponse>(router_.ResolveStream(r)) : router_.Handle(r);
+        ExpectProblem(res, 400, "/query/" + name);
+      }
+    }
+  }
+  EXPECT_GE(checked, 5);  // limit (2 bounds), last_s, format, hz (2 bounds), since_seq
 }
 
 TEST_F(RouterTest, StreamsGetStridedFramesAndResumeWithAGap) {
