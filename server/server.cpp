@@ -1,6 +1,8 @@
 #include "server/server.h"
 
 #include <chrono>
+#include <cstdlib>
+#include <future>
 #include <iostream>
 #include <memory>
 #include <thread>
@@ -29,6 +31,8 @@ namespace shiptwin::server {
 namespace net = boost::asio;
 
 namespace {
+
+constexpr double kCloseBudgetS = 1.0;  // of the shutdown timeout, kept for closing connections
 
 // The demo twin a first-time user sees move: sea state 5, 135 deg, VSC.
 void CreateDemoTwin(TwinRegistry& registry, Logger& log) {
@@ -107,6 +111,12 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
                          {"io_threads", config.io_threads}});
 
   // Shutdown: readiness off at once, drain delay, stop accepting, close connections, bounded.
+  // The drain delay is cut so that closing still fits in --shutdown-timeout-s.
+  const double drain_s =
+      std::max(0.0, std::min(config.drain_delay_s, config.shutdown_timeout_s - kCloseBudgetS));
+  if (drain_s < config.drain_delay_s) {
+    log.Warn("--drain-delay-s shortened to fit --shutdown-timeout-s", {{"drain_delay_s", drain_s}});
+  }
   auto work = net::make_work_guard(ioc);
   net::signal_set signals(ioc, SIGINT, SIGTERM);
   net::steady_timer drain_timer(ioc);
@@ -140,7 +150,7 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
     ready.store(false);
     log.Info("shutdown requested", {{"signal", signo}, {"drain_delay_s", config.drain_delay_s}});
     drain_timer.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-        std::chrono::duration<double>(config.drain_delay_s)));
+        std::chrono::duration<double>(drain_s)));
     drain_timer.async_wait([&](boost::system::error_code) {
       draining.store(true);
       listener->Stop();
@@ -154,8 +164,27 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
   ioc.run();
   for (auto& t : io_threads) t.join();
 
+  // Forecasts still running cannot answer anyone now; do not let them hold the exit past the
+  // shutdown timeout.
   blocking_pool.stop();
-  blocking_pool.join();
+  std::promise<void> joined;
+  std::future<void> pool_done = joined.get_future();
+  std::thread joiner([&] {
+    blocking_pool.join();
+    joined.set_value();
+  });
+  const double elapsed =
+      *shutdown_started == std::chrono::steady_clock::time_point{}
+          ? 0.0
+          : std::chrono::duration<double>(std::chrono::steady_clock::now() - *shutdown_started)
+                .count();
+  const double left = std::max(0.2, config.shutdown_timeout_s - elapsed);
+  if (pool_done.wait_for(std::chrono::duration<double>(left)) != std::future_status::ready) {
+    log.Warn("exiting with forecasts still running (shutdown timeout)");
+    std::cout.flush();
+    std::_Exit(0);
+  }
+  joiner.join();
   scheduler.Stop();
   log.Info("stopped", {{"twins", static_cast<int64_t>(registry.size())}});
   return 0;

@@ -136,5 +136,29 @@ class Lifecycle(unittest.TestCase):
         idle.close()
 
 
+    def test_sigterm_during_a_long_forecast_exits_within_the_timeout(self):
+        s = Server("--no-demo", "--shutdown-timeout-s", "2")
+        tid = s.create({"seed": 3, "integrator": "cvode"})["id"]
+        answer = {}
+
+        def forecast():
+            try:
+                answer["status"] = s.request("POST", f"/api/v1/twins/{tid}/forecast",
+                                             json.dumps({"horizon_s": 3600}),
+                                             {"Content-Type": "application/json"}, timeout=30)[0]
+            except OSError as e:
+                answer["error"] = str(e)
+
+        t = threading.Thread(target=forecast)
+        t.start()
+        time.sleep(0.5)
+        self.assertTrue(t.is_alive(), "the forecast finished too fast to test this")
+        sent = time.monotonic()
+        s.proc.send_signal(signal.SIGTERM)
+        s.proc.wait(10)
+        self.assertEqual(s.proc.returncode, 0, s.output())
+        self.assertLess(time.monotonic() - sent, 2.6)
+        t.join(10)
+
 if __name__ == "__main__":
     main()
