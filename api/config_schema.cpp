@@ -72,6 +72,9 @@ constexpr FieldType kObj = FieldType::kObject;
 constexpr FieldType kArr = FieldType::kArray;
 
 constexpr std::string_view kIdPattern = "^[a-z0-9][a-z0-9-]{0,35}$";
+// Names are free text without control characters (C0 and DEL), which have no place in a display
+// name and would let a name forge lines in logs or terminals.
+constexpr std::string_view kNamePattern = R"(^[^\u0000-\u001f\u007f]*$)";
 constexpr std::string_view kHeading = "PUT /api/v1/twins/{id}/heading";
 constexpr std::string_view kSea = "PUT /api/v1/twins/{id}/sea-state";
 constexpr std::string_view kController = "PUT /api/v1/twins/{id}/controller";
@@ -85,7 +88,11 @@ std::vector<FieldSpec> BuildTwinConfig() {
           .Min(1)
           .Max(36)
           .Note("made by the server"),
-      Field("/name", kStr, "Display name").Max(64).Note("the id").Runtime(kPatch),
+      Field("/name", kStr, "Display name (no control characters)")
+          .Max(64)
+          .Pattern(kNamePattern)
+          .Note("the id")
+          .Runtime(kPatch),
       Field("/speed_mps", kNum, "Forward speed U (surge is frozen)")
           .Unit("m/s")
           .Min(3)
@@ -349,7 +356,10 @@ std::span<const FieldSpec> ForkFields() {
           .Min(1)
           .Max(36)
           .Note("made by the server"),
-      Field("/name", kStr, "Name of the new twin").Max(64).Note("the id"),
+      Field("/name", kStr, "Name of the new twin (no control characters)")
+          .Max(64)
+          .Pattern(kNamePattern)
+          .Note("the id"),
       Field("/changes", kObj, "Runtime changes applied to the fork (RuntimeChange)"),
   };
   return table;

@@ -1,5 +1,9 @@
 #include "api/routes.h"
 
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+
 #include <string>
 
 namespace shiptwin::api {
@@ -507,6 +511,71 @@ RouteMatch MatchRoute(Method method, std::string_view path) {
     m.kind = RouteMatch::Kind::kMethodNotAllowed;
   }
   return m;
+}
+
+Result<nlohmann::json> ParseRouteQuery(const Route& route, const QueryParameters& params,
+                                       std::span<const std::string_view> also_allowed) {
+  try {
+    ProblemCollector problems;
+    nlohmann::json out = nlohmann::json::object();
+    for (size_t i = 0; i < params.size(); ++i) {
+      const auto& [name, text] = params[i];
+      const std::string at = JsonPointerAppend("/query", name);
+      bool repeated = false;
+      for (size_t k = 0; k < i; ++k) repeated = repeated || params[k].first == name;
+      if (repeated) {
+        problems.ValueError(at, "given more than once");
+        continue;
+      }
+      const FieldSpec* spec = nullptr;
+      for (const FieldSpec& q : route.query) {
+        if (q.pointer == name) spec = &q;
+      }
+      if (spec == nullptr) {
+        bool allowed = false;
+        for (std::string_view a : also_allowed) allowed = allowed || a == name;
+        if (!allowed) problems.ValueError(at, "unknown query parameter");
+        continue;
+      }
+      nlohmann::json value;
+      const char* begin = text.data();
+      const char* end = begin + text.size();
+      if (spec->type == FieldType::kNumber) {
+        double v = 0;
+        const auto [p, ec] = std::from_chars(begin, end, v);
+        if (text.empty() || ec != std::errc() || p != end || !std::isfinite(v)) {
+          problems.ValueError(at, "must be a finite decimal number, got '" + text + "'");
+          continue;
+        }
+        value = v;
+      } else if (spec->type == FieldType::kInteger) {
+        int64_t v = 0;
+        const auto [p, ec] = std::from_chars(begin, end, v);
+        if (ec == std::errc::result_out_of_range) {
+          problems.ValueError(at, "must be in " + RangeText(*spec) + ", got '" + text + "'");
+          continue;
+        }
+        if (text.empty() || ec != std::errc() || p != end) {
+          problems.ValueError(at, "must be an integer, got '" + text + "'");
+          continue;
+        }
+        value = v;
+      } else {
+        value = text;
+      }
+      ProblemCollector field;
+      if (!CheckField(*spec, value, at, field)) {
+        // A query value is text: report range and enum problems as 422, never 400.
+        for (const FieldProblem& e : field.errors()) problems.ValueError(e.pointer, e.detail);
+        continue;
+      }
+      out[name] = std::move(value);
+    }
+    if (!problems.empty()) return problems.Build();
+    return out;
+  } catch (const std::exception& e) {
+    return MakeProblem(400, std::string("invalid query: ") + e.what());
+  }
 }
 
 std::string AllowHeader(std::span<const Method> methods) {

@@ -8,9 +8,13 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "api/config_schema.h"
+#include "api/problem.h"
 
 namespace shiptwin::api {
 
@@ -81,5 +85,16 @@ struct RouteMatch {
 RouteMatch MatchRoute(Method method, std::string_view path);
 // "GET, PUT, PATCH, DELETE" for the Allow header.
 std::string AllowHeader(std::span<const Method> methods);
+
+// Query parameters of a request (name, value), percent-decoded by the caller, in order.
+using QueryParameters = std::vector<std::pair<std::string, std::string>>;
+// Validates a request's query against the route's `query` rows, so that queries are checked
+// from the same table the OpenAPI document shows: a name the route does not take (unless listed
+// in `also_allowed`, e.g. "access_token" on upgrades), a name given twice, a value that is not
+// a finite decimal number / an integer / one of the enum values, or out of range -> 422 naming
+// "/query/<name>" (everything in a query is text, so there is no 400 "wrong type" here). Returns
+// {name: typed value} of the parameters given (numbers as numbers, the rest as strings).
+Result<nlohmann::json> ParseRouteQuery(const Route& route, const QueryParameters& params,
+                                       std::span<const std::string_view> also_allowed = {});
 
 }  // namespace shiptwin::api

@@ -1,8 +1,14 @@
+# The hostile-input table of issue 5, as a library so that server tests can send the same rows
+# through the router (tests/unit/api is added before tests/unit/server).
+add_library(shiptwin_hostile_inputs STATIC hostile_inputs.cpp)
+target_include_directories(shiptwin_hostile_inputs PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(shiptwin_hostile_inputs PUBLIC shiptwin_api shiptwin_flags)
+
 shiptwin_add_gtest(api_tests
   SOURCES json_body_test.cpp twin_codec_test.cpp requests_test.cpp views_test.cpp
           routes_openapi_test.cpp scenario_test.cpp stream_messages_test.cpp sim_tools_test.cpp
-          snapshot_test.cpp
-  LIBS shiptwin_api shiptwin_sim_lib
+          snapshot_test.cpp hostile_inputs_test.cpp
+  LIBS shiptwin_api shiptwin_sim_lib shiptwin_hostile_inputs
   LABELS unit api)
 
 # The OpenAPI document lints clean with the pinned @redocly/cli (skipped without node_modules).

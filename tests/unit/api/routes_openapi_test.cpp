@@ -287,5 +287,31 @@ TEST(OpenApi, EveryRefResolves) {
   EXPECT_GT(refs, 50);
 }
 
+TEST(Routes, ParseRouteQueryTypesTheValuesFromTheTable) {
+  auto list = ParseRouteQuery(RouteFor(RouteId::kListTwins), {{"limit", "500"}, {"cursor", "a-1"}});
+  ASSERT_TRUE(list.ok()) << ProblemJson(list.problem());
+  EXPECT_EQ(list.value()["limit"], 500);
+  EXPECT_TRUE(list.value()["limit"].is_number_integer());
+  EXPECT_EQ(list.value()["cursor"], "a-1");
+  auto tel = ParseRouteQuery(RouteFor(RouteId::kGetTelemetry), {{"last_s", "2.5e1"}});
+  ASSERT_TRUE(tel.ok());
+  EXPECT_EQ(tel.value()["last_s"], 25.0);
+  EXPECT_TRUE(ParseRouteQuery(RouteFor(RouteId::kGetTwin), {}).ok());
+  // A name the route does not take, unless the caller allows it (access_token on upgrades).
+  auto token = ParseRouteQuery(RouteFor(RouteId::kStreamTwin), {{"access_token", "k"}});
+  ASSERT_FALSE(token.ok());
+  EXPECT_EQ(token.problem().status, 422);
+  EXPECT_EQ(token.problem().errors.at(0).pointer, "/query/access_token");
+  const std::string_view allowed[] = {"access_token"};
+  EXPECT_TRUE(
+      ParseRouteQuery(RouteFor(RouteId::kStreamTwin), {{"access_token", "k"}, {"hz", "5"}}, allowed)
+          .ok());
+  // Every bad parameter is listed, each by its own pointer.
+  auto bad = ParseRouteQuery(RouteFor(RouteId::kStreamTwin),
+                             {{"hz", "0"}, {"since_seq", "x"}, {"zoom", "2"}});
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.problem().errors.size(), 3u) << ProblemJson(bad.problem());
+}
+
 }  // namespace
 }  // namespace shiptwin::api

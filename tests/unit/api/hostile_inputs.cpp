@@ -1,0 +1,445 @@
+#include "tests/unit/api/hostile_inputs.h"
+
+#include <string_view>
+#include <utility>
+
+#include <nlohmann/json.hpp>
+
+#include "api/json_body.h"
+#include "api/requests.h"
+#include "api/stream_messages.h"
+#include "api/twin_codec.h"
+
+namespace shiptwin::api::hostile {
+
+namespace {
+
+using nlohmann::json;
+
+constexpr RouteId kBodyRoutes[] = {
+    RouteId::kCreateTwin,  RouteId::kPutTwin,       RouteId::kPatchTwin, RouteId::kSetHeading,
+    RouteId::kSetSeaState, RouteId::kSetController, RouteId::kForkTwin,  RouteId::kForecastTwin};
+
+std::string Nested(int depth) {
+  std::string s = "{\"x\":";
+  for (int i = 0; i < depth; ++i) s += '[';
+  for (int i = 0; i < depth; ++i) s += ']';
+  return s + "}";
+}
+
+std::string LongArray(size_t n) {
+  std::string s = "{\"x\":[";
+  for (size_t i = 0; i < n; ++i) s += i ? ",0" : "0";
+  return s + "]}";
+}
+
+// The pointer of the element that crosses the depth limit of 32 in Nested(): /x/0/0/...
+std::string NestedPointer() {
+  std::string p = "/x";
+  for (int i = 0; i < 31; ++i) p += "/0";
+  return p;
+}
+
+class Table {
+ public:
+  void Add(std::string name, RouteId route, Target target, std::string text, int status,
+           std::string pointer) {
+    rows_.push_back({std::move(name), route, target, std::move(text), status, std::move(pointer)});
+  }
+  void Body(RouteId route, std::string name, std::string text, int status, std::string pointer) {
+    Add(std::string(RouteFor(route).operation_id) + ": " + name, route, Target::kBody,
+        std::move(text), status, std::move(pointer));
+  }
+  void Query(RouteId route, std::string text, int status, std::string pointer) {
+    std::string name = std::string(RouteFor(route).operation_id) + " ?" + text.substr(0, 40);
+    Add(std::move(name), route, Target::kQuery, std::move(text), status, std::move(pointer));
+  }
+  void Op(std::string name, std::string text, int status, std::string pointer) {
+    Add("ws: " + name, RouteId::kStreamFleet, Target::kClientOp, std::move(text), status,
+        std::move(pointer));
+  }
+  std::vector<Input> Take() { return std::move(rows_); }
+
+ private:
+  std::vector<Input> rows_;
+};
+
+void GenericBodyRows(Table& t) {
+  for (RouteId r : kBodyRoutes) {
+    t.Body(r, "unterminated object", "{", 400, "");
+    t.Body(r, "not JSON", "not json", 400, "");
+    t.Body(r, "unterminated member", R"({"name": )", 400, "/name");
+    t.Body(r, "trailing comma", R"({"a": 1,})", 400, "");
+    t.Body(r, "trailing garbage", R"({} {})", 400, "");
+    t.Body(r, "single quotes", R"({'a': 1})", 400, "");
+    t.Body(r, "comment", "{/* c */}", 400, "");
+    t.Body(r, "top-level array", "[1, 2]", 400, "");
+    t.Body(r, "top-level number", "42", 400, "");
+    t.Body(r, "top-level string", R"("text")", 400, "");
+    t.Body(r, "top-level true", "true", 400, "");
+    t.Body(r, "duplicate key", R"({"name": "a", "name": "b"})", 400, "/name");
+    t.Body(r, "NaN literal", R"({"x": NaN})", 400, "/x");
+    t.Body(r, "-Infinity literal", R"({"x": -Infinity})", 400, "/x");
+    t.Body(r, "number overflowing a double", R"({"x": 1e400})", 422, "/x");
+    t.Body(r, "nesting 40 deep", Nested(40), 400, NestedPointer());
+    t.Body(r, "array of 5000", LongArray(5000), 400, "/x/4096");
+    t.Body(r, "body over 64 KiB", "{\"name\": \"" + std::string(70000, 'a') + "\"}", 413, "");
+    t.Body(r, "invalid UTF-8 in a value", "{\"name\": \"\xC3\x28\"}", 400, "");
+    t.Body(r, "invalid UTF-8 in a key", "{\"\xFF\xFE\": 1}", 400, "");
+    t.Body(r, "overlong UTF-8", "{\"name\": \"\xC0\xAF\"}", 400, "");
+    t.Body(r, "UTF-8 surrogate", "{\"name\": \"\xED\xA0\x80\"}", 400, "");
+    t.Body(r, "lone surrogate escape", R"({"name": "\ud800"})", 400, "/name");
+    t.Body(r, "control character in a string", "{\"name\": \"a\x01\"}", 400, "/name");
+    t.Body(r, "unknown field", R"({"bogus": 1})", 422, "/bogus");
+    t.Body(r, "60 KB unknown key", "{\"" + std::string(60000, 'k') + "\": 1}", 422,
+           "/" + std::string(60000, 'k'));
+    if (RouteFor(r).request_body_required) t.Body(r, "empty body", "", 400, "");
+  }
+}
+
+void TwinConfigRows(Table& t) {
+  for (RouteId r : {RouteId::kCreateTwin, RouteId::kPutTwin}) {
+    auto b = [&](std::string name, std::string text, int status, std::string pointer) {
+      t.Body(r, std::move(name), std::move(text), status, std::move(pointer));
+    };
+    b("id upper case", R"({"id": "Bad"})", 422, "/id");
+    b("id 37 chars", R"({"id": ")" + std::string(37, 'a') + "\"}", 422, "/id");
+    b("id leading dash", R"({"id": "-a"})", 422, "/id");
+    b("id path trick", R"({"id": "../etc"})", 422, "/id");
+    b("id empty", R"({"id": ""})", 422, "/id");
+    b("id number", R"({"id": 7})", 400, "/id");
+    b("name 65 chars", R"({"name": ")" + std::string(65, 'n') + "\"}", 422, "/name");
+    b("name 60 KB", R"({"name": ")" + std::string(60000, 'n') + "\"}", 422, "/name");
+    b("name number", R"({"name": 123})", 400, "/name");
+    b("name null", R"({"name": null})", 400, "/name");
+    b("name with escaped NUL", R"({"name": "a\u0000b"})", 422, "/name");
+    b("name with escaped newline", R"({"name": "line\nforged: yes"})", 422, "/name");
+    b("speed string", R"({"speed_mps": "7"})", 400, "/speed_mps");
+    b("speed below", R"({"speed_mps": 2.999})", 422, "/speed_mps");
+    b("speed above", R"({"speed_mps": 10.0001})", 422, "/speed_mps");
+    b("speed huge", R"({"speed_mps": 1e308})", 422, "/speed_mps");
+    b("speed negative", R"({"speed_mps": -7})", 422, "/speed_mps");
+    b("speed array", R"({"speed_mps": [7]})", 400, "/speed_mps");
+    b("model_variant unknown", R"({"model_variant": "fossen"})", 422, "/model_variant");
+    b("model_variant number", R"({"model_variant": 1})", 400, "/model_variant");
+    b("sea not an object", R"({"sea": 5})", 400, "/sea");
+    b("sea null", R"({"sea": null})", 400, "/sea");
+    b("sea_state 7", R"({"sea": {"sea_state": 7}})", 422, "/sea/sea_state");
+    b("sea_state -1", R"({"sea": {"sea_state": -1}})", 422, "/sea/sea_state");
+    b("sea_state 2.5", R"({"sea": {"sea_state": 2.5}})", 422, "/sea/sea_state");
+    b("sea_state string", R"({"sea": {"sea_state": "5"}})", 400, "/sea/sea_state");
+    b("sea_state huge", R"({"sea": {"sea_state": 18446744073709551616}})", 422, "/sea/sea_state");
+    b("hs_m zero", R"({"sea": {"hs_m": 0, "t1_s": 7}})", 422, "/sea/hs_m");
+    b("hs_m 15", R"({"sea": {"hs_m": 15, "t1_s": 7}})", 422, "/sea/hs_m");
+    b("hs_m without t1_s", R"({"sea": {"hs_m": 2}})", 422, "/sea/t1_s");
+    b("t1_s without hs_m", R"({"sea": {"t1_s": 7}})", 422, "/sea/hs_m");
+    b("t1_s 1.9", R"({"sea": {"hs_m": 2, "t1_s": 1.9}})", 422, "/sea/t1_s");
+    b("encounter angle 181", R"({"sea": {"encounter_angle_deg": 181}})", 422,
+      "/sea/encounter_angle_deg");
+    b("encounter angle -0.1", R"({"sea": {"encounter_angle_deg": -0.1}})", 422,
+      "/sea/encounter_angle_deg");
+    b("encounter mode unknown", R"({"sea": {"encounter_mode": "random"}})", 422,
+      "/sea/encounter_mode");
+    b("sea model jonswap", R"({"sea": {"model": "jonswap"}})", 422, "/sea/model");
+    b("sea unknown member", R"({"sea": {"height": 2}})", 422, "/sea/height");
+    b("heading 180", R"({"heading": {"setpoint_deg": 180}})", 422, "/heading/setpoint_deg");
+    b("heading -180.5", R"({"heading": {"setpoint_deg": -180.5}})", 422, "/heading/setpoint_deg");
+    b("heading bool", R"({"heading": {"setpoint_deg": true}})", 400, "/heading/setpoint_deg");
+    b("controller mode pid", R"({"controller": {"mode": "pid"}})", 422, "/controller/mode");
+    b("vsc gain zero", R"({"controller": {"vsc": {"k_roll_rad_s2": 0}}})", 422,
+      "/controller/vsc/k_roll_rad_s2");
+    b("vsc gain negative", R"({"controller": {"vsc": {"lambda_yaw_per_s": -1}}})", 422,
+      "/controller/vsc/lambda_yaw_per_s");
+    b("vsc gain overflow", R"({"controller": {"vsc": {"eps_roll_s_per_rad": 1e999}}})", 422,
+      "/controller/vsc/eps_roll_s_per_rad");
+    b("vsc unknown gain", R"({"controller": {"vsc": {"k_pitch": 1}}})", 422,
+      "/controller/vsc/k_pitch");
+    b("baseline gain negative", R"({"controller": {"baseline": {"k_psi": -0.1}}})", 422,
+      "/controller/baseline/k_psi");
+    b("baseline not an object", R"({"controller": {"baseline": [1]}})", 400,
+      "/controller/baseline");
+    b("rudder max 0", R"({"actuators": {"rudder_max_deg": 0}})", 422, "/actuators/rudder_max_deg");
+    b("rudder max 46", R"({"actuators": {"rudder_max_deg": 46}})", 422,
+      "/actuators/rudder_max_deg");
+    b("rudder rate 31", R"({"actuators": {"rudder_rate_deg_s": 31}})", 422,
+      "/actuators/rudder_rate_deg_s");
+    b("rudder rate negative", R"({"actuators": {"rudder_rate_deg_s": -5}})", 422,
+      "/actuators/rudder_rate_deg_s");
+    b("fin max 36", R"({"actuators": {"fin_max_deg": 36}})", 422, "/actuators/fin_max_deg");
+    b("fin rate 0", R"({"actuators": {"fin_rate_deg_s": 0}})", 422, "/actuators/fin_rate_deg_s");
+    b("time constant 0.009", R"({"actuators": {"time_constant_s": 0.009}})", 422,
+      "/actuators/time_constant_s");
+    b("time constant 1.01", R"({"actuators": {"time_constant_s": 1.01}})", 422,
+      "/actuators/time_constant_s");
+    b("integrator euler", R"({"integrator": "euler"})", 422, "/integrator");
+    b("control_hz 0", R"({"control_hz": 0})", 422, "/control_hz");
+    b("control_hz negative", R"({"control_hz": -50})", 422, "/control_hz");
+    b("control_hz 9.99", R"({"control_hz": 9.99})", 422, "/control_hz");
+    b("control_hz 101", R"({"control_hz": 101})", 422, "/control_hz");
+    b("telemetry_hz 0", R"({"telemetry_hz": 0})", 422, "/telemetry_hz");
+    b("telemetry_hz negative", R"({"telemetry_hz": -10})", 422, "/telemetry_hz");
+    b("telemetry_hz above control_hz", R"({"control_hz": 20, "telemetry_hz": 25})", 422,
+      "/telemetry_hz");
+    b("telemetry_hz not dividing", R"({"telemetry_hz": 7})", 422, "/telemetry_hz");
+    b("time_scale 0", R"({"time_scale": 0})", 422, "/time_scale");
+    b("time_scale negative", R"({"time_scale": -1})", 422, "/time_scale");
+    b("time_scale 100.5", R"({"time_scale": 100.5})", 422, "/time_scale");
+    b("time_scale tiny", R"({"time_scale": 1e-400})", 422, "/time_scale");
+    b("seed negative", R"({"seed": -1})", 422, "/seed");
+    b("seed 2^53", R"({"seed": 9007199254740992})", 422, "/seed");
+    b("seed 2^64", R"({"seed": 18446744073709551616})", 422, "/seed");
+    b("seed fraction", R"({"seed": 1.5})", 422, "/seed");
+    b("seed string", R"({"seed": "1"})", 400, "/seed");
+    b("initial phi 60", R"({"initial_state": {"phi_deg": 60}})", 422, "/initial_state/phi_deg");
+    b("initial phi -75", R"({"initial_state": {"phi_deg": -75}})", 422, "/initial_state/phi_deg");
+    b("initial v overflow", R"({"initial_state": {"v_mps": -1e400}})", 422, "/initial_state/v_mps");
+    b("initial state unknown", R"({"initial_state": {"q_deg_s": 1}})", 422,
+      "/initial_state/q_deg_s");
+    b("metrics window 9", R"({"metrics_window_s": 9})", 422, "/metrics_window_s");
+    b("metrics window 3601", R"({"metrics_window_s": 3601})", 422, "/metrics_window_s");
+    b("every field wrong at once", R"({"speed_mps": 0, "sea": {"sea_state": 9}, "seed": -2})", 422,
+      "/sea/sea_state");
+  }
+}
+
+void RuntimeChangeRows(Table& t) {
+  const RouteId h = RouteId::kSetHeading, s = RouteId::kSetSeaState, c = RouteId::kSetController;
+  t.Body(h, "empty object", "{}", 422, "/setpoint_deg");
+  t.Body(h, "setpoint 180", R"({"setpoint_deg": 180})", 422, "/setpoint_deg");
+  t.Body(h, "setpoint 1e300", R"({"setpoint_deg": 1e300})", 422, "/setpoint_deg");
+  t.Body(h, "setpoint string", R"({"setpoint_deg": "north"})", 400, "/setpoint_deg");
+  t.Body(h, "setpoint null", R"({"setpoint_deg": null})", 400, "/setpoint_deg");
+  t.Body(h, "extra member", R"({"setpoint_deg": 1, "rate_deg_s": 2})", 422, "/rate_deg_s");
+  t.Body(s, "empty object", "{}", 422, "");
+  t.Body(s, "sea_state 7", R"({"sea_state": 7})", 422, "/sea_state");
+  t.Body(s, "sea_state fraction", R"({"sea_state": 4.5})", 422, "/sea_state");
+  t.Body(s, "hs_m alone", R"({"hs_m": 2})", 422, "/t1_s");
+  t.Body(s, "hs_m negative", R"({"hs_m": -2, "t1_s": 7})", 422, "/hs_m");
+  t.Body(s, "t1_s 21", R"({"hs_m": 2, "t1_s": 21})", 422, "/t1_s");
+  t.Body(s, "angle 200", R"({"encounter_angle_deg": 200})", 422, "/encounter_angle_deg");
+  t.Body(s, "mode number", R"({"encounter_mode": 1})", 400, "/encounter_mode");
+  t.Body(s, "model jonswap", R"({"model": "jonswap"})", 422, "/model");
+  t.Body(s, "nested sea object", R"({"sea": {"sea_state": 3}})", 422, "/sea");
+  t.Body(c, "empty object", "{}", 422, "");
+  t.Body(c, "mode unknown", R"({"mode": "manual"})", 422, "/mode");
+  t.Body(c, "mode null", R"({"mode": null})", 400, "/mode");
+  t.Body(c, "vsc gain zero", R"({"vsc": {"k_yaw_rad_s2": 0}})", 422, "/vsc/k_yaw_rad_s2");
+  t.Body(c, "vsc gain inf", R"({"vsc": {"k_yaw_rad_s2": 1e400}})", 422, "/vsc/k_yaw_rad_s2");
+  t.Body(c, "vsc not an object", R"({"vsc": []})", 400, "/vsc");
+  t.Body(c, "baseline gain negative", R"({"baseline": {"k_r_s": -4}})", 422, "/baseline/k_r_s");
+  t.Body(c, "baseline unknown gain", R"({"baseline": {"k_i": 1}})", 422, "/baseline/k_i");
+
+  const RouteId p = RouteId::kPatchTwin;
+  t.Body(p, "name null", R"({"name": null})", 422, "/name");
+  t.Body(p, "name 65", R"({"name": ")" + std::string(65, 'x') + "\"}", 422, "/name");
+  t.Body(p, "name with tab", R"({"name": "a\tb"})", 422, "/name");
+  t.Body(p, "speed 11", R"({"speed_mps": 11})", 422, "/speed_mps");
+  t.Body(p, "speed null", R"({"speed_mps": null})", 422, "/speed_mps");
+  t.Body(p, "time_scale 0", R"({"time_scale": 0})", 422, "/time_scale");
+  t.Body(p, "time_scale 1000", R"({"time_scale": 1000})", 422, "/time_scale");
+  t.Body(p, "telemetry_hz 0", R"({"telemetry_hz": 0})", 422, "/telemetry_hz");
+  t.Body(p, "telemetry_hz 7", R"({"telemetry_hz": 7})", 422, "/telemetry_hz");
+  t.Body(p, "telemetry_hz 60", R"({"telemetry_hz": 60})", 422, "/telemetry_hz");
+  t.Body(p, "telemetry_hz string", R"({"telemetry_hz": "10"})", 400, "/telemetry_hz");
+  t.Body(p, "id not patchable", R"({"id": "other"})", 422, "/id");
+  t.Body(p, "control_hz not patchable", R"({"control_hz": 20})", 422, "/control_hz");
+  t.Body(p, "sea not patchable", R"({"sea": {"sea_state": 3}})", 422, "/sea");
+
+  const RouteId f = RouteId::kForkTwin;
+  t.Body(f, "id upper case", R"({"id": "FORK"})", 422, "/id");
+  t.Body(f, "id 40 chars", R"({"id": ")" + std::string(40, 'f') + "\"}", 422, "/id");
+  t.Body(f, "name 65", R"({"name": ")" + std::string(65, 'x') + "\"}", 422, "/name");
+  t.Body(f, "name with escape", R"({"name": "\u001b[31mred"})", 422, "/name");
+  t.Body(f, "changes not an object", R"({"changes": []})", 400, "/changes");
+  t.Body(f, "changes sea_state 9", R"({"changes": {"sea": {"sea_state": 9}}})", 422,
+         "/changes/sea/sea_state");
+  t.Body(f, "changes empty heading", R"({"changes": {"heading": {}}})", 422,
+         "/changes/heading/setpoint_deg");
+  t.Body(f, "changes time_scale", R"({"changes": {"time_scale": 2}})", 422, "/changes/time_scale");
+  t.Body(f, "changes speed 2", R"({"changes": {"speed_mps": 2}})", 422, "/changes/speed_mps");
+
+  const RouteId fc = RouteId::kForecastTwin;
+  t.Body(fc, "no horizon", "{}", 422, "/horizon_s");
+  t.Body(fc, "horizon 0", R"({"horizon_s": 0})", 422, "/horizon_s");
+  t.Body(fc, "horizon negative", R"({"horizon_s": -5})", 422, "/horizon_s");
+  t.Body(fc, "horizon 3601", R"({"horizon_s": 3601})", 422, "/horizon_s");
+  t.Body(fc, "horizon 1e400", R"({"horizon_s": 1e400})", 422, "/horizon_s");
+  t.Body(fc, "horizon string", R"({"horizon_s": "10"})", 400, "/horizon_s");
+  t.Body(fc, "include_trajectory string", R"({"horizon_s": 10, "include_trajectory": "yes"})", 400,
+         "/include_trajectory");
+  t.Body(fc, "include_trajectory 1", R"({"horizon_s": 10, "include_trajectory": 1})", 400,
+         "/include_trajectory");
+  t.Body(fc, "interval not a tick multiple", R"({"horizon_s": 10, "output_interval_s": 0.013})",
+         422, "/output_interval_s");
+  t.Body(fc, "interval 0", R"({"horizon_s": 10, "output_interval_s": 0})", 422,
+         "/output_interval_s");
+  t.Body(fc, "interval denormal", R"({"horizon_s": 10, "output_interval_s": 5e-324})", 422,
+         "/output_interval_s");
+  t.Body(fc, "trajectory too long",
+         R"({"horizon_s": 3600, "include_trajectory": true, "output_interval_s": 0.02})", 422,
+         "/output_interval_s");
+  t.Body(fc, "changes controller mode",
+         R"({"horizon_s": 10, "changes": {"controller": {"mode": 3}}})", 400,
+         "/changes/controller/mode");
+  t.Body(fc, "changes unknown", R"({"horizon_s": 10, "changes": {"gravity": 1}})", 422,
+         "/changes/gravity");
+}
+
+void QueryRows(Table& t) {
+  const RouteId list = RouteId::kListTwins, tel = RouteId::kGetTelemetry,
+                stream = RouteId::kStreamTwin, fleet = RouteId::kStreamFleet;
+  t.Query(list, "limit=0", 422, "/query/limit");
+  t.Query(list, "limit=501", 422, "/query/limit");
+  t.Query(list, "limit=-1", 422, "/query/limit");
+  t.Query(list, "limit=1.5", 422, "/query/limit");
+  t.Query(list, "limit=abc", 422, "/query/limit");
+  t.Query(list, "limit=", 422, "/query/limit");
+  t.Query(list, "limit=99999999999999999999999", 422, "/query/limit");
+  t.Query(list, "limit=5&limit=6", 422, "/query/limit");
+  t.Query(list, "verbose=1", 422, "/query/verbose");
+  t.Query(tel, "last_s=0", 422, "/query/last_s");
+  t.Query(tel, "last_s=-10", 422, "/query/last_s");
+  t.Query(tel, "last_s=nan", 422, "/query/last_s");
+  t.Query(tel, "last_s=inf", 422, "/query/last_s");
+  t.Query(tel, "last_s=1e400", 422, "/query/last_s");
+  t.Query(tel, "last_s=10s", 422, "/query/last_s");
+  t.Query(tel, "format=xml", 422, "/query/format");
+  t.Query(tel, "format=CSV", 422, "/query/format");
+  t.Query(stream, "hz=0", 422, "/query/hz");
+  t.Query(stream, "hz=101", 422, "/query/hz");
+  t.Query(stream, "hz=fast", 422, "/query/hz");
+  t.Query(stream, "since_seq=-1", 422, "/query/since_seq");
+  t.Query(stream, "since_seq=1.5", 422, "/query/since_seq");
+  t.Query(stream, "since_seq=" + std::string(30, '9'), 422, "/query/since_seq");
+  t.Query(fleet, "since_seq=5", 422, "/query/since_seq");
+  t.Query(fleet, "hz=-5", 422, "/query/hz");
+}
+
+void ClientOpRows(Table& t) {
+  t.Op("empty", "", 400, "");
+  t.Op("not JSON", "subscribe me", 400, "");
+  t.Op("array", R"(["subscribe"])", 400, "");
+  t.Op("no op", R"({"twins": ["a"]})", 422, "/op");
+  t.Op("op number", R"({"op": 1})", 400, "/op");
+  t.Op("op null", R"({"op": null})", 400, "/op");
+  t.Op("op unknown", R"({"op": "delete"})", 422, "/op");
+  t.Op("op case", R"({"op": "PING"})", 422, "/op");
+  t.Op("duplicate op", R"({"op": "ping", "op": "ping"})", 400, "/op");
+  t.Op("subscribe no twins", R"({"op": "subscribe"})", 422, "/twins");
+  t.Op("subscribe twins string", R"({"op": "subscribe", "twins": "a"})", 400, "/twins");
+  t.Op("subscribe twin number", R"({"op": "subscribe", "twins": [1]})", 400, "/twins/0");
+  t.Op("subscribe bad id", R"({"op": "subscribe", "twins": ["ok", "../x"]})", 422, "/twins/1");
+  t.Op("subscribe long id", R"({"op": "subscribe", "twins": [")" + std::string(37, 'a') + "\"]}",
+       422, "/twins/0");
+  t.Op("subscribe hz 0", R"({"op": "subscribe", "twins": ["a"], "hz": 0})", 422, "/hz");
+  t.Op("subscribe hz NaN", R"({"op": "subscribe", "twins": ["a"], "hz": NaN})", 400, "/hz");
+  t.Op("subscribe hz overflow", R"({"op": "subscribe", "twins": ["a"], "hz": 1e400})", 422, "/hz");
+  std::string many = R"({"op": "subscribe", "twins": [)";
+  for (int i = 0; i < 1001; ++i) many += (i ? ",\"t" : "\"t") + std::to_string(i) + "\"";
+  t.Op("subscribe 1001 twins", many + "]}", 400, "/twins/1000");
+  t.Op("set_rate no hz", R"({"op": "set_rate"})", 422, "/hz");
+  t.Op("set_rate hz 101", R"({"op": "set_rate", "hz": 101})", 422, "/hz");
+  t.Op("set_rate hz negative", R"({"op": "set_rate", "hz": -1})", 422, "/hz");
+  t.Op("set_rate hz string", R"({"op": "set_rate", "hz": "5"})", 400, "/hz");
+  t.Op("set_rate hz bool", R"({"op": "set_rate", "hz": true})", 400, "/hz");
+  t.Op("resume no since_seq", R"({"op": "resume"})", 422, "/since_seq");
+  t.Op("resume since_seq -1", R"({"op": "resume", "since_seq": -1})", 422, "/since_seq");
+  t.Op("resume since_seq fraction", R"({"op": "resume", "since_seq": 1.5})", 400, "/since_seq");
+  t.Op("resume since_seq 2^64", R"({"op": "resume", "since_seq": 18446744073709551616})", 400,
+       "/since_seq");
+  t.Op("resume since_seq string", R"({"op": "resume", "since_seq": "5"})", 400, "/since_seq");
+  t.Op("resume bad twin", R"({"op": "resume", "since_seq": 1, "twin": "A B"})", 422, "/twin");
+  t.Op("ping extra", R"({"op": "ping", "payload": "x"})", 422, "/payload");
+  t.Op("over 16 KiB", R"({"op": "ping", "pad": ")" + std::string(17000, 'p') + "\"}", 413, "");
+  t.Op("nesting", R"({"op": {"a": {"b": {"c": {}}}}})", 400, "/op/a/b/c");
+  t.Op("invalid UTF-8", "{\"op\": \"p\xFFing\"}", 400, "");
+  t.Op("lone surrogate", R"({"op": "\udc00"})", 400, "/op");
+}
+
+std::vector<Input> Build() {
+  Table t;
+  GenericBodyRows(t);
+  TwinConfigRows(t);
+  RuntimeChangeRows(t);
+  QueryRows(t);
+  ClientOpRows(t);
+  return t.Take();
+}
+
+QueryParameters SplitQuery(std::string_view q) {
+  QueryParameters out;
+  while (!q.empty()) {
+    const size_t amp = q.find('&');
+    const std::string_view pair = q.substr(0, amp);
+    q = amp == std::string_view::npos ? std::string_view{} : q.substr(amp + 1);
+    const size_t eq = pair.find('=');
+    out.emplace_back(std::string(pair.substr(0, eq)), eq == std::string_view::npos
+                                                          ? std::string()
+                                                          : std::string(pair.substr(eq + 1)));
+  }
+  return out;
+}
+
+template <class T>
+std::optional<Problem> ProblemOf(const Result<T>& r) {
+  if (r.ok()) return std::nullopt;
+  return r.problem();
+}
+
+}  // namespace
+
+std::vector<Input> Inputs() {
+  static const std::vector<Input> rows = Build();
+  return rows;
+}
+
+std::optional<Problem> ApiAnswer(const Input& input, const core::TwinConfig& current) {
+  const Route& route = RouteFor(input.route);
+  switch (input.target) {
+    case Target::kQuery:
+      return ProblemOf(ParseRouteQuery(route, SplitQuery(input.text)));
+    case Target::kClientOp:
+      return ProblemOf(ParseClientOp(input.text));
+    case Target::kBody:
+      break;
+  }
+  // As the router reads a body: empty = {} unless the route requires one.
+  json body = json::object();
+  if (input.text.empty()) {
+    if (route.request_body_required) {
+      return MakeProblem(400, "a JSON body is required", {{"", "missing body"}});
+    }
+  } else {
+    Result<json> parsed = ParseJsonBody(input.text);
+    if (!parsed.ok()) return parsed.problem();
+    body = std::move(parsed).value();
+  }
+  switch (input.route) {
+    case RouteId::kCreateTwin:
+    case RouteId::kPutTwin:
+      return ProblemOf(ParseTwinSpec(body));
+    case RouteId::kPatchTwin:
+      return ProblemOf(ParseTwinPatch(body, current));
+    case RouteId::kSetHeading:
+      return ProblemOf(ParseHeadingBody(body, current));
+    case RouteId::kSetSeaState:
+      return ProblemOf(ParseSeaBody(body, current));
+    case RouteId::kSetController:
+      return ProblemOf(ParseControllerBody(body, current));
+    case RouteId::kForkTwin:
+      return ProblemOf(ParseForkBody(body, current));
+    case RouteId::kForecastTwin:
+      return ProblemOf(ParseForecastBody(body, current));
+    default:
+      return std::nullopt;
+  }
+}
+
+std::string PathFor(RouteId route, const std::string& id) {
+  std::string path(RouteFor(route).path);
+  const size_t at = path.find("{id}");
+  if (at != std::string::npos) path.replace(at, 4, id);
+  return path;
+}
+
+}  // namespace shiptwin::api::hostile
