@@ -1,5 +1,7 @@
 #include "server/listener.h"
 
+#include <chrono>
+
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/strand.hpp>
 
@@ -11,7 +13,10 @@ namespace net = boost::asio;
 using tcp = net::ip::tcp;
 
 Listener::Listener(net::io_context& ioc, ServerState& state)
-    : ioc_(ioc), acceptor_(net::make_strand(ioc)), state_(state) {}
+    : ioc_(ioc),
+      acceptor_(net::make_strand(ioc)),
+      retry_timer_(acceptor_.get_executor()),
+      state_(state) {}
 
 std::string Listener::Open(const std::string& host, int port) {
   boost::system::error_code ec;
@@ -43,6 +48,7 @@ void Listener::Stop() {
   net::dispatch(acceptor_.get_executor(), [self = shared_from_this()] {
     boost::system::error_code ec;
     self->acceptor_.close(ec);
+    self->retry_timer_.cancel();
   });
 }
 
@@ -52,11 +58,15 @@ void Listener::DoAccept() {
       [self = shared_from_this()](boost::system::error_code ec, tcp::socket socket) {
         if (ec == net::error::operation_aborted || !self->acceptor_.is_open()) return;
         if (ec) {
-          // Out of descriptors and similar: log, keep accepting.
+          // Out of descriptors and similar: log, and retry after a pause instead of spinning.
           self->state_.log.Warn("accept failed", {{"error", ec.message()}});
-        } else {
-          StartHttpSession(std::move(socket), self->state_);
+          self->retry_timer_.expires_after(std::chrono::milliseconds(100));
+          self->retry_timer_.async_wait([self](boost::system::error_code wait_ec) {
+            if (!wait_ec) self->DoAccept();
+          });
+          return;
         }
+        StartHttpSession(std::move(socket), self->state_);
         self->DoAccept();
       });
 }

@@ -27,14 +27,14 @@ SANITIZED = bool(os.environ.get("SHIPTWIN_SANITIZER", ""))
 class Server:
     """One shiptwin-server process. Use as a context manager."""
 
-    def __init__(self, *args, env=None, ready_timeout=20.0):
+    def __init__(self, *args, env=None, ready_timeout=20.0, preexec_fn=None):
         if not BIN or not os.path.exists(BIN):
             raise RuntimeError(f"SHIPTWIN_SERVER_BIN not set or missing: {BIN!r}")
         self.args = [BIN, "--host", "127.0.0.1", "--port", "0", "--static-dir", STATIC_DIR, *args]
         full_env = dict(os.environ)
         full_env.update(env or {})
         self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                     env=full_env, text=True)
+                                     env=full_env, text=True, preexec_fn=preexec_fn)
         self.stdout_lines = []
         self.stderr_lines = []
         self._listening = threading.Event()

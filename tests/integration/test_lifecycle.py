@@ -7,6 +7,7 @@ import asyncio
 import base64
 import json
 import os
+import resource
 import signal
 import socket
 import subprocess
@@ -159,6 +160,28 @@ class Lifecycle(unittest.TestCase):
         self.assertEqual(s.proc.returncode, 0, s.output())
         self.assertLess(time.monotonic() - sent, 2.6)
         t.join(10)
+
+    def test_out_of_descriptors_is_survived(self):
+        limit = lambda: resource.setrlimit(resource.RLIMIT_NOFILE, (48, 48))
+        with Server("--no-demo", "--sim-threads", "1", preexec_fn=limit) as s:
+            socks = []
+            for _ in range(80):
+                try:
+                    socks.append(socket.create_connection(("127.0.0.1", s.port), timeout=2))
+                except OSError:
+                    break
+            time.sleep(0.5)
+            self.assertTrue(any("accept failed" in l for l in s.stderr_lines), "no EMFILE hit")
+            for sock in socks:
+                sock.close()
+            deadline = time.monotonic() + 10
+            status = None
+            while time.monotonic() < deadline and status != 200:
+                try:
+                    status = s.request("GET", "/livez", timeout=2)[0]
+                except OSError:
+                    time.sleep(0.2)
+            self.assertEqual(status, 200)
 
 if __name__ == "__main__":
     main()

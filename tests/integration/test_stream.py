@@ -22,7 +22,8 @@ def frames_of(msgs, twin=None):
 class Stream(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.s = Server("--no-demo", "--history-s", "3")
+        # Two I/O threads: connections run on their strands concurrently.
+        cls.s = Server("--no-demo", "--history-s", "3", "--io-threads", "2")
 
     @classmethod
     def tearDownClass(cls):
