@@ -351,8 +351,10 @@ HttpResponse Router::ListTwins(const QueryParams& query) const {
   TwinRegistry::Page page = ctx_.registry.List(cursor, limit);
   json items = json::array();
   for (auto& v : page.items) items.push_back(std::move(v));
+  // "scope": this server's twins only (behind a proxy each replica lists its own; docs/api.md).
   return JsonResponse(
-      200, {{"items", std::move(items)},
+      200, {{"scope", "replica"},
+            {"items", std::move(items)},
             {"next_cursor", page.next_cursor ? json(*page.next_cursor) : json(nullptr)}});
 }
 

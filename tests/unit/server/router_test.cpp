@@ -199,6 +199,7 @@ TEST_F(RouterTest, ListPagesWithACursor) {
     cursor = j["next_cursor"];
   }
   EXPECT_EQ(seen, (std::vector<std::string>{"t0", "t1", "t2", "t3", "t4"}));
+  EXPECT_EQ(Json(Call("GET", "/api/v1/twins"))["scope"], "replica");
   EXPECT_EQ(Json(Call("GET", "/api/v1/twins"))["items"].size(), 5u);
   ExpectProblem(Call("GET", "/api/v1/twins?limit=501"), 422, "/query/limit");
   ExpectProblem(Call("GET", "/api/v1/twins?limit=0"), 422, "/query/limit");
