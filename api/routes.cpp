@@ -68,6 +68,7 @@ std::vector<FieldSpec> TwinStreamQuery() {
                           "Start with a replay of the held frames after this seq (a gap message "
                           "for those no longer held), then live frames");
   since.min = 0;
+  since.max = 9007199254740991.0;  // 2^53 - 1: exact as a JSON number
   return {StreamHz("Frame rate for this client (regular strides of the twin's frames)"), since};
 }
 
@@ -519,7 +520,8 @@ Result<nlohmann::json> ParseRouteQuery(const Route& route, const QueryParameters
     ProblemCollector problems;
     nlohmann::json out = nlohmann::json::object();
     for (size_t i = 0; i < params.size(); ++i) {
-      const auto& [name, text] = params[i];
+      const std::string& name = params[i].first;
+      const std::string& text = params[i].second;
       const std::string at = JsonPointerAppend("/query", name);
       bool repeated = false;
       for (size_t k = 0; k < i; ++k) repeated = repeated || params[k].first == name;
@@ -537,39 +539,39 @@ Result<nlohmann::json> ParseRouteQuery(const Route& route, const QueryParameters
         if (!allowed) problems.ValueError(at, "unknown query parameter");
         continue;
       }
+      // Text -> a JSON value of the row's type. Text that is no number at all (or not a finite
+      // one) is a wrong type, 400; a number that is out of range or not integral is for
+      // CheckField to judge, 422.
       nlohmann::json value;
-      const char* begin = text.data();
-      const char* end = begin + text.size();
-      if (spec->type == FieldType::kNumber) {
-        double v = 0;
-        const auto [p, ec] = std::from_chars(begin, end, v);
-        if (text.empty() || ec != std::errc() || p != end || !std::isfinite(v)) {
-          problems.ValueError(at, "must be a finite decimal number, got '" + text + "'");
+      if (spec->type == FieldType::kNumber || spec->type == FieldType::kInteger) {
+        const char* begin = text.data();
+        const char* end = begin + text.size();
+        // The whole text as a value of v's type.
+        const auto whole = [&](auto& v) {
+          const auto [p, ec] = std::from_chars(begin, end, v);
+          return !text.empty() && ec == std::errc() && p == end;
+        };
+        uint64_t u = 0;
+        int64_t i64 = 0;
+        double d = 0;
+        const bool integer = spec->type == FieldType::kInteger;
+        if (integer && whole(u)) {
+          value = u;
+        } else if (integer && whole(i64)) {
+          value = i64;
+        } else if (whole(d) && std::isfinite(d)) {
+          value = d;
+        } else {
+          problems.TypeError(
+              at, std::string("must be ") +
+                      (spec->type == FieldType::kInteger ? "an integer" : "a finite number") +
+                      ", got '" + text + "'");
           continue;
         }
-        value = v;
-      } else if (spec->type == FieldType::kInteger) {
-        int64_t v = 0;
-        const auto [p, ec] = std::from_chars(begin, end, v);
-        if (ec == std::errc::result_out_of_range) {
-          problems.ValueError(at, "must be in " + RangeText(*spec) + ", got '" + text + "'");
-          continue;
-        }
-        if (text.empty() || ec != std::errc() || p != end) {
-          problems.ValueError(at, "must be an integer, got '" + text + "'");
-          continue;
-        }
-        value = v;
       } else {
         value = text;
       }
-      ProblemCollector field;
-      if (!CheckField(*spec, value, at, field)) {
-        // A query value is text: report range and enum problems as 422, never 400.
-        for (const FieldProblem& e : field.errors()) problems.ValueError(e.pointer, e.detail);
-        continue;
-      }
-      out[name] = std::move(value);
+      if (CheckField(*spec, value, at, problems)) out[name] = std::move(value);
     }
     if (!problems.empty()) return problems.Build();
     return out;

@@ -90,10 +90,10 @@ std::string AllowHeader(std::span<const Method> methods);
 using QueryParameters = std::vector<std::pair<std::string, std::string>>;
 // Validates a request's query against the route's `query` rows, so that queries are checked
 // from the same table the OpenAPI document shows: a name the route does not take (unless listed
-// in `also_allowed`, e.g. "access_token" on upgrades), a name given twice, a value that is not
-// a finite decimal number / an integer / one of the enum values, or out of range -> 422 naming
-// "/query/<name>" (everything in a query is text, so there is no 400 "wrong type" here). Returns
-// {name: typed value} of the parameters given (numbers as numbers, the rest as strings).
+// in `also_allowed`, e.g. "access_token" on upgrades) or given twice -> 422; text that is not a
+// (finite) number where the row wants one -> 400; a number out of range, not integral, or an
+// enum miss -> 422 (CheckField); each named "/query/<name>". Returns {name: typed value} of the
+// parameters given (numbers as numbers, the rest as strings).
 Result<nlohmann::json> ParseRouteQuery(const Route& route, const QueryParameters& params,
                                        std::span<const std::string_view> also_allowed = {});
 
