@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -158,18 +159,65 @@ uint32_t LoadU32(std::string_view bytes, size_t at) {
 
 // ---------------------------------------------------------------------------------------------
 // The members, listed once for both directions.
-#define SHIPTWIN_VESSEL_DOUBLES(X)                                                                \
-  X(rho_kg_m3)                                                                                    \
-  X(g_m_s2)                                                                                       \
-  X(volume_m3)                                                                                    \
-  X(ix_kg_m2) X(iz_kg_m2) X(gm_m) X(x_g_m) X(z_g_m) X(lcg_m) X(vcg_m) X(y_vdot) X(y_pdot)         \
-      X(y_rdot) X(k_vdot) X(k_pdot) X(n_vdot) X(n_rdot) X(y_uv) X(y_ur) X(y_vv) X(y_vr) X(y_rv)   \
-          X(y_phiuv) X(y_phiur) X(y_phiuu) X(k_uv) X(k_ur) X(k_vv) X(k_vr) X(k_rv) X(k_phiuv)     \
-              X(k_phiur) X(k_phiuu) X(k_up) X(k_pp) X(k_p) X(k_phiphiphi) X(n_uv) X(n_ur) X(n_rr) \
-                  X(n_rv) X(n_vv) X(n_phiuv) X(n_phiur) X(n_phiuu) X(rudder_rho_kg_m3)            \
-                      X(rudder_area_m2) X(rudder_dcl_dalpha_per_rad) X(rudder_roll_arm_m)         \
-                          X(fin_roll_arm_m) X(fin_yaw_arm_m) X(fin_tilt_rad)                      \
-                              X(fin_lift_slope_n_per_rad_ref) X(fin_reference_speed_mps)
+// Every double of core::VesselParams, in record order (54 of them, see the static_assert).
+using core::VesselParams;
+constexpr double VesselParams::*kVesselDoubles[] = {
+    &VesselParams::rho_kg_m3,
+    &VesselParams::g_m_s2,
+    &VesselParams::volume_m3,
+    &VesselParams::ix_kg_m2,
+    &VesselParams::iz_kg_m2,
+    &VesselParams::gm_m,
+    &VesselParams::x_g_m,
+    &VesselParams::z_g_m,
+    &VesselParams::lcg_m,
+    &VesselParams::vcg_m,
+    &VesselParams::y_vdot,
+    &VesselParams::y_pdot,
+    &VesselParams::y_rdot,
+    &VesselParams::k_vdot,
+    &VesselParams::k_pdot,
+    &VesselParams::n_vdot,
+    &VesselParams::n_rdot,
+    &VesselParams::y_uv,
+    &VesselParams::y_ur,
+    &VesselParams::y_vv,
+    &VesselParams::y_vr,
+    &VesselParams::y_rv,
+    &VesselParams::y_phiuv,
+    &VesselParams::y_phiur,
+    &VesselParams::y_phiuu,
+    &VesselParams::k_uv,
+    &VesselParams::k_ur,
+    &VesselParams::k_vv,
+    &VesselParams::k_vr,
+    &VesselParams::k_rv,
+    &VesselParams::k_phiuv,
+    &VesselParams::k_phiur,
+    &VesselParams::k_phiuu,
+    &VesselParams::k_up,
+    &VesselParams::k_pp,
+    &VesselParams::k_p,
+    &VesselParams::k_phiphiphi,
+    &VesselParams::n_uv,
+    &VesselParams::n_ur,
+    &VesselParams::n_rr,
+    &VesselParams::n_rv,
+    &VesselParams::n_vv,
+    &VesselParams::n_phiuv,
+    &VesselParams::n_phiur,
+    &VesselParams::n_phiuu,
+    &VesselParams::rudder_rho_kg_m3,
+    &VesselParams::rudder_area_m2,
+    &VesselParams::rudder_dcl_dalpha_per_rad,
+    &VesselParams::rudder_roll_arm_m,
+    &VesselParams::fin_roll_arm_m,
+    &VesselParams::fin_yaw_arm_m,
+    &VesselParams::fin_tilt_rad,
+    &VesselParams::fin_lift_slope_n_per_rad_ref,
+    &VesselParams::fin_reference_speed_mps,
+};
+static_assert(std::size(kVesselDoubles) == 54);
 
 void WriteAccumulator(Writer& w, const core::MetricsAccumulator& a) {
   w.F64(a.sum_phi2);
@@ -207,9 +255,7 @@ core::MetricsAccumulator ReadAccumulator(Reader& r) {
 
 void WriteConfig(Writer& w, const core::TwinConfig& c) {
   w.F64(c.speed_mps);
-#define SHIPTWIN_W(name) w.F64(c.vessel.name);
-  SHIPTWIN_VESSEL_DOUBLES(SHIPTWIN_W)
-#undef SHIPTWIN_W
+  for (double VesselParams::*m : kVesselDoubles) w.F64(c.vessel.*m);
   w.U8(static_cast<uint8_t>(c.vessel.variant));
   w.I32(c.sea.sea_state);
   w.Bool(c.sea.custom);
@@ -247,9 +293,7 @@ void WriteConfig(Writer& w, const core::TwinConfig& c) {
 core::TwinConfig ReadConfig(Reader& r) {
   core::TwinConfig c;
   c.speed_mps = r.F64("speed_mps");
-#define SHIPTWIN_R(name) c.vessel.name = r.F64("vessel." #name);
-  SHIPTWIN_VESSEL_DOUBLES(SHIPTWIN_R)
-#undef SHIPTWIN_R
+  for (double VesselParams::*m : kVesselDoubles) c.vessel.*m = r.F64("vessel parameters");
   c.vessel.variant = r.Enum<core::ModelVariant>("model_variant", 2);
   c.sea.sea_state = r.I32("sea_state");
   c.sea.custom = r.Bool("sea.custom");
@@ -438,11 +482,9 @@ std::string CheckRecord(const DecodedRecord& rec) {
   if (!SameConfiguration(*wire, spec)) return "configuration does not round-trip";
   // The rest of the configuration is not settable on the wire; it must at least be usable.
   const core::VesselParams& v = c.vessel;
-#define SHIPTWIN_F(name) v.name,
-  if (!AllFinite({SHIPTWIN_VESSEL_DOUBLES(SHIPTWIN_F) 0.0})) {
-    return "vessel parameters are not finite";
+  for (double VesselParams::*m : kVesselDoubles) {
+    if (!std::isfinite(v.*m)) return "vessel parameters are not finite";
   }
-#undef SHIPTWIN_F
   if (!(v.rho_kg_m3 > 0 && v.volume_m3 > 0 && v.ix_kg_m2 > 0 && v.iz_kg_m2 > 0 && v.g_m_s2 > 0 &&
         v.fin_reference_speed_mps > 0)) {
     return "vessel parameters out of range";
