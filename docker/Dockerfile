@@ -1,5 +1,4 @@
 # shiptwin-server image (docs/deployment.md). Multi-stage:
-#   web      pinned uPlot from package-lock.json (npm ci, runtime dependencies only)
 #   build    Release build with the project's preset, then the unit tests (ctest -L unit)
 #   runtime  debian:bookworm-slim with the server, the assembled dashboard and the shared
 #            libraries the server binary links (found with ldd in the build stage), non-root
@@ -7,18 +6,12 @@
 # Docker:  docker build -f docker/Dockerfile -t shiptwin .
 # Podman (these machines, see docs/deployment.md):
 #          podman build --format docker --isolation chroot --pull=never -f docker/Dockerfile -t shiptwin .
-# Layers are ordered from least to most often changed: packages, npm lock, CMake files, sources.
-
-# ---------------------------------------------------------------------------------------------
-FROM debian:bookworm-slim AS web
-RUN apt-get update \
- && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends nodejs npm ca-certificates \
- && rm -rf /var/lib/apt/lists/*
-WORKDIR /src
-COPY package.json package-lock.json ./
-# Only "dependencies" (uPlot); the test tools in devDependencies are not needed for the image.
-RUN npm ci --omit=dev --ignore-scripts --no-audit --no-fund \
- && test -f node_modules/uplot/dist/uPlot.iife.min.js
+# Layers are ordered from least to most often changed: packages, uPlot, CMake files, sources.
+#
+# The dashboard's chart library comes from the build context's node_modules/uplot, the package
+# `npm ci` installs from package-lock.json (scripts/run.sh, scripts/test.sh and the CMake build
+# run it; .dockerignore lets only that package through). The image build itself fetches nothing
+# but Debian packages.
 
 # ---------------------------------------------------------------------------------------------
 FROM debian:bookworm-slim AS build
@@ -29,7 +22,7 @@ RUN apt-get update \
       nlohmann-json3-dev libgtest-dev libgmock-dev \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
-COPY --from=web /src/node_modules/uplot node_modules/uplot
+COPY node_modules/uplot/ node_modules/uplot/
 COPY CMakeLists.txt CMakePresets.json ./
 COPY cmake/ cmake/
 COPY core/ core/
@@ -38,6 +31,8 @@ COPY server/ server/
 COPY tools/ tools/
 COPY web_static/ web_static/
 COPY scenarios/ scenarios/
+# The wave calibration tables a core unit test compares the compiled table with.
+COPY docs/wave-calibration/ docs/wave-calibration/
 COPY tests/ tests/
 # The release preset is the one CI builds (warnings as errors, -O2); its build preset uses 2 jobs.
 RUN cmake --preset release -DSHIPTWIN_BUILD_BENCH=OFF \
@@ -63,10 +58,11 @@ FROM debian:bookworm-slim AS runtime
 COPY --from=build /out/runtime-packages /tmp/runtime-packages
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive xargs -a /tmp/runtime-packages apt-get install -y -q --no-install-recommends \
- && rm -rf /var/lib/apt/lists/* /tmp/runtime-packages
+ && apt-get clean \
+ && rm -rf /var/lib/apt/lists/* /var/cache/apt/*.bin /var/log/apt /var/log/dpkg.log /tmp/runtime-packages
 # A fixed numeric uid/gid so Kubernetes' runAsNonRoot and fsGroup can name it.
-RUN groupadd --system --gid 10001 shiptwin \
- && useradd --system --uid 10001 --gid shiptwin --home-dir /var/lib/shiptwin --no-create-home \
+RUN groupadd --gid 10001 shiptwin \
+ && useradd --uid 10001 --gid shiptwin --home-dir /var/lib/shiptwin --no-create-home \
             --shell /usr/sbin/nologin shiptwin \
  && mkdir -p /var/lib/shiptwin/state \
  && chown -R shiptwin:shiptwin /var/lib/shiptwin

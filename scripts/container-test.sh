@@ -31,6 +31,12 @@ if ! podman image exists "$base"; then
   rm -rf "$rootfs"
 fi
 
+# The image takes the dashboard's uPlot from node_modules (the pinned package npm ci installs).
+if [[ ! -f node_modules/uplot/dist/uPlot.iife.min.js ]]; then
+  command -v npm >/dev/null 2>&1 || scripts/install-deps.sh test
+  npm ci --no-audit --no-fund
+fi
+
 # crun cannot set rlimits or cgroups in this sandbox; runc can once default ulimits are cleared.
 conf=$(mktemp /tmp/shiptwin-containers.XXXX.conf)
 trap 'rm -f "$conf"' EXIT

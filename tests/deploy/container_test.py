@@ -91,7 +91,8 @@ def main():
         fail.check("8080/tcp" in (c.get("ExposedPorts") or {}), "image does not EXPOSE 8080")
         fail.check("/var/lib/shiptwin/state" in (c.get("Volumes") or {}), "state dir is not a VOLUME")
         fail.check(c.get("StopSignal") in ("SIGTERM", "15"), f"STOPSIGNAL is {c.get('StopSignal')}")
-        hc = (c.get("Healthcheck") or {}).get("Test") or []
+        # podman keeps the Docker-format HEALTHCHECK beside Config, Docker inside it.
+        hc = (cfg.get("Healthcheck") or c.get("Healthcheck") or {}).get("Test") or []
         fail.check("--probe" in hc and any("/readyz" in x for x in hc), f"HEALTHCHECK is {hc}")
         env = dict(e.split("=", 1) for e in c.get("Env") or [])
         fail.check(env.get("SHIPTWIN_HOST") == "0.0.0.0", "SHIPTWIN_HOST is not 0.0.0.0 in the image")

@@ -133,8 +133,10 @@ def check_dockerfile(fail, root):
                "the runtime stage does not copy the server and the dashboard")
     ignore = [ln.strip() for ln in read(root, ".dockerignore").splitlines()
               if ln.strip() and not ln.startswith("#")]
-    for must in ("build", "build-*", "node_modules", ".git"):
+    for must in ("build", "build-*", ".git"):
         fail.check(must in ignore, f".dockerignore does not exclude {must}")
+    fail.check("node_modules" in ignore or "node_modules/*" in ignore,
+               ".dockerignore does not exclude node_modules")
 
 
 def check_compose(fail, root, flags):
