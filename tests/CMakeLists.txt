@@ -1,7 +1,11 @@
-# Tests mirror sources: unit/<folder> per source folder, integration/ (real sockets on loopback),
-# golden/ (small data with stated tolerances), e2e/ (browser), fuzz/ (libFuzzer, clang only).
-foreach(dir unit/core unit/api unit/server integration e2e)
+# Tests mirror sources: unit/<folder> per source folder; integration/ and probe/ (the real server
+# on loopback: REST, streams, raw-socket protocol probes); e2e/ (browser); deploy/ (manifests and
+# two replicas behind nginx); fuzz/ (libFuzzer, clang only, -DSHIPTWIN_FUZZ=ON or scripts/fuzz.sh).
+foreach(dir unit/core unit/api unit/server integration probe e2e deploy)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
 endforeach()
+if(SHIPTWIN_FUZZ)
+  add_subdirectory(fuzz)
+endif()
