@@ -31,10 +31,23 @@ data:
         default                                  "";
     }
 
-    # The hash key: the twin id, or this request's own id for requests that name no twin (POST
-    # /api/v1/twins, the fleet list, /api/v1/stream, the dashboard's files, /readyz ...).
+    # The client, for requests that name no twin: the first X-Forwarded-For address when a load
+    # balancer in front adds one, else the peer. Only decides which replica's fleet list a client sees.
+    map $http_x_forwarded_for $shiptwin_client {
+        "~^\s*(?<shiptwin_first>[^,\s]+)"  $shiptwin_first;
+        default                            $remote_addr;
+    }
+
+    # The hash key. A twin's id when the path names one. POST /api/v1/twins: nginx's own
+    # $request_id, which is also sent as the new twin's id (below). Everything else that names no
+    # twin (the fleet list, /api/v1/stream, the dashboard's files, /readyz, /metrics): the client, so
+    # one client always talks to the same replica and its fleet list and multi-twin stream agree.
+    map "$request_method $uri" $shiptwin_create_key {
+        "POST /api/v1/twins"  $request_id;
+        default               $shiptwin_client;
+    }
     map $shiptwin_path_twin_id $shiptwin_hash_key {
-        ""       $request_id;
+        ""       $shiptwin_create_key;
         default  $shiptwin_path_twin_id;
     }
 

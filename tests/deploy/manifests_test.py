@@ -167,9 +167,14 @@ def check_nginx(fail, root):
     proxy = read(root, "docker/nginx/shiptwin-proxy.conf")
     fail.check(re.search(r"map \$uri \$shiptwin_path_twin_id", http) is not None,
                "the twin id is not mapped from $uri")
-    fail.check(re.search(r'"\s*"\s+\$request_id;', http) is not None or '""       $request_id;' in http,
-               "requests without a twin id do not hash on $request_id")
-    fail.check(re.search(r'"POST /api/v1/twins"\s+\$request_id;', http) is not None,
+    key_map = re.search(r"map \$shiptwin_path_twin_id \$shiptwin_hash_key \{(.*?)\}", http, re.S)
+    fail.check(key_map is not None and re.search(r"default\s+\$shiptwin_path_twin_id;", key_map.group(1)),
+               "requests naming a twin do not hash on its id")
+    create = re.search(r'map "\$request_method \$uri" \$shiptwin_create_key \{(.*?)\}', http, re.S)
+    fail.check(create is not None and re.search(r'"POST /api/v1/twins"\s+\$request_id;', create.group(1)),
+               "POST /api/v1/twins does not hash on $request_id")
+    fail.check(re.search(r'"POST /api/v1/twins"\s+\$request_id;',
+                         http[http.find("$shiptwin_new_twin_id"):]) is not None,
                "POST /api/v1/twins does not get $request_id as its new id")
     fail.check(re.search(r"proxy_set_header\s+X-Twin-Id\s+\$shiptwin_new_twin_id;", proxy) is not None,
                "X-Twin-Id is not passed")

@@ -7,8 +7,8 @@ port are this test's).
 Checks: twins created through the proxy (POST, whose id nginx chooses and passes as X-Twin-Id,
 and PUT with client-chosen ids) spread over both replicas, each on exactly one; every one is
 reached through the proxy over REST and over WebSocket; a client's X-Twin-Id cannot steer
-placement; X-Request-Id passes through; the fleet list through the proxy is one replica's and
-says "scope": "replica"; while one replica is down its twins answer 502 (never another replica's
+placement; X-Request-Id passes through; the fleet list through the proxy is one replica's, says
+"scope": "replica", and is the same replica's on every request from the same client; while one replica is down its twins answer 502 (never another replica's
 404) and the other's keep working; after that replica restarts on its state directory its twins
 come back behind the same proxy at the simulated time they had.
 
@@ -280,14 +280,19 @@ def main():
         fail.check(all("in-the-body" not in du.list_ids(r.port) for r in reps),
                    "a POST body id created a twin")
 
-        # --- the fleet list through the proxy is one replica's, and says so --------------------
-        st, _, doc = du.get_json(P, "/api/v1/twins?limit=500")
-        if fail.check(st == 200 and doc is not None, f"GET /api/v1/twins through the proxy: {st}"):
-            got = {t["id"] for t in doc["items"]}
-            fail.check(got in (on["a"], on["b"]),
-                       "the fleet list through the proxy is not exactly one replica's")
-            fail.check(doc.get("scope") == "replica",
-                       f"the fleet list says scope {doc.get('scope')!r}, not 'replica'")
+        # --- the fleet list through the proxy is one replica's, says so, and is the same one for
+        # the same client every time (so a dashboard's list and multi-twin stream agree) ---------
+        lists = []
+        for _ in range(6):
+            st, _, doc = du.get_json(P, "/api/v1/twins?limit=500")
+            if fail.check(st == 200 and doc is not None, f"GET /api/v1/twins through the proxy: {st}"):
+                lists.append({t["id"] for t in doc["items"]})
+                fail.check(doc.get("scope") == "replica",
+                           f"the fleet list says scope {doc.get('scope')!r}, not 'replica'")
+        fail.check(bool(lists) and lists[0] in (on["a"], on["b"]),
+                   "the fleet list through the proxy is not exactly one replica's")
+        fail.check(all(x == lists[0] for x in lists),
+                   "the same client got fleet lists of different replicas")
 
         # --- WebSocket through the proxy --------------------------------------------------------
         counts = check_streams(fail, P, ids, 2.0, "before the restart")
