@@ -1,3 +1,12 @@
-# Micro benchmarks (Google Benchmark): figures, not tests. Run: build/release/bench/core_bench
+# Benchmarks: figures, not tests. The whole suite: scripts/bench.sh (docs/performance.md).
+#   core_bench        Google Benchmark micro benchmarks of core/ and api/ (--benchmark_format=json)
+#   shiptwin-loadgen  the suite's load client: creates twins over REST, opens WebSocket streams,
+#                     measures frames/s, tick -> client latency and CPU (bench/clients/)
 add_executable(core_bench core_bench.cpp)
-target_link_libraries(core_bench PRIVATE shiptwin_core benchmark::benchmark shiptwin_flags)
+target_include_directories(core_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(core_bench PRIVATE shiptwin_core shiptwin_api benchmark::benchmark
+                                         shiptwin_flags)
+
+add_executable(shiptwin-loadgen clients/loadgen.cpp)
+target_link_libraries(shiptwin-loadgen PRIVATE Boost::headers nlohmann_json::nlohmann_json
+                                               Threads::Threads shiptwin_flags)

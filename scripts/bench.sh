@@ -1,0 +1,36 @@
+#!/bin/bash
+# The benchmark suite (issue 6; docs/performance.md): builds Release with `cmake --preset release`
+# (or into $SHIPTWIN_BENCH_BUILD), raises the open-files limit for the many sockets, installs `hey`
+# when missing, then runs bench/suite.py, which prints a table and writes JSON
+# (build/bench/results.json unless --out). Everything talks to 127.0.0.1 only; every wait is bounded.
+#   scripts/bench.sh                 the whole suite (~10 min on 2 cores)
+#   scripts/bench.sh --quick         10 s windows (~5 min), for a smoke run
+#   scripts/bench.sh --only core,paper   some sections (core paper capacity subs memory fanout rest startup)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+targets=(shiptwin-server shiptwin-sim core_bench shiptwin-loadgen)
+if [[ -n ${SHIPTWIN_BENCH_BUILD:-} ]]; then
+  build=$SHIPTWIN_BENCH_BUILD
+  [[ -f $build/CMakeCache.txt ]] || cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
+  cmake --build "$build" -j2 --target "${targets[@]}" >/dev/null
+else
+  build=build/release
+  cmake --preset release >/dev/null
+  cmake --build --preset release --target "${targets[@]}" >/dev/null
+fi
+
+# Thousands of WebSocket connections (one per twin in the subscriber ladder): the server and the
+# load client each need a descriptor per socket. Raise the hard limit when allowed (root).
+ulimit -Hn 65536 2>/dev/null || true
+ulimit -n "$(ulimit -Hn)"
+
+if ! command -v hey >/dev/null 2>&1; then
+  if [[ $(id -u) -eq 0 ]]; then
+    apt-get install -y -q hey >/dev/null 2>&1 || { apt-get update -q >/dev/null 2>&1; apt-get install -y -q hey >/dev/null 2>&1; } || true
+  elif command -v sudo >/dev/null 2>&1; then
+    sudo apt-get install -y -q hey >/dev/null 2>&1 || true
+  fi
+fi
+
+echo "bench: build $build, open files $(ulimit -n), load average $(cut -d' ' -f1-3 /proc/loadavg)" >&2
+exec /usr/bin/python3 bench/suite.py --build "$build" "$@"
