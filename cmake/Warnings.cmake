@@ -14,7 +14,9 @@ endif()
 
 if(SHIPTWIN_SANITIZER STREQUAL "asan-ubsan")
   set(_san -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-  target_compile_options(shiptwin_flags INTERFACE ${_san} -O1 -g)
+  # g++ 12 under ASan at -O1 reports -Wmaybe-uninitialized inside libstdc++'s <regex> and
+  # <functional> (a known false positive of the instrumented build); the Release build keeps it.
+  target_compile_options(shiptwin_flags INTERFACE ${_san} -O1 -g -Wno-maybe-uninitialized)
   target_link_options(shiptwin_flags INTERFACE ${_san})
 elseif(SHIPTWIN_SANITIZER STREQUAL "tsan")
   # g++ 12 warns that atomic_thread_fence is unsupported under TSan inside Boost 1.74 Asio
