@@ -1,6 +1,8 @@
 # server: shiptwin-server (Beast/Asio). Only listener, http_session, websocket_session, server and
-# probe include Beast/Asio (build time); router, registry, scheduler, config, metrics, logging and
-# static files are plain C++ and unit-tested without sockets.
+# probe include Beast/Asio (build time); router, registry, scheduler, config, metrics, logging,
+# static files, the edge policy (keys, origins, rate limit) and the snapshotter are plain C++ and
+# unit-tested without sockets. fault_injection.cpp is not here: it is compiled only into test
+# binaries, with SHIPTWIN_FAULT_INJECTION (tests/unit/server/CMakeLists.txt).
 add_library(shiptwin_server_lib STATIC
   config.cpp
   logging.cpp
@@ -12,6 +14,8 @@ add_library(shiptwin_server_lib STATIC
   twin_registry.cpp
   static_files.cpp
   router.cpp
+  http_policy.cpp
+  snapshotter.cpp
   server_state.cpp
   listener.cpp
   http_session.cpp

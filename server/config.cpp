@@ -1,5 +1,9 @@
 #include "server/config.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+
+#include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -77,35 +81,71 @@ const std::vector<Flag>& Flags() {
        [](const ServerConfig& c) {
          return std::string(c.api_key.empty() ? "(not set)" : "(set, redacted)");
        },
-       "key required for every API call", true},
+       "key required for every mutating request (Authorization: Bearer KEY, or ?access_token= "
+       "on a WebSocket upgrade); prefer SHIPTWIN_API_KEY over the command line",
+       true},
       {"read-key", Kind::kString, 0, 0, false,
        [](ServerConfig& c, const std::string& s, double) { c.read_key = s; },
        [](const ServerConfig& c) {
          return std::string(c.read_key.empty() ? "(not set)" : "(set, redacted)");
        },
-       "key allowing read-only calls", true},
+       "key required for reads too (read-only: a mutation with it is 403); needs --api-key", true},
       {"allowed-origins", Kind::kString, 0, 0, false,
        [](ServerConfig& c, const std::string& s, double) { c.allowed_origins = s; },
        [](const ServerConfig& c) {
          return c.allowed_origins.empty() ? std::string("(none)") : c.allowed_origins;
        },
-       "comma-separated Origins allowed on WebSocket upgrades"},
+       "comma-separated Origins allowed on WebSocket upgrades besides the same origin "
+       "(default: localhost on any port; * = any)"},
       {"cors-origins", Kind::kString, 0, 0, false,
        [](ServerConfig& c, const std::string& s, double) { c.cors_origins = s; },
        [](const ServerConfig& c) {
          return c.cors_origins.empty() ? std::string("(none)") : c.cors_origins;
        },
-       "comma-separated Origins allowed by CORS"},
+       "comma-separated Origins allowed to call the REST API cross-origin (CORS; default none; "
+       "* = any)"},
       {"rate-limit-rps", Kind::kNumber, 0, kBig, false,
        [](ServerConfig& c, const std::string&, double v) { c.rate_limit_rps = v; },
        [](const ServerConfig& c) { return Num(c.rate_limit_rps); },
-       "requests per second per peer (0 = off)"},
+       "HTTP requests per second per client address, burst of the same size (0 = off)"},
       {"trusted-proxy", Kind::kString, 0, 0, false,
        [](ServerConfig& c, const std::string& s, double) { c.trusted_proxy = s; },
        [](const ServerConfig& c) {
          return c.trusted_proxy.empty() ? std::string("(none)") : c.trusted_proxy;
        },
-       "proxy address whose X-Forwarded-For is believed"},
+       "comma-separated proxy IP addresses whose X-Forwarded-For names the client"},
+      {"max-connections", Kind::kInt, 1, 1e6, false,
+       [](ServerConfig& c, const std::string&, double v) {
+         c.max_connections = static_cast<int64_t>(v);
+       },
+       [](const ServerConfig& c) { return std::to_string(c.max_connections); },
+       "most open connections (HTTP and WebSocket); more are answered 503 (1000)"},
+      {"max-subscribers-per-twin", Kind::kInt, 1, 1e6, false,
+       [](ServerConfig& c, const std::string&, double v) {
+         c.max_subscribers_per_twin = static_cast<int64_t>(v);
+       },
+       [](const ServerConfig& c) { return std::to_string(c.max_subscribers_per_twin); },
+       "most stream subscriptions of one twin; more are answered 429 (256)"},
+      {"max-sim-load", Kind::kNumber, 0, kBig, false,
+       [](ServerConfig& c, const std::string&, double v) { c.max_sim_load = v; },
+       [](const ServerConfig& c) {
+         return c.max_sim_load > 0 ? Num(c.max_sim_load)
+                                   : "0 (auto: " + Num(EffectiveSimLoadLimit(c)) + ")";
+       },
+       "most simulated load, sum of time_scale x control_hz over twins, ticks/s; more is 429 "
+       "(0 = auto: 250000 per --sim-threads)"},
+      {"stall-timeout-s", Kind::kNumber, 0, 3600, true,
+       [](ServerConfig& c, const std::string&, double v) { c.stall_timeout_s = v; },
+       [](const ServerConfig& c) { return Num(c.stall_timeout_s); },
+       "a WebSocket client that has not kept up for this long is closed with 1008 (10)"},
+      {"request-timeout-s", Kind::kNumber, 0, 3600, true,
+       [](ServerConfig& c, const std::string&, double v) { c.request_timeout_s = v; },
+       [](const ServerConfig& c) { return Num(c.request_timeout_s); },
+       "seconds for a request's head and body to arrive once started (10)"},
+      {"idle-timeout-s", Kind::kNumber, 0, 3600, true,
+       [](ServerConfig& c, const std::string&, double v) { c.idle_timeout_s = v; },
+       [](const ServerConfig& c) { return Num(c.idle_timeout_s); },
+       "seconds an idle keep-alive HTTP connection is kept (30)"},
       {"history-s", Kind::kNumber, 0, 86400, true,
        [](ServerConfig& c, const std::string&, double v) { c.history_s = v; },
        [](const ServerConfig& c) { return Num(c.history_s); },
@@ -219,6 +259,68 @@ std::string Apply(const Flag& flag, const std::string& text, const std::string& 
   return {};
 }
 
+// A key: 16 to 256 visible ASCII characters (no spaces: it travels in a header and a query).
+std::string CheckKey(std::string_view flag, const std::string& key) {
+  if (key.empty()) return {};
+  if (key.size() < 16 || key.size() > 256) {
+    return std::string(flag) + ": a key has 16 to 256 characters (got " +
+           std::to_string(key.size()) + ")";
+  }
+  for (char c : key) {
+    if (c < 0x21 || c > 0x7e) {
+      return std::string(flag) + ": a key is visible ASCII without spaces";
+    }
+  }
+  return {};
+}
+
+// `*` or scheme://host[:port] with scheme http or https and nothing after the authority.
+std::string CheckOrigins(std::string_view flag, const std::string& list) {
+  for (const std::string& origin : SplitList(list)) {
+    if (origin == "*") continue;
+    const size_t sep = origin.find("://");
+    const std::string scheme = sep == std::string::npos ? "" : origin.substr(0, sep);
+    const std::string authority = sep == std::string::npos ? "" : origin.substr(sep + 3);
+    bool ok = (scheme == "http" || scheme == "https") && !authority.empty();
+    for (char c : authority) {
+      if (c == '/' || c == '?' || c == '#' || c == '@' || c < 0x21 || c > 0x7e) ok = false;
+    }
+    if (!ok) {
+      return std::string(flag) + ": '" + origin +
+             "' is not an origin (scheme://host[:port], e.g. https://ops.example.org, or *)";
+    }
+  }
+  return {};
+}
+
+std::string CheckAddresses(std::string_view flag, const std::string& list) {
+  for (const std::string& address : SplitList(list)) {
+    unsigned char buf[sizeof(in6_addr)];
+    if (inet_pton(AF_INET, address.c_str(), buf) != 1 &&
+        inet_pton(AF_INET6, address.c_str(), buf) != 1) {
+      return std::string(flag) + ": '" + address + "' is not an IP address";
+    }
+  }
+  return {};
+}
+
+std::string CheckCrossFlagRules(const ServerConfig& c) {
+  for (const std::string& err :
+       {CheckKey("--api-key", c.api_key), CheckKey("--read-key", c.read_key),
+        CheckOrigins("--allowed-origins", c.allowed_origins),
+        CheckOrigins("--cors-origins", c.cors_origins),
+        CheckAddresses("--trusted-proxy", c.trusted_proxy)}) {
+    if (!err.empty()) return err;
+  }
+  if (!c.read_key.empty() && c.api_key.empty()) {
+    return "--read-key needs --api-key (a read key alone would close reads but leave writes open)";
+  }
+  if (!c.read_key.empty() && c.read_key == c.api_key) {
+    return "--read-key must differ from --api-key";
+  }
+  return {};
+}
+
 }  // namespace
 
 std::string_view ToString(LogLevel level) {
@@ -279,6 +381,7 @@ ConfigOutcome ParseServerConfig(const std::vector<std::string>& args, const EnvL
     if (name == "sim-threads") sim_threads_given = true;
   }
   if (!sim_threads_given) config.sim_threads = hardware_cores > 0 ? hardware_cores : 1;
+  if (std::string err = CheckCrossFlagRules(config); !err.empty()) return ConfigError{err};
   return config;
 }
 
@@ -306,15 +409,25 @@ std::string UsageText() {
   return out;
 }
 
-std::vector<std::string> NotYetEnforcedFlags(const ServerConfig& config) {
+double EffectiveSimLoadLimit(const ServerConfig& config) {
+  if (config.max_sim_load > 0) return config.max_sim_load;
+  return kAutoSimLoadPerThread * std::max(1, config.sim_threads);
+}
+
+std::vector<std::string> SplitList(std::string_view text) {
   std::vector<std::string> out;
-  if (!config.state_dir.empty()) out.push_back("--state-dir");
-  if (!config.api_key.empty()) out.push_back("--api-key");
-  if (!config.read_key.empty()) out.push_back("--read-key");
-  if (!config.allowed_origins.empty()) out.push_back("--allowed-origins");
-  if (!config.cors_origins.empty()) out.push_back("--cors-origins");
-  if (config.rate_limit_rps > 0) out.push_back("--rate-limit-rps");
-  if (!config.trusted_proxy.empty()) out.push_back("--trusted-proxy");
+  while (!text.empty()) {
+    const size_t comma = text.find(',');
+    std::string_view item = text.substr(0, comma);
+    text = comma == std::string_view::npos ? std::string_view{} : text.substr(comma + 1);
+    while (!item.empty() && std::isspace(static_cast<unsigned char>(item.front()))) {
+      item.remove_prefix(1);
+    }
+    while (!item.empty() && std::isspace(static_cast<unsigned char>(item.back()))) {
+      item.remove_suffix(1);
+    }
+    if (!item.empty()) out.emplace_back(item);
+  }
   return out;
 }
 

@@ -3,9 +3,10 @@
 // flag > environment > default. Parsing is a pure function of the arguments and an environment
 // lookup so that it is unit-tested without a process.
 //
-// Flags whose behaviour belongs to the reliability issue (--state-dir, --snapshot-interval-s,
-// --api-key, --read-key, --allowed-origins, --cors-origins, --rate-limit-rps, --trusted-proxy)
-// are parsed, validated and printed (keys redacted) now; --max-twins is enforced now (429).
+// Cross-flag rules: --read-key needs --api-key (a read key alone would leave writes open while
+// closing reads); keys are at least 16 characters with no spaces or control characters; origins
+// are `scheme://host[:port]` (or `*`); --trusted-proxy lists IP addresses. Keys are never printed
+// (EffectiveConfigText redacts them).
 #pragma once
 
 #include <cstdint>
@@ -33,11 +34,17 @@ struct ServerConfig {
   double snapshot_interval_s = 10;
   std::string api_key;  // secrets: never printed
   std::string read_key;
-  std::string allowed_origins;  // comma-separated
-  std::string cors_origins;     // comma-separated
-  double rate_limit_rps = 0;    // 0 = off
-  std::string trusted_proxy;
-  double history_s = 300;  // telemetry ring length per twin, simulated seconds
+  std::string allowed_origins;             // comma-separated
+  std::string cors_origins;                // comma-separated
+  double rate_limit_rps = 0;               // 0 = off
+  std::string trusted_proxy;               // comma-separated IP addresses
+  int64_t max_connections = 1000;          // open TCP connections (HTTP + WebSocket); 503 beyond
+  int64_t max_subscribers_per_twin = 256;  // stream subscriptions of one twin; 429 beyond
+  double max_sim_load = 0;        // ticks/s, sum of time_scale x control_hz; 0 = auto (see below)
+  double stall_timeout_s = 10;    // a WebSocket client not keeping up this long: close 1008
+  double request_timeout_s = 10;  // a request's head and body must arrive within this
+  double idle_timeout_s = 30;     // an idle keep-alive HTTP connection is closed after this
+  double history_s = 300;         // telemetry ring length per twin, simulated seconds
   double drain_delay_s = 0;
   double shutdown_timeout_s = 8;
   LogLevel log_level = LogLevel::kInfo;
@@ -67,9 +74,12 @@ std::string EffectiveConfigText(const ServerConfig& config);
 // Usage text for --help.
 std::string UsageText();
 
-// Flags accepted now whose behaviour is built by the reliability issue, that are set in `config`
-// (for a start-up warning that they are not enforced yet).
-std::vector<std::string> NotYetEnforcedFlags(const ServerConfig& config);
+// --max-sim-load when it is 0 (auto): kAutoSimLoadPerThread ticks/s per simulation thread.
+inline constexpr double kAutoSimLoadPerThread = 250000;
+double EffectiveSimLoadLimit(const ServerConfig& config);
+
+// Splits a comma-separated flag value into trimmed, non-empty items.
+std::vector<std::string> SplitList(std::string_view text);
 
 std::string_view ToString(LogLevel level);
 std::string_view ToString(LogFormat format);

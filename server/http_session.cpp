@@ -1,6 +1,7 @@
 #include "server/http_session.h"
 
 #include <chrono>
+#include <cmath>
 #include <optional>
 #include <random>
 
@@ -13,6 +14,8 @@
 
 #include "api/json_body.h"
 #include "api/problem.h"
+#include "server/http_policy.h"
+#include "server/twin_entry.h"
 #include "server/websocket_session.h"
 
 namespace shiptwin::server {
@@ -43,8 +46,16 @@ std::string ResolveRequestId(std::string_view client_value) {
 
 namespace {
 
-constexpr auto kIdleTimeout = std::chrono::seconds(30);
 constexpr size_t kHeaderLimit = 16 * 1024;
+
+std::chrono::steady_clock::duration Seconds(double s) {
+  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(s));
+}
+
+bool StartsWith(std::string_view s, std::string_view prefix) {
+  return s.size() >= prefix.size() && s.compare(0, prefix.size(), prefix) == 0;
+}
 
 std::string_view Sv(beast::string_view s) { return {s.data(), s.size()}; }
 
@@ -58,7 +69,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
       : stream_(std::move(socket)), state_(state) {
     beast::error_code ec;
     const auto ep = stream_.socket().remote_endpoint(ec);
-    peer_ = ec ? std::string("?") : ep.address().to_string() + ":" + std::to_string(ep.port());
+    peer_ip_ = ec ? std::string("?") : ep.address().to_string();
+    peer_ = ec ? std::string("?") : peer_ip_ + ":" + std::to_string(ep.port());
+    client_ = peer_ip_;
     state_.metrics.http_connections.fetch_add(1);
     state_.metrics.http_connections_total.fetch_add(1);
   }
@@ -81,13 +94,28 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
   }
 
  private:
+  // Two phases: waiting for the first byte of a request may take --idle-timeout-s (keep-alive);
+  // once it has started, the head and the body must arrive within --request-timeout-s, so a
+  // client trickling bytes (slowloris) holds the connection that long at most.
   void DoRead() {
     if (shutdown_) return DoClose();
     busy_ = false;
     parser_.emplace();
     parser_->header_limit(kHeaderLimit);
     parser_->body_limit(api::kMaxBodyBytes);
-    stream_.expires_after(kIdleTimeout);
+    if (buffer_.size() > 0) return ReadHeader();
+    stream_.expires_after(Seconds(state_.config.idle_timeout_s));
+    stream_.async_read_some(buffer_.prepare(4096),
+                            [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+                              if (ec) return self->DoClose();
+                              self->buffer_.commit(n);
+                              self->ReadHeader();
+                            });
+  }
+
+  void ReadHeader() {
+    if (shutdown_) return DoClose();
+    stream_.expires_after(Seconds(state_.config.request_timeout_s));
     http::async_read_header(stream_, buffer_, *parser_,
                             beast::bind_front_handler(&HttpSession::OnHeader, shared_from_this()));
   }
@@ -95,15 +123,22 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
   void OnHeader(beast::error_code ec, std::size_t) {
     if (ec == http::error::end_of_stream || ec == beast::error::timeout ||
         ec == net::error::operation_aborted || ec == net::error::connection_reset ||
-        ec == net::error::eof) {
+        ec == net::error::eof || ec == http::error::partial_message) {
+      // Truncated or too slow: nobody is waiting for an answer (a timed-out client may be, but
+      // the stream position is unknown); log it at debug and reclaim the connection.
+      if (ec == beast::error::timeout) {
+        state_.log.Debug("request timed out", {{"peer", peer_}});
+      }
       return DoClose();
     }
     busy_ = true;
+    origin_.clear();
     started_ = std::chrono::steady_clock::now();
     auto& req = parser_->get();
     request_id_ = ResolveRequestId(Sv(req["X-Request-Id"]));
     method_ = std::string(req.method_string());
-    target_ = std::string(req.target());
+    target_ = RedactTarget(Sv(req.target()));  // never a key in the logs
+    client_ = ClientAddress(peer_ip_, Sv(req["X-Forwarded-For"]), state_.trusted_proxies);
     if (ec == http::error::body_limit) {
       return Fail(413, "the body exceeds " + std::to_string(api::kMaxBodyBytes) + " bytes");
     }
@@ -149,6 +184,76 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     Send(std::move(r), 11, false);
   }
 
+  // The edge checks of http_policy.h, before the router: rate limit, start-up, CORS
+  // preflight, cross-origin mutations, WebSocket Origin, keys. Returns the refusal, if any.
+  std::optional<HttpResponse> Refuse(const http::request<http::string_body>& req,
+                                     std::string_view path, bool upgrade) {
+    const std::string_view method = Sv(req.method_string());
+    const std::string_view origin = Sv(req[http::field::origin]);
+    const std::string_view host = Sv(req[http::field::host]);
+    const bool probe = path == "/livez" || path == "/readyz";
+    auto problem = [](int status, std::string detail) {
+      return Router::ProblemResponse(api::MakeProblem(status, std::move(detail)));
+    };
+    if (state_.rate_limiter.enabled() && !probe) {
+      double retry_s = 1;
+      if (!state_.rate_limiter.Allow(client_, SteadyNowNs(), &retry_s)) {
+        state_.metrics.rate_limited_total.fetch_add(1, std::memory_order_relaxed);
+        HttpResponse r = problem(429, "more than " + std::to_string(state_.config.rate_limit_rps) +
+                                          " requests per second from " + client_ +
+                                          " (--rate-limit-rps); slow down");
+        r.headers.emplace_back(
+            "Retry-After", std::to_string(std::max<int64_t>(1, std::llround(std::ceil(retry_s)))));
+        return r;
+      }
+    }
+    const bool api = path == "/api" || StartsWith(path, "/api/");
+    if (api && !state_.started.load()) {
+      HttpResponse r = problem(503, "starting: restoring twins from the snapshot");
+      r.headers.emplace_back("Retry-After", "1");
+      return r;
+    }
+    if (method == "OPTIONS" && !origin.empty() &&
+        !req[http::field::access_control_request_method].empty()) {
+      if (!state_.security.CorsOriginAllowed(origin)) {
+        state_.metrics.origin_refused_total.fetch_add(1, std::memory_order_relaxed);
+        return problem(403, "cross-origin requests from " + std::string(origin) +
+                                " are not allowed (--cors-origins)");
+      }
+      HttpResponse r;
+      r.status = 204;
+      r.headers = state_.security.PreflightHeaders(origin);
+      r.route = "preflight";
+      return r;
+    }
+    const Access access = AccessFor(method, path);
+    if (upgrade) {
+      if (!state_.security.WebSocketOriginAllowed(origin, host)) {
+        state_.metrics.origin_refused_total.fetch_add(1, std::memory_order_relaxed);
+        return problem(403, "WebSocket connections from Origin " + std::string(origin) +
+                                " are not allowed (--allowed-origins)");
+      }
+    } else if (access == Access::kWrite && !origin.empty() &&
+               !state_.security.SameOrigin(origin, host) &&
+               !state_.security.CorsOriginAllowed(origin)) {
+      state_.metrics.origin_refused_total.fetch_add(1, std::memory_order_relaxed);
+      return problem(403, "cross-origin requests from " + std::string(origin) +
+                              " are not allowed (--cors-origins)");
+    }
+    std::optional<std::string> token;
+    if (upgrade) token = AccessToken(Sv(req.target()));
+    const AuthOutcome auth =
+        state_.security.Authorize(access, Sv(req[http::field::authorization]),
+                                  token ? std::optional<std::string_view>(*token) : std::nullopt);
+    if (auth.status != 0) {
+      state_.metrics.auth_refused_total.fetch_add(1, std::memory_order_relaxed);
+      HttpResponse r = problem(auth.status, auth.detail);
+      r.headers.emplace_back("WWW-Authenticate", auth.www_authenticate);
+      return r;
+    }
+    return std::nullopt;
+  }
+
   void Handle(http::request<http::string_body>&& req) {
     HttpRequest request;
     request.method = std::string(req.method_string());
@@ -158,8 +263,18 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     request.twin_id_header = std::string(req["X-Twin-Id"]);
     const unsigned version = req.version();
     const bool keep_alive = req.keep_alive();
+    origin_ = std::string(req[http::field::origin]);
+    const std::string_view target_sv = request.target;
+    const std::string path(target_sv.substr(0, target_sv.find('?')));
+    const bool upgrade = beast::websocket::is_upgrade(req);
 
-    if (beast::websocket::is_upgrade(req)) {
+    if (auto refused = Refuse(req, path, upgrade)) {
+      if (refused->route == "unmatched") refused->route = "refused";
+      if (upgrade) close_after_ = true;
+      return Send(std::move(*refused), version, keep_alive);
+    }
+
+    if (upgrade) {
       auto resolved = state_.router.ResolveStream(request);
       if (auto* target = std::get_if<StreamTarget>(&resolved)) {
         state_.metrics.CountRequest("GET",
@@ -167,8 +282,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
                                         ? "/api/v1/twins/{id}/stream"
                                         : "/api/v1/stream",
                                     101);
-        StartWebSocketSession(std::move(stream_), std::move(req), std::move(*target), state_, peer_,
-                              request_id_);
+        StartWebSocketSession(std::move(stream_), std::move(req), std::move(*target), state_,
+                              client_ == peer_ip_ ? peer_ : client_, request_id_);
         return;
       }
       close_after_ = true;
@@ -200,8 +315,15 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     res->result(static_cast<unsigned>(out.status));
     res->set(http::field::server, "shiptwin-server");
     res->set("X-Request-Id", request_id_);
+    res->set("X-Content-Type-Options", "nosniff");
     if (!out.content_type.empty()) res->set(http::field::content_type, out.content_type);
     for (const auto& [name, value] : out.headers) res->set(name, value);
+    if (out.route == "static") {
+      for (const auto& [name, value] : DashboardSecurityHeaders()) res->set(name, value);
+    }
+    if (!origin_.empty() && out.route != "preflight") {
+      for (const auto& [name, value] : state_.security.CorsHeaders(origin_)) res->set(name, value);
+    }
     res->body() = std::move(out.body);
     res->keep_alive(keep);
     res->prepare_payload();
@@ -220,9 +342,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
                     {"route", out.route},
                     {"status", out.status},
                     {"duration_ms", seconds * 1e3},
-                    {"peer", peer_}});
+                    {"peer", peer_},
+                    {"client", client_}});
 
-    stream_.expires_after(kIdleTimeout);
+    stream_.expires_after(Seconds(state_.config.request_timeout_s));
     http::async_write(stream_, *res,
                       [self = shared_from_this(), res, keep](beast::error_code ec, std::size_t) {
                         if (ec || !keep) return self->DoClose();
@@ -241,7 +364,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
   ServerState& state_;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
-  std::string peer_;
+  std::string peer_;     // ip:port
+  std::string peer_ip_;  // ip
+  std::string client_;   // the client's address (X-Forwarded-For from a trusted proxy)
+  std::string origin_;   // Origin of the request being answered
   std::string request_id_;
   std::string method_;
   std::string target_;

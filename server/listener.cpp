@@ -1,9 +1,15 @@
 #include "server/listener.h"
 
+#include <array>
+#include <atomic>
 #include <chrono>
+#include <string>
 
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/strand.hpp>
+#include <boost/asio/write.hpp>
+
+#include "api/problem.h"
 
 #include "server/http_session.h"
 
@@ -52,6 +58,74 @@ void Listener::Stop() {
   });
 }
 
+namespace {
+
+// Answers a connection over --max-connections with a 503 problem and closes it gracefully: the
+// answer is written without reading the request, the sending side is shut, and what the client
+// sent is read and discarded for a moment so the close does not reset the connection before the
+// answer arrives (a close with unread data sends RST).
+class Rejector : public std::enable_shared_from_this<Rejector> {
+ public:
+  static constexpr int kMaxInFlight = 64;
+
+  Rejector(tcp::socket&& socket, std::shared_ptr<std::atomic<int>> in_flight)
+      : socket_(std::move(socket)),
+        timer_(socket_.get_executor()),
+        in_flight_(std::move(in_flight)) {
+    in_flight_->fetch_add(1);
+  }
+  ~Rejector() { in_flight_->fetch_sub(1); }
+
+  void Run(const std::string& answer) {
+    answer_ = answer;
+    timer_.expires_after(std::chrono::seconds(2));
+    timer_.async_wait([self = shared_from_this()](boost::system::error_code ec) {
+      if (!ec) self->Close();
+    });
+    net::async_write(socket_, net::buffer(answer_),
+                     [self = shared_from_this()](boost::system::error_code ec, std::size_t) {
+                       if (ec) return self->Close();
+                       boost::system::error_code ignored;
+                       self->socket_.shutdown(tcp::socket::shutdown_send, ignored);
+                       self->Drain();
+                     });
+  }
+
+ private:
+  void Drain() {
+    socket_.async_read_some(net::buffer(sink_),
+                            [self = shared_from_this()](boost::system::error_code ec, std::size_t) {
+                              if (ec) return self->Close();
+                              self->Drain();
+                            });
+  }
+  void Close() {
+    boost::system::error_code ignored;
+    timer_.cancel();
+    socket_.close(ignored);
+  }
+
+  tcp::socket socket_;
+  net::steady_timer timer_;
+  std::shared_ptr<std::atomic<int>> in_flight_;
+  std::string answer_;
+  std::array<char, 1024> sink_{};
+};
+
+std::string RejectAnswer(int64_t limit) {
+  const std::string body =
+      api::ProblemJson(api::MakeProblem(
+          503, "this server has " + std::to_string(limit) +
+                   " connections open, the most it takes (--max-connections); retry shortly")) +
+      "\n";
+  return "HTTP/1.1 503 Service Unavailable\r\nServer: shiptwin-server\r\n"
+         "Content-Type: application/problem+json\r\nRetry-After: 1\r\nConnection: close\r\n"
+         "Content-Length: " +
+         std::to_string(body.size()) + "\r\n\r\n" + body;
+}
+
+}  // namespace
+
 void Listener::DoAccept() {
   acceptor_.async_accept(
       net::make_strand(ioc_),
@@ -66,7 +140,20 @@ void Listener::DoAccept() {
           });
           return;
         }
-        StartHttpSession(std::move(socket), self->state_);
+        const int64_t open = self->state_.metrics.http_connections.load() +
+                             self->state_.metrics.websocket_connections.load();
+        if (open >= self->state_.config.max_connections) {
+          self->state_.metrics.connections_rejected_total.fetch_add(1);
+          if (self->rejecting_->load() < Rejector::kMaxInFlight) {
+            std::make_shared<Rejector>(std::move(socket), self->rejecting_)
+                ->Run(RejectAnswer(self->state_.config.max_connections));
+          } else {
+            boost::system::error_code ignored;
+            socket.close(ignored);  // a flood: no answer, just the descriptor back
+          }
+        } else {
+          StartHttpSession(std::move(socket), self->state_);
+        }
         self->DoAccept();
       });
 }

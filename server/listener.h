@@ -1,7 +1,11 @@
 // Accepts TCP connections and starts an HTTP session for each, every connection on its own
-// strand of the I/O context. Stop() closes the acceptor (shutdown: stop accepting).
+// strand of the I/O context. Over --max-connections open connections, a new one is answered
+// `503` (problem+json, Retry-After: 1) without reading its request and closed; beyond 64 such
+// answers in flight, further ones are closed at once. Stop() closes the acceptor (shutdown:
+// stop accepting).
 #pragma once
 
+#include <atomic>
 #include <memory>
 #include <string>
 
@@ -32,6 +36,8 @@ class Listener : public std::enable_shared_from_this<Listener> {
   ServerState& state_;
   std::string host_;
   int port_ = 0;
+  // 503 answers in flight (shared with them: they may outlive the listener at shutdown)
+  std::shared_ptr<std::atomic<int>> rejecting_ = std::make_shared<std::atomic<int>>(0);
 };
 
 }  // namespace shiptwin::server

@@ -60,8 +60,17 @@ std::string PrometheusLabelValue(std::string_view text) {
   return out;
 }
 
+namespace {
+std::string_view KnownMethod(std::string_view method) {
+  for (std::string_view m : {"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"}) {
+    if (method == m) return m;
+  }
+  return "other";
+}
+}  // namespace
+
 void ServerMetrics::CountRequest(std::string_view method, std::string_view route, int status) {
-  std::string key(method);
+  std::string key(KnownMethod(method));
   key += ' ';
   key += route;
   std::lock_guard<std::mutex> lock(requests_mutex_);
@@ -70,7 +79,7 @@ void ServerMetrics::CountRequest(std::string_view method, std::string_view route
 
 uint64_t ServerMetrics::RequestCount(std::string_view method, std::string_view route,
                                      int status) const {
-  std::string key(method);
+  std::string key(KnownMethod(method));
   key += ' ';
   key += route;
   std::lock_guard<std::mutex> lock(requests_mutex_);
@@ -198,6 +207,44 @@ std::string ServerMetrics::Render(const ScrapeFigures& f, bool ready,
   Counter(out, "shiptwin_forecasts_total", "Forecasts computed.", forecasts_total.load());
   Gauge(out, "shiptwin_forecasts_in_flight", "Forecasts queued or running.",
         static_cast<double>(forecasts_in_flight.load()));
+
+  Gauge(out, "shiptwin_stream_queue_depth_max",
+        "Messages queued for the slowest stream subscription right now (cap 64 per twin).",
+        static_cast<double>(f.stream_queue_depth_max));
+  Counter(out, "shiptwin_stream_stall_closes_total",
+          "WebSocket connections closed with 1008 for not keeping up (--stall-timeout-s).",
+          stream_stall_closes_total.load());
+  Gauge(out, "shiptwin_sim_load", "Simulated load: sum of time_scale x control_hz, ticks/s.",
+        f.sim_load);
+  Gauge(out, "shiptwin_sim_load_limit", "--max-sim-load, ticks/s (0 = none).", f.sim_load_limit);
+  Counter(out, "shiptwin_connections_rejected_total",
+          "Connections answered 503 and closed because --max-connections were open.",
+          connections_rejected_total.load());
+  Counter(out, "shiptwin_rate_limited_total",
+          "Requests answered 429 by the per-client rate limit (--rate-limit-rps).",
+          rate_limited_total.load());
+  Counter(out, "shiptwin_auth_refused_total",
+          "Requests refused 401/403 for a missing or wrong key.", auth_refused_total.load());
+  Counter(out, "shiptwin_origin_refused_total",
+          "Requests refused 403 for an Origin that is not allowed.", origin_refused_total.load());
+  Counter(out, "shiptwin_snapshots_total", "Snapshots written to --state-dir.",
+          snapshots_total.load());
+  Counter(out, "shiptwin_snapshot_failures_total", "Snapshots that could not be written.",
+          snapshot_failures_total.load());
+  Gauge(out, "shiptwin_snapshot_last_success_unix_seconds",
+        "When the last good snapshot was taken (0 = none yet).",
+        static_cast<double>(snapshot_last_unix_ns.load()) * 1e-9);
+  Gauge(out, "shiptwin_snapshot_last_duration_seconds",
+        "Time to copy, encode and write the last snapshot.", snapshot_last_duration_s.load());
+  Gauge(out, "shiptwin_snapshot_last_bytes", "Size of the last snapshot file.",
+        static_cast<double>(snapshot_last_bytes.load()));
+  Gauge(out, "shiptwin_snapshot_last_twins", "Twins in the last snapshot.",
+        static_cast<double>(snapshot_last_twins.load()));
+  Counter(out, "shiptwin_twins_restored_total", "Twins restored from a snapshot at start.",
+          twins_restored_total.load());
+  Counter(out, "shiptwin_snapshot_restore_problems_total",
+          "Snapshot records (or headers) reported and skipped at start.",
+          snapshot_restore_problems_total.load());
 
   Header(out, "shiptwin_http_requests_total", "counter",
          "HTTP requests, by method, route and code.");

@@ -49,8 +49,11 @@ struct ScrapeFigures {
   TwinCounts twins;
   double real_time_factor_min = 0;  // over running twins (0 when none)
   double real_time_factor_mean = 0;
-  uint64_t history_frames = 0;  // telemetry frames held in all history rings
-  uint64_t subscriptions = 0;   // stream subscriptions over all twins
+  uint64_t history_frames = 0;          // telemetry frames held in all history rings
+  uint64_t subscriptions = 0;           // stream subscriptions over all twins
+  uint64_t stream_queue_depth_max = 0;  // the fullest outgoing queue of any subscription
+  double sim_load = 0;                  // sum of time_scale x control_hz, ticks/s
+  double sim_load_limit = 0;            // --max-sim-load (0 = none)
 };
 
 class ServerMetrics {
@@ -71,10 +74,27 @@ class ServerMetrics {
   std::atomic<uint64_t> twins_created_total{0};
   std::atomic<uint64_t> twins_deleted_total{0};
   std::atomic<uint64_t> twin_faults_total{0};
+  // Refusals at the server's edge (issue 5).
+  std::atomic<uint64_t> connections_rejected_total{0};  // over --max-connections
+  std::atomic<uint64_t> rate_limited_total{0};          // 429 from --rate-limit-rps
+  std::atomic<uint64_t> auth_refused_total{0};          // 401 / 403
+  std::atomic<uint64_t> origin_refused_total{0};        // 403 for an Origin not allowed
+  std::atomic<uint64_t> stream_stall_closes_total{0};   // WebSocket closed 1008 (not reading)
+  // --state-dir.
+  std::atomic<uint64_t> snapshots_total{0};
+  std::atomic<uint64_t> snapshot_failures_total{0};
+  std::atomic<int64_t> snapshot_last_unix_ns{0};  // of the last good one
+  std::atomic<uint64_t> snapshot_last_bytes{0};
+  std::atomic<uint64_t> snapshot_last_twins{0};
+  std::atomic<double> snapshot_last_duration_s{0};
+  std::atomic<uint64_t> twins_restored_total{0};
+  std::atomic<uint64_t> snapshot_restore_problems_total{0};
   DurationHistogram tick_lateness;
   DurationHistogram http_request_duration;
 
-  // route = the route's path template ("/api/v1/twins/{id}") or "static" / "unmatched".
+  // route = the route's path template ("/api/v1/twins/{id}") or "static" / "unmatched";
+  // a method outside GET HEAD POST PUT PATCH DELETE OPTIONS counts as "other" (the label set
+  // stays bounded whatever clients send).
   void CountRequest(std::string_view method, std::string_view route, int status);
   uint64_t RequestCount(std::string_view method, std::string_view route, int status) const;
 

@@ -37,22 +37,6 @@ std::string MediaType(std::string_view content_type) {
   return Lower(t);
 }
 
-std::optional<double> ParseNumber(const std::string& text) {
-  double v = 0;
-  auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (ec != std::errc() || p != text.data() + text.size() || text.empty() || !std::isfinite(v)) {
-    return std::nullopt;
-  }
-  return v;
-}
-
-std::optional<uint64_t> ParseUnsigned(const std::string& text) {
-  uint64_t v = 0;
-  auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (ec != std::errc() || p != text.data() + text.size() || text.empty()) return std::nullopt;
-  return v;
-}
-
 api::Problem QueryProblem(const std::string& name, const std::string& detail) {
   return api::MakeProblem(422, "query parameter " + name + ": " + detail,
                           {{"/query/" + name, detail}});
@@ -63,8 +47,8 @@ api::Problem NoTwin(const std::string& id) { return api::MakeProblem(404, "no tw
 std::string TwinLocation(const std::string& id) { return "/api/v1/twins/" + id; }
 
 // Accepts text/csv when the Accept header names it before (or instead of) JSON.
-bool WantsCsv(const HttpRequest& request, const QueryParams& query) {
-  if (auto f = QueryValue(query, "format")) return *f == "csv";
+bool WantsCsv(const HttpRequest& request, const json& query) {
+  if (auto f = query.find("format"); f != query.end()) return f->get<std::string>() == "csv";
   const std::string accept = Lower(request.accept);
   const auto csv = accept.find("text/csv");
   if (csv == std::string::npos) return false;
@@ -98,43 +82,10 @@ std::optional<std::string> QueryValue(const QueryParams& params, std::string_vie
 }
 
 api::Result<json> ValidateQuery(const api::Route& route, const QueryParams& query) {
-  api::ProblemCollector problems;
-  json out = json::object();
-  for (const api::FieldSpec& spec : route.query) {
-    const std::string name(spec.pointer);
-    auto text = QueryValue(query, name);
-    if (!text) continue;
-    const std::string at = "/query/" + name;
-    json value;
-    if (spec.type == api::FieldType::kInteger) {
-      if (auto u = ParseUnsigned(*text)) {
-        value = *u;
-      } else if (auto d = ParseNumber(*text)) {
-        value = *d;  // CheckField reports non-integral or negative values against the table
-      } else {
-        problems.TypeError(at, "must be an integer, got '" + *text + "'");
-        continue;
-      }
-    } else if (spec.type == api::FieldType::kNumber) {
-      auto d = ParseNumber(*text);
-      if (!d) {
-        problems.TypeError(at, "must be a number, got '" + *text + "'");
-        continue;
-      }
-      value = *d;
-    } else if (spec.type == api::FieldType::kBoolean) {
-      if (*text != "true" && *text != "false") {
-        problems.TypeError(at, "must be true or false, got '" + *text + "'");
-        continue;
-      }
-      value = *text == "true";
-    } else {
-      value = *text;
-    }
-    if (api::CheckField(spec, value, at, problems)) out[name] = std::move(value);
-  }
-  if (!problems.empty()) return problems.Build("invalid query parameters");
-  return out;
+  // The WebSocket key travels as ?access_token= on upgrades (checked before the router).
+  static constexpr std::string_view kUpgradeExtras[] = {"access_token"};
+  if (route.websocket) return api::ParseRouteQuery(route, query, kUpgradeExtras);
+  return api::ParseRouteQuery(route, query);
 }
 
 api::Result<json> ReadJsonBody(const HttpRequest& request,
@@ -218,14 +169,14 @@ HttpResponse Router::Handle(const HttpRequest& request) const {
   } else if (auto checked = ValidateQuery(*match.route, *query); !checked) {
     response = ProblemResponse(checked.problem());
   } else {
-    response = Dispatch(*match.route, match.id, *query, request);
+    response = Dispatch(*match.route, match.id, *checked, request);
   }
   response.route = std::string(match.route->path);
   return response;
 }
 
-HttpResponse Router::Dispatch(const api::Route& route, const std::string& id,
-                              const QueryParams& query, const HttpRequest& request) const {
+HttpResponse Router::Dispatch(const api::Route& route, const std::string& id, const json& query,
+                              const HttpRequest& request) const {
   using api::RouteId;
   switch (route.id) {
     case RouteId::kCreateTwin:
@@ -290,7 +241,7 @@ HttpResponse Router::Dispatch(const api::Route& route, const std::string& id,
 
 HttpResponse Router::CreateTwin(const HttpRequest& request) const {
   const api::Route& route = api::RouteFor(api::RouteId::kCreateTwin);
-  auto body = ReadJsonBody(request, route.request_content_types, false);
+  auto body = ReadJsonBody(request, route.request_content_types, route.request_body_required);
   if (!body) return ProblemResponse(body.problem());
   auto spec = api::ParseTwinSpec(*body);
   if (!spec) return ProblemResponse(spec.problem());
@@ -321,7 +272,7 @@ HttpResponse Router::PutTwin(const std::string& id, const HttpRequest& request) 
     return ProblemResponse(api::MakeProblem(422, "'" + id + "' is not a valid twin id",
                                             {{"/id", "must match ^[a-z0-9][a-z0-9-]{0,35}$"}}));
   }
-  auto body = ReadJsonBody(request, route.request_content_types, false);
+  auto body = ReadJsonBody(request, route.request_content_types, route.request_body_required);
   if (!body) return ProblemResponse(body.problem());
   auto spec = api::ParseTwinSpec(*body);
   if (!spec) return ProblemResponse(spec.problem());
@@ -338,15 +289,18 @@ HttpResponse Router::PutTwin(const std::string& id, const HttpRequest& request) 
   return r;
 }
 
-HttpResponse Router::ListTwins(const QueryParams& query) const {
+HttpResponse Router::ListTwins(const json& query) const {
   size_t limit = 100;  // types and ranges were checked against the routes table
-  if (auto l = QueryValue(query, "limit")) limit = static_cast<size_t>(*ParseUnsigned(*l));
+  if (auto l = query.find("limit"); l != query.end()) {
+    limit = static_cast<size_t>(l->get<double>());
+  }
   std::string cursor;
-  if (auto c = QueryValue(query, "cursor")) {
-    if (!c->empty() && !api::IsValidTwinId(*c)) {
+  if (auto c = query.find("cursor"); c != query.end()) {
+    const std::string text = c->get<std::string>();
+    if (!text.empty() && !api::IsValidTwinId(text)) {
       return ProblemResponse(QueryProblem("cursor", "not a cursor this server made"));
     }
-    cursor = *c;
+    cursor = text;
   }
   TwinRegistry::Page page = ctx_.registry.List(cursor, limit);
   json items = json::array();
@@ -368,7 +322,7 @@ HttpResponse Router::GetTwin(const std::string& id) const {
 
 HttpResponse Router::PatchTwin(const std::string& id, const HttpRequest& request) const {
   const api::Route& route = api::RouteFor(api::RouteId::kPatchTwin);
-  auto body = ReadJsonBody(request, route.request_content_types, true);
+  auto body = ReadJsonBody(request, route.request_content_types, route.request_body_required);
   if (!body) return ProblemResponse(body.problem());
   std::optional<api::Problem> problem;
   json view;
@@ -380,6 +334,15 @@ HttpResponse Router::PatchTwin(const std::string& id, const HttpRequest& request
     }
     const double old_scale = e.twin.config().time_scale;
     const double old_hz = e.twin.config().telemetry_hz;
+    if (patch->time_scale && *patch->time_scale != old_scale) {
+      core::TwinConfig next = e.twin.config();
+      next.time_scale = *patch->time_scale;
+      if (!ctx_.registry.TryChangeLoad(SimLoad(e.twin.config()), SimLoad(next))) {
+        problem =
+            ctx_.registry.SimLoadProblem(SimLoad(next) - SimLoad(e.twin.config()), "/time_scale");
+        return;
+      }
+    }
     api::ApplyPatch(e.identity, e.twin, *patch);
     if (e.twin.config().telemetry_hz != old_hz) {
       e.history.Resize(HistoryCapacity(ctx_.history_s, e.twin.config().telemetry_hz));
@@ -405,7 +368,7 @@ HttpResponse Router::DeleteTwin(const std::string& id) const {
 HttpResponse Router::Change(const std::string& id, const HttpRequest& request,
                             api::RouteId kind) const {
   const api::Route& route = api::RouteFor(kind);
-  auto body = ReadJsonBody(request, route.request_content_types, true);
+  auto body = ReadJsonBody(request, route.request_content_types, route.request_body_required);
   if (!body) return ProblemResponse(body.problem());
   std::optional<api::Problem> problem;
   json view;
@@ -476,7 +439,7 @@ HttpResponse Router::PauseResumeReset(const std::string& id, api::RouteId kind) 
 
 HttpResponse Router::ForkTwin(const std::string& id, const HttpRequest& request) const {
   const api::Route& route = api::RouteFor(api::RouteId::kForkTwin);
-  auto body = ReadJsonBody(request, route.request_content_types, false);
+  auto body = ReadJsonBody(request, route.request_content_types, route.request_body_required);
   if (!body) return ProblemResponse(body.problem());
   std::optional<api::Problem> problem;
   std::optional<core::Twin> copy;
@@ -508,7 +471,7 @@ HttpResponse Router::ForkTwin(const std::string& id, const HttpRequest& request)
 
 HttpResponse Router::ForecastTwin(const std::string& id, const HttpRequest& request) const {
   const api::Route& route = api::RouteFor(api::RouteId::kForecastTwin);
-  auto body = ReadJsonBody(request, route.request_content_types, true);
+  auto body = ReadJsonBody(request, route.request_content_types, route.request_body_required);
   if (!body) return ProblemResponse(body.problem());
   std::optional<api::Problem> problem;
   std::shared_ptr<core::Twin> copy;
@@ -559,12 +522,14 @@ HttpResponse Router::ForecastTwin(const std::string& id, const HttpRequest& requ
   return r;
 }
 
-HttpResponse Router::Telemetry(const std::string& id, const QueryParams& query,
+HttpResponse Router::Telemetry(const std::string& id, const json& query,
                                const HttpRequest& request) const {
   // last_s beyond --history-s is clamped (the answer says what it covers), so a client asking for
   // a longer window than this server keeps gets what there is rather than an error.
   double last_s = ctx_.history_s;  // range and format enum checked against the routes table
-  if (auto l = QueryValue(query, "last_s")) last_s = std::min(*ParseNumber(*l), ctx_.history_s);
+  if (auto l = query.find("last_s"); l != query.end()) {
+    last_s = std::min(l->get<double>(), ctx_.history_s);
+  }
   std::vector<HistoryRecord> records;
   double telemetry_hz = 0;
   if (!ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
@@ -602,7 +567,7 @@ HttpResponse Router::Telemetry(const std::string& id, const QueryParams& query,
   return r;
 }
 
-HttpResponse Router::Events(const std::string& id, const QueryParams&) const {
+HttpResponse Router::Events(const std::string& id, const json&) const {
   std::vector<SharedText> events;
   if (!ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
         for (const EventRecord& ev : e.events) events.push_back(ev.json);
@@ -634,13 +599,13 @@ HttpResponse Router::TwinMetrics(const std::string& id) const {
 }
 
 HttpResponse Router::Static(const HttpRequest&, std::string_view path) const {
-  auto file = ctx_.static_files.Load(path);
+  StaticLookup found = ctx_.static_files.Lookup(path);
   HttpResponse r;
-  if (!file) {
-    r = ProblemResponse(api::MakeProblem(404, "no file " + std::string(path)));
+  if (!found.file) {
+    r = ProblemResponse(api::MakeProblem(found.status == 400 ? 400 : 404, found.detail));
   } else {
-    r.content_type = std::move(file->content_type);
-    r.body = std::move(file->body);
+    r.content_type = std::move(found.file->content_type);
+    r.body = std::move(found.file->body);
     r.headers.emplace_back("Cache-Control", "no-cache");
   }
   r.route = "static";
@@ -679,8 +644,18 @@ std::variant<StreamTarget, HttpResponse> Router::ResolveStream(const HttpRequest
   if (checked->contains("hz")) t.hz = (*checked)["hz"].get<double>();
   if (checked->contains("since_seq")) t.since_seq = (*checked)["since_seq"].get<uint64_t>();
   if (t.route == api::RouteId::kStreamTwin) {
-    bool exists = ctx_.registry.WithTwin(t.twin_id, [](TwinEntry&, Shard&) {});
+    size_t subscribers = 0;
+    bool exists = ctx_.registry.WithTwin(
+        t.twin_id, [&](TwinEntry& e, Shard&) { subscribers = e.subscribers.size(); });
     if (!exists) return label(ProblemResponse(NoTwin(t.twin_id)), match.route->path);
+    const int64_t most = ctx_.registry.options().max_subscribers_per_twin;
+    if (most > 0 && static_cast<int64_t>(subscribers) >= most) {
+      HttpResponse r = ProblemResponse(
+          api::MakeProblem(429, "twin '" + t.twin_id + "' has " + std::to_string(most) +
+                                    " subscribers, the most allowed (--max-subscribers-per-twin)"));
+      r.headers.emplace_back("Retry-After", "5");
+      return label(std::move(r), match.route->path);
+    }
   }
   return t;
 }

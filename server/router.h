@@ -81,11 +81,12 @@ class Router {
   static HttpResponse JsonResponse(int status, const nlohmann::json& body);
 
  private:
-  HttpResponse Dispatch(const api::Route& route, const std::string& id, const QueryParams& query,
+  // `query` holds the validated query parameters by name, typed (api::ParseRouteQuery).
+  HttpResponse Dispatch(const api::Route& route, const std::string& id, const nlohmann::json& query,
                         const HttpRequest& request) const;
   HttpResponse CreateTwin(const HttpRequest& request) const;
   HttpResponse PutTwin(const std::string& id, const HttpRequest& request) const;
-  HttpResponse ListTwins(const QueryParams& query) const;
+  HttpResponse ListTwins(const nlohmann::json& query) const;
   HttpResponse GetTwin(const std::string& id) const;
   HttpResponse PatchTwin(const std::string& id, const HttpRequest& request) const;
   HttpResponse DeleteTwin(const std::string& id) const;
@@ -93,19 +94,20 @@ class Router {
   HttpResponse PauseResumeReset(const std::string& id, api::RouteId kind) const;
   HttpResponse ForkTwin(const std::string& id, const HttpRequest& request) const;
   HttpResponse ForecastTwin(const std::string& id, const HttpRequest& request) const;
-  HttpResponse Telemetry(const std::string& id, const QueryParams& query,
+  HttpResponse Telemetry(const std::string& id, const nlohmann::json& query,
                          const HttpRequest& request) const;
-  HttpResponse Events(const std::string& id, const QueryParams& query) const;
+  HttpResponse Events(const std::string& id, const nlohmann::json& query) const;
   HttpResponse TwinMetrics(const std::string& id) const;
   HttpResponse Static(const HttpRequest& request, std::string_view path) const;
 
   RouterContext ctx_;
 };
 
-// Checks the query parameters `route` declares in api/routes.h's table with the table's types and
-// ranges (api::CheckField), so the OpenAPI document and the router cannot disagree; problems name
-// `/query/<name>`. Parameters the route does not declare are ignored (cache busters). Returns the
-// valid values by name.
+// Checks the query parameters against the route's rows in api/routes.h's table
+// (api::ParseRouteQuery: types and ranges, so the OpenAPI document and the router cannot
+// disagree); problems name `/query/<name>`. A parameter the route does not declare, or one given
+// twice, is a 422 (issue 5: unknown fields are refused), except `access_token` on the stream
+// upgrades, which carries the key. Returns the valid values by name, typed.
 api::Result<nlohmann::json> ValidateQuery(const api::Route& route, const QueryParams& query);
 
 // Body checks shared by the handlers: the content type must be one of `allowed` when a body is

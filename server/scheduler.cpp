@@ -3,7 +3,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <limits>
+#include <string>
+
+#ifdef SHIPTWIN_FAULT_INJECTION
+#include "server/fault_injection.h"
+#endif
 
 namespace shiptwin::server {
 
@@ -56,7 +62,23 @@ void Shard::StepTwin(TwinEntry& e, int64_t now) {
     const double late_s = static_cast<double>(now - e.next_deadline_ns) * 1e-9;
     metrics_.tick_lateness.Observe(late_s);
     e.lateness_window_max_s = std::max(e.lateness_window_max_s, late_s);
-    const core::StepResult r = e.twin.Step();
+    core::StepResult r;
+    try {
+#ifdef SHIPTWIN_FAULT_INJECTION
+      faults::BeforeTick(e);
+#endif
+      r = e.twin.Step();
+    } catch (const std::exception& ex) {
+      // The engine reports its faults in the status; an exception (out of memory, a bug) must
+      // still cost only this twin, never the worker and the rest of its shard.
+      e.twin.Fault(std::string("engine error: ") + ex.what());
+      r.advanced = true;
+      r.faulted = true;
+    } catch (...) {
+      e.twin.Fault("engine error: unknown exception");
+      r.advanced = true;
+      r.faulted = true;
+    }
     ++n;
     if (!r.advanced && !r.faulted) return;  // paused or faulted before the tick
     metrics_.ticks_total.fetch_add(1, std::memory_order_relaxed);

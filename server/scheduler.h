@@ -5,6 +5,8 @@
 // blocking. A twin still behind after the bound counts an overrun; one more than kMaxLagS behind
 // gives up the missed ticks (counted) and is re-anchored, so its real-time factor shows it.
 // A Step() that faults stops that twin with its reason (event `faulted`); the others carry on.
+// So does a Step() that throws (the reason says "engine error: ..."). Test binaries built with
+// SHIPTWIN_FAULT_INJECTION call server/fault_injection.h's hook before every tick.
 //
 // REST handlers mutate a twin under its shard's lock between ticks (the worker releases the lock
 // every kTwinsPerLock twins) and call Shard::WakeLocked() when a deadline may have moved earlier.

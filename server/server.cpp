@@ -8,6 +8,11 @@
 #include <thread>
 #include <vector>
 
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <atomic>
+
 #include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/post.hpp>
@@ -17,12 +22,14 @@
 
 #include "api/twin_codec.h"
 #include "api/version.h"
+#include "server/http_policy.h"
 #include "server/listener.h"
 #include "server/logging.h"
 #include "server/prometheus.h"
 #include "server/router.h"
 #include "server/scheduler.h"
 #include "server/server_state.h"
+#include "server/snapshotter.h"
 #include "server/static_files.h"
 #include "server/twin_registry.h"
 
@@ -58,28 +65,67 @@ std::string VersionText() {
   return v.value("version", std::string("?"));
 }
 
+// Raises the soft limit of open files towards what --max-connections needs (Debian's default
+// soft limit is 1024), never above the hard limit.
+void RaiseOpenFileLimit(const ServerConfig& config, Logger& log) {
+  rlimit lim{};
+  if (getrlimit(RLIMIT_NOFILE, &lim) != 0) return;
+  const rlim_t want = static_cast<rlim_t>(config.max_connections) + 256;
+  if (lim.rlim_cur >= want) return;
+  const rlim_t before = lim.rlim_cur;
+  lim.rlim_cur = lim.rlim_max == RLIM_INFINITY ? want : std::min(want, lim.rlim_max);
+  if (setrlimit(RLIMIT_NOFILE, &lim) != 0 || lim.rlim_cur < want) {
+    log.Warn("open-file limit below what --max-connections needs",
+             {{"soft_limit", static_cast<int64_t>(lim.rlim_cur)},
+              {"max_connections", config.max_connections}});
+  } else {
+    log.Debug("open-file limit raised",
+              {{"from", static_cast<int64_t>(before)}, {"to", static_cast<int64_t>(lim.rlim_cur)}});
+  }
+}
+
 }  // namespace
 
 int RunServer(const ServerConfig& config, std::ostream& out) {
   Logger log(config.log_level, config.log_format, std::cerr);
   ServerMetrics metrics;
   Scheduler scheduler(config.sim_threads, metrics);
-  TwinRegistry registry(scheduler, metrics, {config.max_twins, config.history_s});
+  RegistryOptions options;
+  options.max_twins = config.max_twins;
+  options.history_s = config.history_s;
+  options.max_sim_load = EffectiveSimLoadLimit(config);
+  options.max_subscribers_per_twin = config.max_subscribers_per_twin;
+  TwinRegistry registry(scheduler, metrics, options);
   StaticFiles static_files(config.static_dir);
   std::atomic<bool> ready{false};
   std::atomic<bool> draining{false};
+  std::atomic<bool> started{false};
+  std::atomic<bool> shutdown_requested{false};
   const std::string version = VersionText();
   Router router(RouterContext{registry, metrics, static_files, ready, config.history_s,
                               std::max<int64_t>(2, 2 * config.sim_threads), version});
+  SecurityPolicy security(config);
+  RateLimiter rate_limiter(config.rate_limit_rps);
+  const std::vector<std::string> trusted_proxies = SplitList(config.trusted_proxy);
 
   out << "shiptwin-server " << version << "\neffective configuration:\n"
       << EffectiveConfigText(config);
   out.flush();
-  for (const std::string& flag : NotYetEnforcedFlags(config)) {
-    log.Warn("flag accepted but not enforced by this build (reliability issue)", {{"flag", flag}});
+  RaiseOpenFileLimit(config, log);
+
+  std::unique_ptr<Snapshotter> snapshotter;
+  if (!config.state_dir.empty()) {
+    snapshotter = std::make_unique<Snapshotter>(registry, metrics, log, config.state_dir,
+                                                config.snapshot_interval_s);
+    if (std::string err = snapshotter->Open(); !err.empty()) {
+      log.Error("cannot use --state-dir", {{"detail", err}});
+      std::cerr << "shiptwin-server: " << err << "\n";
+      return 1;
+    }
   }
 
-  net::io_context ioc(config.io_threads);
+  // Declared before the io_context: handlers still queued when it is destroyed (a shutdown
+  // that timed out) own sessions whose destructors use these.
   net::thread_pool blocking_pool(static_cast<size_t>(std::max(1, config.sim_threads / 2 + 1)));
   ConnectionTracker connections;
   ServerState state{
@@ -91,8 +137,13 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
       [&blocking_pool](std::function<void()> job) { net::post(blocking_pool, std::move(job)); },
       connections,
       ready,
-      draining};
+      draining,
+      security,
+      rate_limiter,
+      trusted_proxies,
+      started};
 
+  net::io_context ioc(config.io_threads);
   auto listener = std::make_shared<Listener>(ioc, state);
   if (std::string err = listener->Open(config.host, config.port); !err.empty()) {
     log.Error("cannot listen", {{"detail", err}});
@@ -101,33 +152,48 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
   }
 
   scheduler.Start();
-  if (!config.no_demo) CreateDemoTwin(registry, log);
   listener->Start();
-  ready.store(true);
   out << "listening http://" << listener->host() << ":" << listener->port() << std::endl;
   log.Info("listening", {{"host", listener->host()},
                          {"port", listener->port()},
                          {"sim_threads", config.sim_threads},
-                         {"io_threads", config.io_threads}});
+                         {"io_threads", config.io_threads},
+                         {"keys", security.keys_required() ? "required" : "off"}});
 
-  // Shutdown: readiness off at once, drain delay, stop accepting, close connections, bounded.
-  // The drain delay is cut so that closing still fits in --shutdown-timeout-s.
-  const double drain_s =
-      std::max(0.0, std::min(config.drain_delay_s, config.shutdown_timeout_s - kCloseBudgetS));
-  if (drain_s < config.drain_delay_s) {
-    log.Warn("--drain-delay-s shortened to fit --shutdown-timeout-s", {{"drain_delay_s", drain_s}});
-  }
+  // Start-up off the I/O threads: restore the snapshot (the API answers 503 and /readyz 503
+  // meanwhile), the demo twin on a first start, then the periodic snapshots and readiness.
+  std::thread startup([&] {
+    bool first_start = true;
+    if (snapshotter) {
+      const RestoreReport report = snapshotter->RestoreAll();
+      first_start = !report.file_found;
+    }
+    if (!config.no_demo && first_start) CreateDemoTwin(registry, log);
+    if (snapshotter) snapshotter->Start();
+    started.store(true);
+    if (!shutdown_requested.load()) ready.store(true);
+    if (shutdown_requested.load()) ready.store(false);
+  });
+
+  // Shutdown: readiness off at once, drain delay, stop accepting, close connections, the final
+  // snapshot, all within --shutdown-timeout-s. The drain delay is cut so that closing and the
+  // final snapshot still fit.
+  auto snapshot_reserve_s = [&] {
+    if (!snapshotter) return 0.0;
+    const double last = metrics.snapshot_last_duration_s.load();
+    return std::clamp(2 * last + 0.5, 0.5, config.shutdown_timeout_s / 2);
+  };
   auto work = net::make_work_guard(ioc);
   net::signal_set signals(ioc, SIGINT, SIGTERM);
   net::steady_timer drain_timer(ioc);
-  net::steady_timer deadline_timer(ioc);
   net::steady_timer poll_timer(ioc);
   const auto shutdown_started = std::make_shared<std::chrono::steady_clock::time_point>();
+  double close_deadline_s = config.shutdown_timeout_s;
   std::function<void()> poll_closed;
   poll_closed = [&] {
     const bool all_closed = connections.size() == 0;
     const bool timed_out = std::chrono::steady_clock::now() - *shutdown_started >
-                           std::chrono::duration<double>(config.shutdown_timeout_s);
+                           std::chrono::duration<double>(close_deadline_s);
     if (all_closed || timed_out) {
       if (!all_closed) {
         log.Warn("shutdown timeout: closing remaining connections",
@@ -147,8 +213,17 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
   signals.async_wait([&](boost::system::error_code ec, int signo) {
     if (ec) return;
     *shutdown_started = std::chrono::steady_clock::now();
+    shutdown_requested.store(true);
     ready.store(false);
-    log.Info("shutdown requested", {{"signal", signo}, {"drain_delay_s", config.drain_delay_s}});
+    const double reserve = snapshot_reserve_s();
+    close_deadline_s = std::max(0.1, config.shutdown_timeout_s - reserve);
+    const double drain_s =
+        std::max(0.0, std::min(config.drain_delay_s, close_deadline_s - kCloseBudgetS));
+    if (drain_s < config.drain_delay_s) {
+      log.Warn("--drain-delay-s shortened to fit --shutdown-timeout-s",
+               {{"drain_delay_s", drain_s}});
+    }
+    log.Info("shutdown requested", {{"signal", signo}, {"drain_delay_s", drain_s}});
     drain_timer.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
         std::chrono::duration<double>(drain_s)));
     drain_timer.async_wait([&](boost::system::error_code) {
@@ -163,10 +238,13 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
   for (int i = 1; i < config.io_threads; ++i) io_threads.emplace_back([&ioc] { ioc.run(); });
   ioc.run();
   for (auto& t : io_threads) t.join();
+  startup.join();
 
   // Forecasts still running cannot answer anyone now; do not let them hold the exit past the
-  // shutdown timeout.
+  // shutdown timeout. The twins stop first, so the final snapshot is their last state.
   blocking_pool.stop();
+  scheduler.Stop();
+  if (snapshotter) snapshotter->Final();
   std::promise<void> joined;
   std::future<void> pool_done = joined.get_future();
   std::thread joiner([&] {
@@ -185,7 +263,6 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
     std::_Exit(0);
   }
   joiner.join();
-  scheduler.Stop();
   log.Info("stopped", {{"twins", static_cast<int64_t>(registry.size())}});
   return 0;
 }

@@ -1,7 +1,7 @@
 // What every connection needs from the server, gathered once (no Beast here): configuration,
 // logger, metrics, registry, router, the pool that runs blocking work (forecasts) off the I/O
-// threads, the readiness/draining flags, and the tracker through which shutdown reaches every
-// open connection.
+// threads, the readiness/draining flags, the tracker through which shutdown reaches every
+// open connection, and the edge policy (keys, origins, rate limit).
 #pragma once
 
 #include <atomic>
@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "server/config.h"
+#include "server/http_policy.h"
 #include "server/logging.h"
 #include "server/prometheus.h"
 #include "server/router.h"
@@ -54,6 +55,12 @@ struct ServerState {
   ConnectionTracker& connections;
   const std::atomic<bool>& ready;
   const std::atomic<bool>& draining;  // answers close their connection; no new keep-alive
+  // Issue 5: keys, origins, CORS; the per-client rate limit; proxies whose X-Forwarded-For is
+  // believed; false until the snapshot is restored (API requests answer 503 meanwhile).
+  const SecurityPolicy& security;
+  RateLimiter& rate_limiter;
+  const std::vector<std::string>& trusted_proxies;
+  const std::atomic<bool>& started;
 };
 
 }  // namespace shiptwin::server

@@ -1,5 +1,6 @@
 #include "server/static_files.h"
 
+#include <cctype>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -61,37 +62,63 @@ std::string_view ContentTypeFor(std::string_view path) {
 StaticFiles::StaticFiles(std::string root) : root_(std::move(root)) {}
 
 std::optional<StaticFile> StaticFiles::Load(std::string_view path) const {
-  if (root_.empty() || path.empty() || path.front() != '/') return std::nullopt;
+  return Lookup(path).file;
+}
+
+StaticLookup StaticFiles::Lookup(std::string_view path) const {
+  StaticLookup out;
+  auto refuse = [&](std::string detail) {
+    out.status = 400;
+    out.detail = std::move(detail);
+    return out;
+  };
+  if (path.empty() || path.front() != '/') return refuse("the path must start with /");
+  for (size_t i = 0; i + 2 < path.size(); ++i) {
+    if (path[i] != '%') continue;
+    const char a = path[i + 1];
+    const char b = static_cast<char>(std::tolower(static_cast<unsigned char>(path[i + 2])));
+    if ((a == '2' && b == 'f') || (a == '5' && b == 'c') || (a == '0' && b == '0')) {
+      return refuse("encoded slashes, backslashes and NUL are not allowed in a path");
+    }
+  }
   auto decoded = PercentDecode(path);
-  if (!decoded) return std::nullopt;
+  if (!decoded) return refuse("malformed percent escape in the path");
+  for (char c : *decoded) {
+    if (c == '\\') return refuse("backslashes are not allowed in a path");
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+      return refuse("control characters are not allowed in a path");
+    }
+  }
   std::string rel = decoded->substr(1);
   if (rel.empty() || rel.back() == '/') rel += "index.html";
-  // Reject anything that could climb out or confuse the file system before touching it.
-  if (rel.find('\0') != std::string::npos || rel.find('\\') != std::string::npos) {
-    return std::nullopt;
-  }
   std::stringstream segments(rel);
   for (std::string seg; std::getline(segments, seg, '/');) {
-    if (seg.empty() || seg == "." || seg == "..") return std::nullopt;
+    if (seg.empty()) return refuse("empty path segments (//) are not allowed");
+    if (seg == "." || seg == "..") return refuse("'.' and '..' segments are not allowed");
   }
+  out.detail = "no file " + std::string(path);
+  if (root_.empty()) return out;
   std::error_code ec;
   const fs::path base = fs::canonical(root_, ec);
-  if (ec) return std::nullopt;
+  if (ec) return out;
   fs::path file = fs::canonical(base / rel, ec);
-  if (ec) return std::nullopt;
+  if (ec) return out;
   if (fs::is_directory(file, ec)) {
     file = fs::canonical(file / "index.html", ec);
-    if (ec) return std::nullopt;
+    if (ec) return out;
   }
   // The real path must lie inside the real root (symlinks followed).
   const std::string b = base.string() + "/";
-  if (file.string().compare(0, b.size(), b) != 0) return std::nullopt;
-  if (!fs::is_regular_file(file, ec)) return std::nullopt;
+  if (file.string().compare(0, b.size(), b) != 0) return out;
+  if (!fs::is_regular_file(file, ec)) return out;
   std::ifstream in(file, std::ios::binary);
-  if (!in) return std::nullopt;
+  if (!in) return out;
   std::ostringstream body;
   body << in.rdbuf();
-  return StaticFile{body.str(), std::string(ContentTypeFor(file.string()))};
+  out.status = 200;
+  out.detail.clear();
+  out.file = StaticFile{body.str(), std::string(ContentTypeFor(file.string()))};
+  return out;
 }
 
 }  // namespace shiptwin::server

@@ -1,6 +1,9 @@
 // The dashboard's static files from --static-dir: `/` serves index.html, content types by
-// extension, and no path may escape the folder (no `..` segments, no NUL or backslash, and the
-// resolved real path — symlinks followed — must stay inside the folder's real path).
+// extension, and no path may escape the folder. Refused before the file system is touched, with
+// 400: a malformed percent escape, an encoded slash, backslash or NUL (%2F, %5C, %00), a raw
+// backslash or control character, a `.` or `..` segment (also when encoded, %2E%2E), an empty
+// segment (`//`, which would make an absolute path). Then the resolved real path — symlinks
+// followed — must lie inside the folder's real path, else 404 like a missing file.
 #pragma once
 
 #include <optional>
@@ -14,12 +17,20 @@ struct StaticFile {
   std::string content_type;
 };
 
+struct StaticLookup {
+  int status = 404;  // 200 (file set), 400 (a refused path), 404
+  std::optional<StaticFile> file;
+  std::string detail;  // why, for the problem answer
+};
+
 class StaticFiles {
  public:
   explicit StaticFiles(std::string root);
 
-  // The file for URL path `path` (already without the query, percent-encoded as sent), or
-  // nullopt when there is none or the path is not allowed.
+  // The file for URL path `path` (without the query, percent-encoded as sent), or why not.
+  StaticLookup Lookup(std::string_view path) const;
+
+  // Lookup() without the reason: nullopt when there is no file or the path is not allowed.
   std::optional<StaticFile> Load(std::string_view path) const;
   const std::string& root() const { return root_; }
 

@@ -42,11 +42,58 @@ Shard& TwinRegistry::LeastLoadedShard() {
   return scheduler_.shard(best);
 }
 
-api::Result<CreateOutcome> TwinRegistry::InsertLocked(api::TwinSpec identity, core::Twin twin) {
-  if (static_cast<int64_t>(count_.load()) >= options_.max_twins) {
+double SimLoad(const core::TwinConfig& config) { return config.time_scale * config.control_hz; }
+
+double TwinRegistry::sim_load() const {
+  std::lock_guard<std::mutex> lock(load_mutex_);
+  return load_;
+}
+
+api::Problem TwinRegistry::SimLoadProblem(double extra, std::string_view pointer) const {
+  const double now = sim_load();
+  auto num = [](double v) {
+    std::string t = std::to_string(v);
+    t.erase(t.find_last_not_of('0') + 1);
+    if (!t.empty() && t.back() == '.') t.pop_back();
+    return t;
+  };
+  const std::string detail =
+      "this server simulates at most " + num(options_.max_sim_load) +
+      " control ticks per second in all (--max-sim-load, the sum of time_scale x control_hz); " +
+      num(now) + " are in use and this needs " + num(extra) +
+      " more: lower time_scale or control_hz, or delete a twin";
+  return api::MakeProblem(429, detail,
+                          {{std::string(pointer), "over the server's simulated load limit"}});
+}
+
+bool TwinRegistry::TryChangeLoad(double old_load, double new_load) {
+  std::lock_guard<std::mutex> lock(load_mutex_);
+  const double next = load_ - old_load + new_load;
+  if (new_load > old_load && options_.max_sim_load > 0 && next > options_.max_sim_load) {
+    return false;
+  }
+  load_ = std::max(0.0, next);
+  return true;
+}
+
+api::Result<CreateOutcome> TwinRegistry::InsertLocked(
+    api::TwinSpec identity, core::Twin twin, bool check_limits,
+    const std::function<void(TwinEntry&)>& prepare) {
+  if (check_limits && static_cast<int64_t>(count_.load()) >= options_.max_twins) {
     return api::MakeProblem(429, "this server hosts at most " + std::to_string(options_.max_twins) +
                                      " twins (--max-twins); delete one first");
   }
+  const double load = SimLoad(twin.config());
+  bool over = false;
+  {
+    std::lock_guard<std::mutex> lock(load_mutex_);
+    if (check_limits && options_.max_sim_load > 0 && load_ + load > options_.max_sim_load) {
+      over = true;
+    } else {
+      load_ += load;
+    }
+  }
+  if (over) return SimLoadProblem(load, "/time_scale");
   size_t shard_index = 0;
   {
     Shard& s = LeastLoadedShard();
@@ -63,6 +110,7 @@ api::Result<CreateOutcome> TwinRegistry::InsertLocked(api::TwinSpec identity, co
     const size_t capacity = HistoryCapacity(options_.history_s, twin.config().telemetry_hz);
     TwinEntry entry(next_uid_.fetch_add(1), std::move(identity), std::move(twin), capacity);
     Reanchor(entry, SteadyNowNs());
+    if (prepare) prepare(entry);
     TwinEntry& placed = shard.Insert(std::move(entry));
     out.view = TwinView(placed, true);
   }
@@ -107,7 +155,7 @@ api::Result<CreateOutcome> TwinRegistry::Create(api::TwinSpec spec, CreateMode m
   }
   api::ResolveDefaults(spec, spec.id, spec.seed_given ? spec.config.seed : DrawSeed());
   core::Twin twin(spec.config);
-  return InsertLocked(std::move(spec), std::move(twin));
+  return InsertLocked(std::move(spec), std::move(twin), true);
 }
 
 api::Result<CreateOutcome> TwinRegistry::Adopt(api::TwinSpec identity, core::Twin twin) {
@@ -122,7 +170,7 @@ api::Result<CreateOutcome> TwinRegistry::Adopt(api::TwinSpec identity, core::Twi
   }
   if (identity.name.empty()) identity.name = identity.id;
   identity.config = twin.config();
-  return InsertLocked(std::move(identity), std::move(twin));
+  return InsertLocked(std::move(identity), std::move(twin), true);
 }
 
 bool TwinRegistry::WithTwin(std::string_view id,
@@ -167,6 +215,7 @@ bool TwinRegistry::Delete(const std::string& id) {
       for (const Subscription& s : e->subscribers) {
         if (s.close_on_delete) s.sink->PushClose(1000);
       }
+      TryChangeLoad(SimLoad(e->twin.config()), 0);
     }
     shard.Remove(id);
   }
@@ -199,10 +248,16 @@ api::Result<nlohmann::json> TwinRegistry::Subscribe(std::string_view id,
                                                     std::optional<uint64_t> since_seq,
                                                     Replay* replay) {
   nlohmann::json hello;
+  bool limited = false;
   const bool found = WithTwin(id, [&](TwinEntry& e, Shard&) {
     auto it = std::find_if(e.subscribers.begin(), e.subscribers.end(),
                            [&](const Subscription& s) { return s.sink == sink; });
     if (it == e.subscribers.end()) {
+      if (options_.max_subscribers_per_twin > 0 &&
+          static_cast<int64_t>(e.subscribers.size()) >= options_.max_subscribers_per_twin) {
+        limited = true;
+        return;
+      }
       e.subscribers.push_back({sink, hz, 0, close_on_delete});
       it = e.subscribers.end() - 1;
     } else {
@@ -215,6 +270,11 @@ api::Result<nlohmann::json> TwinRegistry::Subscribe(std::string_view id,
   });
   if (!found) {
     return api::MakeProblem(404, "no twin '" + std::string(id) + "'");
+  }
+  if (limited) {
+    return api::MakeProblem(429, "twin '" + std::string(id) + "' has " +
+                                     std::to_string(options_.max_subscribers_per_twin) +
+                                     " subscribers, the most allowed (--max-subscribers-per-twin)");
   }
   return hello;
 }
@@ -259,6 +319,84 @@ api::Result<Replay> TwinRegistry::Resume(std::string_view id,
   return replay;
 }
 
+void TwinRegistry::CopyAll(size_t events_kept,
+                           const std::function<void(std::vector<TwinCopy>&)>& batch) {
+  // The ids first, then the twins by id a batch at a time: a twin hosted for the whole copy is
+  // never missed (entries move inside a shard when another is deleted), one deleted meanwhile
+  // is skipped, one created meanwhile waits for the next snapshot.
+  std::vector<std::vector<std::string>> ids(scheduler_.shard_count());
+  {
+    std::shared_lock<std::shared_mutex> map_lock(map_mutex_);
+    for (const auto& [id, shard] : shard_of_) ids[shard].push_back(id);
+  }
+  std::vector<TwinCopy> out;
+  for (size_t i = 0; i < ids.size(); ++i) {
+    Shard& shard = scheduler_.shard(i);
+    for (size_t begin = 0; begin < ids[i].size(); begin += kTwinsPerLock) {
+      out.clear();
+      const size_t end = std::min(ids[i].size(), begin + kTwinsPerLock);
+      {
+        std::lock_guard<std::mutex> lock(shard.mutex());
+        for (size_t k = begin; k < end; ++k) {
+          const TwinEntry* e = shard.Find(ids[i][k]);
+          if (!e) continue;
+          TwinCopy c;
+          c.identity = e->identity;
+          c.config = e->twin.config();
+          c.state = e->twin.state();
+          c.events_emitted = e->events_emitted;
+          const size_t n = std::min(events_kept, e->events.size());
+          c.events.reserve(n);
+          for (size_t j = e->events.size() - n; j < e->events.size(); ++j) {
+            c.events.push_back(e->events[j].json);
+          }
+          out.push_back(std::move(c));
+        }
+      }
+      if (!out.empty()) batch(out);
+    }
+  }
+}
+
+api::Result<CreateOutcome> TwinRegistry::Restore(const api::TwinSpec& identity, core::Twin twin,
+                                                 const nlohmann::json& extras,
+                                                 const nlohmann::json& details) {
+  std::unique_lock<std::shared_mutex> lock(map_mutex_);
+  if (shard_of_.count(identity.id)) {
+    return api::MakeProblem(409, "a twin with id '" + identity.id + "' exists",
+                            {{"/id", "id taken"}});
+  }
+  api::TwinSpec spec = identity;
+  spec.config = twin.config();
+  if (spec.name.empty()) spec.name = spec.id;
+  // The event log as it was: only texts that are JSON objects are taken back (the record's
+  // checksum guards against damage, not against a forged file).
+  std::vector<SharedText> events;
+  uint64_t emitted = 0;
+  if (extras.is_object()) {
+    if (auto it = extras.find("events"); it != extras.end() && it->is_array()) {
+      for (const nlohmann::json& text : *it) {
+        if (!text.is_string()) continue;
+        nlohmann::json ev = nlohmann::json::parse(text.get<std::string>(), nullptr, false);
+        if (ev.is_discarded() || !ev.is_object()) continue;
+        events.push_back(std::make_shared<const std::string>(
+            ev.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)));
+      }
+    }
+    if (auto it = extras.find("events_emitted"); it != extras.end() && it->is_number_unsigned()) {
+      emitted = it->get<uint64_t>();
+    }
+  }
+  while (events.size() > kEventLogCapacity) events.erase(events.begin());
+  emitted = std::max<uint64_t>(emitted, events.size());
+  return InsertLocked(std::move(spec), std::move(twin), false, [&](TwinEntry& e) {
+    uint64_t event_id = emitted - events.size();
+    for (SharedText& text : events) e.events.push_back({++event_id, std::move(text)});
+    e.events_emitted = emitted;
+    EmitEvent(e, api::EventKind::kRestored, details, metrics_);
+  });
+}
+
 ScrapeFigures TwinRegistry::Scrape() {
   ScrapeFigures f;
   double rtf_sum = 0;
@@ -282,8 +420,13 @@ ScrapeFigures TwinRegistry::Scrape() {
       }
       f.history_frames += e.history.size();
       f.subscriptions += e.subscribers.size();
+      for (const Subscription& sub : e.subscribers) {
+        f.stream_queue_depth_max = std::max<uint64_t>(f.stream_queue_depth_max, sub.sink->queued());
+      }
     }
   }
+  f.sim_load = sim_load();
+  f.sim_load_limit = options_.max_sim_load;
   if (f.twins.running) {
     f.real_time_factor_min = rtf_min;
     f.real_time_factor_mean = rtf_sum / static_cast<double>(f.twins.running);

@@ -1,7 +1,11 @@
 // The twin registry: which twins exist (id -> shard, sorted for paging), their creation and
-// deletion, --max-twins, and the stream subscriptions (subscribe, set_rate, resume with
-// replay/gap, unsubscribe). Everything that touches a twin does it under the twin's shard lock
-// through WithTwin(), so REST changes land between ticks. Lock order: the id map, then a shard.
+// deletion, the limits (--max-twins, --max-sim-load = the sum of time_scale x control_hz over all
+// twins, paused ones included since they may resume at any moment, and
+// --max-subscribers-per-twin), the stream subscriptions (subscribe, set_rate, resume with
+// replay/gap, unsubscribe), and the snapshot side of --state-dir (copying every twin's state for
+// the snapshot writer, hosting twins restored from a snapshot). Everything that touches a twin
+// does it under the twin's shard lock through WithTwin(), so REST changes land between ticks.
+// Lock order: the id map, then a shard, then the load counter.
 #pragma once
 
 #include <atomic>
@@ -31,6 +35,21 @@ namespace shiptwin::server {
 struct RegistryOptions {
   int64_t max_twins = 10000;
   double history_s = 300;
+  double max_sim_load = 0;               // ticks/s; 0 = no limit
+  int64_t max_subscribers_per_twin = 0;  // 0 = no limit
+};
+
+// A twin's simulated load: control ticks per wall second (time_scale x control_hz).
+double SimLoad(const core::TwinConfig& config);
+
+// What the snapshot writer needs of one twin, copied under its shard lock (about a microsecond)
+// so the encoding runs outside it.
+struct TwinCopy {
+  api::TwinSpec identity;
+  core::TwinConfig config;
+  core::TwinState state;
+  uint64_t events_emitted = 0;
+  std::vector<SharedText> events;  // the newest ones, oldest first
 };
 
 struct CreateOutcome {
@@ -71,6 +90,26 @@ class TwinRegistry {
   // Sends `deleted` to the twin's streams (per-twin streams then close 1000) and removes it.
   bool Delete(const std::string& id);
 
+  // Load accounting for a time_scale change of an existing twin (PATCH): false (and nothing
+  // changed) when the new total would exceed --max-sim-load.
+  bool TryChangeLoad(double old_load, double new_load);
+  double sim_load() const;
+  // The 429 answer for a change that would exceed --max-sim-load by adding `extra` ticks/s.
+  api::Problem SimLoadProblem(double extra, std::string_view pointer) const;
+
+  // --state-dir. Copies every twin, kTwinsPerLock at a time under their shard's lock, with at
+  // most `events_kept` of the newest events each, and hands each batch to `batch` outside the
+  // lock (so encoding never holds up a simulation worker, and at most one batch of copies is
+  // held at a time).
+  void CopyAll(size_t events_kept, const std::function<void(std::vector<TwinCopy>&)>& batch);
+  // Hosts a twin restored from a snapshot record (id and name from it, the engine continuing
+  // from its state: same time, seq, RNG; a running twin's schedule starts from now), its event
+  // log from the record's extras ({"events_emitted", "events": [event JSON texts]}), then emits
+  // `restored` with `details`. Limits do not apply (nothing is lost on restart); 409 when the id
+  // is taken.
+  api::Result<CreateOutcome> Restore(const api::TwinSpec& identity, core::Twin twin,
+                                     const nlohmann::json& extras, const nlohmann::json& details);
+
   // Streams. Queues the hello (and, with `since_seq`, a replay marker; the session keeps the
   // replay and sends it where the marker pops) ahead of any frame; returns the hello.
   api::Result<nlohmann::json> Subscribe(std::string_view id,
@@ -93,7 +132,11 @@ class TwinRegistry {
   std::string MakeId();
 
  private:
-  api::Result<CreateOutcome> InsertLocked(api::TwinSpec identity, core::Twin twin);
+  // `check_limits` false for restored twins. `prepare` runs on the new entry under its shard
+  // lock before it is visible to anyone.
+  api::Result<CreateOutcome> InsertLocked(api::TwinSpec identity, core::Twin twin,
+                                          bool check_limits,
+                                          const std::function<void(TwinEntry&)>& prepare = {});
   Shard& LeastLoadedShard();
   std::optional<size_t> ShardOf(std::string_view id) const;
   // Fills `replay` for a subscription of `entry` (lock held) and moves its resume point.
@@ -105,6 +148,8 @@ class TwinRegistry {
   mutable std::shared_mutex map_mutex_;
   std::map<std::string, size_t, std::less<>> shard_of_;  // id -> shard
   std::atomic<size_t> count_{0};
+  mutable std::mutex load_mutex_;
+  double load_ = 0;  // sum of SimLoad over hosted twins
   std::atomic<uint64_t> next_uid_{1};
   std::mutex rng_mutex_;
   std::mt19937_64 rng_;

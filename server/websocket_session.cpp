@@ -1,5 +1,6 @@
 #include "server/websocket_session.h"
 
+#include <algorithm>
 #include <chrono>
 #include <optional>
 #include <set>
@@ -31,6 +32,12 @@ namespace {
 constexpr auto kIdleTimeout = std::chrono::seconds(20);
 constexpr auto kCloseGrace = std::chrono::seconds(2);
 constexpr int kSendBuffer = 128 * 1024;
+// Client messages: kMessagesPerSecond on average, bursts of kMessageBurst; beyond, a message is
+// answered with an error (at most one a second) and dropped; kMaxDroppedMessages dropped in a
+// row close the connection with 1008.
+constexpr double kMessagesPerSecond = 20;
+constexpr double kMessageBurst = 50;
+constexpr int kMaxDroppedMessages = 500;
 
 SharedText Text(const json& j) {
   return std::make_shared<const std::string>(
@@ -46,6 +53,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
             static_cast<net::io_context&>(net::query(ws_.get_executor(), net::execution::context))
                 .get_executor()),
         close_timer_(ws_.get_executor()),
+        stall_timer_(ws_.get_executor()),
         state_(state),
         target_(std::move(target)),
         peer_(std::move(peer)),
@@ -87,6 +95,63 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   }
 
  private:
+  // A client that has not kept up for --stall-timeout-s (its queue never emptied, or a write
+  // never completed) is closed with 1008: its queued telemetry is dropped, the close frame goes
+  // out as soon as the socket takes it, and the socket is closed after a grace in any case.
+  void ArmStallTimer() {
+    const double period_s = std::clamp(state_.config.stall_timeout_s / 4, 0.05, 1.0);
+    stall_timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(period_s)));
+    stall_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (ec || self->finished_ || self->closing_) return;
+      const int64_t now = SteadyNowNs();
+      // Nothing to send is not falling behind (a paused twin, a quiet fleet stream).
+      if (!self->writing_ && !self->active_replay_ && self->sink_->queued() == 0) {
+        self->caught_up_ns_ = now;
+      }
+      const double behind_s = static_cast<double>(now - self->caught_up_ns_) * 1e-9;
+      if (behind_s > self->state_.config.stall_timeout_s) return self->CloseStalled(behind_s);
+      self->ArmStallTimer();
+    });
+  }
+
+  void CloseStalled(double behind_s) {
+    if (stalled_) return;
+    stalled_ = true;
+    state_.metrics.stream_stall_closes_total.fetch_add(1, std::memory_order_relaxed);
+    state_.log.Info("websocket not keeping up: closing 1008", {{"request_id", request_id_},
+                                                               {"peer", peer_},
+                                                               {"behind_s", behind_s},
+                                                               {"dropped", sink_->dropped()}});
+    active_replay_.reset();
+    replays_.clear();
+    close_reason_ = "not keeping up: no progress for " +
+                    std::to_string(static_cast<int>(state_.config.stall_timeout_s)) + " s";
+    sink_->PushClose(websocket::close_code::policy_error, true);
+    ArmCloseTimer();
+    if (!writing_) DoWrite();
+  }
+
+  // Token bucket over client messages.
+  bool AllowMessage() {
+    const int64_t now = SteadyNowNs();
+    msg_tokens_ = std::min(kMessageBurst, msg_tokens_ + static_cast<double>(now - msg_last_ns_) *
+                                                            1e-9 * kMessagesPerSecond);
+    msg_last_ns_ = now;
+    if (msg_tokens_ >= 1) {
+      msg_tokens_ -= 1;
+      dropped_messages_ = 0;
+      return true;
+    }
+    ++dropped_messages_;
+    if (now - last_flood_error_ns_ > 1'000'000'000) {
+      last_flood_error_ns_ = now;
+      Error(api::MakeProblem(429, "more than " + std::to_string(int(kMessagesPerSecond)) +
+                                      " messages per second: this one was dropped"));
+    }
+    return false;
+  }
+
   void Wake() {
     net::post(io_executor_, SlotHandler(&wake_slot_, [self = shared_from_this()] {
                 net::dispatch(self->ws_.get_executor(), [self] { self->DoWrite(); });
@@ -100,6 +165,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
       return Finish();
     }
     accepted_ = true;
+    caught_up_ns_ = SteadyNowNs();
+    msg_last_ns_ = caught_up_ns_;
+    ArmStallTimer();
     state_.log.Info("websocket open",
                     {{"request_id", request_id_},
                      {"peer", peer_},
@@ -111,8 +179,11 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
       auto hello =
           state_.registry.Subscribe(target_.twin_id, sink_, hz_, true, target_.since_seq, &replay);
       if (!hello) {
+        // 404: deleted since the upgrade was resolved; 429: the twin's subscriber limit was
+        // reached meanwhile (1013 = try again later).
         sink_->PushControl(Text(api::ErrorMessageJson(hello.problem())));
-        sink_->PushClose(1000);
+        sink_->PushClose(hello.problem().status == 429 ? websocket::close_code::try_again_later
+                                                       : websocket::close_code::normal);
       } else {
         twins_.insert(target_.twin_id);
         if (target_.since_seq) replays_[replay.twin_uid] = std::move(replay);
@@ -142,7 +213,17 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
     }
     const std::string text = beast::buffers_to_string(read_buffer_.data());
     read_buffer_.consume(read_buffer_.size());
-    if (!ws_.got_text()) {
+    if (!AllowMessage()) {
+      if (dropped_messages_ >= kMaxDroppedMessages && !closing_ && !stalled_) {
+        stalled_ = true;
+        close_reason_ = "message flood";
+        state_.log.Info("websocket message flood: closing 1008",
+                        {{"request_id", request_id_}, {"peer", peer_}});
+        sink_->PushClose(websocket::close_code::policy_error, true);
+        ArmCloseTimer();
+        if (!writing_) DoWrite();
+      }
+    } else if (!ws_.got_text()) {
       Error(api::MakeProblem(400, "client messages are JSON text, not binary"));
     } else {
       Handle(text);
@@ -188,7 +269,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
           auto hello = state_.registry.Subscribe(id, sink_, hz_, false, std::nullopt, nullptr);
           if (!hello) {
             api::Problem p = hello.problem();
-            p.errors.push_back({api::JsonPointerAppend("/twins", i), "no twin '" + id + "'"});
+            p.errors.push_back({api::JsonPointerAppend("/twins", i),
+                                p.status == 429 ? "the twin's subscriber limit is reached"
+                                                : "no twin '" + id + "'"});
             Error(p);
             continue;
           }
@@ -251,7 +334,10 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
         continue;
       }
       StreamItem item;
-      if (!sink_->Pop(item)) return;  // idle: the next push wakes us
+      if (!sink_->Pop(item)) {  // idle: the next push wakes us
+        caught_up_ns_ = SteadyNowNs();
+        return;
+      }
       switch (item.kind) {
         case StreamItem::Kind::kTelemetry:
         case StreamItem::Kind::kControl:
@@ -291,7 +377,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   void StartClose(uint16_t code) {
     closing_ = true;
     ArmCloseTimer();
-    ws_.async_close(websocket::close_reason(code),
+    websocket::close_reason reason(code);
+    if (!close_reason_.empty()) reason.reason = close_reason_;
+    ws_.async_close(reason,
                     beast::bind_front_handler(&WebSocketSession::OnClose, shared_from_this()));
   }
 
@@ -327,6 +415,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
     replays_.clear();
     active_replay_.reset();
     close_timer_.cancel();
+    stall_timer_.cancel();
     state_.connections.Remove(tracker_id_);
     if (accepted_) {
       state_.log.Info(
@@ -338,6 +427,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   websocket::stream<beast::tcp_stream> ws_;
   net::io_context::executor_type io_executor_;  // wakes land here, then hop onto the strand
   net::steady_timer close_timer_;
+  net::steady_timer stall_timer_;
   ServerState& state_;
   StreamTarget target_;
   std::string peer_;
@@ -358,6 +448,13 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   bool closing_ = false;
   bool finished_ = false;
   bool close_timer_armed_ = false;
+  bool stalled_ = false;
+  int64_t caught_up_ns_ = 0;  // the last time the queue was found empty
+  std::string close_reason_;
+  double msg_tokens_ = kMessageBurst;
+  int64_t msg_last_ns_ = 0;
+  int64_t last_flood_error_ns_ = 0;
+  int dropped_messages_ = 0;
 };
 
 }  // namespace

@@ -22,25 +22,33 @@ from harness import BIN, Server, connect, main, recv_json, run
 
 class Lifecycle(unittest.TestCase):
     def test_banner_demo_twin_and_redaction(self):
-        with Server("--api-key", "hunter2-secret", "--read-key", "r3ad-secret") as s:
+        api_key, read_key = "hunter2-secret-0123456789", "r3ad-secret-0123456789"
+        with Server("--api-key", api_key, "--read-key", read_key) as s:
             out = "\n".join(s.stdout_lines)
             self.assertIn("effective configuration", out)
             for flag in ("--host", "--port", "--sim-threads", "--history-s", "--api-key",
-                         "--state-dir", "--log-format"):
+                         "--state-dir", "--log-format", "--max-connections", "--max-sim-load"):
                 self.assertIn(flag, out)
             self.assertRegex(s.stdout_lines[-1], r"^listening http://127\.0\.0\.1:\d+$")
-            v = s.json("GET", "/api/v1/twins/demo", expect=200)[2]
+            self.assertEqual(s.request("GET", "/api/v1/twins/demo")[0], 401)
+            auth = {"Authorization": "Bearer " + read_key}
+            v = s.json("GET", "/api/v1/twins/demo", headers=auth, expect=200)[2]
             self.assertEqual(v["config"]["sea"]["sea_state"], 5)
             self.assertEqual(v["config"]["sea"]["encounter_angle_deg"], 135)
             self.assertEqual(v["config"]["controller"]["mode"], "vsc")
             t0 = v["t_s"]
             time.sleep(0.5)
-            self.assertGreater(s.json("GET", "/api/v1/twins/demo")[2]["t_s"], t0)
-            # Flags the reliability issue enforces are announced as not enforced yet.
-            self.assertTrue(any("--api-key" in l and "not enforced" in l for l in s.stderr_lines))
+            self.assertGreater(s.json("GET", "/api/v1/twins/demo", headers=auth)[2]["t_s"], t0)
+            # Every flag is enforced now: no "not enforced" warning, and the keys are on.
+            self.assertFalse(any("not enforced" in l for l in s.stderr_lines))
+            self.assertTrue(any("keys=required" in l for l in s.stderr_lines))
+            # A key in a query string is not logged either.
+            s.request("GET", f"/api/v1/twins/demo/stream?access_token={read_key}")
+            time.sleep(0.1)
         everything = "\n".join(s.stdout_lines + s.stderr_lines)
         self.assertNotIn("hunter2-secret", everything)
         self.assertNotIn("r3ad-secret", everything)
+        self.assertIn("access_token=REDACTED", everything)
 
     def test_environment_and_json_logs(self):
         env = {"SHIPTWIN_NO_DEMO": "1", "SHIPTWIN_LOG_FORMAT": "json", "SHIPTWIN_HISTORY_S": "7"}

@@ -219,8 +219,15 @@ class Rest(unittest.TestCase):
         st, hdrs, data = self.s.request("GET", "/")
         self.assertEqual(st, 200)
         self.assertTrue(hdrs["content-type"].startswith("text/html"))
-        self.assertEqual(self.s.request("GET", "/../../etc/passwd")[0], 404)
-        self.assertEqual(self.s.request("GET", "/%2e%2e/%2e%2e/etc/passwd")[0], 404)
+        # Path tricks are refused before the file system is touched (docs/api.md).
+        self.assertEqual(self.s.request("GET", "/../../etc/passwd")[0], 400)
+        self.assertEqual(self.s.request("GET", "/%2e%2e/%2e%2e/etc/passwd")[0], 400)
+        self.assertEqual(self.s.request("GET", "/no-such-file.js")[0], 404)
+        # The dashboard's security headers.
+        self.assertIn("script-src 'self'", hdrs["content-security-policy"])
+        self.assertNotIn("unsafe-inline", hdrs["content-security-policy"])
+        self.assertEqual(hdrs["x-content-type-options"], "nosniff")
+        self.assertEqual(hdrs["referrer-policy"], "no-referrer")
 
     def test_request_id_echoed_or_made(self):
         st, hdrs, _ = self.s.request("GET", "/livez", headers={"X-Request-Id": "trace-42"})

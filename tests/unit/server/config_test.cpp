@@ -70,9 +70,9 @@ TEST(ServerConfig, EveryContractFlagParses) {
                              "--snapshot-interval-s",
                              "2.5",
                              "--api-key",
-                             "k1",
+                             "k1-0123456789abcdef",
                              "--read-key",
-                             "k2",
+                             "k2-0123456789abcdef",
                              "--allowed-origins",
                              "http://a",
                              "--cors-origins",
@@ -100,8 +100,8 @@ TEST(ServerConfig, EveryContractFlagParses) {
   EXPECT_TRUE(c.no_demo);
   EXPECT_EQ(c.state_dir, "./state");
   EXPECT_EQ(c.snapshot_interval_s, 2.5);
-  EXPECT_EQ(c.api_key, "k1");
-  EXPECT_EQ(c.read_key, "k2");
+  EXPECT_EQ(c.api_key, "k1-0123456789abcdef");
+  EXPECT_EQ(c.read_key, "k2-0123456789abcdef");
   EXPECT_EQ(c.allowed_origins, "http://a");
   EXPECT_EQ(c.cors_origins, "http://b");
   EXPECT_EQ(c.rate_limit_rps, 5);
@@ -148,7 +148,8 @@ TEST(ServerConfig, ErrorsNameTheFlagOrVariable) {
 }
 
 TEST(ServerConfig, PrintedConfigurationRedactsKeys) {
-  const ServerConfig c = Ok({"--api-key", "s3cret-key", "--read-key", "r34d-key"});
+  const ServerConfig c =
+      Ok({"--api-key", "s3cret-key-0123456789", "--read-key", "r34d-key-0123456789"});
   const std::string text = EffectiveConfigText(c);
   EXPECT_EQ(text.find("s3cret-key"), std::string::npos);
   EXPECT_EQ(text.find("r34d-key"), std::string::npos);
@@ -174,10 +175,55 @@ TEST(ServerConfig, CommandLineOnlyFlags) {
   EXPECT_NE(UsageText().find("--probe"), std::string::npos);
 }
 
-TEST(ServerConfig, NotYetEnforcedFlagsAreListed) {
-  EXPECT_TRUE(NotYetEnforcedFlags(Ok({})).empty());
-  const auto flags = NotYetEnforcedFlags(Ok({"--state-dir", "s", "--api-key", "k"}));
-  EXPECT_EQ(flags, (std::vector<std::string>{"--state-dir", "--api-key"}));
+TEST(ServerConfig, ReliabilityFlagsAndTheirDefaults) {
+  const ServerConfig d = Ok({}, {}, 2);
+  EXPECT_EQ(d.max_connections, 1000);
+  EXPECT_EQ(d.max_subscribers_per_twin, 256);
+  EXPECT_EQ(d.max_sim_load, 0);
+  EXPECT_EQ(EffectiveSimLoadLimit(d), 2 * kAutoSimLoadPerThread);  // auto: per sim thread
+  EXPECT_EQ(d.stall_timeout_s, 10);
+  EXPECT_EQ(d.request_timeout_s, 10);
+  EXPECT_EQ(d.idle_timeout_s, 30);
+  const ServerConfig c =
+      Ok({"--max-connections", "5", "--max-subscribers-per-twin", "3", "--max-sim-load", "1234.5",
+          "--stall-timeout-s", "2", "--request-timeout-s", "1.5", "--idle-timeout-s", "4"});
+  EXPECT_EQ(c.max_connections, 5);
+  EXPECT_EQ(c.max_subscribers_per_twin, 3);
+  EXPECT_EQ(EffectiveSimLoadLimit(c), 1234.5);
+  EXPECT_EQ(c.stall_timeout_s, 2);
+  EXPECT_EQ(c.request_timeout_s, 1.5);
+  EXPECT_EQ(c.idle_timeout_s, 4);
+  EXPECT_NE(Err({"--max-connections", "0"}).find("--max-connections"), std::string::npos);
+  EXPECT_NE(Err({"--stall-timeout-s", "0"}).find("--stall-timeout-s"), std::string::npos);
+  EXPECT_NE(Err({"--request-timeout-s", "-1"}).find("--request-timeout-s"), std::string::npos);
+  const std::string text = EffectiveConfigText(d);
+  for (std::string flag : {"--max-connections", "--max-subscribers-per-twin", "--max-sim-load",
+                           "--stall-timeout-s", "--request-timeout-s", "--idle-timeout-s"}) {
+    EXPECT_NE(text.find(flag), std::string::npos) << flag;
+    EXPECT_NE(UsageText().find(flag), std::string::npos) << flag;
+  }
+  EXPECT_NE(text.find("auto: 500000"), std::string::npos) << text;
+}
+
+TEST(ServerConfig, KeyOriginAndProxyRules) {
+  // A read key alone would close reads and leave writes open.
+  EXPECT_NE(Err({"--read-key", "0123456789abcdef"}).find("--read-key needs --api-key"),
+            std::string::npos);
+  EXPECT_NE(Err({"--api-key", "short"}).find("--api-key"), std::string::npos);
+  EXPECT_NE(Err({"--api-key", "0123456789abcdef 0"}).find("--api-key"), std::string::npos);
+  EXPECT_NE(Err({"--api-key", "0123456789abcdef", "--read-key", "0123456789abcdef"}).find("differ"),
+            std::string::npos);
+  EXPECT_NE(Err({}, {{"SHIPTWIN_API_KEY", "x"}}).find("--api-key"), std::string::npos);
+  EXPECT_EQ(Ok({}, {{"SHIPTWIN_API_KEY", "0123456789abcdef"}}).api_key, "0123456789abcdef");
+  EXPECT_NE(Err({"--allowed-origins", "localhost:8080"}).find("--allowed-origins"),
+            std::string::npos);
+  EXPECT_NE(Err({"--cors-origins", "https://a.example/path"}).find("--cors-origins"),
+            std::string::npos);
+  EXPECT_EQ(Ok({"--cors-origins", "https://a.example, http://b:81,*"}).cors_origins,
+            "https://a.example, http://b:81,*");
+  EXPECT_NE(Err({"--trusted-proxy", "proxy.local"}).find("--trusted-proxy"), std::string::npos);
+  EXPECT_EQ(Ok({"--trusted-proxy", "10.0.0.1, ::1"}).trusted_proxy, "10.0.0.1, ::1");
+  EXPECT_EQ(SplitList(" a, ,b ,"), (std::vector<std::string>{"a", "b"}));
 }
 
 }  // namespace

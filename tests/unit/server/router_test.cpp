@@ -105,8 +105,10 @@ TEST_F(RouterTest, EveryRouteOfTheTableIsDispatched) {
     if (route.id == api::RouteId::kSetSeaState) body = R"({"sea_state":2})";
     if (route.id == api::RouteId::kSetController) body = R"({"mode":"off"})";
     if (route.id == api::RouteId::kPatchTwin) body = R"({"name":"x"})";
-    if (route.id == api::RouteId::kPutTwin)
+    if (route.id == api::RouteId::kPutTwin) {
       path = "/api/v1/twins/put-" + std::to_string(&route - api::Routes().data());
+      body = "{}";  // PUT takes a body (the routes table says it is required)
+    }
     HttpRequest r;
     r.method = api::ToString(route.method);
     r.target = path;
@@ -496,12 +498,33 @@ TEST_F(RouterTest, StaticFilesStayInsideTheirFolder) {
   HttpResponse js = Call("GET", "/js/app.js?v=2");
   EXPECT_EQ(js.status, 200);
   EXPECT_EQ(js.content_type, "text/javascript; charset=utf-8");
-  for (const std::string bad :
-       {"/../shiptwin-router-secret.txt", "/%2e%2e/shiptwin-router-secret.txt",
-        "/js/../../shiptwin-router-secret.txt", "/js/%2E%2E/%2e%2e/shiptwin-router-secret.txt",
-        "/nope.html", "/js/", "/%00", "/js\\..\\x"}) {
+  // Path tricks are refused (400) before the file system is touched; what is not there is 404.
+  const std::string secret_abs =
+      (static_root_.parent_path() / "shiptwin-router-secret.txt").string();
+  const std::vector<std::pair<std::string, int>> cases = {
+      {"/../shiptwin-router-secret.txt", 400},
+      {"/%2e%2e/shiptwin-router-secret.txt", 400},
+      {"/js/../../shiptwin-router-secret.txt", 400},
+      {"/js/%2E%2E/%2e%2e/shiptwin-router-secret.txt", 400},
+      {"/js%2f..%2f..%2fshiptwin-router-secret.txt", 400},  // encoded slashes
+      {"/js%2F%2E%2E%2Findex.html", 400},
+      {"/js%5c..%5c..%5cshiptwin-router-secret.txt", 400},  // encoded backslashes
+      {"/js\\..\\x", 400},
+      {"/%00", 400},
+      {"/index.html%00.js", 400},
+      {"/" + secret_abs, 400},  // "//tmp/...": an absolute path
+      {"/%2f" + secret_abs.substr(1), 400},
+      {"/./index.html", 400},
+      {"/js/%", 400},  // malformed escape
+      {"/js/%zz", 400},
+      {"/a%0d%0aSet-Cookie:x", 400},  // control characters
+      {"/nope.html", 404},
+      {"/js/", 404},
+  };
+  for (const auto& [bad, status] : cases) {
     HttpResponse r = Call("GET", bad);
-    EXPECT_EQ(r.status, 404) << bad;
+    EXPECT_EQ(r.status, status) << bad;
+    EXPECT_EQ(r.content_type, "application/problem+json") << bad;
     EXPECT_EQ(r.body.find("TOP-SECRET-BYTES"), std::string::npos) << bad;
   }
   fs::create_symlink(static_root_.parent_path() / "shiptwin-router-secret.txt",

@@ -1,0 +1,211 @@
+#include "server/snapshotter.h"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <vector>
+
+#include "api/snapshot.h"
+#include "api/snapshot_file.h"
+
+namespace shiptwin::server {
+
+namespace fs = std::filesystem;
+
+Snapshotter::Snapshotter(TwinRegistry& registry, ServerMetrics& metrics, Logger& log,
+                         std::string state_dir, double interval_s)
+    : registry_(registry),
+      metrics_(metrics),
+      log_(log),
+      dir_(std::move(state_dir)),
+      interval_s_(interval_s) {}
+
+Snapshotter::~Snapshotter() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+  if (lock_fd_ >= 0) ::close(lock_fd_);
+}
+
+std::string Snapshotter::path() const { return (fs::path(dir_) / kSnapshotFileName).string(); }
+
+std::string Snapshotter::Open() {
+  std::error_code ec;
+  fs::create_directories(dir_, ec);
+  if (ec) return "--state-dir " + dir_ + ": cannot create it: " + ec.message();
+  if (!fs::is_directory(dir_, ec)) return "--state-dir " + dir_ + ": not a folder";
+  const std::string lock_path = (fs::path(dir_) / "lock").string();
+  lock_fd_ = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+  if (lock_fd_ < 0) {
+    return "--state-dir " + dir_ + ": not writable (" + std::strerror(errno) + ")";
+  }
+  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int err = errno;
+    ::close(lock_fd_);
+    lock_fd_ = -1;
+    if (err == EWOULDBLOCK) {
+      return "--state-dir " + dir_ + ": another shiptwin-server is using it (" + lock_path +
+             " is locked)";
+    }
+    return "--state-dir " + dir_ + ": cannot lock " + lock_path + ": " + std::strerror(err);
+  }
+  return {};
+}
+
+RestoreReport Snapshotter::RestoreAll() {
+  RestoreReport report;
+  const std::string file = path();
+  const auto started = std::chrono::steady_clock::now();
+  api::SnapshotFileRead read = api::ReadSnapshotFile(file);
+  report.file_found = read.exists;
+  if (!read.exists) {
+    log_.Info("no snapshot to restore (first start)", {{"file", file}});
+    return report;
+  }
+  const int64_t now_s = std::chrono::duration_cast<std::chrono::seconds>(
+                            std::chrono::system_clock::now().time_since_epoch())
+                            .count();
+  if (!read.error.empty()) {
+    ++report.problems;
+    metrics_.snapshot_restore_problems_total.fetch_add(1);
+    report.kept_aside = api::KeepSnapshotAside(file, now_s);
+    log_.Error("snapshot unreadable; starting without it",
+               {{"file", file}, {"error", read.error}, {"kept_aside", report.kept_aside}});
+    return report;
+  }
+  api::SnapshotReadResult& result = read.result;
+  report.snapshot_created_unix_ns = result.created_unix_ns;
+  for (const api::SnapshotProblem& p : result.problems) {
+    log_.Error("snapshot record skipped", {{"file", file}, {"problem", p.Text()}});
+  }
+  report.problems += result.problems.size();
+  const nlohmann::json details = {{"snapshot_created_unix_ns", result.created_unix_ns},
+                                  {"file", std::string(kSnapshotFileName)}};
+  for (const api::DecodedRecord& record : result.twins) {
+    // Restore() checks what the engine assumes; a throw here must not stop the start.
+    try {
+      auto hosted = registry_.Restore(record.spec, record.Restore(), record.extras, details);
+      if (!hosted) {
+        ++report.problems;
+        log_.Error(
+            "snapshot record skipped",
+            {{"file", file}, {"twin", record.spec.id}, {"problem", hosted.problem().detail}});
+        continue;
+      }
+      ++report.restored;
+    } catch (const std::exception& e) {
+      ++report.problems;
+      log_.Error("snapshot record skipped",
+                 {{"file", file}, {"twin", record.spec.id}, {"problem", e.what()}});
+    }
+  }
+  metrics_.twins_restored_total.fetch_add(report.restored);
+  metrics_.snapshot_restore_problems_total.fetch_add(report.problems);
+  if (report.problems > 0) {
+    report.kept_aside = api::KeepSnapshotAside(file, now_s);
+    log_.Warn("snapshot had problems; the file is kept aside",
+              {{"file", file}, {"kept_aside", report.kept_aside}});
+  }
+  const double took =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  log_.Info("restored twins from snapshot",
+            {{"file", file},
+             {"twins", static_cast<int64_t>(report.restored)},
+             {"problems", static_cast<int64_t>(report.problems)},
+             {"snapshot_age_s", static_cast<double>(WallNowNs() - result.created_unix_ns) * 1e-9},
+             {"duration_ms", took * 1e3}});
+  return report;
+}
+
+bool Snapshotter::SnapshotNow() {
+  std::lock_guard<std::mutex> write_lock(write_mutex_);
+  const auto started = std::chrono::steady_clock::now();
+  const int64_t created = WallNowNs();
+  std::vector<std::string> records;
+  records.reserve(registry_.size());
+  registry_.CopyAll(kSnapshotEvents, [&](std::vector<TwinCopy>& batch) {
+    for (const TwinCopy& c : batch) {
+      nlohmann::json events = nlohmann::json::array();
+      for (const SharedText& text : c.events) events.push_back(*text);
+      const nlohmann::json extras = {{"events_emitted", c.events_emitted},
+                                     {"events", std::move(events)}};
+      records.push_back(api::EncodeSnapshotRecord(c.identity, c.config, c.state, extras));
+    }
+  });
+  std::string bytes = api::EncodeSnapshot(records, created);
+  const size_t twins = records.size();
+  records.clear();
+  records.shrink_to_fit();
+  const api::SnapshotWriteResult written = api::WriteSnapshotFile(path(), bytes);
+  const double took =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  if (!written.ok) {
+    metrics_.snapshot_failures_total.fetch_add(1);
+    // Once per run of failures at error level; the previous good file is still in place.
+    log_.Log(failing_ ? LogLevel::kDebug : LogLevel::kError, "snapshot not written",
+             {{"file", path()}, {"error", written.error}});
+    failing_ = true;
+    return false;
+  }
+  if (failing_) log_.Info("snapshots written again", {{"file", path()}});
+  failing_ = false;
+  metrics_.snapshots_total.fetch_add(1);
+  metrics_.snapshot_last_unix_ns.store(created);
+  metrics_.snapshot_last_bytes.store(bytes.size());
+  metrics_.snapshot_last_twins.store(twins);
+  metrics_.snapshot_last_duration_s.store(took);
+  log_.Debug("snapshot written", {{"file", path()},
+                                  {"twins", static_cast<int64_t>(twins)},
+                                  {"bytes", static_cast<int64_t>(bytes.size())},
+                                  {"duration_ms", took * 1e3}});
+  return true;
+}
+
+void Snapshotter::Start() {
+  if (thread_.joinable()) return;
+  thread_ = std::thread([this] { Run(); });
+}
+
+void Snapshotter::Run() {
+  using clock = std::chrono::steady_clock;
+  const auto interval =
+      std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(interval_s_));
+  auto next = clock::now() + interval;
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!stop_) {
+    if (cv_.wait_until(lock, next, [&] { return stop_; })) break;
+    lock.unlock();
+    SnapshotNow();
+    lock.lock();
+    // Start-to-start spacing; after a snapshot longer than the interval, the next one starts at
+    // once rather than bunching several.
+    next += interval;
+    const auto now = clock::now();
+    if (next < now) next = now;
+  }
+}
+
+bool Snapshotter::Final() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+  const bool ok = SnapshotNow();
+  log_.Info("final snapshot", {{"file", path()},
+                               {"ok", static_cast<int64_t>(ok ? 1 : 0)},
+                               {"twins", static_cast<int64_t>(registry_.size())}});
+  return ok;
+}
+
+}  // namespace shiptwin::server
