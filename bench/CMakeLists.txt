@@ -10,3 +10,8 @@ target_link_libraries(core_bench PRIVATE shiptwin_core shiptwin_api benchmark::b
 add_executable(shiptwin-loadgen clients/loadgen.cpp)
 target_link_libraries(shiptwin-loadgen PRIVATE Boost::headers nlohmann_json::nlohmann_json
                                                Threads::Threads shiptwin_flags)
+
+# Bit-identity guard for performance work on core/: one hash per twin over every tick's state,
+# telemetry and metrics (run before and after a change and compare).
+add_executable(core_fingerprint core_fingerprint.cpp)
+target_link_libraries(core_fingerprint PRIVATE shiptwin_core shiptwin_flags)

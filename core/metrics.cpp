@@ -77,6 +77,8 @@ void MetricsTracker::Reset() {
   current_ = 0;
   filled_ = 0;
   ticks_in_current_ = 0;
+  window_ = MetricsBlock{};
+  ++window_version_;
 }
 
 void MetricsTracker::Add(const MetricsSample& s) {
@@ -87,10 +89,14 @@ void MetricsTracker::Add(const MetricsSample& s) {
     buckets_[static_cast<size_t>(current_)] = MetricsAccumulator{};
     ticks_in_current_ = 0;
     filled_ = std::min(filled_ + 1, kWindowBuckets - 1);
+    window_ = ComputeWindow();
+    ++window_version_;
   }
 }
 
-MetricsBlock MetricsTracker::Window() const {
+MetricsBlock MetricsTracker::Window() const { return filled_ == 0 ? ComputeWindow() : window_; }
+
+MetricsBlock MetricsTracker::ComputeWindow() const {
   // The window is the last (kWindowBuckets - 1) completed buckets; the bucket being filled is
   // included only until the first bucket completes, so the window is never empty.
   MetricsAccumulator acc;
@@ -117,6 +123,8 @@ MetricsTracker MetricsTracker::FromContents(const Contents& c) {
   t.filled_ = c.filled;
   t.total_ = c.total;
   t.buckets_ = c.buckets;
+  t.window_ = t.ComputeWindow();
+  ++t.window_version_;
   return t;
 }
 

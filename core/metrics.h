@@ -59,7 +59,12 @@ class MetricsTracker {
   void Add(const MetricsSample& s);
   void Reset();
   MetricsBlock SinceReset() const { return Summarise(total_, dt_); }
+  // Changes only when a bucket completes (once filled): kept from then, so a telemetry frame
+  // does not merge kWindowBuckets accumulators (issue 6; the same merge, the same result).
   MetricsBlock Window() const;
+  // +1 each time the kept window is recomputed (a bucket completed, or a reset / restore): a
+  // reader can tell whether Window() changed since it last looked.
+  uint64_t window_version() const { return window_version_; }
 
   Contents contents() const;
   static MetricsTracker FromContents(const Contents& c);
@@ -72,6 +77,12 @@ class MetricsTracker {
   int filled_ = 0;  // completed buckets held (<= kWindowBuckets - 1)
   MetricsAccumulator total_;
   std::array<MetricsAccumulator, kWindowBuckets> buckets_{};
+  MetricsBlock window_;  // Window() over the completed buckets, valid when filled_ > 0
+  // (Its 8 bytes also keep sizeof(TwinState) - sizeof(MetricsTracker) at the value the
+  // snapshot codec's size check in api/snapshot.cpp expects: TwinState is 16-byte aligned.)
+  uint64_t window_version_ = 0;
+
+  MetricsBlock ComputeWindow() const;
 };
 
 }  // namespace shiptwin::core

@@ -27,32 +27,49 @@ ShipModel::ShipModel(const VesselParams& params, double speed_mps)
   t_cs_.col(kFin) << -std::sin(h.fin_tilt_rad), 2.0 * h.fin_roll_arm_m,
       h.fin_yaw_arm_m * std::sin(h.fin_tilt_rad);
   g_ = m3_inv_ * t_cs_;
+
+  const double u = speed_;
+  const double au = std::abs(u);
+  drift_.mass_kg = m;
+  drift_.y_uv_au = h.y_uv * au;
+  drift_.y_ur_u = h.y_ur * u;
+  drift_.k_uv_au = h.k_uv * au;
+  drift_.k_ur_u = h.k_ur * u;
+  drift_.k_up_au = h.k_up * au;
+  drift_.k_phi3_mg = h.k_phiphiphi * m * h.g_m_s2;
+  drift_.k_restoring = h.rho_kg_m3 * h.g_m_s2 * h.gm_m * h.volume_m3;
+  drift_.n_uv_au = h.n_uv * au;
+  drift_.n_ur_au = h.n_ur * au;
+  drift_.m_u = m * u;
+  drift_.m_zg_u = m * h.z_g_m * u;
+  drift_.m_xg_u = m * h.x_g_m * u;
 }
 
 Vec3 ShipModel::DriftAccel(const Vec5& x) const {
   const VesselParams& h = params_;
+  const DriftFactors& c = drift_;
   const double u = speed_;
-  const double au = std::abs(u);
   const double v = x[kV], p = x[kP], r = x[kR], phi = x[kPhi];
   const double av = std::abs(v), ar = std::abs(r), ap = std::abs(p);
-  const double m = h.MassKg();
 
-  const double y = h.y_uv * au * v + h.y_ur * u * r + h.y_vv * v * av + h.y_vr * v * ar +
+  // The products keep their original left-to-right order; only speed-only prefixes come from
+  // drift_ (see ship_model.h).
+  const double y = c.y_uv_au * v + c.y_ur_u * r + h.y_vv * v * av + h.y_vr * v * ar +
                    h.y_rv * r * av + h.y_phiuv * phi * std::abs(u * v) +
                    h.y_phiur * phi * std::abs(u * r) + h.y_phiuu * phi * u * u;
-  const double k = h.k_uv * au * v + h.k_ur * u * r + h.k_vv * v * av + h.k_vr * v * ar +
+  const double k = c.k_uv_au * v + c.k_ur_u * r + h.k_vv * v * av + h.k_vr * v * ar +
                    h.k_rv * r * av + h.k_phiuv * phi * std::abs(u * v) +
-                   h.k_phiur * phi * std::abs(u * r) + h.k_phiuu * phi * u * u + h.k_up * au * p +
-                   h.k_pp * p * ap + h.k_p * p + h.k_phiphiphi * m * h.g_m_s2 * phi * phi * phi -
-                   h.rho_kg_m3 * h.g_m_s2 * h.gm_m * h.volume_m3 * phi;
+                   h.k_phiur * phi * std::abs(u * r) + h.k_phiuu * phi * u * u + c.k_up_au * p +
+                   h.k_pp * p * ap + h.k_p * p + c.k_phi3_mg * phi * phi * phi -
+                   c.k_restoring * phi;
   // D1: the paper's N_phi|uv| multiplies phi|U v|; MSS navalvessel.m writes phi|U phi|.
   const double n_phi_uv_arg = h.variant == ModelVariant::kMss ? std::abs(u * phi) : std::abs(u * v);
-  const double n = h.n_uv * au * v + h.n_ur * au * r + h.n_vv * v * av + h.n_rr * r * ar +
+  const double n = c.n_uv_au * v + c.n_ur_au * r + h.n_vv * v * av + h.n_rr * r * ar +
                    h.n_rv * r * av + h.n_phiuv * phi * n_phi_uv_arg + h.n_phiur * phi * u * ar +
-                   h.n_phiuu * phi * u * au;
+                   h.n_phiuu * phi * u * std::abs(u);
 
   // Rigid-body centripetal terms on the right-hand side ([NV] Yc, Kc, Nc).
-  const Vec3 forces(y - m * u * r, k + m * h.z_g_m * u * r, n - m * h.x_g_m * u * r);
+  const Vec3 forces(y - c.m_u * r, k + c.m_zg_u * r, n - c.m_xg_u * r);
   return m3_inv_ * forces;
 }
 

@@ -47,6 +47,24 @@ class ShipModel {
   Mat3 m3_inv_;
   Mat32 t_cs_;
   Mat32 g_;
+  // DriftAccel's leading speed-only factors, computed once (issue 6). Each is the left-most
+  // part of its product as DriftAccel evaluated it left to right, so results are unchanged
+  // bit for bit: e.g. (y_uv |U|) v is the same expression as y_uv * |U| * v.
+  struct DriftFactors {
+    double mass_kg;      // rho V
+    double y_uv_au;      // Y_uv |U|
+    double y_ur_u;       // Y_ur U
+    double k_uv_au;      // K_uv |U|
+    double k_ur_u;       // K_ur U
+    double k_up_au;      // K_up |U|
+    double k_phi3_mg;    // K_phiphiphi m g
+    double k_restoring;  // rho g GM V
+    double n_uv_au;      // N_uv |U|
+    double n_ur_au;      // N_ur |U|
+    double m_u;          // m U
+    double m_zg_u;       // m z_G U
+    double m_xg_u;       // m x_G U
+  } drift_;
 };
 
 }  // namespace shiptwin::core
