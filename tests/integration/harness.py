@@ -21,7 +21,9 @@ import websockets
 
 BIN = os.environ.get("SHIPTWIN_SERVER_BIN", "")
 STATIC_DIR = os.environ.get("SHIPTWIN_STATIC_DIR", "web_static")
-SANITIZED = bool(os.environ.get("SHIPTWIN_SANITIZER", ""))
+# Sanitizer builds (the ctest presets export SHIPTWIN_SANITIZED=1; the CMake cache passes
+# SHIPTWIN_SANITIZER): only ordering and seq continuity are asserted, not rates or timing.
+SANITIZED = bool(os.environ.get("SHIPTWIN_SANITIZER", "") or os.environ.get("SHIPTWIN_SANITIZED", ""))
 
 
 class Server:
