@@ -32,7 +32,12 @@ static_assert(sizeof(core::MetricsAccumulator) == 13 * 8, "MetricsAccumulator ch
 static_assert(sizeof(core::MetricsTracker::Contents) == 6376, "MetricsTracker changed");
 static_assert(sizeof(core::ControlOutput) == 32, "ControlOutput changed: update snapshot");
 static_assert(sizeof(core::BumplessState) == 32, "BumplessState changed: update snapshot");
-static_assert(sizeof(core::TwinState) == 9184, "TwinState changed: update the snapshot codec");
+// The tracker is stored through its Contents (above), so its private caches may change freely.
+// The rest of TwinState is 2808 bytes, plus 8 of tail padding when the tracker's size is a
+// multiple of 16 (TwinState is 16-byte aligned for its Eigen vectors).
+static_assert(sizeof(core::TwinState) - sizeof(core::MetricsTracker) ==
+                  2808 + (sizeof(core::MetricsTracker) % 16 == 0 ? 8 : 0),
+              "TwinState changed: update the snapshot codec");
 #endif
 
 namespace {
@@ -455,7 +460,8 @@ void ReadState(Reader& r, core::TwinState& s) {
       r.Fail("metrics: bucket indices out of range");
     }
   }
-  s.metrics = core::MetricsTracker::FromContents(m);
+  // Only contents known to be in range reach the tracker (it indexes its buckets with them).
+  if (r.ok()) s.metrics = core::MetricsTracker::FromContents(m);
   s.wave_direction_rad = r.F64("wave_direction_rad");
   s.status = r.Enum<core::TwinStatus>("status", 3);
   s.fault_reason = r.Str("fault_reason", kMaxFaultReasonBytes);

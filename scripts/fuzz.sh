@@ -3,7 +3,8 @@
 # (only core/, api/ and the router's part of server/ are compiled, instrumented with
 # -fsanitize=fuzzer,address,undefined), builds the three targets, runs each for SECONDS from its
 # committed seed corpus (tests/fuzz/corpus/<target>, read-only; new inputs go to
-# build-fuzz/corpus/<target>) and prints executions and crashes per target.
+# build-fuzz/corpus/<target>; inputs that once crashed, kept in tests/fuzz/regressions/<target>,
+# run first too) and prints executions and crashes per target.
 #
 #   scripts/fuzz.sh [SECONDS]   seconds per target; default 600 (the documented long run,
 #                               30 minutes in all); the CI test command runs `scripts/fuzz.sh 5`.
@@ -40,7 +41,8 @@ for t in $targets; do
   rc=0
   "$build/fuzz_$t" -max_total_time="$secs" -print_final_stats=1 -timeout=10 -rss_limit_mb=2048 \
     -max_len="${max_len[$t]}" -dict="tests/fuzz/$t.dict" -artifact_prefix="$art/" \
-    "$work" "tests/fuzz/corpus/$t" >"$log" 2>&1 || rc=$?
+    "$work" "tests/fuzz/corpus/$t" $(ls -d "tests/fuzz/regressions/$t" 2>/dev/null) >"$log" 2>&1 ||
+    rc=$?
   execs=$(grep -oE 'stat::number_of_executed_units: [0-9]+' "$log" | grep -oE '[0-9]+$' || echo 0)
   rate=$(grep -oE 'stat::average_exec_per_sec: +[0-9]+' "$log" | grep -oE '[0-9]+$' || echo 0)
   found=$(find "$art" -maxdepth 1 -type f \( -name 'crash-*' -o -name 'leak-*' -o -name 'timeout-*' \

@@ -426,6 +426,37 @@ TEST(Snapshot, ImpossibleRecordsAreRefused) {
   }
 }
 
+// Metrics bucket indices out of range never reach the tracker (which indexes its buckets with
+// them): found by fuzz_snapshot as a hang once the tracker recomputed its window on restore.
+TEST(Snapshot, MetricsIndicesOutOfRangeAreRefused) {
+  const TwinSpec spec = Spec("idx");
+  core::Twin twin(spec.config);
+  StepN(twin, 10);
+  const std::string payload = EncodeSnapshotRecord(spec, twin).substr(kSnapshotRecordHeaderBytes);
+  ASSERT_TRUE(DecodeSnapshotPayload(payload).ok());
+  // From the end: extras (4, empty), fault reason (4, empty), status (1), wave direction (8),
+  // 60 buckets (6240) and their count (4), the total (104); then `filled`, before it `current`.
+  const size_t filled_at = payload.size() - (4 + 4 + 1 + 8 + 6240 + 4 + 104) - 4;
+  const size_t current_at = filled_at - 4;
+  {  // The offsets are right: an in-range value lands in the tracker.
+    std::string five = payload;
+    five[filled_at] = 5;
+    five[current_at] = 7;
+    const auto r = DecodeSnapshotPayload(five);
+    ASSERT_TRUE(r.ok()) << r.problem().detail;
+    EXPECT_EQ(r->state.metrics.contents().filled, 5);
+    EXPECT_EQ(r->state.metrics.contents().current, 7);
+  }
+  for (const auto& [at, value] : {std::pair{filled_at, 0x7FFFFFFFu}, std::pair{filled_at, 60u},
+                                  std::pair{current_at, 0xFFFFFFFFu}, std::pair{current_at, 60u}}) {
+    std::string bad = payload;
+    for (int i = 0; i < 4; ++i) bad[at + i] = static_cast<char>((value >> (8 * i)) & 0xFF);
+    const auto r = DecodeSnapshotPayload(bad);
+    ASSERT_FALSE(r.ok()) << at << " " << value;
+    EXPECT_NE(r.problem().detail.find("metrics"), std::string::npos) << r.problem().detail;
+  }
+}
+
 class SnapshotFileTest : public ::testing::Test {
  protected:
   SnapshotFileTest()
