@@ -4,13 +4,20 @@
 #   2. checks formatting (clang-format),
 #   3. Release build (build/release): every test — unit, integration, probes, e2e, deploy checks,
 #   4. libFuzzer smoke run of every fuzz target (a few seconds each; clang),
+#   with --sanitizers also:
 #   5. ASan+UBSan build (build/asan-ubsan): every test again,
 #   6. TSan build (build/tsan): the server's unit and integration tests.
 # `scripts/test.sh --quick` stops after step 3 (for a fast local loop).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-quick=0
-[[ ${1:-} == --quick ]] && quick=1
+quick=0 sanitizers=0
+for arg in "$@"; do
+  case $arg in
+    --quick) quick=1 ;;
+    --sanitizers) sanitizers=1 ;;
+    *) echo "usage: scripts/test.sh [--quick] [--sanitizers]" >&2; exit 2 ;;
+  esac
+done
 
 step() { printf '\n=== %s (%s)\n' "$1" "$(date +%H:%M:%S)"; }
 
@@ -33,6 +40,8 @@ if [[ -x scripts/fuzz.sh ]]; then
   step "fuzz smoke (libFuzzer, 5 s per target)"
   scripts/fuzz.sh 5
 fi
+
+((sanitizers)) || { step "done"; exit 0; }
 
 step "ASan+UBSan build and tests"
 cmake --preset asan-ubsan >/dev/null
