@@ -387,8 +387,21 @@ def section_paper(args, results):
                         "pass": d["wall_s"] < TARGETS["paper_wall_s"]}
 
 
+def limits(twins, connections=0, subscribers_per_twin=0, hz=50):
+    """Flags lifting the server's admission limits (issue 5) above what a measurement needs, so
+    they measure the engine rather than the guard: --max-twins, --max-sim-load (ticks/s; auto =
+    250,000 per sim thread), --max-connections (1000), --max-subscribers-per-twin (256)."""
+    out = ["--no-demo", "--max-twins", str(twins + 10),
+           "--max-sim-load", str(max(1000, int(twins * hz * 1.2)))]
+    if connections:
+        out += ["--max-connections", str(connections + 100)]
+    if subscribers_per_twin:
+        out += ["--max-subscribers-per-twin", str(subscribers_per_twin + 10)]
+    return out
+
+
 def capacity_rung(args, n, subscribers):
-    server = Server(args.server, ["--no-demo", "--max-twins", str(n + 10)], args.logs,
+    server = Server(args.server, limits(n, connections=n if subscribers else 0), args.logs,
                     f"cap-{n}-{'subs' if subscribers else 'nosubs'}")
     lg = None
     try:
@@ -482,7 +495,7 @@ def section_memory(args, results):
     a twin costs (engine state, entry, event log, indices) is allocated at creation."""
     n = args.memory_n
     log(f"memory: {n} twins, no history frame held yet (time_scale 0.001) ...")
-    server = Server(args.server, ["--no-demo", "--max-twins", str(n + 10)], args.logs, "memory")
+    server = Server(args.server, limits(n, hz=0.05), args.logs, "memory")
     try:
         rss0 = proc_rss_kib(server.pid)
         body = '{"seed":{i},"time_scale":0.001,"sea":{"sea_state":5,"encounter_angle_deg":90}}'
@@ -522,8 +535,8 @@ def section_fanout(args, results):
     for k in (1, 100, 1000):
         t = max(1, round(offered / (k * hz)))
         log(f"fanout: {k} clients x {t} twins at {hz} Hz telemetry ({k * t * hz} frames/s offered) ...")
-        server = Server(args.server, ["--no-demo", "--max-twins", str(t + 10)], args.logs,
-                        f"fanout-{k}")
+        server = Server(args.server, limits(t, connections=k, subscribers_per_twin=k, hz=hz),
+                        args.logs, f"fanout-{k}")
         try:
             body = '{"seed":{i},"control_hz":%d,"telemetry_hz":%d,"sea":{"sea_state":5}}' % (hz, hz)
             loadgen_create(args, server, t, prefix="f", body=body)
@@ -582,7 +595,7 @@ def section_rest(args, results):
         results["rest"] = {"skipped": "hey is not installed (apt-get install hey)"}
         return
     n = 1000
-    server = Server(args.server, ["--no-demo", "--max-twins", str(n + 10)], args.logs, "rest")
+    server = Server(args.server, limits(n, connections=100), args.logs, "rest")
     rows = []
     try:
         loadgen_create(args, server, n)
@@ -634,8 +647,7 @@ def section_startup(args, results):
         log(f"restore: {n} twins from --state-dir ...")
         state = tempfile.mkdtemp(prefix="shiptwin-bench-state-")
         try:
-            common = ["--no-demo", "--max-twins", str(n + 10), "--state-dir", state,
-                      "--snapshot-interval-s", "3600"]
+            common = limits(n) + ["--state-dir", state, "--snapshot-interval-s", "3600"]
             server = Server(args.server, common, args.logs, f"restore-{n}-a")
             try:
                 loadgen_create(args, server, n)
