@@ -361,6 +361,27 @@ std::string RedactTarget(std::string_view target) {
   return out;
 }
 
+std::string LogSafe(std::string_view text, size_t max_bytes) {
+  static constexpr char kHex[] = "0123456789ABCDEF";
+  std::string out;
+  out.reserve(std::min(text.size(), max_bytes));
+  for (char ch : text) {
+    if (out.size() >= max_bytes) {
+      out += "...";
+      break;
+    }
+    const auto c = static_cast<unsigned char>(ch);
+    if (c > 0x20 && c < 0x7f && c != '"' && c != '\\' && c != '%') {
+      out += ch;
+    } else {
+      out += '%';
+      out += kHex[c >> 4];
+      out += kHex[c & 0xf];
+    }
+  }
+  return out;
+}
+
 std::optional<std::string> AccessToken(std::string_view target) {
   const size_t q = target.find('?');
   if (q == std::string_view::npos) return std::nullopt;

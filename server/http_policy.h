@@ -134,6 +134,10 @@ inline constexpr std::string_view kContentSecurityPolicy =
 // The target with the values of secret query parameters (access_token) replaced by "REDACTED",
 // for logs.
 std::string RedactTarget(std::string_view target);
+// Client text made safe for a log line: bytes outside printable ASCII, and space, quote,
+// backslash and percent, become %XX (so a target cannot forge a log record or carry invalid
+// UTF-8 into a JSON log), cut to `max_bytes`.
+std::string LogSafe(std::string_view text, size_t max_bytes = 2048);
 // The decoded value of ?access_token= in `target`, when present.
 std::optional<std::string> AccessToken(std::string_view target);
 

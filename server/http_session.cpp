@@ -136,8 +136,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     started_ = std::chrono::steady_clock::now();
     auto& req = parser_->get();
     request_id_ = ResolveRequestId(Sv(req["X-Request-Id"]));
-    method_ = std::string(req.method_string());
-    target_ = RedactTarget(Sv(req.target()));  // never a key in the logs
+    method_ = LogSafe(Sv(req.method_string()), 32);
+    target_ = LogSafe(RedactTarget(Sv(req.target())));  // never a key, nor raw bytes, in logs
     client_ = ClientAddress(peer_ip_, Sv(req["X-Forwarded-For"]), state_.trusted_proxies);
     if (ec == http::error::body_limit) {
       return Fail(413, "the body exceeds " + std::to_string(api::kMaxBodyBytes) + " bytes");

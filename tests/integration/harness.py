@@ -36,7 +36,8 @@ class Server:
         full_env = dict(os.environ)
         full_env.update(env or {})
         self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                     env=full_env, text=True, preexec_fn=preexec_fn)
+                                     env=full_env, text=True, errors="replace",
+                                     preexec_fn=preexec_fn)
         self.stdout_lines = []
         self.stderr_lines = []
         self._listening = threading.Event()

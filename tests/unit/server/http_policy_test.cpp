@@ -212,6 +212,9 @@ TEST(HttpPolicy, SecretsAreRedactedAndTokensRead) {
   EXPECT_EQ(RedactTarget("/x?%zz=s3cret"), "/x?%zz=REDACTED");  // undecodable names too
   EXPECT_EQ(RedactTarget("/x?hz=5&&last_s=3"), "/x?hz=5&&last_s=3");
   EXPECT_EQ(RedactTarget("/plain"), "/plain");
+  EXPECT_EQ(LogSafe("/a?b=c&d"), "/a?b=c&d");
+  EXPECT_EQ(LogSafe("/\xff\r\nINFO fake \"x\" 5%"), "/%FF%0D%0AINFO%20fake%20%22x%22%205%25");
+  EXPECT_EQ(LogSafe(std::string(100, 'a'), 10), "aaaaaaaaaa...");
   EXPECT_EQ(AccessToken("/s?hz=1&access_token=a%2Bb"), "a+b");
   EXPECT_EQ(AccessToken("/s?access_token=a+b"), "a b");  // form encoding: + is a space
   EXPECT_FALSE(AccessToken("/s?hz=1"));
