@@ -95,9 +95,11 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   }
 
  private:
-  // A client that has not kept up for --stall-timeout-s (its queue never emptied, or a write
-  // never completed) is closed with 1008: its queued telemetry is dropped, the close frame goes
-  // out as soon as the socket takes it, and the socket is closed after a grace in any case.
+  // A client that has not kept up for --stall-timeout-s is closed with 1008. Keeping up means:
+  // its queue was found empty, or a write completed without a frame dropped since the previous
+  // one. A stalled socket (no write completes) and a slow reader (every write sees new drops)
+  // both stop counting as keeping up. On close, its queued telemetry is dropped, the close frame
+  // goes out as soon as the socket takes it, and the socket is closed after a grace in any case.
   void ArmStallTimer() {
     const double period_s = std::clamp(state_.config.stall_timeout_s / 4, 0.05, 1.0);
     stall_timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
@@ -371,6 +373,11 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
     in_flight_.reset();
     if (ec) return Finish();
     state_.metrics.frames_sent_total.fetch_add(1, std::memory_order_relaxed);
+    // Keeping up = a write completed and nothing was dropped since the previous one (a busy
+    // fleet stream may never find its queue empty, yet lose nothing).
+    const uint64_t dropped = sink_->dropped();
+    if (dropped == dropped_at_last_write_) caught_up_ns_ = SteadyNowNs();
+    dropped_at_last_write_ = dropped;
     DoWrite();
   }
 
@@ -449,7 +456,8 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   bool finished_ = false;
   bool close_timer_armed_ = false;
   bool stalled_ = false;
-  int64_t caught_up_ns_ = 0;  // the last time the queue was found empty
+  int64_t caught_up_ns_ = 0;  // the last time the queue was empty or a write lost nothing
+  uint64_t dropped_at_last_write_ = 0;
   std::string close_reason_;
   double msg_tokens_ = kMessageBurst;
   int64_t msg_last_ns_ = 0;
