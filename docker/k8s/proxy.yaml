@@ -115,6 +115,9 @@ data:
         server shiptwin-replica-0:8080 max_fails=0;
         server shiptwin-replica-1:8080 max_fails=0;
         keepalive 32;
+        # Below the server's --idle-timeout-s (30 s): nginx never reuses a connection the
+        # replica is closing (with proxy_next_upstream off that would be a 502).
+        keepalive_timeout 20s;
     }
   server.conf: |
     server {

@@ -34,6 +34,14 @@ def server_flags(root):
     return set(re.findall(r'\{"([a-z][a-z-]*)", Kind::', read(root, "server/config.cpp")))
 
 
+def server_idle_timeout_s(root, pod_container=None):
+    """The replicas' --idle-timeout-s: the container's value, else the server's default."""
+    if pod_container is not None and flag_value(pod_container, "idle-timeout-s") is not None:
+        return float(flag_value(pod_container, "idle-timeout-s"))
+    m = re.search(r'\{"idle-timeout-s".*?"[^"]*\((\d+(?:\.\d+)?)\)"\}', read(root, "server/config.cpp"), re.S)
+    return float(m.group(1)) if m else None
+
+
 def ws_idle_timeout_s(root):
     m = re.search(r"kIdleTimeout\s*=\s*std::chrono::seconds\((\d+)\)",
                   read(root, "server/websocket_session.cpp"))
@@ -296,6 +304,11 @@ def check_k8s(fail, root, flags):
                f"upstream servers {servers} are not the {n} replicas in order")
     fail.check(all("max_fails=0" in (opt or "") for _, opt in servers),
                "an upstream server lacks max_fails=0 (nginx would send its twins elsewhere)")
+    ka = re.search(r"keepalive_timeout\s+(\S+);", body or "")
+    idle = server_idle_timeout_s(root, pod_container=c)
+    fail.check(ka is not None and idle is not None and seconds(ka.group(1)) < idle,
+               f"upstream keepalive_timeout {ka.group(1) if ka else None} is not below the "
+               f"replicas' --idle-timeout-s {idle}")
     dep = [d for d in by_kind.get("Deployment", []) if d["metadata"]["name"] == "shiptwin-proxy"]
     if fail.check(bool(dep), "no shiptwin-proxy Deployment"):
         pspec = dep[0]["spec"]["template"]["spec"]

@@ -109,6 +109,7 @@ http {{
         hash $shiptwin_hash_key consistent;
 {servers}
         keepalive 16;
+        keepalive_timeout 20s;
     }}
     server {{
         listen 127.0.0.1:{port};
