@@ -109,7 +109,7 @@ class CpuWindow:
 
 
 class Server:
-    def __init__(self, binary, args, log_dir, name):
+    def __init__(self, binary, args, log_dir, name, ready_bound_s=120):
         self.log_path = os.path.join(log_dir, f"server-{name}.log")
         self.stderr = open(self.log_path, "w")
         cmd = [binary, "--host", "127.0.0.1", "--port", "0", "--static-dir",
@@ -118,7 +118,7 @@ class Server:
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self.stderr, text=True)
         self.pid = self.proc.pid
         self.port = None
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + ready_bound_s  # with --state-dir it listens after restoring
         while time.monotonic() < deadline:
             r, _, _ = select.select([self.proc.stdout], [], [], 0.5)
             if r:
@@ -132,26 +132,37 @@ class Server:
             if self.proc.poll() is not None:
                 break
         if self.port is None:
+            code = self.proc.poll()
             self.stop()
-            raise RuntimeError(f"server did not start: {open(self.log_path).read()[-500:]}")
+            raise RuntimeError(f"server did not print its port (exit code {code}): "
+                               f"{open(self.log_path).read()[-500:]}")
         self.t_listening = time.monotonic()
-        self.ready_s = self.wait_ready(60)
+        self.ready_s = self.wait_ready(ready_bound_s)
         self.conn = http.client.HTTPConnection("127.0.0.1", self.port, timeout=60)
 
     def wait_ready(self, bound_s):
+        """exec -> the first 200 on /readyz, polled every 5 ms over one keep-alive connection."""
         deadline = time.monotonic() + bound_s
+        c = None
         while time.monotonic() < deadline:
             try:
-                c = http.client.HTTPConnection("127.0.0.1", self.port, timeout=5)
+                if c is None:
+                    c = http.client.HTTPConnection("127.0.0.1", self.port, timeout=5)
                 c.request("GET", "/readyz")
-                status = c.getresponse().status
-                c.close()
-                if status == 200:
+                r = c.getresponse()
+                r.read()
+                if r.status == 200:
+                    c.close()
                     return time.monotonic() - self.t_exec
-            except OSError:
-                pass
-            time.sleep(0.002)
-        raise RuntimeError("server not ready")
+            except (OSError, http.client.HTTPException):
+                if c is not None:
+                    c.close()
+                c = None
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"server exited ({self.proc.returncode}) before /readyz: "
+                                   f"{open(self.log_path).read()[-500:]}")
+            time.sleep(0.005)
+        raise RuntimeError(f"server not ready within {bound_s:.0f} s")
 
     def get(self, path):
         for attempt in range(2):
@@ -516,15 +527,17 @@ def section_memory(args, results):
     chunks = -(-full // HISTORY_CHUNK_RECORDS)
     out["history_full_300s_kib_per_twin"] = round(chunks * HISTORY_CHUNK_RECORDS *
                                                   HISTORY_RECORD_BYTES / 1024, 1)
-    # The capacity rung at the same N ran with the default history: its RSS growth per twin minus
-    # this one is the history it held (whole 256-frame chunks) after that rung's age.
-    for rung in results.get("capacity", {}).get("rungs", []):
-        if rung.get("n") == n and "rss_kib_per_twin_incl_history" in rung:
-            frames = rung["history_frames_per_twin"]
-            out["history_measured_kib_per_twin"] = round(
-                rung["rss_kib_per_twin_incl_history"] - per, 2)
-            out["history_measured_frames_per_twin"] = frames
-            out["history_measured_chunks_per_twin"] = -(-int(frames) // HISTORY_CHUNK_RECORDS)
+    # The largest capacity rung ran with the default history: its RSS growth per twin minus this
+    # figure is the history it held (whole 256-frame chunks) at that rung's age.
+    rungs = [r for r in results.get("capacity", {}).get("rungs", [])
+             if "rss_kib_per_twin_incl_history" in r]
+    if rungs:
+        rung = max(rungs, key=lambda r: r["n"])
+        frames = rung["history_frames_per_twin"]
+        out["history_measured_at_n"] = rung["n"]
+        out["history_measured_kib_per_twin"] = round(rung["rss_kib_per_twin_incl_history"] - per, 2)
+        out["history_measured_frames_per_twin"] = frames
+        out["history_measured_chunks_per_twin"] = -(-int(frames) // HISTORY_CHUNK_RECORDS)
     results["memory"] = out
 
 
@@ -657,13 +670,14 @@ def section_startup(args, results):
                 server.stop(60)
                 stop_s = time.monotonic() - t0
             files = {f: os.path.getsize(os.path.join(state, f)) for f in os.listdir(state)}
-            server = Server(args.server, common, args.logs, f"restore-{n}-b")
+            server = Server(args.server, common, args.logs, f"restore-{n}-b", ready_bound_s=600)
             try:
                 m = server.metrics()
                 restored = int(m.get('shiptwin_twins{status="running"}', 0) +
                                m.get('shiptwin_twins{status="paused"}', 0) +
                                m.get('shiptwin_twins{status="faulted"}', 0))
                 row = {"n": n, "restored": restored, "ready_s": round(server.ready_s, 4),
+                       "listening_s": round(server.t_listening - server.t_exec, 4),
                        "shutdown_with_snapshot_s": round(stop_s, 3), "state_files": files}
             finally:
                 server.stop()
