@@ -85,8 +85,8 @@ spec:
               exec:
                 command: ["/bin/sleep", "5"]
           # From measured figures (docker/k8s/sizing.json, docs/deployment.md "Sizing"):
-          # memory 2000 twins x 566 KiB (engine + full 300 s history) x 1.25 + 64 MiB = 1446 MiB;
-          # CPU 2000 twins x 0.084 millicores x 3 (subscribers, REST) = 501 m.
+          # memory 2000 twins x 567 KiB (engine + full 300 s history) x 1.25 + 64 MiB = 1449 MiB;
+          # CPU 2000 twins x 0.084 millicores x 3 (subscribers, REST) = 504 m.
           resources:
             requests:
               cpu: 600m
