@@ -115,21 +115,23 @@ class Server:
         cmd = [binary, "--host", "127.0.0.1", "--port", "0", "--static-dir",
                os.path.join(ROOT, "web_static"), "--log-level", "warn"] + args
         self.t_exec = time.monotonic()
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self.stderr, text=True)
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self.stderr, bufsize=0)
         self.pid = self.proc.pid
         self.port = None
         deadline = time.monotonic() + ready_bound_s  # with --state-dir it listens after restoring
-        while time.monotonic() < deadline:
-            r, _, _ = select.select([self.proc.stdout], [], [], 0.5)
+        # Raw reads (no file-object buffering: a line already buffered would not wake select()).
+        fd, seen = self.proc.stdout.fileno(), b""
+        while time.monotonic() < deadline and self.port is None:
+            r, _, _ = select.select([fd], [], [], 0.5)
             if r:
-                line = self.proc.stdout.readline()
-                if not line:
+                chunk = os.read(fd, 65536)
+                if not chunk:
                     break
-                m = re.search(r"listening http://[^:]+:(\d+)", line)
+                seen += chunk
+                m = re.search(rb"listening http://[^:\s]+:(\d+)", seen)
                 if m:
                     self.port = int(m.group(1))
-                    break
-            if self.proc.poll() is not None:
+            elif self.proc.poll() is not None:
                 break
         if self.port is None:
             code = self.proc.poll()
@@ -285,14 +287,20 @@ def loadgen_create(args, server, n, prefix="b", body=None, conns=8):
 
 
 class Sample:
-    """What the suite reads from the server at one edge of a measurement window."""
+    """What the suite reads from the server at one edge of a measurement window. The twin list
+    (N views: ~0.1 s per 1000 twins of I/O-thread work, each view under its shard's lock) is
+    read outside the metrics window: before the metrics at the start, after them at the end, so
+    the lateness histogram, tick counts and CPU do not include the suite's own requests."""
 
-    def __init__(self, server):
+    def __init__(self, server, start):
+        if start:
+            self.twins = server.twin_times()
         self.metrics = server.metrics()
         self.t_mono = time.monotonic()
         self.cpu = proc_cpu_s(server.pid)
         self.rss_kib = proc_rss_kib(server.pid)
-        self.twins = server.twin_times()
+        if not start:
+            self.twins = server.twin_times()
 
 
 def window_figures(s0, s1, n, hz=50.0):
@@ -320,6 +328,9 @@ def window_figures(s0, s1, n, hz=50.0):
         "lateness_p99_ms": round(quantile(rows, 0.99) * 1e3, 4),
         "lateness_max_bucket_ms": round(max((hi for lo, hi, c in rows if c > 0), default=0) * 1e3, 3),
         "ticks_within_10ms": round(fraction_at_most(rows, 0.01), 6),
+        # the window's lateness histogram: [upper bound ms, ticks] (server buckets, 10 us - 1 s)
+        "lateness_buckets_ms": [[round(hi * 1e3, 3) if hi != float("inf") else "inf", int(c)]
+                                for lo, hi, c in rows if c > 0],
         "ticks_per_s": round(ticks / wall, 1),
         "ticks_per_s_expected": n * hz,
         "overruns": d("shiptwin_tick_overruns_total"),
@@ -424,20 +435,20 @@ def capacity_rung(args, n, subscribers):
             cmd = [args.loadgen, "stream", "--port", str(server.port), "--count", str(n),
                    "--mode", "twin", "--hz", "10", "--warmup-s", "3", "--seconds",
                    str(args.seconds), "--linger-s", "5", "--server-pid", str(server.pid)]
-            lg = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            lg = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, bufsize=0)
             wait_marker(lg, "window-begin", 120 + n * 0.02)
+        s0 = Sample(server, start=True)
         mach = CpuWindow(server.pid)
-        s0 = Sample(server)
         if subscribers:
             wait_marker(lg, "window-end", args.seconds + 30)
         else:
             time.sleep(args.seconds)
-        s1 = Sample(server)
         cpu = mach.close()
+        s1 = Sample(server, start=False)
         fig = window_figures(s0, s1, n)
         if subscribers:
             out, _ = lg.communicate(timeout=60)
-            stream = json.loads(out)
+            stream = json.loads(out.decode())
         fig.update({"n": n, "create_per_s": round(created["rate_per_s"], 0),
                     "create_s": round(created["seconds"], 2), "machine": cpu,
                     "rss_kib_start": rss0,
@@ -445,7 +456,10 @@ def capacity_rung(args, n, subscribers):
         if stream:
             fig["stream"] = stream
             fig["loadgen_cores"] = stream.get("loadgen_cores")
-        fig["pass"] = fig["twins_below_0_99"] == 0 and fig["lateness_p99_ms"] < 10.0 and \
+        # p99 lateness < 10 ms, read exactly at the histogram's 10 ms bucket bound: at least 99 %
+        # of the window's ticks ran within 10 ms of their deadline (the interpolated p99 shown
+        # beside it is only as fine as the buckets: 2.5, 5, 10, 25 ms).
+        fig["pass"] = fig["twins_below_0_99"] == 0 and fig["ticks_within_10ms"] >= 0.99 and \
             fig["twins_sampled"] == n and fig["ticks_skipped"] == 0
         if stream:
             fig["pass"] = fig["pass"] and stream["completed"] and stream["connect_failed"] == 0 \
@@ -459,15 +473,25 @@ def capacity_rung(args, n, subscribers):
 
 
 def wait_marker(proc, marker, bound_s):
+    """Reads the load generator's stderr (raw, so a line already read ahead is not missed) until
+    a line equal to `marker`."""
     deadline = time.monotonic() + bound_s
-    while time.monotonic() < deadline:
-        r, _, _ = select.select([proc.stderr], [], [], 0.5)
-        if r:
-            line = proc.stderr.readline()
-            if not line:
-                raise RuntimeError(f"loadgen ended before '{marker}'")
-            if line.strip() == marker:
+    fd = proc.stderr.fileno()
+    proc.marker_buf = getattr(proc, "marker_buf", b"")
+    while True:
+        lines = proc.marker_buf.split(b"\n")
+        for i, line in enumerate(lines[:-1]):
+            if line.strip() == marker.encode():
+                proc.marker_buf = b"\n".join(lines[i + 1:])
                 return
+        if time.monotonic() >= deadline:
+            break
+        r, _, _ = select.select([fd], [], [], 0.5)
+        if r:
+            chunk = os.read(fd, 65536)
+            if not chunk:
+                raise RuntimeError(f"loadgen ended before '{marker}'")
+            proc.marker_buf += chunk
         elif proc.poll() is not None:
             raise RuntimeError(f"loadgen exited ({proc.returncode}) before '{marker}'")
     proc.kill()
@@ -621,13 +645,13 @@ def section_rest(args, results):
         for name, tail in cases:
             log(f"rest: hey -z {args.rest_seconds:.0f}s -c 50 -q 200 {name} (load {loadavg()}) ...")
             ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-            s0 = Sample(server)
+            s0 = Sample(server, start=True)
             mach = CpuWindow(server.pid)
             r = subprocess.run([hey, "-z", f"{args.rest_seconds:.0f}s", "-c", "50", "-q", "200"] +
                                tail, capture_output=True, text=True,
                                timeout=args.rest_seconds + 60)
             cpu = mach.close()
-            s1 = Sample(server)
+            s1 = Sample(server, start=False)
             ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
             hey_cpu = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
             h = parse_hey(r.stdout)
@@ -807,15 +831,21 @@ def table(results):
     return "\n".join(lines)
 
 
+def on_sigterm(signum, frame):
+    # Unwind through the sections' finally blocks, which stop their servers and load clients.
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def main():
+    signal.signal(signal.SIGTERM, on_sigterm)
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--build", required=True, help="CMake build dir with the binaries")
     ap.add_argument("--out", default=os.path.join(ROOT, "build", "bench", "results.json"))
     ap.add_argument("--only", default="core,paper,capacity,subs,memory,fanout,rest,startup")
     ap.add_argument("--quick", action="store_true", help="10 s windows and fewer rungs (a smoke run)")
     ap.add_argument("--seconds", type=float, default=30.0, help="capacity window per rung")
-    ap.add_argument("--capacity-n", default="2000,5000,10000,15000")
-    ap.add_argument("--subs-n", default="1000,2000,3000,5000")
+    ap.add_argument("--capacity-n", default="2000,5000,7500,10000,15000")
+    ap.add_argument("--subs-n", default="1000,2000,3000,4000")
     ap.add_argument("--memory-n", type=int, default=10000)
     ap.add_argument("--restore-n", default="1000,10000")
     ap.add_argument("--fanout-offered", type=int, default=110000)
@@ -829,11 +859,12 @@ def main():
     args.rest_seconds = 10.0 if args.quick else 30.0
     args.restore_n = [int(x) for x in args.restore_n.split(",") if x]
 
-    def binary(name):  # --build may list several dirs (a:b), searched in order
+    def binary(name):  # --build may list several dirs (a:b), searched in order, shallowest first
         for root in args.build.split(":"):
-            for dirpath, _, files in os.walk(root):
-                if name in files and os.access(os.path.join(dirpath, name), os.X_OK):
-                    return os.path.join(dirpath, name)
+            found = [os.path.join(d, name) for d, _, files in os.walk(root)
+                     if name in files and os.access(os.path.join(d, name), os.X_OK)]
+            if found:
+                return min(found, key=lambda p: (p.count(os.sep), p))
         sys.exit(f"no {name} in {args.build}")
 
     args.server = args.server_bin or binary("shiptwin-server")
