@@ -26,6 +26,7 @@ import time
 import http.client
 
 import websockets
+import websockets.exceptions
 
 BIN = os.environ.get("SHIPTWIN_SERVER_BIN", "")
 STATIC_DIR = os.environ.get("SHIPTWIN_STATIC_DIR", "web_static")
