@@ -4,18 +4,18 @@
 #   2. checks formatting (clang-format),
 #   3. Release build (build/release): every test — unit, integration, probes, e2e, deploy checks,
 #   4. libFuzzer smoke run of every fuzz target (a few seconds each; clang),
-#   with --sanitizers also:
 #   5. ASan+UBSan build (build/asan-ubsan): every test again,
-#   6. TSan build (build/tsan): the server's unit and integration tests.
-# `scripts/test.sh --quick` stops after step 3 (for a fast local loop).
+#   6. TSan build (build/tsan): the server's unit, integration and probe tests (label `server`).
+# `scripts/test.sh --quick` stops after step 3 (for a fast local loop); `--no-sanitizers` after 4.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-quick=0 sanitizers=0
+quick=0 sanitizers=1
 for arg in "$@"; do
   case $arg in
     --quick) quick=1 ;;
-    --sanitizers) sanitizers=1 ;;
-    *) echo "usage: scripts/test.sh [--quick] [--sanitizers]" >&2; exit 2 ;;
+    --no-sanitizers) sanitizers=0 ;;
+    --sanitizers) sanitizers=1 ;; # the default; kept so older command lines work
+    *) echo "usage: scripts/test.sh [--quick] [--no-sanitizers]" >&2; exit 2 ;;
   esac
 done
 
@@ -50,6 +50,6 @@ ctest --preset asan-ubsan --timeout 1800
 
 step "TSan build and server tests"
 cmake --preset tsan >/dev/null
-cmake --build --preset tsan --target shiptwin-server server_tests server_wake_tests
+cmake --build --preset tsan --target shiptwin-server server_tests server_wake_tests server_fault_tests
 ctest --preset tsan -L server --timeout 1800
 step "done"
