@@ -2,6 +2,9 @@
 
 #include <charconv>
 #include <cmath>
+#include <map>
+#include <mutex>
+#include <optional>
 #include <regex>
 #include <string>
 #include <utility>
@@ -414,15 +417,62 @@ std::string Num(double v) {
   return std::string(buf, res.ptr);
 }
 
-bool MatchesPattern(std::string_view pattern, const std::string& value) {
+// ^[a-z0-9][a-z0-9-]{0,35}$ byte by byte (ECMAScript ranges compare the char values).
+bool MatchesIdPattern(std::string_view v) {
+  if (v.empty() || v.size() > 36) return false;
+  for (size_t i = 0; i < v.size(); ++i) {
+    const char c = v[i];
+    if (!((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || (i > 0 && c == '-'))) return false;
+  }
+  return true;
+}
+// ^[^\u0000-\u001f\u007f]*$: no byte 0x00-0x1f or 0x7f (bytes of multi-byte UTF-8 are >= 0x80).
+bool MatchesNamePattern(std::string_view v) {
+  for (char ch : v) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c < 0x20 || c == 0x7f) return false;
+  }
+  return true;
+}
+
+// Any other pattern: compiled once, on first use, and kept (std::map nodes do not move; matching
+// through a const std::regex from several threads is safe). nullopt = the pattern does not
+// compile, which matches nothing, as before.
+bool MatchesCompiledPattern(std::string_view pattern, std::string_view value) {
+  static std::mutex mutex;
+  static std::map<std::string, std::optional<std::regex>, std::less<>> compiled;
+  const std::optional<std::regex>* re = nullptr;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    auto it = compiled.find(pattern);
+    if (it == compiled.end()) {
+      std::optional<std::regex> made;
+      try {
+        made.emplace(std::string(pattern), std::regex::ECMAScript);
+      } catch (const std::exception&) {
+        made.reset();
+      }
+      it = compiled.emplace(std::string(pattern), std::move(made)).first;
+    }
+    re = &it->second;
+  }
+  if (!re->has_value()) return false;
   try {
-    const std::regex re(std::string(pattern), std::regex::ECMAScript);
-    return std::regex_match(value, re);
+    return std::regex_match(value.begin(), value.end(), **re);
   } catch (const std::exception&) {
     return false;
   }
 }
+}  // namespace
 
+bool MatchesPattern(std::string_view pattern, std::string_view value) {
+  // Compared by content, so a pattern equal to the table's (from anywhere) takes the fast path.
+  if (pattern == kIdPattern) return MatchesIdPattern(value);
+  if (pattern == kNamePattern) return MatchesNamePattern(value);
+  return MatchesCompiledPattern(pattern, value);
+}
+
+namespace {
 size_t CodePoints(const std::string& s) {
   size_t n = 0;
   for (char c : s) {

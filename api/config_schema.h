@@ -88,6 +88,12 @@ void ValidateObject(std::span<const FieldSpec> table, std::string_view object_po
                     const FieldVisitor& visit, std::span<const std::string_view> extra_keys = {},
                     bool check_values = true);
 
+// Whether `value` matches `pattern` (a FieldSpec::pattern, ECMAScript, whole string) exactly as
+// std::regex_match would: the table's id and name patterns by hand-written matchers, any other
+// pattern through a std::regex compiled once. Thread-safe; a pattern that does not compile
+// matches nothing.
+bool MatchesPattern(std::string_view pattern, std::string_view value);
+
 // "[3, 10] m/s", "(0, 14] m", "one of paper, mss" — the range text used in messages and docs.
 std::string RangeText(const FieldSpec& spec);
 std::string_view FieldTypeName(FieldType type);  // "number", "integer", ... (JSON Schema names)

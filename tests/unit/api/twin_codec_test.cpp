@@ -6,8 +6,11 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <regex>
 #include <set>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "api/config_schema.h"
 #include "api/json_body.h"
@@ -464,6 +467,92 @@ TEST(TwinCodec, ValidIds) {
   EXPECT_FALSE(IsValidTwinId("aB"));
   EXPECT_FALSE(IsValidTwinId(std::string(37, 'a')));
   EXPECT_TRUE(IsValidTwinId(std::string(36, 'a')));
+}
+
+// MatchesPattern must answer exactly what std::regex_match with the ECMAScript pattern answers
+// (it used to build the regex on every check): every pattern of the tables, on every string of
+// up to two bytes, on three-byte strings over the bytes that matter, and on random strings.
+TEST(ConfigSchema, PatternMatchersAgreeWithStdRegex) {
+  std::set<std::string> patterns;
+  for (auto table : {TwinConfigFields(), ForecastFields(), ForkFields(), RuntimeChangeFields(),
+                     ScenarioFields(), ScenarioEventFields(), PatchFields()}) {
+    for (const FieldSpec& f : table) {
+      if (!f.pattern.empty()) patterns.insert(std::string(f.pattern));
+    }
+  }
+  ASSERT_EQ(patterns.size(), 2u);  // the id and the name pattern
+  std::vector<std::string> inputs = {"",
+                                     "a",
+                                     "0-a-",
+                                     "-a",
+                                     "aB",
+                                     "line\nforged",
+                                     "caf\xC3\xA9",
+                                     std::string(35, 'a'),
+                                     std::string(36, 'a'),
+                                     std::string(37, 'a'),
+                                     std::string(36, 'a') + "\n",
+                                     std::string("a\0b", 3),
+                                     "tab\there",
+                                     "del\x7f",
+                                     "\xff\xfe"};
+  for (int a = 0; a < 256; ++a) {
+    inputs.emplace_back(1, static_cast<char>(a));
+    for (int b = 0; b < 256; ++b) inputs.push_back({static_cast<char>(a), static_cast<char>(b)});
+  }
+  const std::string edge = std::string("az09-") + '\0' + "\x1f\x20\x7e\x7f\x80\xbf\xc3\xff\n\r";
+  for (char a : edge) {
+    for (char b : edge) {
+      for (char c : edge) inputs.push_back({a, b, c});
+    }
+  }
+  std::mt19937_64 rng(42);
+  const std::string id_chars = "abcdefghijklmnopqrstuvwxyz0123456789-";
+  for (int i = 0; i < 4000; ++i) {
+    const size_t n = rng() % 41;
+    std::string s;
+    for (size_t k = 0; k < n; ++k) {
+      s.push_back(rng() % 8 == 0 ? static_cast<char>(rng() % 256)
+                                 : id_chars[rng() % id_chars.size()]);
+    }
+    inputs.push_back(std::move(s));
+  }
+  for (const std::string& p : patterns) {
+    const std::regex re(p, std::regex::ECMAScript);
+    size_t accepted = 0;
+    for (const std::string& s : inputs) {
+      const bool want = std::regex_match(s, re);
+      accepted += want ? 1 : 0;
+      ASSERT_EQ(MatchesPattern(p, s), want)
+          << p << " on " << json(s).dump(-1, ' ', true, json::error_handler_t::replace);
+    }
+    EXPECT_GT(accepted, 0u);
+    EXPECT_LT(accepted, inputs.size());
+  }
+}
+
+TEST(ConfigSchema, OtherPatternsAreCompiledOnceAndShared) {
+  EXPECT_TRUE(MatchesPattern("^a+b?$", "aaab"));
+  EXPECT_FALSE(MatchesPattern("^a+b?$", "aaabb"));
+  EXPECT_FALSE(MatchesPattern("(", "("));  // does not compile: matches nothing
+  EXPECT_FALSE(MatchesPattern("(", ""));
+  // From several threads at once (the server validates bodies on its workers; TSan stage).
+  std::vector<std::thread> threads;
+  std::vector<int> matched(4, 0);
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([t, &matched] {
+      const std::string pattern = "^x{" + std::to_string(t + 1) + "}$";
+      for (int i = 0; i < 200; ++i) {
+        matched[static_cast<size_t>(t)] +=
+            MatchesPattern(pattern, std::string(static_cast<size_t>(t + 1), 'x')) &&
+                    !MatchesPattern("^[0-9]+$", "12a") && MatchesPattern("^[0-9]+$", "12")
+                ? 1
+                : 0;
+      }
+    });
+  }
+  for (std::thread& th : threads) th.join();
+  for (int m : matched) EXPECT_EQ(m, 200);
 }
 
 }  // namespace
