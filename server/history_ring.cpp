@@ -27,13 +27,16 @@ const HistoryRecord& HistoryRing::Slot(size_t position) const {
 
 void HistoryRing::Push(const core::TelemetrySample& sample, int64_t wall_unix_ns) {
   if (capacity_ == 0) return;
+  // start_ < capacity_ and size_ <= capacity_, so one conditional subtraction wraps (no
+  // division by the run-time capacity on every tick).
   size_t position;
   if (size_ < capacity_) {
-    position = (start_ + size_) % capacity_;
+    position = start_ + size_;
+    if (position >= capacity_) position -= capacity_;
     ++size_;
   } else {
     position = start_;
-    start_ = (start_ + 1) % capacity_;
+    if (++start_ == capacity_) start_ = 0;
   }
   HistoryRecord& slot = Slot(position);
   slot.sample = sample;

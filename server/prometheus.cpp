@@ -7,13 +7,38 @@
 
 namespace shiptwin::server {
 
-void DurationHistogram::Observe(double seconds) {
+namespace {
+size_t BucketOf(double& seconds) {
   if (!(seconds >= 0)) seconds = 0;  // also catches NaN
   size_t i = 0;
-  while (i < kBoundsS.size() && seconds > kBoundsS[i]) ++i;
+  while (i < DurationHistogram::kBoundsS.size() && seconds > DurationHistogram::kBoundsS[i]) ++i;
+  return i;
+}
+uint64_t Nanoseconds(double seconds) {
+  return static_cast<uint64_t>(std::llround(std::min(seconds, 1e6) * 1e9));
+}
+}  // namespace
+
+void DurationHistogram::Observe(double seconds) {
+  const size_t i = BucketOf(seconds);
   counts_[i].fetch_add(1, std::memory_order_relaxed);
-  sum_ns_.fetch_add(static_cast<uint64_t>(std::llround(std::min(seconds, 1e6) * 1e9)),
-                    std::memory_order_relaxed);
+  sum_ns_.fetch_add(Nanoseconds(seconds), std::memory_order_relaxed);
+}
+
+void DurationHistogram::Local::Observe(double seconds) {
+  const size_t i = BucketOf(seconds);
+  ++counts_[i];
+  sum_ns_ += Nanoseconds(seconds);
+  ++count_;
+}
+
+void DurationHistogram::Add(Local& local) {
+  if (local.count_ == 0) return;
+  for (size_t i = 0; i < counts_.size(); ++i) {
+    if (local.counts_[i] != 0) counts_[i].fetch_add(local.counts_[i], std::memory_order_relaxed);
+  }
+  sum_ns_.fetch_add(local.sum_ns_, std::memory_order_relaxed);
+  local = Local{};
 }
 
 DurationHistogram::Snapshot DurationHistogram::Read() const {

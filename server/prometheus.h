@@ -28,7 +28,22 @@ class DurationHistogram {
     uint64_t count = 0;
     double sum_s = 0;
   };
+  // A plain (single-thread) accumulator a simulation worker fills per tick and adds to the
+  // shared histogram once per pass, so ticks do not contend on the shared counters' cache lines.
+  class Local {
+   public:
+    void Observe(double seconds);
+    bool empty() const { return count_ == 0; }
+
+   private:
+    friend class DurationHistogram;
+    std::array<uint64_t, kBoundsS.size() + 1> counts_{};
+    uint64_t sum_ns_ = 0;
+    uint64_t count_ = 0;
+  };
   void Observe(double seconds);
+  // Adds `local` and clears it.
+  void Add(Local& local);
   Snapshot Read() const;
 
  private:

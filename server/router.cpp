@@ -261,7 +261,7 @@ HttpResponse Router::CreateTwin(const HttpRequest& request) const {
   }
   auto created = ctx_.registry.Create(std::move(*spec), TwinRegistry::CreateMode::kPost);
   if (!created) return ProblemResponse(created.problem());
-  HttpResponse r = JsonResponse(created->status, created->view);
+  HttpResponse r = JsonResponse(created->status, created->View());
   r.headers.emplace_back("Location", TwinLocation(created->id));
   return r;
 }
@@ -284,7 +284,7 @@ HttpResponse Router::PutTwin(const std::string& id, const HttpRequest& request) 
   spec->id_given = true;
   auto created = ctx_.registry.Create(std::move(*spec), TwinRegistry::CreateMode::kPut);
   if (!created) return ProblemResponse(created.problem());
-  HttpResponse r = JsonResponse(created->status, created->view);
+  HttpResponse r = JsonResponse(created->status, created->View());
   if (created->status == 201) r.headers.emplace_back("Location", TwinLocation(created->id));
   return r;
 }
@@ -304,7 +304,7 @@ HttpResponse Router::ListTwins(const json& query) const {
   }
   TwinRegistry::Page page = ctx_.registry.List(cursor, limit);
   json items = json::array();
-  for (auto& v : page.items) items.push_back(std::move(v));
+  for (const ViewCapture& v : page.items) items.push_back(TwinView(v, false));
   // "scope": this server's twins only (behind a proxy each replica lists its own; docs/api.md).
   return JsonResponse(
       200, {{"scope", "replica"},
@@ -313,11 +313,11 @@ HttpResponse Router::ListTwins(const json& query) const {
 }
 
 HttpResponse Router::GetTwin(const std::string& id) const {
-  json view;
-  if (!ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) { view = TwinView(e, true); })) {
+  std::optional<ViewCapture> capture;
+  if (!ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) { capture = CaptureView(e); })) {
     return ProblemResponse(NoTwin(id));
   }
-  return JsonResponse(200, view);
+  return JsonResponse(200, TwinView(*capture, true));
 }
 
 HttpResponse Router::PatchTwin(const std::string& id, const HttpRequest& request) const {
@@ -325,7 +325,7 @@ HttpResponse Router::PatchTwin(const std::string& id, const HttpRequest& request
   auto body = ReadJsonBody(request, route.request_content_types, route.request_body_required);
   if (!body) return ProblemResponse(body.problem());
   std::optional<api::Problem> problem;
-  json view;
+  std::optional<ViewCapture> capture;
   const bool found = ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard& shard) {
     auto patch = api::ParseTwinPatch(*body, e.twin.config());
     if (!patch) {
@@ -349,13 +349,13 @@ HttpResponse Router::PatchTwin(const std::string& id, const HttpRequest& request
     }
     if (e.twin.config().time_scale != old_scale) {
       Reanchor(e, SteadyNowNs());
-      shard.WakeLocked();
+      shard.Refresh(e);
     }
-    view = TwinView(e, true);
+    capture = CaptureView(e);
   });
   if (!found) return ProblemResponse(NoTwin(id));
   if (problem) return ProblemResponse(*problem);
-  return JsonResponse(200, view);
+  return JsonResponse(200, TwinView(*capture, true));
 }
 
 HttpResponse Router::DeleteTwin(const std::string& id) const {
@@ -371,7 +371,7 @@ HttpResponse Router::Change(const std::string& id, const HttpRequest& request,
   auto body = ReadJsonBody(request, route.request_content_types, route.request_body_required);
   if (!body) return ProblemResponse(body.problem());
   std::optional<api::Problem> problem;
-  json view;
+  std::optional<ViewCapture> capture;
   const bool found = ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
     const core::TwinConfig before = e.twin.config();
     api::Result<api::RuntimeChange> change =
@@ -399,23 +399,23 @@ HttpResponse Router::Change(const std::string& id, const HttpRequest& request,
                  {"previous", api::ControllerJson(before.controller)}},
                 ctx_.metrics);
     }
-    view = TwinView(e, true);
+    capture = CaptureView(e);
   });
   if (!found) return ProblemResponse(NoTwin(id));
   if (problem) return ProblemResponse(*problem);
-  return JsonResponse(200, view);
+  return JsonResponse(200, TwinView(*capture, true));
 }
 
 HttpResponse Router::PauseResumeReset(const std::string& id, api::RouteId kind) const {
   std::optional<api::Problem> problem;
-  json view;
+  std::optional<ViewCapture> capture;
   const bool found = ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard& shard) {
     const core::TwinStatus status = e.twin.state().status;
     if (kind == api::RouteId::kResetTwin) {
       e.twin.Reset();
       if (status == core::TwinStatus::kPaused) e.twin.SetPaused(true);  // stays paused, at t 0
       Reanchor(e, SteadyNowNs());
-      shard.WakeLocked();
+      shard.Refresh(e);
       EmitEvent(e, api::EventKind::kReset, json::object(), ctx_.metrics);
     } else if (status == core::TwinStatus::kFaulted) {
       problem = api::MakeProblem(409, "twin '" + id + "' is faulted (" +
@@ -427,14 +427,14 @@ HttpResponse Router::PauseResumeReset(const std::string& id, api::RouteId kind) 
     } else if (kind == api::RouteId::kResumeTwin && status == core::TwinStatus::kPaused) {
       e.twin.SetPaused(false);
       Reanchor(e, SteadyNowNs());
-      shard.WakeLocked();
+      shard.Refresh(e);
       EmitEvent(e, api::EventKind::kResumed, json::object(), ctx_.metrics);
     }
-    view = TwinView(e, true);
+    capture = CaptureView(e);
   });
   if (!found) return ProblemResponse(NoTwin(id));
   if (problem) return ProblemResponse(*problem);
-  return JsonResponse(200, view);
+  return JsonResponse(200, TwinView(*capture, true));
 }
 
 HttpResponse Router::ForkTwin(const std::string& id, const HttpRequest& request) const {
@@ -462,7 +462,7 @@ HttpResponse Router::ForkTwin(const std::string& id, const HttpRequest& request)
   if (problem) return ProblemResponse(*problem);
   auto created = ctx_.registry.Adopt(std::move(identity), std::move(*copy));
   if (!created) return ProblemResponse(created.problem());
-  json view = created->view;
+  json view = created->View();
   view["forked_from"] = id;
   HttpResponse r = JsonResponse(201, view);
   r.headers.emplace_back("Location", TwinLocation(created->id));

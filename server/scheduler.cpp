@@ -23,11 +23,15 @@ TwinEntry* Shard::Find(const std::string& id) {
   return it == index_.end() ? nullptr : &twins_[it->second];
 }
 
+int64_t Shard::DueOf(const TwinEntry& e) { return e.Runnable() ? e.next_deadline_ns : kNever; }
+
 TwinEntry& Shard::Insert(TwinEntry&& entry) {
   const std::string id = entry.identity.id;
   twins_.push_back(std::move(entry));
+  due_.push_back(DueOf(twins_.back()));
   index_[id] = twins_.size() - 1;
-  WakeLocked();
+  woken_ = true;
+  cv_.notify_one();
   return twins_.back();
 }
 
@@ -38,15 +42,35 @@ bool Shard::Remove(const std::string& id) {
   index_.erase(it);
   if (pos != twins_.size() - 1) {
     twins_[pos] = std::move(twins_.back());
+    due_[pos] = due_.back();
     index_[twins_[pos].identity.id] = pos;
   }
   twins_.pop_back();
+  due_.pop_back();
   return true;
 }
 
-void Shard::WakeLocked() {
+void Shard::Refresh(const TwinEntry& entry) {
+  const auto pos = static_cast<size_t>(&entry - twins_.data());
+  if (pos < twins_.size()) {
+    due_[pos] = DueOf(entry);
+  } else {
+    resync_ = true;  // not one of ours (cannot happen through the registry): re-read them all
+  }
   woken_ = true;
   cv_.notify_one();
+}
+
+void Shard::WakeLocked() {
+  resync_ = true;
+  woken_ = true;
+  cv_.notify_one();
+}
+
+void Shard::FlushCounters() {
+  metrics_.tick_lateness.Add(lateness_);
+  if (ticks_ != 0) metrics_.ticks_total.fetch_add(ticks_, std::memory_order_relaxed);
+  ticks_ = 0;
 }
 
 void Shard::Stop() {
@@ -60,7 +84,7 @@ void Shard::StepTwin(TwinEntry& e, int64_t now) {
   uint64_t n = 0;
   while (e.next_deadline_ns <= now && n < kMaxCatchUpTicks) {
     const double late_s = static_cast<double>(now - e.next_deadline_ns) * 1e-9;
-    metrics_.tick_lateness.Observe(late_s);
+    lateness_.Observe(late_s);
     e.lateness_window_max_s = std::max(e.lateness_window_max_s, late_s);
     core::StepResult r;
     try {
@@ -81,7 +105,7 @@ void Shard::StepTwin(TwinEntry& e, int64_t now) {
     }
     ++n;
     if (!r.advanced && !r.faulted) return;  // paused or faulted before the tick
-    metrics_.ticks_total.fetch_add(1, std::memory_order_relaxed);
+    ++ticks_;
     ++e.ticks_since_anchor;
     e.next_deadline_ns =
         e.anchor_ns + std::llround(static_cast<double>(e.ticks_since_anchor) * e.period_ns);
@@ -123,19 +147,38 @@ void Shard::StepTwin(TwinEntry& e, int64_t now) {
   }
 }
 
-int64_t Shard::StepDue(size_t begin, size_t end) {
-  int64_t next = kNever;
+bool Shard::Pass(std::unique_lock<std::mutex>& lock, int64_t& next) {
+  next = kNever;
   int64_t now = SteadyNowNs();
-  for (size_t i = begin; i < end; ++i) {
-    TwinEntry& e = twins_[i];
-    if (!e.Runnable()) continue;
-    if (e.next_deadline_ns <= now) {
-      StepTwin(e, now);
-      now = SteadyNowNs();
-    }
-    if (e.Runnable()) next = std::min(next, e.next_deadline_ns);
+  if (resync_ || now - last_resync_ns_ >= kTimingWindowNs) {
+    // After WakeLocked(), and once a second as a backstop: every deadline read from its entry.
+    for (size_t i = 0; i < twins_.size(); ++i) due_[i] = DueOf(twins_[i]);
+    resync_ = false;
+    last_resync_ns_ = now;
   }
-  return next;
+  size_t stepped = 0;
+  for (size_t i = 0; i < twins_.size(); ++i) {
+    if (due_[i] <= now) {
+      TwinEntry& e = twins_[i];
+      StepTwin(e, now);
+      due_[i] = DueOf(e);
+      now = SteadyNowNs();
+      if (++stepped % kTwinsPerLock == 0) {
+        // Let REST handlers in between; entries may move meanwhile (a missed one is still due at
+        // the next pass, which starts at once: a handler's change wakes the worker, and a due
+        // deadline is in the past).
+        FlushCounters();
+        lock.unlock();
+        lock.lock();
+        if (stop_) return false;
+        now = SteadyNowNs();
+        if (i >= twins_.size()) break;
+      }
+    }
+    next = std::min(next, due_[i]);
+  }
+  FlushCounters();
+  return true;
 }
 
 void Shard::Run() {
@@ -143,23 +186,14 @@ void Shard::Run() {
   while (!stop_) {
     woken_ = false;
     int64_t next = kNever;
-    for (size_t i = 0; i < twins_.size();) {
-      const size_t end = std::min(i + kTwinsPerLock, twins_.size());
-      next = std::min(next, StepDue(i, end));
-      i = end;
-      if (i < twins_.size()) {
-        // Let REST handlers in between chunks; entries may move meanwhile (a missed one is
-        // still due at the next pass, which starts at once since its deadline has passed).
-        lock.unlock();
-        lock.lock();
-        if (stop_) return;
-      }
-    }
+    if (!Pass(lock, next)) return;
     if (woken_) continue;
-    if (next == kNever) {
+    // Wake at the earliest deadline, and at least once a second for the deadline re-read.
+    const int64_t backstop = last_resync_ns_ + kTimingWindowNs;
+    if (next == kNever && twins_.empty()) {
       cv_.wait(lock, [&] { return stop_ || woken_; });
-    } else if (next > SteadyNowNs()) {
-      const auto deadline = std::chrono::steady_clock::time_point(std::chrono::nanoseconds(next));
+    } else if (const int64_t wake = std::min(next, backstop); wake > SteadyNowNs()) {
+      const auto deadline = std::chrono::steady_clock::time_point(std::chrono::nanoseconds(wake));
       cv_.wait_until(lock, deadline, [&] { return stop_ || woken_; });
     }
   }

@@ -8,8 +8,16 @@
 // So does a Step() that throws (the reason says "engine error: ..."). Test binaries built with
 // SHIPTWIN_FAULT_INJECTION call server/fault_injection.h's hook before every tick.
 //
+// Twins of one period are spread over kPacingPhases phases of it (twin_entry.h, Reanchor), so a
+// worker wakes once per phase and steps about N / (shards x phases) twins back to back: tick
+// lateness is that batch's cost, independent of N while the CPU lasts. The worker finds the due
+// twins in a compact array of next deadlines (8 bytes per twin, parallel to the entries) rather
+// than by reading every ~13 KB entry at every wake, and adds its tick counts and lateness
+// observations to the shared metrics once per pass.
+//
 // REST handlers mutate a twin under its shard's lock between ticks (the worker releases the lock
-// every kTwinsPerLock twins) and call Shard::WakeLocked() when a deadline may have moved earlier.
+// every kTwinsPerLock stepped twins) and call Shard::Refresh(entry) after changing its schedule or
+// status (Reanchor, resume, reset); Shard::WakeLocked() re-reads every twin's deadline.
 #pragma once
 
 #include <condition_variable>
@@ -42,7 +50,10 @@ class Shard {
   bool Remove(const std::string& id);
   size_t size() const { return twins_.size(); }
   std::vector<TwinEntry>& twins() { return twins_; }
-  // Wakes the worker to recompute its earliest deadline (after Reanchor, resume, insert).
+  // Takes `entry`'s (a twin of this shard) new deadline and status and wakes the worker to
+  // recompute its earliest deadline. Call after Reanchor, resume or reset.
+  void Refresh(const TwinEntry& entry);
+  // Re-reads every twin's deadline and wakes the worker.
   void WakeLocked();
 
   // The worker's loop; returns when Stop() is called.
@@ -52,17 +63,26 @@ class Shard {
   ServerMetrics& metrics() { return metrics_; }
 
  private:
-  // Steps the due twins of positions [begin, end); returns the earliest next deadline seen.
-  int64_t StepDue(size_t begin, size_t end);
+  // One pass: steps every due twin (releasing the lock every kTwinsPerLock of them); returns the
+  // earliest next deadline, or false when stopped meanwhile.
+  bool Pass(std::unique_lock<std::mutex>& lock, int64_t& next);
   void StepTwin(TwinEntry& entry, int64_t now_ns);
+  static int64_t DueOf(const TwinEntry& entry);
+  void FlushCounters();
 
   ServerMetrics& metrics_;
   std::mutex mutex_;
   std::condition_variable cv_;
   std::vector<TwinEntry> twins_;
+  std::vector<int64_t> due_;  // due_[i]: twins_[i]'s next deadline, or never when not running
   std::unordered_map<std::string, size_t> index_;
   bool stop_ = false;
   bool woken_ = false;
+  bool resync_ = false;
+  int64_t last_resync_ns_ = 0;
+  // Per-pass accumulators, added to metrics_ by FlushCounters().
+  DurationHistogram::Local lateness_;
+  uint64_t ticks_ = 0;
 };
 
 class Scheduler {

@@ -36,9 +36,12 @@ double TickPeriodNs(const core::TwinConfig& config) {
 
 void Reanchor(TwinEntry& entry, int64_t now_ns) {
   entry.period_ns = TickPeriodNs(entry.twin.config());
-  // The grid is k * period from the steady clock's epoch; the first tick is the next grid point.
-  const double k = std::ceil(static_cast<double>(now_ns) / entry.period_ns);
-  entry.anchor_ns = static_cast<int64_t>(std::llround(k * entry.period_ns));
+  // The grid is (k + phase / kPacingPhases) * period from the steady clock's epoch; the first
+  // tick is the next grid point.
+  const double offset = static_cast<double>(entry.uid % kPacingPhases) /
+                        static_cast<double>(kPacingPhases) * entry.period_ns;
+  const double k = std::ceil((static_cast<double>(now_ns) - offset) / entry.period_ns);
+  entry.anchor_ns = static_cast<int64_t>(std::llround(k * entry.period_ns + offset));
   if (entry.anchor_ns < now_ns) entry.anchor_ns = now_ns;
   entry.ticks_since_anchor = 0;
   entry.next_deadline_ns = entry.anchor_ns;
@@ -78,10 +81,15 @@ void EmitEvent(TwinEntry& entry, api::EventKind kind, const nlohmann::json& deta
   for (const Subscription& s : entry.subscribers) s.sink->PushControl(text);
 }
 
-nlohmann::json TwinView(const TwinEntry& entry, bool include_state) {
-  nlohmann::json view = api::TwinViewJson(entry.identity, entry.twin, include_state);
-  view["real_time_factor"] = entry.Runnable() ? entry.real_time_factor : 0.0;
-  view["tick_lateness_max_s"] = entry.tick_lateness_max_s;
+ViewCapture CaptureView(const TwinEntry& entry) {
+  return ViewCapture{entry.identity, entry.twin, entry.Runnable() ? entry.real_time_factor : 0.0,
+                     entry.tick_lateness_max_s};
+}
+
+nlohmann::json TwinView(const ViewCapture& capture, bool include_state) {
+  nlohmann::json view = api::TwinViewJson(capture.identity, capture.twin, include_state);
+  view["real_time_factor"] = capture.real_time_factor;
+  view["tick_lateness_max_s"] = capture.tick_lateness_max_s;
   return view;
 }
 

@@ -5,8 +5,10 @@
 //
 // Pacing: tick n of a twin is due at anchor + n * period, period = 1 / (control_hz * time_scale)
 // seconds of wall time (absolute deadlines, so rounding never accumulates into drift). The anchor
-// is placed on a grid shared by all twins of the same period, so twins created at different
-// moments wake their worker together.
+// is placed on one of kPacingPhases grids of that period, offset by (uid mod kPacingPhases) /
+// kPacingPhases of a period: twins of one phase wake their worker together whenever they were
+// created, and the phases spread a large fleet's ticks over the period instead of stepping every
+// twin back to back at one instant (the last of N twins would be N x tick cost late).
 #pragma once
 
 #include <cstdint>
@@ -27,6 +29,8 @@
 namespace shiptwin::server {
 
 inline constexpr size_t kEventLogCapacity = 1000;
+// 20 phases: 1 ms apart at the default 50 Hz control rate.
+inline constexpr uint64_t kPacingPhases = 20;
 
 struct Subscription {
   std::shared_ptr<StreamSink> sink;
@@ -72,7 +76,7 @@ struct TwinEntry {
   bool Runnable() const { return twin.state().status == core::TwinStatus::kRunning; }
 };
 
-// Places the next tick on the shared grid at or after `now_ns` for the twin's current period
+// Places the next tick on the twin's phase grid at or after `now_ns` for its current period
 // and restarts the timing window. Call after creation, resume, reset or a time_scale change.
 void Reanchor(TwinEntry& entry, int64_t now_ns);
 // The wall-clock period of one control tick, ns.
@@ -86,9 +90,23 @@ void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& met
 void EmitEvent(TwinEntry& entry, api::EventKind kind, const nlohmann::json& details,
                ServerMetrics& metrics);
 
+// What a twin view needs, copied from the entry under its shard lock (a core::Twin copy is
+// ~0.1 us; the view itself costs tens of us), so the view is built after the lock is released
+// and the simulation worker is not kept waiting by REST reads.
+struct ViewCapture {
+  api::TwinSpec identity;
+  core::Twin twin;
+  double real_time_factor = 0;  // 0 unless running
+  double tick_lateness_max_s = 0;
+};
+ViewCapture CaptureView(const TwinEntry& entry);
+
 // The twin view (api/views.h) plus the server's measured timing: real_time_factor and
 // tick_lateness_max_s.
-nlohmann::json TwinView(const TwinEntry& entry, bool include_state);
+nlohmann::json TwinView(const ViewCapture& capture, bool include_state);
+inline nlohmann::json TwinView(const TwinEntry& entry, bool include_state) {
+  return TwinView(CaptureView(entry), include_state);
+}
 
 // Unix time now, ns, and the steady clock, ns.
 int64_t WallNowNs();

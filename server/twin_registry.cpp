@@ -112,7 +112,7 @@ api::Result<CreateOutcome> TwinRegistry::InsertLocked(
     Reanchor(entry, SteadyNowNs());
     if (prepare) prepare(entry);
     TwinEntry& placed = shard.Insert(std::move(entry));
-    out.view = TwinView(placed, true);
+    if (check_limits) out.capture = CaptureView(placed);
   }
   shard_of_.emplace(out.id, shard_index);
   count_.fetch_add(1);
@@ -150,7 +150,7 @@ api::Result<CreateOutcome> TwinRegistry::Create(api::TwinSpec spec, CreateMode m
     CreateOutcome out;
     out.status = 200;
     out.id = spec.id;
-    out.view = TwinView(*e, true);
+    out.capture = CaptureView(*e);
     return out;
   }
   api::ResolveDefaults(spec, spec.id, spec.seed_given ? spec.config.seed : DrawSeed());
@@ -195,10 +195,10 @@ TwinRegistry::Page TwinRegistry::List(const std::string& cursor, size_t limit) {
   for (; it != shard_of_.end() && page.items.size() < limit; ++it) {
     Shard& shard = scheduler_.shard(it->second);
     std::lock_guard<std::mutex> lock(shard.mutex());
-    if (TwinEntry* e = shard.Find(it->first)) page.items.push_back(TwinView(*e, false));
+    if (TwinEntry* e = shard.Find(it->first)) page.items.push_back(CaptureView(*e));
   }
   if (it != shard_of_.end() && !page.items.empty()) {
-    page.next_cursor = page.items.back()["id"].get<std::string>();
+    page.next_cursor = page.items.back().identity.id;
   }
   return page;
 }

@@ -55,7 +55,8 @@ struct TwinCopy {
 struct CreateOutcome {
   int status = 201;  // 201 created, 200 PUT of an identical twin
   std::string id;
-  nlohmann::json view;
+  std::optional<ViewCapture> capture;  // for the answer's view (not taken for restored twins)
+  nlohmann::json View() const { return capture ? TwinView(*capture, true) : nlohmann::json(); }
 };
 
 // What a resume or a since_seq subscription sends before live frames continue.
@@ -81,7 +82,7 @@ class TwinRegistry {
   bool WithTwin(std::string_view id, const std::function<void(TwinEntry&, Shard&)>& fn);
 
   struct Page {
-    std::vector<nlohmann::json> items;
+    std::vector<ViewCapture> items;  // TwinView(item, false) each
     std::optional<std::string> next_cursor;
   };
   // Twin views without state, ordered by id, starting after `cursor` ("" = the first).
@@ -132,8 +133,8 @@ class TwinRegistry {
   std::string MakeId();
 
  private:
-  // `check_limits` false for restored twins. `prepare` runs on the new entry under its shard
-  // lock before it is visible to anyone.
+  // `check_limits` false for restored twins, which also take no view capture (nobody reads it).
+  // `prepare` runs on the new entry under its shard lock before it is visible to anyone.
   api::Result<CreateOutcome> InsertLocked(api::TwinSpec identity, core::Twin twin,
                                           bool check_limits,
                                           const std::function<void(TwinEntry&)>& prepare = {});

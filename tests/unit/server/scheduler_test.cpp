@@ -3,10 +3,14 @@
 // `faulted`) while the others carry on, and pause/resume re-anchors the schedule.
 #include "server/scheduler.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <set>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -130,24 +134,65 @@ TEST(Scheduler, PausedTwinsHoldStillAndResumeOnANewAnchor) {
   EXPECT_EQ(metrics.ticks_skipped_total.load(), 0u);
 }
 
-TEST(Scheduler, DeadlinesAreAbsoluteAndShareAGrid) {
+TEST(Scheduler, DeadlinesSitOnPhaseGridsSpreadOverThePeriod) {
   ServerMetrics metrics;
   Scheduler scheduler(1, metrics);
   TwinRegistry registry(scheduler, metrics, {100, 10});
-  ASSERT_TRUE(registry.Create(Spec("a"), TwinRegistry::CreateMode::kPost).ok());
-  std::this_thread::sleep_for(7ms);
-  ASSERT_TRUE(registry.Create(Spec("b"), TwinRegistry::CreateMode::kPost).ok());
-  int64_t anchor_a = 0, anchor_b = 0;
-  double period = 0;
-  registry.WithTwin("a", [&](TwinEntry& e, Shard&) {
-    anchor_a = e.anchor_ns;
-    period = e.period_ns;
-  });
-  registry.WithTwin("b", [&](TwinEntry& e, Shard&) { anchor_b = e.anchor_ns; });
-  EXPECT_DOUBLE_EQ(period, 2e7);
-  // Both anchors lie on the same 20 ms grid.
-  const double phase = std::fmod(static_cast<double>(anchor_b - anchor_a), period);
-  EXPECT_TRUE(phase < 2 || period - phase < 2) << phase;
+  constexpr size_t kTwins = 2 * kPacingPhases + 3;
+  std::vector<std::string> ids;
+  for (size_t i = 0; i < kTwins; ++i) {
+    ids.push_back("t" + std::to_string(i));
+    ASSERT_TRUE(registry.Create(Spec(ids.back()), TwinRegistry::CreateMode::kPost).ok());
+    if (i % 7 == 0) std::this_thread::sleep_for(3ms);  // created at different moments
+  }
+  std::set<int64_t> phases_seen;
+  for (const std::string& id : ids) {
+    registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
+      EXPECT_DOUBLE_EQ(e.period_ns, 2e7);
+      // The anchor lies on its phase's grid: (k + (uid mod P) / P) x 20 ms.
+      const double offset =
+          static_cast<double>(e.uid % kPacingPhases) * 2e7 / static_cast<double>(kPacingPhases);
+      const double rem = std::fmod(static_cast<double>(e.anchor_ns) - offset, 2e7);
+      EXPECT_TRUE(std::abs(rem) < 2 || 2e7 - std::abs(rem) < 2) << id << " " << rem;
+      EXPECT_EQ(e.next_deadline_ns, e.anchor_ns);
+      phases_seen.insert(std::llround(std::fmod(static_cast<double>(e.anchor_ns), 2e7) / 1e6));
+    });
+  }
+  // Consecutive twins take consecutive phases: all 20 (1 ms apart) are in use.
+  EXPECT_EQ(phases_seen.size(), kPacingPhases);
+}
+
+TEST(Scheduler, EveryPhaseKeepsRealTimeAndTheTickCountsAddUp) {
+  ServerMetrics metrics;
+  Scheduler scheduler(2, metrics);
+  TwinRegistry registry(scheduler, metrics, {1000, 10});
+  constexpr size_t kTwins = 3 * kPacingPhases;
+  for (size_t i = 0; i < kTwins; ++i) {
+    ASSERT_TRUE(
+        registry.Create(Spec("r" + std::to_string(i)), TwinRegistry::CreateMode::kPost).ok());
+  }
+  scheduler.Start();
+  std::this_thread::sleep_for(600ms);
+  scheduler.Stop();
+  uint64_t steps = 0;
+  double t_min = 1e9, t_max = 0;
+  for (size_t i = 0; i < kTwins; ++i) {
+    registry.WithTwin("r" + std::to_string(i), [&](TwinEntry& e, Shard&) {
+      steps += e.ticks_since_anchor;
+      t_min = std::min(t_min, e.twin.state().t_s);
+      t_max = std::max(t_max, e.twin.state().t_s);
+    });
+  }
+  // Every twin advanced, none ran ahead of the others by more than a couple of ticks, and the
+  // per-pass counters reached the shared metrics in full.
+  EXPECT_GT(t_min, 0.2);
+  if (kTimingAsserted) {
+    EXPECT_LT(t_max - t_min, 0.1);
+  }
+  if (metrics.ticks_skipped_total.load() == 0) {  // no re-anchor restarted a twin's count
+    EXPECT_EQ(metrics.ticks_total.load(), steps);
+    EXPECT_EQ(metrics.tick_lateness.Read().count, steps);
+  }
 }
 
 }  // namespace
