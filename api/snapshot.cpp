@@ -8,6 +8,7 @@
 #include <iterator>
 #include <sstream>
 #include <string>
+#include <unordered_set>
 #include <utility>
 
 #include "api/json_body.h"
@@ -43,17 +44,26 @@ static_assert(sizeof(core::TwinState) - sizeof(core::MetricsTracker) ==
 namespace {
 
 // ---------------------------------------------------------------------------------------------
-// CRC-32, table-driven (one table of 256 entries, built at compile time).
-constexpr std::array<uint32_t, 256> MakeCrcTable() {
-  std::array<uint32_t, 256> t{};
+// CRC-32, slicing-by-8: kCrcTables[0] is the bytewise table (the byte's CRC); kCrcTables[k][i]
+// is the CRC of byte i followed by k zero bytes, so eight bytes fold in with eight lookups and
+// the result is the bytewise one's (a unit test compares them). Built at compile time.
+constexpr std::array<std::array<uint32_t, 256>, 8> MakeCrcTables() {
+  std::array<std::array<uint32_t, 256>, 8> t{};
   for (uint32_t i = 0; i < 256; ++i) {
     uint32_t c = i;
     for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-    t[i] = c;
+    t[0][i] = c;
+  }
+  for (size_t k = 1; k < 8; ++k) {
+    for (size_t i = 0; i < 256; ++i) t[k][i] = (t[k - 1][i] >> 8) ^ t[0][t[k - 1][i] & 0xFFu];
   }
   return t;
 }
-constexpr std::array<uint32_t, 256> kCrcTable = MakeCrcTable();
+constexpr std::array<std::array<uint32_t, 256>, 8> kCrcTables = MakeCrcTables();
+
+uint32_t LoadLe32(const unsigned char* p) {
+  return uint32_t{p[0]} | (uint32_t{p[1]} << 8) | (uint32_t{p[2]} << 16) | (uint32_t{p[3]} << 24);
+}
 
 // ---------------------------------------------------------------------------------------------
 // Little-endian writer and bounds-checked reader.
@@ -540,10 +550,16 @@ std::string HexU32(uint32_t v) {
 }  // namespace
 
 uint32_t Crc32(std::string_view bytes, uint32_t crc) {
+  const auto& t = kCrcTables;
   crc = ~crc;
-  for (char ch : bytes) {
-    crc = kCrcTable[(crc ^ static_cast<uint8_t>(ch)) & 0xFFu] ^ (crc >> 8);
+  const auto* p = reinterpret_cast<const unsigned char*>(bytes.data());
+  size_t n = bytes.size();
+  for (; n >= 8; n -= 8, p += 8) {
+    const uint32_t lo = LoadLe32(p) ^ crc, hi = LoadLe32(p + 4);
+    crc = t[7][lo & 0xFFu] ^ t[6][(lo >> 8) & 0xFFu] ^ t[5][(lo >> 16) & 0xFFu] ^ t[4][lo >> 24] ^
+          t[3][hi & 0xFFu] ^ t[2][(hi >> 8) & 0xFFu] ^ t[1][(hi >> 16) & 0xFFu] ^ t[0][hi >> 24];
   }
+  for (; n > 0; --n, ++p) crc = t[0][(crc ^ *p) & 0xFFu] ^ (crc >> 8);
   return ~crc;
 }
 
@@ -697,6 +713,7 @@ SnapshotReadResult DecodeSnapshot(std::string_view file) {
       }
     };
 
+    std::unordered_set<std::string> ids;  // of the twins kept so far
     size_t records_seen = 0;
     size_t at = kSnapshotHeaderBytes;
     while (at < file.size()) {
@@ -736,9 +753,7 @@ SnapshotReadResult DecodeSnapshot(std::string_view file) {
       if (!rec.ok()) {
         problem(at, PeekTwinId(payload), rec.problem().detail);
       } else {
-        bool duplicate = false;
-        for (const DecodedRecord& d : out.twins) duplicate = duplicate || d.spec.id == rec->spec.id;
-        if (duplicate) {
+        if (!ids.insert(rec->spec.id).second) {
           problem(at, rec->spec.id, "duplicate twin id (the first record is kept)");
         } else {
           rec->offset = at;

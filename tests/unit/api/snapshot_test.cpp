@@ -11,6 +11,7 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -93,6 +94,39 @@ TEST(Snapshot, Crc32CheckValue) {
   EXPECT_EQ(Crc32(""), 0u);
   // Incremental use gives the same value.
   EXPECT_EQ(Crc32("56789", Crc32("1234")), 0xCBF43926u);
+}
+
+// The bit-at-a-time definition (reflected polynomial 0xEDB88320), independent of the tables.
+uint32_t BitwiseCrc32(std::string_view bytes, uint32_t crc = 0) {
+  crc = ~crc;
+  for (char ch : bytes) {
+    crc ^= static_cast<uint8_t>(ch);
+    for (int k = 0; k < 8; ++k) crc = (crc & 1u) ? 0xEDB88320u ^ (crc >> 1) : crc >> 1;
+  }
+  return ~crc;
+}
+
+// Crc32 folds eight bytes at a time: every length (tails of 0-7 bytes), offset (alignment) and
+// starting value gives the bitwise definition's result.
+TEST(Snapshot, Crc32MatchesTheBitwiseDefinition) {
+  std::mt19937_64 rng(7);
+  std::string buf(20000, '\0');
+  for (char& c : buf) c = static_cast<char>(rng() & 0xFFu);
+  for (size_t offset = 0; offset < 9; ++offset) {
+    for (size_t len = 0; len <= 80; ++len) {
+      const std::string_view piece(buf.data() + offset, len);
+      ASSERT_EQ(Crc32(piece), BitwiseCrc32(piece)) << offset << " " << len;
+      const auto seed = static_cast<uint32_t>(rng());
+      ASSERT_EQ(Crc32(piece, seed), BitwiseCrc32(piece, seed)) << offset << " " << len;
+    }
+  }
+  for (int i = 0; i < 200; ++i) {
+    const size_t offset = rng() % 100, len = rng() % (buf.size() - 100);
+    const std::string_view piece(buf.data() + offset, len);
+    ASSERT_EQ(Crc32(piece), BitwiseCrc32(piece)) << offset << " " << len;
+  }
+  EXPECT_EQ(BitwiseCrc32("123456789"), 0xCBF43926u);
+  EXPECT_EQ(Crc32(std::string(1000, '\xff')), BitwiseCrc32(std::string(1000, '\xff')));
 }
 
 TEST(Snapshot, Rk4TwinContinuesBitForBit) {
@@ -367,6 +401,38 @@ TEST(Snapshot, DuplicateIdKeepsTheFirst) {
   EXPECT_EQ(r.twins[0].state.tick, 0u);
   ASSERT_EQ(r.problems.size(), 1u);
   EXPECT_EQ(r.problems[0].twin_id, "same");
+}
+
+// Several ids, each repeated: the first record of each id is kept, every later one reported at
+// its own offset, and the kept twins stay in file order.
+TEST(Snapshot, DuplicateIdsAmongManyKeepTheFirstOfEach) {
+  const std::vector<std::string> ids = {"a", "b", "a", "c", "b", "b", "d", "a"};
+  std::vector<std::string> records;
+  std::vector<uint64_t> offsets;
+  uint64_t at = kSnapshotHeaderBytes;
+  for (size_t i = 0; i < ids.size(); ++i) {
+    core::Twin t(Spec(ids[i]).config);
+    StepN(t, static_cast<int>(i));
+    records.push_back(EncodeSnapshotRecord(Spec(ids[i]), t));
+    offsets.push_back(at);
+    at += records.back().size();
+  }
+  const SnapshotReadResult r = DecodeSnapshot(EncodeSnapshot(records, 0));
+  ASSERT_EQ(r.twins.size(), 4u);
+  const std::vector<std::pair<std::string, uint64_t>> kept = {
+      {"a", 0}, {"b", 1}, {"c", 3}, {"d", 6}};
+  for (size_t i = 0; i < kept.size(); ++i) {
+    EXPECT_EQ(r.twins[i].spec.id, kept[i].first);
+    EXPECT_EQ(r.twins[i].state.tick, kept[i].second);
+    EXPECT_EQ(r.twins[i].offset, offsets[kept[i].second]);
+  }
+  const std::vector<size_t> dropped = {2, 4, 5, 7};
+  ASSERT_EQ(r.problems.size(), dropped.size());
+  for (size_t i = 0; i < dropped.size(); ++i) {
+    EXPECT_EQ(r.problems[i].twin_id, ids[dropped[i]]);
+    EXPECT_EQ(r.problems[i].offset, offsets[dropped[i]]);
+    EXPECT_EQ(r.problems[i].reason, "duplicate twin id (the first record is kept)");
+  }
 }
 
 // A record with a valid checksum but content the engine cannot run is refused, not restored.
