@@ -8,6 +8,7 @@
 #include <iterator>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <unordered_set>
 #include <utility>
 
@@ -107,16 +108,22 @@ class Reader {
     if (!Need(1, what)) return 0;
     return static_cast<uint8_t>(in_[pos_++]);
   }
+  // The bytes are read through a local pointer and pos_ moved once: a char read may alias pos_,
+  // which kept the compiler from merging the byte loads.
   uint32_t U32(const char* what) {
     if (!Need(4, what)) return 0;
+    const auto* p = reinterpret_cast<const unsigned char*>(in_.data() + pos_);
     uint32_t v = 0;
-    for (int i = 0; i < 4; ++i) v |= uint32_t{static_cast<uint8_t>(in_[pos_++])} << (8 * i);
+    for (int i = 0; i < 4; ++i) v |= uint32_t{p[i]} << (8 * i);
+    pos_ += 4;
     return v;
   }
   uint64_t U64(const char* what) {
     if (!Need(8, what)) return 0;
+    const auto* p = reinterpret_cast<const unsigned char*>(in_.data() + pos_);
     uint64_t v = 0;
-    for (int i = 0; i < 8; ++i) v |= uint64_t{static_cast<uint8_t>(in_[pos_++])} << (8 * i);
+    for (int i = 0; i < 8; ++i) v |= uint64_t{p[i]} << (8 * i);
+    pos_ += 8;
     return v;
   }
   int32_t I32(const char* what) { return static_cast<int32_t>(U32(what)); }
@@ -348,8 +355,8 @@ core::TwinConfig ReadConfig(Reader& r) {
   return c;
 }
 
-// The engine's standard text form as its whitespace-separated words.
-std::vector<uint64_t> EngineWords(const std::mt19937_64& rng) {
+// The engine's standard text form as its whitespace-separated words, through operator<<.
+std::vector<uint64_t> StreamEngineWords(const std::mt19937_64& rng) {
   std::ostringstream os;
   os << rng;
   const std::string text = os.str();
@@ -371,8 +378,83 @@ std::vector<uint64_t> EngineWords(const std::mt19937_64& rng) {
   return words;
 }
 
+// The words read back through operator>> (the standard's way of setting an engine's state).
+bool StreamEngineFromWords(std::span<const uint64_t> words, std::mt19937_64& rng) {
+  std::string text;
+  text.reserve(words.size() * 21);
+  for (uint64_t x : words) {
+    char buf[24];
+    const auto res = std::to_chars(buf, buf + sizeof buf, x);
+    if (!text.empty()) text.push_back(' ');
+    text.append(buf, res.ptr);
+  }
+  std::istringstream is(text);
+  is >> rng;
+  return !is.fail();
+}
+
+// Whether this build's engine object is exactly the words of its text form (libstdc++: the 312
+// state words, then the index), checked once on engines at several positions of their state:
+// then the words are copied instead of printed and parsed through the locale's num_put/num_get
+// (~0.6 M instructions per restored twin). Otherwise the stream path above is used.
+bool EngineIsItsTextForm() {
+  static const bool same = [] {
+    if constexpr (!std::is_trivially_copyable_v<std::mt19937_64> ||
+                  sizeof(std::mt19937_64) % sizeof(uint64_t) != 0) {
+      return false;
+    } else {
+      constexpr size_t kWords = sizeof(std::mt19937_64) / sizeof(uint64_t);
+      for (unsigned long long discard : {0ull, 1ull, 155ull, 311ull, 312ull, 313ull, 1000ull}) {
+        std::mt19937_64 e(20240601u + discard);
+        e.discard(discard);
+        const std::vector<uint64_t> text = StreamEngineWords(e);
+        std::array<uint64_t, kWords> raw{};
+        std::memcpy(raw.data(), &e, sizeof e);
+        if (text.size() != kWords || !std::equal(text.begin(), text.end(), raw.begin())) {
+          return false;
+        }
+        std::mt19937_64 copied, streamed;
+        std::memcpy(static_cast<void*>(&copied), raw.data(), sizeof copied);
+        if (!StreamEngineFromWords(text, streamed) || !(copied == e) || !(streamed == e) ||
+            copied() != streamed()) {
+          return false;
+        }
+      }
+      return true;
+    }
+  }();
+  return same;
+}
+
+}  // namespace
+
+std::vector<uint64_t> EngineStateWords(const std::mt19937_64& rng) {
+  if (!EngineIsItsTextForm()) return StreamEngineWords(rng);
+  std::vector<uint64_t> words(sizeof rng / sizeof(uint64_t));
+  std::memcpy(words.data(), &rng, sizeof rng);
+  return words;
+}
+
+bool EngineFromStateWords(std::span<const uint64_t> words, std::mt19937_64& rng) {
+  if (!EngineIsItsTextForm()) {
+    std::mt19937_64 read;
+    if (!StreamEngineFromWords(words, read) ||
+        StreamEngineWords(read) != std::vector<uint64_t>(words.begin(), words.end())) {
+      return false;
+    }
+    rng = read;
+    return true;
+  }
+  // operator>> reads every sequence of this many words (and prints it back the same).
+  if (words.size() != sizeof rng / sizeof(uint64_t)) return false;
+  std::memcpy(static_cast<void*>(&rng), words.data(), sizeof rng);
+  return true;
+}
+
+namespace {
+
 size_t EngineWordCount() {
-  static const size_t n = EngineWords(std::mt19937_64{}).size();
+  static const size_t n = EngineStateWords(std::mt19937_64{}).size();
   return n;
 }
 
@@ -392,7 +474,7 @@ void WriteState(Writer& w, const core::TwinState& s) {
   w.Bool(s.bumpless.active);
   w.F64(s.bumpless.last_command[0]);
   w.F64(s.bumpless.last_command[1]);
-  const std::vector<uint64_t> words = EngineWords(s.rng);
+  const std::vector<uint64_t> words = EngineStateWords(s.rng);
   w.U32(static_cast<uint32_t>(words.size()));
   for (uint64_t x : words) w.U64(x);
   const core::MetricsTracker::Contents m = s.metrics.contents();
@@ -433,22 +515,10 @@ void ReadState(Reader& r, core::TwinState& s) {
            std::to_string(EngineWordCount()));
   }
   if (r.ok()) {
-    std::string text;
-    text.reserve(n_words * 21);
     std::vector<uint64_t> words(n_words);
-    for (uint64_t& x : words) {
-      x = r.U64("rng");
-      char buf[24];
-      const auto res = std::to_chars(buf, buf + sizeof buf, x);
-      if (!text.empty()) text.push_back(' ');
-      text.append(buf, res.ptr);
-    }
-    if (r.ok()) {
-      std::istringstream is(text);
-      is >> s.rng;
-      // The standard text form is exact: what was read must print back the same words.
-      if (is.fail() || EngineWords(s.rng) != words) r.Fail("rng: not a valid engine state");
-    }
+    for (uint64_t& x : words) x = r.U64("rng");
+    // The standard text form is exact: what was read must print back the same words.
+    if (r.ok() && !EngineFromStateWords(words, s.rng)) r.Fail("rng: not a valid engine state");
   }
   core::MetricsTracker::Contents m;
   m.dt = r.F64("metrics.dt");
@@ -493,7 +563,7 @@ std::string CheckRecord(const DecodedRecord& rec) {
     return "name or fault reason is not UTF-8";
   }
   // The wire-visible configuration must pass the same validation as a POST body.
-  Result<TwinSpec> wire = ParseTwinSpec(TwinConfigJson(spec));
+  Result<TwinSpec> wire = ReparseTwinSpec(spec);  // = ParseTwinSpec(TwinConfigJson(spec))
   if (!wire.ok()) return "configuration: " + wire.problem().detail;
   if (!SameConfiguration(*wire, spec)) return "configuration does not round-trip";
   // The rest of the configuration is not settable on the wire; it must at least be usable.

@@ -24,6 +24,7 @@
 #pragma once
 
 #include <cstdint>
+#include <random>
 #include <span>
 #include <string>
 #include <string_view>
@@ -47,6 +48,14 @@ inline constexpr size_t kMaxSnapshotExtrasBytes = 8u << 20;      // the extras' 
 
 // CRC-32 (ISO-HDLC, as zlib's crc32): Crc32("123456789") == 0xCBF43926.
 uint32_t Crc32(std::string_view bytes, uint32_t crc = 0);
+
+// The engine as the words of its standard text form (operator<<, exact by [rand.req.eng]), and
+// the engine those words describe (what operator>> reads from them; false when they are not a
+// state this build's engine reads and prints back the same). When the engine object is laid out
+// as exactly these words (libstdc++: 312 state words, then the index; checked once at first use)
+// the words are copied, else printed and parsed. Exposed for tests.
+std::vector<uint64_t> EngineStateWords(const std::mt19937_64& rng);
+bool EngineFromStateWords(std::span<const uint64_t> words, std::mt19937_64& rng);
 
 // One framed record (marker, length, checksum, payload) of a twin: its identity (id, name and
 // the *_given flags; identity.config is not used), the twin's effective configuration and its

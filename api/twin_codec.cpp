@@ -184,11 +184,72 @@ const Binding* FindBinding(std::string_view pointer) {
   return nullptr;
 }
 
+struct BoundRow {
+  const FieldSpec* row;
+  const Binding* binding;
+};
+
+// The rows BuildConfigJson writes (non-object rows with a binding), in table order.
+const std::vector<BoundRow>& ConfigRows() {
+  static const std::vector<BoundRow> rows = [] {
+    std::vector<BoundRow> out;
+    for (const FieldSpec& row : TwinConfigFields()) {
+      if (row.type == FieldType::kObject) continue;
+      if (const Binding* b = FindBinding(row.pointer)) out.push_back({&row, b});
+    }
+    return out;
+  }();
+  return rows;
+}
+
+// The same rows in the order ValidateObject checks a document of them: depth first through the
+// object rows, children in table order.
+const std::vector<BoundRow>& ValidationOrder() {
+  static const std::vector<BoundRow> rows = [] {
+    std::vector<BoundRow> out;
+    std::function<void(std::string_view)> walk = [&](std::string_view object) {
+      for (const FieldSpec* c : ChildFields(TwinConfigFields(), object)) {
+        if (c->type == FieldType::kObject) {
+          walk(c->pointer);  // objects without child rows are not in the document
+        } else if (const Binding* b = FindBinding(c->pointer)) {
+          out.push_back({c, b});
+        }
+      }
+    };
+    walk("");
+    return out;
+  }();
+  return rows;
+}
+
 // Does telemetry_hz divide control_hz (a whole number of ticks per frame)?
 bool Divides(double telemetry_hz, double control_hz) {
   const double ratio = control_hz / telemetry_hz;
   const double whole = std::round(ratio);
   return whole >= 1 && std::abs(ratio - whole) <= 1e-9 * whole;
+}
+
+// The rules across fields, after the walk (`spec` holds the values that passed it):
+// hs_m and t1_s both or neither (when `sea` is an object), and telemetry_hz <= control_hz and
+// dividing it (only when both values present are valid). tel / ctl: the values, null = absent.
+void CheckCrossFields(bool sea_object, bool hs, bool t1, const json* tel, const json* ctl,
+                      const TwinSpec& spec, ProblemCollector& problems) {
+  if (sea_object) {
+    if (hs && !t1) problems.ValueError("/sea/t1_s", "required together with hs_m");
+    if (t1 && !hs) problems.ValueError("/sea/hs_m", "required together with t1_s");
+  }
+  const bool tel_ok = tel == nullptr || (tel->is_number() && tel->get<double>() >= 1);
+  const bool ctl_ok =
+      ctl == nullptr || (ctl->is_number() && ctl->get<double>() >= 10 && ctl->get<double>() <= 100);
+  if (tel_ok && ctl_ok && (tel != nullptr || ctl != nullptr)) {
+    const double t = spec.config.telemetry_hz, c = spec.config.control_hz;
+    const std::string at = tel != nullptr ? "/telemetry_hz" : "/control_hz";
+    if (t > c) {
+      problems.ValueError(at, "telemetry_hz must be at most control_hz");
+    } else if (!Divides(t, c)) {
+      problems.ValueError(at, "telemetry_hz must divide control_hz");
+    }
+  }
 }
 
 // Builds the nested object from the table rows and the bindings, in table order.
@@ -234,29 +295,52 @@ Result<TwinSpec> ParseTwinSpec(const json& body, const ParseOptions& options) {
           if (const Binding* b = FindBinding(row.pointer)) b->set(spec, value);
         },
         extra);
-    // hs_m and t1_s: both or neither.
-    if (const auto sea = body.find("sea"); sea != body.end() && sea->is_object()) {
-      const bool hs = sea->contains("hs_m"), t1 = sea->contains("t1_s");
-      if (hs && !t1) problems.ValueError("/sea/t1_s", "required together with hs_m");
-      if (t1 && !hs) problems.ValueError("/sea/hs_m", "required together with t1_s");
+    bool hs = false, t1 = false;
+    const auto sea = body.find("sea");
+    const bool sea_object = sea != body.end() && sea->is_object();
+    if (sea_object) {
+      hs = sea->contains("hs_m");
+      t1 = sea->contains("t1_s");
     }
-    // telemetry_hz <= control_hz and divides it (only when both values are valid).
     const auto tel = body.find("telemetry_hz");
     const auto ctl = body.find("control_hz");
-    const bool tel_ok = tel == body.end() || (tel->is_number() && tel->get<double>() >= 1);
-    const bool ctl_ok = ctl == body.end() ||
-                        (ctl->is_number() && ctl->get<double>() >= 10 && ctl->get<double>() <= 100);
-    if (tel_ok && ctl_ok && (tel != body.end() || ctl != body.end())) {
-      const double t = spec.config.telemetry_hz, c = spec.config.control_hz;
-      const std::string at = tel != body.end() ? "/telemetry_hz" : "/control_hz";
-      if (t > c) {
-        problems.ValueError(at, "telemetry_hz must be at most control_hz");
-      } else if (!Divides(t, c)) {
-        problems.ValueError(at, "telemetry_hz must divide control_hz");
-      }
-    }
+    CheckCrossFields(sea_object, hs, t1, tel == body.end() ? nullptr : &*tel,
+                     ctl == body.end() ? nullptr : &*ctl, spec, problems);
     if (!problems.empty()) return problems.Build();
     return spec;
+  } catch (const std::exception& e) {
+    return MakeProblem(400, std::string("invalid configuration: ") + e.what());
+  }
+}
+
+Result<TwinSpec> ReparseTwinSpec(const TwinSpec& spec) {
+  try {
+    // ParseTwinSpec's walk over the document TwinConfigJson(spec) would build: every member is
+    // a value of a row (no unknown keys, every object present: each has a member that is never
+    // null), checked by the same CheckField in the same order and set by the same binding.
+    ProblemCollector problems;
+    TwinSpec out;
+    bool sea_object = false, hs = false, t1 = false;
+    json tel, ctl;
+    for (const BoundRow& r : ValidationOrder()) {
+      json value = r.binding->get(spec);
+      const std::string_view pointer = r.row->pointer;
+      if (value.is_null()) {
+        if (r.row->required) problems.ValueError(std::string(pointer), "required");
+        continue;
+      }
+      if (pointer.starts_with("/sea/")) sea_object = true;
+      if (pointer == "/sea/hs_m") hs = true;
+      if (pointer == "/sea/t1_s") t1 = true;
+      if (pointer == "/telemetry_hz") tel = value;
+      if (pointer == "/control_hz") ctl = value;
+      if (!CheckField(*r.row, value, std::string(pointer), problems)) continue;
+      r.binding->set(out, value);
+    }
+    CheckCrossFields(sea_object, hs, t1, tel.is_null() ? nullptr : &tel,
+                     ctl.is_null() ? nullptr : &ctl, out, problems);
+    if (!problems.empty()) return problems.Build();
+    return out;
   } catch (const std::exception& e) {
     return MakeProblem(400, std::string("invalid configuration: ") + e.what());
   }
@@ -301,12 +385,23 @@ json ControllerJson(const core::ControllerConfig& controller) {
 }
 
 bool SameConfiguration(const TwinSpec& a, const TwinSpec& b, bool ignore_seed) {
-  json ja = TwinConfigJson(a), jb = TwinConfigJson(b);
-  if (ignore_seed) {
-    ja.erase("seed");
-    jb.erase("seed");
+  // TwinConfigJson(a) == TwinConfigJson(b) member by member: two documents of these rows are
+  // equal when every row is absent from both or present in both with equal values.
+  try {
+    for (const BoundRow& r : ConfigRows()) {
+      if (ignore_seed && r.row->pointer == "/seed") continue;
+      // Not `!=`: nlohmann's != is false for NaN (unordered), its == too, as in the documents.
+      if (!(r.binding->get(a) == r.binding->get(b))) return false;
+    }
+    return true;
+  } catch (...) {
+    json ja = TwinConfigJson(a), jb = TwinConfigJson(b);
+    if (ignore_seed) {
+      ja.erase("seed");
+      jb.erase("seed");
+    }
+    return ja == jb;
   }
-  return ja == jb;
 }
 
 }  // namespace shiptwin::api

@@ -39,6 +39,12 @@ struct ParseOptions {
 
 Result<TwinSpec> ParseTwinSpec(const nlohmann::json& body, const ParseOptions& options = {});
 
+// What ParseTwinSpec(TwinConfigJson(spec)) returns — the same TwinSpec or the same problem —
+// without building or walking the document: each wire value is checked by the same table rows in
+// the same order (the snapshot decoder's check that a stored configuration is one the wire
+// accepts; with SameConfiguration(result, spec), that it round-trips).
+Result<TwinSpec> ReparseTwinSpec(const TwinSpec& spec);
+
 // Fills what the server makes: the id (when none was given), the name (= id when none was
 // given) and the seed (when none was given).
 void ResolveDefaults(TwinSpec& spec, const std::string& made_id, uint64_t drawn_seed);

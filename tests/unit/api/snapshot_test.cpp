@@ -12,6 +12,7 @@
 #include <functional>
 #include <limits>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -127,6 +128,58 @@ TEST(Snapshot, Crc32MatchesTheBitwiseDefinition) {
   }
   EXPECT_EQ(BitwiseCrc32("123456789"), 0xCBF43926u);
   EXPECT_EQ(Crc32(std::string(1000, '\xff')), BitwiseCrc32(std::string(1000, '\xff')));
+}
+
+// The engine through its text form, by the standard's operators (the reference).
+std::vector<uint64_t> StreamWords(const std::mt19937_64& e) {
+  std::ostringstream os;
+  os << e;
+  std::istringstream is(os.str());
+  std::vector<uint64_t> words;
+  for (uint64_t w = 0; is >> w;) words.push_back(w);
+  return words;
+}
+
+// EngineStateWords / EngineFromStateWords give what operator<< prints and operator>> reads, for
+// engines at every kind of position in their state and for arbitrary word sequences (the
+// decoder accepts whatever operator>> accepts: a stored index past the state regenerates).
+TEST(Snapshot, EngineWordsAreTheTextForm) {
+  std::mt19937_64 seeds(99);
+  for (unsigned long long discard :
+       {0ull, 1ull, 2ull, 155ull, 311ull, 312ull, 313ull, 624ull, 1000ull, 12345ull}) {
+    std::mt19937_64 e(seeds());
+    e.discard(discard);
+    const std::vector<uint64_t> words = EngineStateWords(e);
+    ASSERT_EQ(words, StreamWords(e)) << discard;
+    std::mt19937_64 back;
+    ASSERT_TRUE(EngineFromStateWords(words, back));
+    EXPECT_TRUE(back == e);
+    for (int i = 0; i < 1000; ++i) ASSERT_EQ(back(), e());
+  }
+  EXPECT_EQ(EngineStateWords(std::mt19937_64{}), StreamWords(std::mt19937_64{}));
+  const size_t n = StreamWords(std::mt19937_64{}).size();
+  for (int iter = 0; iter < 50; ++iter) {
+    std::vector<uint64_t> words(n);
+    for (uint64_t& w : words) w = seeds();
+    words.back() = iter < 10 ? static_cast<uint64_t>(iter) * 40 : seeds() % 400;
+    if (iter == 10) words.back() = ~uint64_t{0};
+    std::ostringstream os;
+    for (uint64_t w : words) os << w << ' ';
+    std::istringstream is(os.str());
+    std::mt19937_64 want;
+    is >> want;
+    ASSERT_FALSE(is.fail());
+    std::mt19937_64 got;
+    ASSERT_TRUE(EngineFromStateWords(words, got));
+    EXPECT_TRUE(got == want) << iter;
+    EXPECT_EQ(EngineStateWords(got), words);
+    for (int i = 0; i < 700; ++i) ASSERT_EQ(got(), want()) << iter;
+  }
+  std::mt19937_64 untouched(5);
+  const std::mt19937_64 before = untouched;
+  EXPECT_FALSE(EngineFromStateWords(std::vector<uint64_t>(n - 1, 7), untouched));
+  EXPECT_FALSE(EngineFromStateWords(std::vector<uint64_t>(n + 1, 7), untouched));
+  EXPECT_TRUE(untouched == before);
 }
 
 TEST(Snapshot, Rk4TwinContinuesBitForBit) {

@@ -469,6 +469,148 @@ TEST(TwinCodec, ValidIds) {
   EXPECT_TRUE(IsValidTwinId(std::string(36, 'a')));
 }
 
+// A TwinSpec with random fields: valid values, bounds, just outside them, non-finite ones,
+// radians no degree value maps to, odd rate pairs, long or control-character names, bad ids.
+// mild: mostly valid values, so that many are accepted.
+TwinSpec RandomSpec(std::mt19937_64& rng, bool mild = false) {
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  auto pick = [&](std::initializer_list<double> values) {
+    return *(values.begin() + static_cast<std::ptrdiff_t>(rng() % values.size()));
+  };
+  auto num = [&](double lo, double hi, double typical) {
+    switch (mild && rng() % 8 != 0 ? 9 : rng() % 10) {
+      case 0:
+        return lo;
+      case 1:
+        return hi;
+      case 2:
+        return std::nextafter(lo, -INFINITY);
+      case 3:
+        return std::nextafter(hi, INFINITY);
+      case 4:
+        return pick({NAN, INFINITY, -INFINITY, -0.0, 0.0, 1e300, -1e-300});
+      case 5:
+        return lo + (hi - lo) * u01(rng) * 1.5 - (hi - lo) * 0.25;
+      default:
+        return u01(rng) < 0.5 ? typical : lo + (hi - lo) * u01(rng);
+    }
+  };
+  auto rad = [&](double lo_deg, double hi_deg, double typical_rad) {
+    const uint64_t k = rng() % 4;
+    if (k == 0) return typical_rad;
+    if (k == 1) return DegToRad(num(lo_deg, hi_deg, RadToDeg(typical_rad)));
+    if (k == 2) return num(lo_deg, hi_deg, 0) * 0.0174532925199433;  // not DegToRad of anything
+    return std::nextafter(DegToRad(num(lo_deg, hi_deg, 1)), INFINITY);
+  };
+  TwinSpec s;
+  core::TwinConfig& c = s.config;
+  const uint64_t idk = mild ? 7 : rng() % 8;
+  s.id = idk == 0   ? ""
+         : idk == 1 ? std::string(37, 'a')
+         : idk == 2 ? "-bad"
+         : idk == 3 ? "Upper"
+                    : "t-" + std::to_string(rng() % 1000);
+  const uint64_t nk = mild ? 4 + rng() % 4 : rng() % 8;
+  s.name = nk == 0   ? ""
+           : nk == 1 ? std::string(65, 'n')
+           : nk == 2 ? std::string(64, 'n')
+           : nk == 3 ? "line\nforged"
+           : nk == 4 ? "caf\xC3\xA9 \xE2\x9B\xB5"
+                     : s.id;
+  s.id_given = rng() % 2 == 0;
+  s.name_given = rng() % 2 == 0;
+  s.seed_given = rng() % 2 == 0;
+  if (rng() % 2) c.speed_mps = num(3, 10, 7);
+  if (rng() % 3 == 0) c.vessel.variant = core::ModelVariant::kMss;
+  if (rng() % 2) c.sea.sea_state = static_cast<int>(rng() % 10) - 2;
+  c.sea.custom = rng() % 2 == 0;
+  if (rng() % 2) c.sea.hs_m = num(0, 14, 2.5);
+  if (rng() % 2) c.sea.t1_s = num(2, 20, 7.5);
+  if (rng() % 2) c.sea.encounter_angle_rad = rad(0, 180, c.sea.encounter_angle_rad);
+  if (rng() % 3 == 0) c.sea.encounter_mode = core::EncounterMode::kFollowsHeading;
+  if (rng() % 2) c.heading_setpoint_rad = rad(-180, 180, c.heading_setpoint_rad);
+  c.controller.mode = static_cast<core::ControllerMode>(rng() % 3);
+  for (double* g : {&c.controller.vsc.lambda_roll_per_s, &c.controller.vsc.k_roll_rad_s2,
+                    &c.controller.vsc.eps_roll_s_per_rad, &c.controller.baseline.k_psi,
+                    &c.controller.baseline.k_p_n_s_per_rad}) {
+    if (rng() % 3 == 0) *g = num(0, 100, *g);
+  }
+  if (rng() % 2) c.actuators.rudder_max_rad = rad(0, 45, c.actuators.rudder_max_rad);
+  if (rng() % 2) c.actuators.fin_rate_rad_s = rad(0, 30, c.actuators.fin_rate_rad_s);
+  if (rng() % 3 == 0) c.actuators.time_constant_s = num(0.01, 1, 0.1);
+  if (rng() % 3 == 0) c.integrator = core::IntegratorKind::kCvode;
+  if (rng() % (mild ? 8 : 2) == 1)
+    c.control_hz = pick({10, 20, 25, 50, 100, 9.5, 101, 30, NAN, 1e-3});
+  if (rng() % (mild ? 8 : 2) == 1)
+    c.telemetry_hz = pick({1, 5, 10, 25, 50, 100, 7, 0.5, 200, 3, INFINITY});
+  if (rng() % 3 == 0) c.time_scale = num(0, 100, 1);
+  const uint64_t sk = rng() % 4;
+  c.seed = sk == 0 && !mild ? rng() : sk == 1 ? kMaxSeed + (rng() % 3) : rng() % 1000;
+  if (rng() % 3 == 0) c.metrics_window_s = num(10, 3600, 60);
+  if (rng() % 2) c.initial_state.phi_rad = rad(-60, 60, 0);
+  if (rng() % 3 == 0) c.initial_state.v_mps = num(-5, 5, 0);
+  if (rng() % 3 == 0) c.initial_state.psi_rad = rad(-720, 720, 0);
+  return s;
+}
+
+// ReparseTwinSpec answers what ParseTwinSpec(TwinConfigJson(spec)) answers (value or problem,
+// field for field), and SameConfiguration what comparing the two documents answers.
+TEST(TwinCodec, ReparseAndSameConfigurationMatchTheDocumentRoundTrip) {
+  std::mt19937_64 rng(2024);
+  int accepted = 0, refused = 0, same = 0;
+  for (int iter = 0; iter < 4000; ++iter) {
+    const TwinSpec spec = RandomSpec(rng, iter % 2 == 1);
+    const Result<TwinSpec> want = ParseTwinSpec(TwinConfigJson(spec));
+    const Result<TwinSpec> got = ReparseTwinSpec(spec);
+    ASSERT_EQ(got.ok(), want.ok()) << TwinConfigJson(spec).dump();
+    if (!want.ok()) {
+      ++refused;
+      ASSERT_EQ(got.problem().status, want.problem().status);
+      ASSERT_EQ(got.problem().detail, want.problem().detail);
+      ASSERT_EQ(ProblemJson(got.problem()), ProblemJson(want.problem()));
+      continue;
+    }
+    ++accepted;
+    EXPECT_EQ(got->id, want->id);
+    EXPECT_EQ(got->name, want->name);
+    EXPECT_EQ(got->id_given, want->id_given);
+    EXPECT_EQ(got->name_given, want->name_given);
+    EXPECT_EQ(got->seed_given, want->seed_given);
+    ExpectSameConfig(got->config, want->config);
+    ASSERT_EQ(TwinConfigJson(got.value()).dump(), TwinConfigJson(want.value()).dump());
+    for (const TwinSpec* other : {&got.value(), &spec}) {
+      for (bool ignore_seed : {false, true}) {
+        json a = TwinConfigJson(*other), b = TwinConfigJson(spec);
+        if (ignore_seed) {
+          a.erase("seed");
+          b.erase("seed");
+        }
+        ASSERT_EQ(SameConfiguration(*other, spec, ignore_seed), a == b);
+        same += a == b ? 1 : 0;
+      }
+    }
+  }
+  // Pairs of different random specs, and a spec against itself changed in one field.
+  for (int iter = 0; iter < 2000; ++iter) {
+    const TwinSpec a = RandomSpec(rng);
+    TwinSpec b = iter % 2 ? RandomSpec(rng) : a;
+    if (iter % 4 == 0) b.config.seed = a.config.seed + 1;
+    if (iter % 8 == 2) b.config.sea.custom = !a.config.sea.custom;
+    if (iter % 8 == 6) b.config.sea.hs_m = a.config.sea.hs_m + 1;
+    for (bool ignore_seed : {false, true}) {
+      json ja = TwinConfigJson(a), jb = TwinConfigJson(b);
+      if (ignore_seed) {
+        ja.erase("seed");
+        jb.erase("seed");
+      }
+      ASSERT_EQ(SameConfiguration(a, b, ignore_seed), ja == jb) << ja.dump() << jb.dump();
+    }
+  }
+  EXPECT_GT(accepted, 100);
+  EXPECT_GT(refused, 1000);
+  EXPECT_GT(same, 100);
+}
+
 // MatchesPattern must answer exactly what std::regex_match with the ECMAScript pattern answers
 // (it used to build the regex on every check): every pattern of the tables, on every string of
 // up to two bytes, on three-byte strings over the bytes that matter, and on random strings.
