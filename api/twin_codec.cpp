@@ -252,17 +252,32 @@ void CheckCrossFields(bool sea_object, bool hs, bool t1, const json* tel, const 
   }
 }
 
+// ConfigRows() with each pointer parsed once.
+struct PointedRow {
+  BoundRow bound;
+  json::json_pointer pointer;
+  bool identity;  // /id or /name
+};
+const std::vector<PointedRow>& PointedConfigRows() {
+  static const std::vector<PointedRow> rows = [] {
+    std::vector<PointedRow> out;
+    for (const BoundRow& r : ConfigRows()) {
+      out.push_back({r, json::json_pointer(std::string(r.row->pointer)),
+                     r.row->pointer == "/id" || r.row->pointer == "/name"});
+    }
+    return out;
+  }();
+  return rows;
+}
+
 // Builds the nested object from the table rows and the bindings, in table order.
 json BuildConfigJson(const TwinSpec& spec, bool with_identity) {
   json out = json::object();
-  for (const FieldSpec& row : TwinConfigFields()) {
-    if (row.type == FieldType::kObject) continue;
-    if (!with_identity && (row.pointer == "/id" || row.pointer == "/name")) continue;
-    const Binding* b = FindBinding(row.pointer);
-    if (b == nullptr) continue;
-    json value = b->get(spec);
+  for (const PointedRow& r : PointedConfigRows()) {
+    if (!with_identity && r.identity) continue;
+    json value = r.bound.binding->get(spec);
     if (value.is_null()) continue;
-    out[json::json_pointer(std::string(row.pointer))] = std::move(value);
+    out[r.pointer] = std::move(value);
   }
   return out;
 }

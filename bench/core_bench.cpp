@@ -149,13 +149,18 @@ void BM_TelemetryFrameJson(benchmark::State& state) {
 }
 BENCHMARK(BM_TelemetryFrameJson);
 
+// Out of line so that callgrind can count one view (--toggle-collect='*DomViewText*').
+[[gnu::noinline]] std::string DomViewText(const api::TwinSpec& spec, const Twin& twin) {
+  return api::TwinViewJson(spec, twin, true).dump();
+}
+
 void BM_TwinViewJson(benchmark::State& state) {
   const api::TwinSpec spec = BenchSpec();
   Twin twin(spec.config);
   for (int i = 0; i < 500; ++i) twin.Step();
   size_t bytes = 0;
   for (auto _ : state) {
-    std::string text = api::TwinViewJson(spec, twin, true).dump();
+    std::string text = DomViewText(spec, twin);
     bytes = text.size();
     benchmark::DoNotOptimize(text);
   }
