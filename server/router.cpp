@@ -460,7 +460,8 @@ HttpResponse Router::ForkTwin(const std::string& id, const HttpRequest& request)
   });
   if (!found) return ProblemResponse(NoTwin(id));
   if (problem) return ProblemResponse(*problem);
-  auto created = ctx_.registry.Adopt(std::move(identity), std::move(*copy));
+  // A fork lives where its source does: its server-made id keeps the source's routing key.
+  auto created = ctx_.registry.Adopt(std::move(identity), std::move(*copy), RoutingKey(id));
   if (!created) return ProblemResponse(created.problem());
   json view = created->View();
   view["forked_from"] = id;

@@ -13,12 +13,21 @@ uint64_t TwinRegistry::DrawSeed() {
   return rng_() & api::kMaxSeed;
 }
 
-std::string TwinRegistry::MakeId() {
+std::string TwinRegistry::MakeId(size_t length) {
   static constexpr char kAlphabet[] = "abcdefghijklmnopqrstuvwxyz0123456789";
   std::string id;
   std::lock_guard<std::mutex> lock(rng_mutex_);
-  for (int i = 0; i < 10; ++i) id += kAlphabet[rng_() % 36];
+  for (size_t i = 0; i < length; ++i) id += kAlphabet[rng_() % 36];
   return id;
+}
+
+namespace {
+constexpr size_t kMaxTwinIdLength = 36;  // api::IsValidTwinId's bound
+}  // namespace
+
+std::string_view RoutingKey(std::string_view id) {
+  const size_t cut = id.find("--");
+  return cut == std::string_view::npos ? id : id.substr(0, cut);
 }
 
 std::optional<size_t> TwinRegistry::ShardOf(std::string_view id) const {
@@ -158,11 +167,19 @@ api::Result<CreateOutcome> TwinRegistry::Create(api::TwinSpec spec, CreateMode m
   return InsertLocked(std::move(spec), std::move(twin), true);
 }
 
-api::Result<CreateOutcome> TwinRegistry::Adopt(api::TwinSpec identity, core::Twin twin) {
+api::Result<CreateOutcome> TwinRegistry::Adopt(api::TwinSpec identity, core::Twin twin,
+                                               std::string_view routing_key) {
   std::unique_lock<std::shared_mutex> lock(map_mutex_);
   if (identity.id.empty()) {
+    // key + "--" + suffix within the 36 characters of an id, with a suffix of 10 (at least 4)
+    // characters; a key too long for that gets a plain random id.
+    const size_t room =
+        routing_key.size() + 2 < kMaxTwinIdLength ? kMaxTwinIdLength - routing_key.size() - 2 : 0;
+    const size_t suffix = std::min<size_t>(room, 10);
     do {
-      identity.id = MakeId();
+      identity.id = !routing_key.empty() && suffix >= 4
+                        ? std::string(routing_key) + "--" + MakeId(suffix)
+                        : MakeId();
     } while (shard_of_.count(identity.id));
   } else if (shard_of_.count(identity.id)) {
     return api::MakeProblem(409, "a twin with id '" + identity.id + "' exists",

@@ -67,6 +67,10 @@ struct Replay {
   std::vector<HistoryRecord> records;                // oldest first, stride applied
 };
 
+// The part of a twin id a proxy places the twin by: the id up to its first "--", or all of it.
+// Forks made by the server keep their source's key (docker/nginx/shiptwin-http.conf).
+std::string_view RoutingKey(std::string_view id);
+
 class TwinRegistry {
  public:
   TwinRegistry(Scheduler& scheduler, ServerMetrics& metrics, RegistryOptions options);
@@ -76,7 +80,10 @@ class TwinRegistry {
   // 409 when one with another configuration does. 429 over --max-twins.
   api::Result<CreateOutcome> Create(api::TwinSpec spec, CreateMode mode);
   // Hosts an already-built twin (fork): a copy continuing from another twin's exact state.
-  api::Result<CreateOutcome> Adopt(api::TwinSpec identity, core::Twin twin);
+  // Without an id it gets `routing_key` + "--" + a random suffix when that fits (ForkId), so a
+  // proxy that places twins by routing key (docker/nginx) sends its requests to this replica.
+  api::Result<CreateOutcome> Adopt(api::TwinSpec identity, core::Twin twin,
+                                   std::string_view routing_key = {});
 
   // Runs `fn` with the twin under its shard's lock; false when there is no such twin.
   bool WithTwin(std::string_view id, const std::function<void(TwinEntry&, Shard&)>& fn);
@@ -130,7 +137,7 @@ class TwinRegistry {
   const RegistryOptions& options() const { return options_; }
 
   uint64_t DrawSeed();
-  std::string MakeId();
+  std::string MakeId(size_t length = 10);
 
  private:
   // `check_limits` false for restored twins, which also take no view capture (nobody reads it).

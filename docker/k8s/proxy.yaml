@@ -19,16 +19,28 @@ data:
     # byte for byte, by the Kubernetes ConfigMap in docker/k8s/proxy.yaml (a test checks that).
     #
     # Placement: every twin lives on exactly one replica, chosen by consistent hashing (ketama) of
-    # its id. Requests name the twin in the path, /api/v1/twins/{id}[/...], REST and WebSocket alike,
-    # so they all hash on that id. POST /api/v1/twins has no id yet: nginx hashes its own
-    # $request_id and passes the same value as X-Twin-Id, which the server takes as the new twin's
-    # id, so the twin is created where every later request for it will be sent. PUT
-    # /api/v1/twins/{id} (client-chosen ids) hashes on the path like everything else.
+    # its routing key: its id up to the first "--", or the whole id when it has none. Requests name
+    # the twin in the path, /api/v1/twins/{id}[/...], REST and WebSocket alike, so they all hash on
+    # that key. POST /api/v1/twins has no id yet: nginx hashes the first 24 hex digits of its own
+    # $request_id (96 random bits) and passes the same value as X-Twin-Id, which the server takes as
+    # the new twin's id, so the twin is created where every later request for it will be sent. PUT
+    # /api/v1/twins/{id} (client-chosen ids) hashes on the path like everything else. A fork runs
+    # on its source's replica (the path names the source) and the server names it
+    # "<source key>--<suffix>", so it stays reachable there.
 
-    # The twin id from the path ($uri: decoded, without the query string); "" when there is none.
-    map $uri $shiptwin_path_twin_id {
-        "~^/api/v1/twins/(?<shiptwin_id>[^/]+)"  $shiptwin_id;
-        default                                  "";
+    # The twin's routing key from the path ($uri: decoded, without the query string): the id up to
+    # its first "--", else the whole id; "" when the path names no twin.
+    map $uri $shiptwin_path_twin_key {
+        "~^/api/v1/twins/(?<shiptwin_key>[^/]+?)--"  $shiptwin_key;
+        "~^/api/v1/twins/(?<shiptwin_id>[^/]+)"      $shiptwin_id;
+        default                                      "";
+    }
+
+    # The new twin's id on POST /api/v1/twins: 24 of $request_id's 32 hex digits, leaving room in
+    # the 36 characters of an id for the "--<suffix>" of its forks.
+    map $request_id $shiptwin_request_twin_id {
+        "~^(?<shiptwin_rid>[0-9a-f]{24})"  $shiptwin_rid;
+        default                            $request_id;
     }
 
     # The client, for requests that name no twin: the first X-Forwarded-For address when a load
@@ -38,28 +50,29 @@ data:
         default                            $remote_addr;
     }
 
-    # The hash key. A twin's id when the path names one. POST /api/v1/twins: nginx's own
-    # $request_id, which is also sent as the new twin's id (below). Everything else that names no
-    # twin (the fleet list, /api/v1/stream, the dashboard's files, /readyz, /metrics): the client, so
-    # one client always talks to the same replica and its fleet list and multi-twin stream agree.
+    # The hash key. A twin's routing key when the path names one. POST /api/v1/twins: the new id
+    # made from nginx's own $request_id, which is also sent as X-Twin-Id (below). Everything else
+    # that names no twin (the fleet list, /api/v1/stream, the dashboard's files, /readyz, /metrics):
+    # the client, so one client always talks to the same replica and its fleet list and multi-twin
+    # stream agree.
     map "$request_method $uri" $shiptwin_create_key {
-        "POST /api/v1/twins"  $request_id;
+        "POST /api/v1/twins"  $shiptwin_request_twin_id;
         default               $shiptwin_client;
     }
-    map $shiptwin_path_twin_id $shiptwin_hash_key {
+    map $shiptwin_path_twin_key $shiptwin_hash_key {
         ""       $shiptwin_create_key;
-        default  $shiptwin_path_twin_id;
+        default  $shiptwin_path_twin_key;
     }
 
     # X-Twin-Id for the server: only on POST /api/v1/twins, and always nginx's own value (an empty
     # value sends no header, so a client's X-Twin-Id never reaches a replica it was not hashed to).
     map "$request_method $uri" $shiptwin_new_twin_id {
-        "POST /api/v1/twins"  $request_id;
+        "POST /api/v1/twins"  $shiptwin_request_twin_id;
         default               "";
     }
 
-    # X-Request-Id: the client's when it sent one (passed through), else nginx's $request_id (which,
-    # on POST /api/v1/twins, is also the new twin's id).
+    # X-Request-Id: the client's when it sent one (passed through), else nginx's $request_id (whose
+    # first 24 digits, on POST /api/v1/twins, are the new twin's id).
     map $http_x_request_id $shiptwin_request_id {
         ""       $request_id;
         default  $http_x_request_id;

@@ -173,17 +173,24 @@ def check_compose(fail, root, flags):
 def check_nginx(fail, root):
     http = read(root, "docker/nginx/shiptwin-http.conf")
     proxy = read(root, "docker/nginx/shiptwin-proxy.conf")
-    fail.check(re.search(r"map \$uri \$shiptwin_path_twin_id", http) is not None,
-               "the twin id is not mapped from $uri")
-    key_map = re.search(r"map \$shiptwin_path_twin_id \$shiptwin_hash_key \{(.*?)\}", http, re.S)
-    fail.check(key_map is not None and re.search(r"default\s+\$shiptwin_path_twin_id;", key_map.group(1)),
-               "requests naming a twin do not hash on its id")
+    fail.check(re.search(r"map \$uri \$shiptwin_path_twin_key", http) is not None,
+               "the twin's routing key is not mapped from $uri")
+    path_map = re.search(r"map \$uri \$shiptwin_path_twin_key \{(.*?)\n\}", http, re.S)
+    fail.check(path_map is not None and "+?)--" in path_map.group(1),
+               "the routing key does not stop at the id's first '--' (forks would be lost)")
+    key_map = re.search(r"map \$shiptwin_path_twin_key \$shiptwin_hash_key \{(.*?)\}", http, re.S)
+    fail.check(key_map is not None and re.search(r"default\s+\$shiptwin_path_twin_key;", key_map.group(1)),
+               "requests naming a twin do not hash on its routing key")
+    rid = re.search(r"map \$request_id \$shiptwin_request_twin_id \{(.*?)\n\}", http, re.S)
+    fail.check(rid is not None and "{24}" in rid.group(1),
+               "the new twin id is not 24 digits of $request_id")
     create = re.search(r'map "\$request_method \$uri" \$shiptwin_create_key \{(.*?)\}', http, re.S)
-    fail.check(create is not None and re.search(r'"POST /api/v1/twins"\s+\$request_id;', create.group(1)),
-               "POST /api/v1/twins does not hash on $request_id")
-    fail.check(re.search(r'"POST /api/v1/twins"\s+\$request_id;',
+    fail.check(create is not None
+               and re.search(r'"POST /api/v1/twins"\s+\$shiptwin_request_twin_id;', create.group(1)),
+               "POST /api/v1/twins does not hash on the id made from $request_id")
+    fail.check(re.search(r'"POST /api/v1/twins"\s+\$shiptwin_request_twin_id;',
                          http[http.find("$shiptwin_new_twin_id"):]) is not None,
-               "POST /api/v1/twins does not get $request_id as its new id")
+               "POST /api/v1/twins does not get the id made from $request_id as X-Twin-Id")
     fail.check(re.search(r"proxy_set_header\s+X-Twin-Id\s+\$shiptwin_new_twin_id;", proxy) is not None,
                "X-Twin-Id is not passed")
     fail.check(re.search(r"proxy_set_header\s+X-Request-Id\s+\$shiptwin_request_id;", proxy) is not None,

@@ -232,11 +232,13 @@ def main():
             tid = json.loads(b)["id"]
             ids.append(tid)
             names[tid] = f"scale-{i}"
-            # Without a client X-Request-Id nginx's $request_id is both the request id and the id.
-            fail.check(hd.get("x-request-id") == tid,
-                       f"POST #{i}: X-Request-Id {hd.get('x-request-id')} is not the twin id {tid}")
-            fail.check(re.fullmatch(r"[0-9a-f]{32}", tid) is not None,
-                       f"POST #{i}: id {tid} is not nginx's $request_id")
+            # Without a client X-Request-Id nginx's $request_id is the request id, and its first
+            # 24 digits the twin's id.
+            fail.check(hd.get("x-request-id", "")[:24] == tid,
+                       f"POST #{i}: X-Request-Id {hd.get('x-request-id')} does not begin with the "
+                       f"twin id {tid}")
+            fail.check(re.fullmatch(r"[0-9a-f]{24}", tid) is not None,
+                       f"POST #{i}: id {tid} is not made from nginx's $request_id")
         fail.check(ids and ids[0] != "client-says-here",
                    "a client's X-Twin-Id reached the server through the proxy")
         # A client X-Request-Id is passed through (and the server echoes it).
@@ -267,6 +269,40 @@ def main():
         print(f"placement of {len(ids)} twins: replica a {spread['a']}, replica b {spread['b']}",
               flush=True)
         fail.check(min(spread.values()) > 0, f"twins did not spread over both replicas: {spread}")
+
+        # --- forks through the proxy stay with their source ------------------------------------
+        # The fork runs on the source's replica (the path names the source) and the server names
+        # it "<source key>--<suffix>", which nginx hashes like the source: later requests find it.
+        forks = 0
+        for owner in reps:
+            sources = sorted(t for t in on[owner.name] if t in names)[:2]
+            for src in sources:
+                st, _, b = du.request(P, "POST", f"/api/v1/twins/{src}/fork", {})
+                if not fail.check(st == 201, f"fork of {src} through the proxy answered {st}: {b[:200]}"):
+                    continue
+                fid = json.loads(b)["id"]
+                fail.check(fid.startswith(src.split("--")[0] + "--"),
+                           f"fork {fid} of {src} does not keep the routing key")
+                # A fork of the fork keeps the same key.
+                st2, _, b2 = du.request(P, "POST", f"/api/v1/twins/{fid}/fork", {"name": f"fork2-{src}"})
+                fid2 = json.loads(b2)["id"] if st2 == 201 else None
+                fail.check(fid2 is not None and fid2.split("--")[0] == src.split("--")[0],
+                           f"fork of the fork {fid} answered {st2} with id {fid2}")
+                for f in (fid, fid2):
+                    if f is None:
+                        continue
+                    st, _, doc = du.get_json(P, f"/api/v1/twins/{f}")
+                    fail.check(st == 200, f"fork {f} is not reachable through the proxy ({st})")
+                    fail.check(f in du.list_ids(owner.port),
+                               f"fork {f} is not on its source's replica {owner.name}")
+                    if st == 200 and doc:
+                        ids.append(f)
+                        names[f] = doc.get("name")
+                        on[owner.name].add(f)
+                        forks += 1
+        print(f"forks through the proxy: {forks}, each on its source's replica and reachable",
+              flush=True)
+        fail.check(forks == 8, f"{forks} of 8 forks reached through the proxy")
 
         # --- reach every twin through the proxy: REST ----------------------------------------
         for tid in ids:

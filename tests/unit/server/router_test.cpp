@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "api/routes.h"
+#include "api/twin_codec.h"
 #include "api/views.h"
 #include "server/scheduler.h"
 #include "server/twin_registry.h"
@@ -159,6 +160,39 @@ TEST_F(RouterTest, CreateAnswers201WithLocationAndTheEffectiveConfiguration) {
   EXPECT_TRUE(drawn["config"]["seed"].is_number_unsigned());
   // An empty body is the default configuration.
   EXPECT_EQ(Call("POST", "/api/v1/twins").status, 201);
+}
+
+TEST_F(RouterTest, ForkIdsKeepTheSourcesRoutingKey) {
+  EXPECT_EQ(RoutingKey("ship"), "ship");
+  EXPECT_EQ(RoutingKey("ship-1"), "ship-1");
+  EXPECT_EQ(RoutingKey("ship--a1b2"), "ship");
+  EXPECT_EQ(RoutingKey("ship--a--b"), "ship");
+  auto fork_id = [&](const std::string& source) {
+    HttpResponse r = Call("POST", "/api/v1/twins/" + source + "/fork", "{}");
+    EXPECT_EQ(r.status, 201) << r.body;
+    return Json(r)["id"].get<std::string>();
+  };
+  ASSERT_EQ(Call("PUT", "/api/v1/twins/ship", "{}").status, 201);
+  const std::string first = fork_id("ship");
+  EXPECT_EQ(first.substr(0, 6), "ship--");
+  EXPECT_EQ(first.size(), 16u);  // 10 random characters
+  EXPECT_TRUE(api::IsValidTwinId(first));
+  // A fork of the fork keeps the key, and two forks get different ids.
+  const std::string second = fork_id(first);
+  EXPECT_EQ(RoutingKey(second), "ship");
+  EXPECT_NE(second, first);
+  // A long key leaves a shorter suffix (at least 4 characters) ...
+  const std::string key30(30, 'k');
+  ASSERT_EQ(Call("PUT", "/api/v1/twins/" + key30, "{}").status, 201);
+  const std::string short_suffix = fork_id(key30);
+  EXPECT_EQ(short_suffix.size(), 36u);
+  EXPECT_EQ(RoutingKey(short_suffix), key30);
+  // ... and a key without room for one gets a plain server-made id.
+  const std::string key31(31, 'q');
+  ASSERT_EQ(Call("PUT", "/api/v1/twins/" + key31, "{}").status, 201);
+  const std::string plain = fork_id(key31);
+  EXPECT_EQ(plain.size(), 10u);
+  EXPECT_EQ(plain.find("--"), std::string::npos);
 }
 
 TEST_F(RouterTest, CreateTakesTheIdFromXTwinId) {
