@@ -8,6 +8,7 @@ set(_api_sources
   config_schema.cpp
   twin_codec.cpp
   requests.cpp
+  json_text.cpp
   views.cpp
   scenario.cpp
   routes.cpp

@@ -1,11 +1,14 @@
 #include "api/twin_codec.h"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
+#include <iterator>
 #include <string>
 #include <utility>
 
 #include "api/config_schema.h"
+#include "api/json_text.h"
 #include "api/units.h"
 
 namespace shiptwin::api {
@@ -282,7 +285,93 @@ json BuildConfigJson(const TwinSpec& spec, bool with_identity) {
   return out;
 }
 
+// The document's shape for the text writer: one node per object and member, children sorted
+// as the document's std::map sorts its keys.
+struct ConfigNode {
+  std::string key;
+  const Binding* binding = nullptr;  // members; null for objects
+  bool identity = false;             // /id, /name
+  std::vector<ConfigNode> children;
+};
+const ConfigNode& ConfigTree() {
+  static const ConfigNode root = [] {
+    ConfigNode top;
+    for (const PointedRow& r : PointedConfigRows()) {
+      ConfigNode* node = &top;
+      std::vector<std::string> tokens;  // the pointers have no ~ escapes (a test parses them)
+      for (std::string_view rest = r.bound.row->pointer; !rest.empty();) {
+        rest.remove_prefix(1);
+        const size_t slash = rest.find('/');
+        tokens.emplace_back(rest.substr(0, slash));
+        rest = slash == std::string_view::npos ? std::string_view{} : rest.substr(slash);
+      }
+      for (const std::string& token : tokens) {
+        auto it = std::find_if(node->children.begin(), node->children.end(),
+                               [&](const ConfigNode& c) { return c.key == token; });
+        if (it == node->children.end()) {
+          node->children.push_back(ConfigNode{token, nullptr, false, {}});
+          it = std::prev(node->children.end());
+        }
+        node = &*it;
+      }
+      node->binding = r.bound.binding;
+      node->identity = r.identity;
+    }
+    std::function<void(ConfigNode&)> sort = [&](ConfigNode& n) {
+      std::sort(n.children.begin(), n.children.end(),
+                [](const ConfigNode& a, const ConfigNode& b) { return a.key < b.key; });
+      for (ConfigNode& c : n.children) sort(c);
+    };
+    sort(top);
+    return top;
+  }();
+  return root;
+}
+
+// Writes the members of `node` that the document would have (no null members, no empty
+// objects); returns how many.
+size_t AppendConfigMembers(std::string& out, const ConfigNode& node, const TwinSpec& spec,
+                           bool with_identity) {
+  size_t written = 0;
+  for (const ConfigNode& c : node.children) {
+    if (c.identity && !with_identity) continue;
+    const size_t mark = out.size();
+    if (written > 0) out.push_back(',');
+    AppendJsonStringDump(out, c.key);
+    out.push_back(':');
+    if (c.binding != nullptr) {
+      const json value = c.binding->get(spec);
+      if (value.is_null()) {
+        out.resize(mark);
+        continue;
+      }
+      AppendJsonValue(out, value);
+    } else {
+      out.push_back('{');
+      if (AppendConfigMembers(out, c, spec, with_identity) == 0) {
+        out.resize(mark);
+        continue;
+      }
+      out.push_back('}');
+    }
+    ++written;
+  }
+  return written;
+}
+
 }  // namespace
+
+void AppendTwinConfigJson(std::string& out, const TwinSpec& spec) {
+  const size_t start = out.size();
+  try {
+    out.push_back('{');
+    AppendConfigMembers(out, ConfigTree(), spec, true);
+    out.push_back('}');
+  } catch (...) {
+    out.resize(start);
+    out += TwinConfigJson(spec).dump(-1, ' ', false, json::error_handler_t::replace);
+  }
+}
 
 std::vector<std::string_view> TwinConfigBindingPointers() {
   std::vector<std::string_view> out;

@@ -52,6 +52,9 @@ void ResolveDefaults(TwinSpec& spec, const std::string& made_id, uint64_t drawn_
 // The effective configuration: every field, seed included, degrees on the wire. Parses back to
 // the same TwinSpec (id, name, config).
 nlohmann::json TwinConfigJson(const TwinSpec& spec);
+// TwinConfigJson(spec) as dump(-1, ' ', false, error_handler_t::replace) prints it, written
+// directly (no document): the same bytes.
+void AppendTwinConfigJson(std::string& out, const TwinSpec& spec);
 // Same for a configuration without identity (no id / name members).
 nlohmann::json ConfigJson(const core::TwinConfig& config);
 // Sub-objects, as they appear in TwinConfigJson (also used for event details).

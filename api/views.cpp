@@ -1,9 +1,12 @@
 #include "api/views.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <string>
+#include <vector>
 
+#include "api/json_text.h"
 #include "api/units.h"
 #include "core/waves.h"
 
@@ -282,6 +285,248 @@ json TwinViewJson(const TwinSpec& identity, const core::Twin& twin, bool include
   } catch (...) {
     return {{"id", identity.id}};
   }
+}
+
+namespace {
+
+// Keys in the order the document's std::map prints them.
+template <class T, size_t N>
+std::vector<const T*> SortedByName(const T (&fields)[N]) {
+  std::vector<const T*> out;
+  for (const T& f : fields) out.push_back(&f);
+  std::sort(out.begin(), out.end(), [](const T* a, const T* b) { return a->name < b->name; });
+  return out;
+}
+
+void AppendKey(std::string& out, std::string_view key, bool& first) {
+  if (!first) out.push_back(',');
+  first = false;
+  AppendJsonStringDump(out, key);
+  out.push_back(':');
+}
+
+void AppendMetricsBlockText(std::string& out, const core::MetricsBlock& block) {
+  static const std::vector<const MetricField*> sorted = SortedByName(kMetricFields);
+  out.push_back('{');
+  bool first = true;
+  for (const MetricField* f : sorted) {
+    AppendKey(out, f->name, first);
+    AppendJsonNumber(out, f->get(block));
+  }
+  out.push_back('}');
+}
+
+void AppendMetricsText(std::string& out, const core::MetricsReport& report) {
+  out += "{\"since_reset\":";
+  AppendMetricsBlockText(out, report.since_reset);
+  out += ",\"window\":";
+  AppendMetricsBlockText(out, report.window);
+  out.push_back('}');
+}
+
+// TelemetryStateJson's members: seq, the numeric fields and status, sorted.
+void AppendTelemetryStateText(std::string& out, const TelemetrySample& sample) {
+  struct Key {
+    std::string_view name;
+    const NumericField* field;  // null: seq or status
+  };
+  static const std::vector<Key> sorted = [] {
+    std::vector<Key> k = {{"seq", nullptr}, {"status", nullptr}};
+    for (const NumericField& f : kNumericFields) k.push_back({f.name, &f});
+    std::sort(k.begin(), k.end(), [](const Key& a, const Key& b) { return a.name < b.name; });
+    return k;
+  }();
+  out.push_back('{');
+  bool first = true;
+  for (const Key& k : sorted) {
+    AppendKey(out, k.name, first);
+    if (k.field != nullptr) {
+      AppendJsonNumber(out, k.field->get(sample));
+    } else if (k.name == "seq") {
+      AppendInt(out, sample.seq);
+    } else {
+      AppendJsonStringDump(out, StatusWire(sample.status));
+    }
+  }
+  out.push_back('}');
+}
+
+void AppendLimitsText(std::string& out, const core::Twin& twin) {
+  const core::ActuatorConfig& a = twin.config().actuators;
+  const double k_fin = twin.model().FinForcePerRad();
+  out += "{\"fin_force_max_n\":";
+  AppendJsonNumber(out, k_fin * a.fin_max_rad);
+  out += ",\"fin_force_rate_n_s\":";
+  AppendJsonNumber(out, k_fin * a.fin_rate_rad_s);
+  out += ",\"rudder_max_deg\":";
+  AppendJsonNumber(out, WireDegrees(a.rudder_max_rad));
+  out += ",\"rudder_rate_deg_s\":";
+  AppendJsonNumber(out, WireDegrees(a.rudder_rate_rad_s));
+  out.push_back('}');
+}
+
+void AppendSeaEffectiveText(std::string& out, const core::Twin& twin) {
+  const core::SeaConfig& sea = twin.config().sea;
+  double hs = sea.hs_m, t1 = sea.t1_s;
+  if (!sea.custom) {
+    const core::SeaStatePreset p = core::SeaStatePresetFor(sea.sea_state);
+    hs = p.hs_m;
+    t1 = p.t1_s;
+  }
+  const core::WaveFilterParams& w = twin.wave_filter();
+  out += "{\"hs_m\":";
+  AppendJsonNumber(out, hs);
+  out += ",\"note\":";
+  if (w.note.empty()) {
+    out += "null";
+  } else {
+    AppendJsonStringDump(out, w.note);
+  }
+  out += ",\"omega0_rad_s\":";
+  AppendJsonNumber(out, w.omega0_rad_s);
+  out += ",\"t1_s\":";
+  AppendJsonNumber(out, t1);
+  out += ",\"wave_fin_sigma_n\":";
+  AppendJsonNumber(out, w.sigma_fin_n);
+  out += ",\"wave_rudder_sigma_deg\":";
+  AppendJsonNumber(out, RadToDeg(w.sigma_rudder_rad));
+  out.push_back('}');
+}
+
+enum class ViewMember {
+  kConfig,
+  kFaultReason,
+  kId,
+  kLimits,
+  kMetrics,
+  kName,
+  kSeaEffective,
+  kSeq,
+  kState,
+  kStatus,
+  kTs
+};
+struct ViewKey {
+  std::string_view name;
+  ViewMember member;
+};
+const std::vector<ViewKey>& ViewKeys() {
+  static const std::vector<ViewKey> keys = [] {
+    std::vector<ViewKey> k = {{"config", ViewMember::kConfig},
+                              {"fault_reason", ViewMember::kFaultReason},
+                              {"id", ViewMember::kId},
+                              {"limits", ViewMember::kLimits},
+                              {"metrics", ViewMember::kMetrics},
+                              {"name", ViewMember::kName},
+                              {"sea_effective", ViewMember::kSeaEffective},
+                              {"seq", ViewMember::kSeq},
+                              {"state", ViewMember::kState},
+                              {"status", ViewMember::kStatus},
+                              {"t_s", ViewMember::kTs}};
+    std::sort(k.begin(), k.end(),
+              [](const ViewKey& a, const ViewKey& b) { return a.name < b.name; });
+    return k;
+  }();
+  return keys;
+}
+
+void AppendViewMember(std::string& out, ViewMember m, const TwinSpec& identity,
+                      const core::Twin& twin) {
+  const core::TwinState& st = twin.state();
+  switch (m) {
+    case ViewMember::kConfig: {
+      TwinSpec current = identity;
+      current.config = twin.config();
+      AppendTwinConfigJson(out, current);
+      return;
+    }
+    case ViewMember::kFaultReason:
+      if (st.status == core::TwinStatus::kFaulted) {
+        AppendJsonStringDump(out, st.fault_reason);
+      } else {
+        out += "null";
+      }
+      return;
+    case ViewMember::kId:
+      AppendJsonStringDump(out, identity.id);
+      return;
+    case ViewMember::kLimits:
+      AppendLimitsText(out, twin);
+      return;
+    case ViewMember::kMetrics:
+      AppendMetricsText(out, twin.Metrics());
+      return;
+    case ViewMember::kName:
+      AppendJsonStringDump(out, identity.name.empty() ? identity.id : identity.name);
+      return;
+    case ViewMember::kSeaEffective:
+      AppendSeaEffectiveText(out, twin);
+      return;
+    case ViewMember::kSeq:
+      AppendInt(out, st.seq);
+      return;
+    case ViewMember::kState:
+      AppendTelemetryStateText(out, twin.Telemetry());
+      return;
+    case ViewMember::kStatus:
+      AppendJsonStringDump(out, StatusWire(st.status));
+      return;
+    case ViewMember::kTs:
+      AppendJsonNumber(out, st.t_s);
+      return;
+  }
+}
+
+}  // namespace
+
+void AppendTwinViewJson(std::string& out, const TwinSpec& identity, const core::Twin& twin,
+                        bool include_state, std::span<const JsonMember> extra) {
+  // The extra members sorted by key (stably: of equal keys the last one counts, as the last
+  // assignment to a document member does).
+  std::vector<JsonMember> added(extra.begin(), extra.end());
+  std::stable_sort(added.begin(), added.end(),
+                   [](const JsonMember& a, const JsonMember& b) { return a.key < b.key; });
+  const size_t start = out.size();
+  try {
+    out.push_back('{');
+    bool first = true;
+    size_t next = 0;  // of `added`
+    // Writes the added members with keys before `key` (all when null); true when one has `key`.
+    auto flush_added = [&](const std::string_view* key) {
+      bool replaces = false;
+      while (next < added.size() && (key == nullptr || added[next].key <= *key)) {
+        const size_t last = next;
+        while (next + 1 < added.size() && added[next + 1].key == added[last].key) ++next;
+        AppendKey(out, added[next].key, first);
+        out += added[next].value_json;
+        replaces = replaces || (key != nullptr && added[next].key == *key);
+        ++next;
+      }
+      return replaces;
+    };
+    for (const ViewKey& k : ViewKeys()) {
+      if (k.member == ViewMember::kState && !include_state) continue;
+      if (flush_added(&k.name)) continue;
+      AppendKey(out, k.name, first);
+      AppendViewMember(out, k.member, identity, twin);
+    }
+    flush_added(nullptr);
+    out.push_back('}');
+  } catch (...) {
+    out.resize(start);
+    json j = {{"id", identity.id}};
+    for (const JsonMember& m : added)
+      j[std::string(m.key)] = json::parse(m.value_json, nullptr, false);
+    out += j.dump(-1, ' ', false, json::error_handler_t::replace);
+  }
+}
+
+std::string TwinViewText(const TwinSpec& identity, const core::Twin& twin, bool include_state,
+                         std::span<const JsonMember> extra) {
+  std::string out;
+  out.reserve(3072);
+  AppendTwinViewJson(out, identity, twin, include_state, extra);
+  return out;
 }
 
 const char* ToWire(EventKind kind) {

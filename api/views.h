@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "api/json_text.h"
 #include "api/problem.h"
 #include "api/twin_codec.h"
 #include "core/metrics.h"
@@ -55,6 +56,15 @@ nlohmann::json LimitsJson(const core::Twin& twin);
 //  "sea_effective": {hs_m, t1_s, omega0_rad_s, wave_rudder_sigma_deg, wave_fin_sigma_n, note}}.
 // `config` is the twin's current effective configuration with the identity's id and name.
 nlohmann::json TwinViewJson(const TwinSpec& identity, const core::Twin& twin, bool include_state);
+// TwinViewJson(identity, twin, include_state) with the `extra` members set on it, written as
+// text: the bytes dump(-1, ' ', false, error_handler_t::replace) prints for that document
+// (members in key order, the extra ones merged in; an extra with a view member's key replaces
+// it, the last of equal keys counts), without building it. Each extra value is JSON text, e.g.
+// from AppendJsonNumber (json_text.h) for a double.
+void AppendTwinViewJson(std::string& out, const TwinSpec& identity, const core::Twin& twin,
+                        bool include_state, std::span<const JsonMember> extra = {});
+std::string TwinViewText(const TwinSpec& identity, const core::Twin& twin, bool include_state,
+                         std::span<const JsonMember> extra = {});
 const char* StatusWire(core::TwinStatus status);  // "running" | "paused" | "faulted"
 
 enum class EventKind {

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "api/json_body.h"
+#include "api/json_text.h"
 #include "api/snapshot.h"
 #include "api/twin_codec.h"
 #include "api/views.h"
@@ -167,6 +168,29 @@ void BM_TwinViewJson(benchmark::State& state) {
   state.counters["bytes"] = static_cast<double>(bytes);
 }
 BENCHMARK(BM_TwinViewJson);
+
+// The same bytes written directly (api::TwinViewText), with the two members the server adds.
+[[gnu::noinline]] std::string DirectViewText(const api::TwinSpec& spec, const Twin& twin) {
+  std::string rtf, lateness;
+  api::AppendJsonNumber(rtf, 0.9991);
+  api::AppendJsonNumber(lateness, 0.0012);
+  const api::JsonMember extra[] = {{"real_time_factor", rtf}, {"tick_lateness_max_s", lateness}};
+  return api::TwinViewText(spec, twin, true, extra);
+}
+
+void BM_TwinViewText(benchmark::State& state) {
+  const api::TwinSpec spec = BenchSpec();
+  Twin twin(spec.config);
+  for (int i = 0; i < 500; ++i) twin.Step();
+  size_t bytes = 0;
+  for (auto _ : state) {
+    std::string text = DirectViewText(spec, twin);
+    bytes = text.size();
+    benchmark::DoNotOptimize(text);
+  }
+  state.counters["bytes"] = static_cast<double>(bytes);
+}
+BENCHMARK(BM_TwinViewText);
 
 void BM_ParseTwinBody(benchmark::State& state) {
   const std::string body =

@@ -553,6 +553,22 @@ TwinSpec RandomSpec(std::mt19937_64& rng, bool mild = false) {
   return s;
 }
 
+// The configuration written as text is the document's dump, byte for byte (the writer sorts the
+// members as the document's map does, omits null members and never writes an empty object).
+TEST(TwinCodec, ConfigTextIsTheDocumentsDump) {
+  std::mt19937_64 rng(77);
+  for (int iter = 0; iter < 3000; ++iter) {
+    TwinSpec spec = RandomSpec(rng, iter % 2 == 1);
+    if (iter % 7 == 0) spec.id.clear();
+    if (iter % 11 == 0) spec.name = "bad \xC3\x28 utf-8";
+    const std::string want =
+        TwinConfigJson(spec).dump(-1, ' ', false, json::error_handler_t::replace);
+    std::string got = "prefix";
+    AppendTwinConfigJson(got, spec);
+    ASSERT_EQ(got, "prefix" + want);
+  }
+}
+
 // ReparseTwinSpec answers what ParseTwinSpec(TwinConfigJson(spec)) answers (value or problem,
 // field for field), and SameConfiguration what comparing the two documents answers.
 TEST(TwinCodec, ReparseAndSameConfigurationMatchTheDocumentRoundTrip) {

@@ -4,12 +4,15 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
 #include <limits>
+#include <random>
 #include <set>
 #include <string>
 #include <vector>
 
+#include "api/json_text.h"
 #include "api/units.h"
 
 namespace shiptwin::api {
@@ -263,6 +266,128 @@ TEST(Views, ForecastResult) {
   EXPECT_EQ(f["trajectory"].size(), 2u);
   EXPECT_TRUE(f["metrics"].contains("since_reset"));
   EXPECT_FALSE(ForecastJson(10, twin, traj, false).contains("trajectory"));
+}
+
+// AppendJsonNumber prints a double as the document's dump does (grisu2, "1.0", "1e-05", null).
+TEST(Views, JsonNumberIsTheDocumentsDump) {
+  std::mt19937_64 rng(3);
+  std::vector<double> values = {0.0,       -0.0,
+                                1.0,       -1.0,
+                                0.1,       7,
+                                1e-5,      1e-4,
+                                1e15,      1e16,
+                                1e17,      1e21,
+                                1e22,      123456789012345678.0,
+                                5e-324,    1.7976931348623157e308,
+                                NAN,       INFINITY,
+                                -INFINITY, 0.30000000000000004,
+                                2.5,       1.0 / 3,
+                                100,       9007199254740993.0};
+  for (int i = 0; i < 200000; ++i) {
+    const uint64_t bits = rng();
+    values.push_back(i % 2 ? std::bit_cast<double>(bits)
+                           : static_cast<double>(static_cast<int64_t>(bits % 2000001) - 1000000) /
+                                 std::pow(10.0, static_cast<double>(bits % 9)));
+  }
+  for (double v : values) {
+    std::string got;
+    AppendJsonNumber(got, v);
+    ASSERT_EQ(got, json(v).dump()) << std::bit_cast<uint64_t>(v);
+  }
+}
+
+TEST(Views, JsonStringIsTheDocumentsDump) {
+  std::vector<std::string> values = {"",
+                                     "plain",
+                                     "q\"uote",
+                                     "back\\slash",
+                                     "\b\f\n\r\t",
+                                     std::string("nul\0x", 5),
+                                     "\x01\x1f\x7f",
+                                     "caf\xC3\xA9",
+                                     "\xE2\x9B\xB5",
+                                     "bad \xC3\x28",
+                                     "\xff",
+                                     "trunc \xE2\x9B",
+                                     "\xED\xA0\x80",
+                                     "/slash"};
+  for (int c = 0; c < 256; ++c) values.emplace_back(1, static_cast<char>(c));
+  for (const std::string& v : values) {
+    std::string got;
+    AppendJsonStringDump(got, v);
+    ASSERT_EQ(got, json(v).dump(-1, ' ', false, json::error_handler_t::replace)) << v;
+  }
+}
+
+// The view written as text is the document's dump with the extra members set, byte for byte:
+// configurations, controller modes, ticks, runtime changes, paused, faulted (also by a
+// non-finite state), names and fault reasons that need escaping or are not UTF-8.
+TEST(Views, TwinViewTextIsTheDocumentsDump) {
+  const std::vector<std::string> bodies = {
+      R"({})",
+      R"({"model_variant": "mss", "integrator": "cvode", "seed": 5})",
+      R"({"sea": {"hs_m": 3.25, "t1_s": 8.1, "encounter_angle_deg": 47.3,
+          "encounter_mode": "follows_heading"}, "controller": {"mode": "baseline"}})",
+      R"({"sea": {"sea_state": 0}, "controller": {"mode": "off"}, "speed_mps": 3.3})",
+      R"({"control_hz": 100, "telemetry_hz": 25, "time_scale": 0.5, "metrics_window_s": 10,
+          "initial_state": {"phi_deg": 12.5, "v_mps": -0.3, "psi_deg": 710}})",
+      R"({"heading": {"setpoint_deg": -179.9}, "actuators": {"fin_max_deg": 0.7,
+          "rudder_rate_deg_s": 0.1}, "controller": {"vsc": {"k_roll_rad_s2": 1e-5}}})"};
+  const std::vector<std::pair<std::string, std::string>> identities = {
+      {"a1", ""},         {"a1", "Ship A"},  {"b-2", "caf\xC3\xA9 \xE2\x9B\xB5"},
+      {"c", "tab\there"}, {"d", "bad \xff"}, {"", ""}};
+  const std::string rtf = [] {
+    std::string t;
+    AppendJsonNumber(t, 0.99891);
+    return t;
+  }();
+  const std::vector<std::vector<JsonMember>> extras = {
+      {},
+      {{"real_time_factor", rtf}, {"tick_lateness_max_s", "1e-05"}},
+      {{"tick_lateness_max_s", "0.0"}, {"real_time_factor", "null"}, {"aaa", "1"}, {"zzz", "[]"}},
+      {{"status", "\"overridden\""}, {"status", "\"last wins\""}, {"config", "{}"}, {"m", "2"}}};
+  int n = 0;
+  for (size_t b = 0; b < bodies.size(); ++b) {
+    Result<TwinSpec> parsed = ParseTwinSpec(json::parse(bodies[b]));
+    ASSERT_TRUE(parsed.ok()) << bodies[b];
+    for (int variant = 0; variant < 7; ++variant) {
+      TwinSpec spec = parsed.value();
+      spec.id = identities[(b + static_cast<size_t>(variant)) % identities.size()].first;
+      spec.name = identities[(b + static_cast<size_t>(variant)) % identities.size()].second;
+      core::TwinConfig config = spec.config;
+      if (variant == 6) config.initial_state.v_mps = std::numeric_limits<double>::quiet_NaN();
+      core::Twin twin(config);
+      for (int i = 0; i < variant * 40; ++i) twin.Step();
+      if (variant == 2) twin.SetHeadingSetpoint(DegToRad(33.3));
+      if (variant == 3) {
+        core::ControllerConfig c = config.controller;
+        c.mode = core::ControllerMode::kBaseline;
+        twin.SetController(c);
+        twin.Step();
+        twin.SetPaused(true);
+      }
+      if (variant == 4) twin.Fault("diverged: \"x\" = nan\nat t=3.2 s");
+      if (variant == 5)
+        twin.Fault(
+            "d\xC3\xA9"
+            "faut \xC3\x28");
+      for (int i = 0; i < 3; ++i) twin.Step();
+      for (bool include_state : {true, false}) {
+        for (const std::vector<JsonMember>& extra : extras) {
+          json dom = TwinViewJson(spec, twin, include_state);
+          for (const JsonMember& m : extra) dom[std::string(m.key)] = json::parse(m.value_json);
+          const std::string want = dom.dump(-1, ' ', false, json::error_handler_t::replace);
+          ASSERT_EQ(TwinViewText(spec, twin, include_state, extra), want)
+              << bodies[b] << " variant " << variant;
+          std::string appended = "[";
+          AppendTwinViewJson(appended, spec, twin, include_state, extra);
+          ASSERT_EQ(appended, "[" + want);
+          ++n;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(n, 6 * 7 * 2 * 4);
 }
 
 }  // namespace
