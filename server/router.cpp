@@ -126,6 +126,15 @@ HttpResponse Router::JsonResponse(int status, const json& body) {
   return r;
 }
 
+HttpResponse Router::JsonTextResponse(int status, std::string body) {
+  HttpResponse r;
+  r.status = status;
+  r.content_type = "application/json";
+  r.body = std::move(body);
+  r.body += '\n';
+  return r;
+}
+
 HttpResponse Router::Handle(const HttpRequest& request) const {
   const std::string_view target = request.target;
   const auto qpos = target.find('?');
@@ -261,7 +270,7 @@ HttpResponse Router::CreateTwin(const HttpRequest& request) const {
   }
   auto created = ctx_.registry.Create(std::move(*spec), TwinRegistry::CreateMode::kPost);
   if (!created) return ProblemResponse(created.problem());
-  HttpResponse r = JsonResponse(created->status, created->View());
+  HttpResponse r = JsonTextResponse(created->status, TwinViewText(*created->capture, true));
   r.headers.emplace_back("Location", TwinLocation(created->id));
   return r;
 }
@@ -284,7 +293,7 @@ HttpResponse Router::PutTwin(const std::string& id, const HttpRequest& request) 
   spec->id_given = true;
   auto created = ctx_.registry.Create(std::move(*spec), TwinRegistry::CreateMode::kPut);
   if (!created) return ProblemResponse(created.problem());
-  HttpResponse r = JsonResponse(created->status, created->View());
+  HttpResponse r = JsonTextResponse(created->status, TwinViewText(*created->capture, true));
   if (created->status == 201) r.headers.emplace_back("Location", TwinLocation(created->id));
   return r;
 }
@@ -303,13 +312,22 @@ HttpResponse Router::ListTwins(const json& query) const {
     cursor = text;
   }
   TwinRegistry::Page page = ctx_.registry.List(cursor, limit);
-  json items = json::array();
-  for (const ViewCapture& v : page.items) items.push_back(TwinView(v, false));
-  // "scope": this server's twins only (behind a proxy each replica lists its own; docs/api.md).
-  return JsonResponse(
-      200, {{"scope", "replica"},
-            {"items", std::move(items)},
-            {"next_cursor", page.next_cursor ? json(*page.next_cursor) : json(nullptr)}});
+  // Written as text in the document's key order: items, next_cursor, scope ("replica": this
+  // server's twins only; behind a proxy each replica lists its own, docs/api.md).
+  std::string body = "{\"items\":[";
+  body.reserve(page.items.size() * 3000 + 64);
+  for (size_t i = 0; i < page.items.size(); ++i) {
+    if (i) body += ',';
+    AppendTwinView(body, page.items[i], false);
+  }
+  body += "],\"next_cursor\":";
+  if (page.next_cursor) {
+    api::AppendJsonStringDump(body, *page.next_cursor);
+  } else {
+    body += "null";
+  }
+  body += ",\"scope\":\"replica\"}";
+  return JsonTextResponse(200, std::move(body));
 }
 
 HttpResponse Router::GetTwin(const std::string& id) const {
@@ -317,7 +335,7 @@ HttpResponse Router::GetTwin(const std::string& id) const {
   if (!ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) { capture = CaptureView(e); })) {
     return ProblemResponse(NoTwin(id));
   }
-  return JsonResponse(200, TwinView(*capture, true));
+  return JsonTextResponse(200, TwinViewText(*capture, true));
 }
 
 HttpResponse Router::PatchTwin(const std::string& id, const HttpRequest& request) const {
@@ -355,7 +373,7 @@ HttpResponse Router::PatchTwin(const std::string& id, const HttpRequest& request
   });
   if (!found) return ProblemResponse(NoTwin(id));
   if (problem) return ProblemResponse(*problem);
-  return JsonResponse(200, TwinView(*capture, true));
+  return JsonTextResponse(200, TwinViewText(*capture, true));
 }
 
 HttpResponse Router::DeleteTwin(const std::string& id) const {
@@ -403,7 +421,7 @@ HttpResponse Router::Change(const std::string& id, const HttpRequest& request,
   });
   if (!found) return ProblemResponse(NoTwin(id));
   if (problem) return ProblemResponse(*problem);
-  return JsonResponse(200, TwinView(*capture, true));
+  return JsonTextResponse(200, TwinViewText(*capture, true));
 }
 
 HttpResponse Router::PauseResumeReset(const std::string& id, api::RouteId kind) const {
@@ -434,7 +452,7 @@ HttpResponse Router::PauseResumeReset(const std::string& id, api::RouteId kind) 
   });
   if (!found) return ProblemResponse(NoTwin(id));
   if (problem) return ProblemResponse(*problem);
-  return JsonResponse(200, TwinView(*capture, true));
+  return JsonTextResponse(200, TwinViewText(*capture, true));
 }
 
 HttpResponse Router::ForkTwin(const std::string& id, const HttpRequest& request) const {
@@ -463,9 +481,10 @@ HttpResponse Router::ForkTwin(const std::string& id, const HttpRequest& request)
   // A fork lives where its source does: its server-made id keeps the source's routing key.
   auto created = ctx_.registry.Adopt(std::move(identity), std::move(*copy), RoutingKey(id));
   if (!created) return ProblemResponse(created.problem());
-  json view = created->View();
-  view["forked_from"] = id;
-  HttpResponse r = JsonResponse(201, view);
+  std::string source;
+  api::AppendJsonStringDump(source, id);
+  const api::JsonMember forked_from[] = {{"forked_from", source}};
+  HttpResponse r = JsonTextResponse(201, TwinViewText(*created->capture, true, forked_from));
   r.headers.emplace_back("Location", TwinLocation(created->id));
   return r;
 }

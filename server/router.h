@@ -79,6 +79,8 @@ class Router {
 
   static HttpResponse ProblemResponse(const api::Problem& problem);
   static HttpResponse JsonResponse(int status, const nlohmann::json& body);
+  // A body already written as JSON text (the twin views: server/twin_entry.h TwinViewText).
+  static HttpResponse JsonTextResponse(int status, std::string body);
 
  private:
   // `query` holds the validated query parameters by name, typed (api::ParseRouteQuery).

@@ -86,6 +86,25 @@ ViewCapture CaptureView(const TwinEntry& entry) {
                      entry.tick_lateness_max_s};
 }
 
+void AppendTwinView(std::string& out, const ViewCapture& capture, bool include_state,
+                    std::span<const api::JsonMember> extra) {
+  std::string rtf, lateness;
+  api::AppendJsonNumber(rtf, capture.real_time_factor);
+  api::AppendJsonNumber(lateness, capture.tick_lateness_max_s);
+  std::vector<api::JsonMember> members{{"real_time_factor", rtf},
+                                       {"tick_lateness_max_s", lateness}};
+  members.insert(members.end(), extra.begin(), extra.end());
+  api::AppendTwinViewJson(out, capture.identity, capture.twin, include_state, members);
+}
+
+std::string TwinViewText(const ViewCapture& capture, bool include_state,
+                         std::span<const api::JsonMember> extra) {
+  std::string out;
+  out.reserve(4096);
+  AppendTwinView(out, capture, include_state, extra);
+  return out;
+}
+
 nlohmann::json TwinView(const ViewCapture& capture, bool include_state) {
   nlohmann::json view = api::TwinViewJson(capture.identity, capture.twin, include_state);
   view["real_time_factor"] = capture.real_time_factor;

@@ -14,11 +14,13 @@
 #include <cstdint>
 #include <deque>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "api/json_text.h"
 #include "api/twin_codec.h"
 #include "api/views.h"
 #include "core/twin.h"
@@ -104,6 +106,12 @@ ViewCapture CaptureView(const TwinEntry& entry);
 // The twin view (api/views.h) plus the server's measured timing: real_time_factor and
 // tick_lateness_max_s.
 nlohmann::json TwinView(const ViewCapture& capture, bool include_state);
+// The same view as JSON text, written directly (api::AppendTwinViewJson: the bytes the document's
+// dump() prints, without building it), with `extra` members merged in (e.g. forked_from).
+void AppendTwinView(std::string& out, const ViewCapture& capture, bool include_state,
+                    std::span<const api::JsonMember> extra = {});
+std::string TwinViewText(const ViewCapture& capture, bool include_state,
+                         std::span<const api::JsonMember> extra = {});
 inline nlohmann::json TwinView(const TwinEntry& entry, bool include_state) {
   return TwinView(CaptureView(entry), include_state);
 }

@@ -5,6 +5,7 @@
 // stepped by hand here (the scheduler's workers are not started) so results are exact.
 #include "server/router.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -160,6 +161,38 @@ TEST_F(RouterTest, CreateAnswers201WithLocationAndTheEffectiveConfiguration) {
   EXPECT_TRUE(drawn["config"]["seed"].is_number_unsigned());
   // An empty body is the default configuration.
   EXPECT_EQ(Call("POST", "/api/v1/twins").status, 201);
+}
+
+TEST_F(RouterTest, TwinViewsWrittenAsTextAreTheDocumentsBytes) {
+  const std::string a = Create({{"name", "caf\u00e9 \"quoted\""}, {"seed", 9}});
+  const std::string b = Create({{"controller", {{"mode", "baseline"}}}});
+  Advance(a, 260);
+  ASSERT_EQ(Call("PUT", "/api/v1/twins/" + b + "/heading", R"({"setpoint_deg": 12.5})").status,
+            200);
+  Advance(b, 3);
+  auto dump = [](const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); };
+  for (const std::string& id : {a, b}) {
+    json expected;
+    ASSERT_TRUE(
+        registry_.WithTwin(id, [&](TwinEntry& e, Shard&) { expected = TwinView(e, true); }));
+    EXPECT_EQ(Call("GET", "/api/v1/twins/" + id).body, dump(expected) + "\n");
+  }
+  // The list: items without state, in id order, then next_cursor and scope.
+  json items = json::array();
+  for (const std::string& id : {std::min(a, b), std::max(a, b)}) {
+    registry_.WithTwin(id, [&](TwinEntry& e, Shard&) { items.push_back(TwinView(e, false)); });
+  }
+  EXPECT_EQ(Call("GET", "/api/v1/twins").body,
+            dump({{"items", items}, {"next_cursor", nullptr}, {"scope", "replica"}}) + "\n");
+  const json first_page = Json(Call("GET", "/api/v1/twins?limit=1"));
+  EXPECT_EQ(first_page["next_cursor"], std::min(a, b));
+  // A fork's answer: the new twin's view plus forked_from.
+  HttpResponse fork = Call("POST", "/api/v1/twins/" + a + "/fork", R"({"id": "f1"})");
+  ASSERT_EQ(fork.status, 201);
+  json expected;
+  registry_.WithTwin("f1", [&](TwinEntry& e, Shard&) { expected = TwinView(e, true); });
+  expected["forked_from"] = a;
+  EXPECT_EQ(fork.body, dump(expected) + "\n");
 }
 
 TEST_F(RouterTest, ForkIdsKeepTheSourcesRoutingKey) {
