@@ -175,7 +175,13 @@ async function main() {
       if (!f) continue;
       const shown = moved[2][i];
       const expect = f.psi_d_deg + 360 * Math.round((f.psi_deg - f.psi_d_deg) / 360);
-      if (shown !== expect) throw new Error(`ψd chart point t=${moved[0][i]}: ${shown}, server frame has psi_d_deg ${f.psi_d_deg}`);
+      if (shown !== expect) {
+        const ctx = [];
+        for (let k = Math.max(0, i - 4); k < Math.min(n, i + 5); k++) { const g = srv.get(moved[0][k]); ctx.push(`t=${moved[0][k]} chart=${moved[2][k]} srv=${g ? g.psi_d_deg + '/seq' + g.seq : '-'}`); }
+        const evs = itemsOf(await getJson(`${api}/twins/${id}/events`)).map(e => `${e.kind}@${e.t_s}`);
+        const dup = hist2.filter(g => g.t_s === moved[0][i]).map(g => `seq${g.seq}:${g.psi_d_deg}`);
+        throw new Error(`ψd chart point t=${moved[0][i]}: ${shown}, server frame has psi_d_deg ${f.psi_d_deg}; tSent=${tSent} n=${n} ctx: ${ctx.join(' | ')}; events ${evs.join(',')}; dup ${dup.join(',')}`);
+      }
       checkedPsiD++;
     }
     if (checkedPsiD < 10) throw new Error(`only ${checkedPsiD} ψd points found in the server's telemetry`);
