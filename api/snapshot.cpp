@@ -156,14 +156,20 @@ class Reader {
   }
 
  private:
+  // The check every read makes, small enough to inline; the message is built out of line.
   bool Need(size_t n, const char* what) {
+    if (error_.empty() && remaining() >= n) [[likely]] {
+      return true;
+    }
+    return NeedFailed(n, what);
+  }
+  [[gnu::noinline, gnu::cold]] bool NeedFailed(size_t n, const char* what) {
     if (!ok()) return false;
     if (remaining() < n) {
       Fail(std::string("the record ends early (reading ") + what + " at byte " +
            std::to_string(pos_) + ")");
-      return false;
     }
-    return true;
+    return false;
   }
 
   std::string_view in_;

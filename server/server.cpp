@@ -151,7 +151,6 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
     return 1;
   }
 
-  scheduler.Start();
   listener->Start();
   out << "listening http://" << listener->host() << ":" << listener->port() << std::endl;
   log.Info("listening", {{"host", listener->host()},
@@ -161,13 +160,18 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
                          {"keys", security.keys_required() ? "required" : "off"}});
 
   // Start-up off the I/O threads: restore the snapshot (the API answers 503 and /readyz 503
-  // meanwhile), the demo twin on a first start, then the periodic snapshots and readiness.
+  // meanwhile), then start the simulation workers with every restored twin on a fresh schedule
+  // (so the restore does not compete with twins already ticking, and none starts behind), the
+  // demo twin on a first start, then the periodic snapshots and readiness. The workers are
+  // joined after this thread (below), so Start() and Stop() never race.
   std::thread startup([&] {
     bool first_start = true;
     if (snapshotter) {
       const RestoreReport report = snapshotter->RestoreAll();
       first_start = !report.file_found;
+      registry.ReanchorAll();
     }
+    scheduler.Start();
     if (!config.no_demo && first_start) CreateDemoTwin(registry, log);
     if (snapshotter) snapshotter->Start();
     started.store(true);

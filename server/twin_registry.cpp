@@ -414,6 +414,16 @@ api::Result<CreateOutcome> TwinRegistry::Restore(const api::TwinSpec& identity, 
   });
 }
 
+void TwinRegistry::ReanchorAll() {
+  for (size_t i = 0; i < scheduler_.shard_count(); ++i) {
+    Shard& shard = scheduler_.shard(i);
+    std::lock_guard<std::mutex> lock(shard.mutex());
+    const int64_t now = SteadyNowNs();
+    for (TwinEntry& e : shard.twins()) Reanchor(e, now);
+    shard.WakeLocked();
+  }
+}
+
 ScrapeFigures TwinRegistry::Scrape() {
   ScrapeFigures f;
   double rtf_sum = 0;

@@ -133,6 +133,9 @@ class TwinRegistry {
                              uint64_t since_seq);
 
   ScrapeFigures Scrape();
+  // Puts every twin's next tick on its grid from now (after a restore, before the workers
+  // start, so restored twins neither burst to catch up nor count skipped ticks).
+  void ReanchorAll();
   size_t size() const { return count_.load(); }
   const RegistryOptions& options() const { return options_; }
 
