@@ -86,10 +86,10 @@ spec:
                 command: ["/bin/sleep", "5"]
           # From measured figures (docker/k8s/sizing.json, docs/deployment.md "Sizing"):
           # memory 2000 twins x 567 KiB (engine + full 300 s history) x 1.25 + 64 MiB = 1449 MiB;
-          # CPU 2000 twins x 0.084 millicores x 3 (subscribers, REST) = 504 m.
+          # CPU 2000 twins x 0.137 millicores x 3 (subscribers, REST) = 823 m.
           resources:
             requests:
-              cpu: 600m
+              cpu: 900m
               memory: 1536Mi
             limits:
               cpu: "2"
