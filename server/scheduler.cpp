@@ -47,6 +47,10 @@ bool Shard::Remove(const std::string& id) {
   }
   twins_.pop_back();
   due_.pop_back();
+  // A worker between two chunks of a pass (scheduler.h) may have passed `pos` already and so
+  // miss the twin moved there: make it run another pass at once instead of sleeping until its
+  // earliest deadline seen.
+  woken_ = true;
   return true;
 }
 
