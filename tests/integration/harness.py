@@ -140,6 +140,24 @@ class Server:
         self.stop()
 
 
+def histogram_quantile(b0, b1, q):
+    """Quantile q of the observations between two scrapes of a cumulative histogram, each a list
+    of (le, cumulative count) (Prometheus' histogram_quantile: linear inside the bucket)."""
+    diff = [(le, c1 - c0) for (le, c0), (_, c1) in zip(b0, b1)]
+    total = diff[-1][1] if diff else 0
+    if total <= 0:
+        return 0.0
+    rank = q * total
+    prev_le, prev_c = 0.0, 0.0
+    for le, c in diff:
+        if c >= rank:
+            if le == float("inf"):
+                return prev_le
+            return prev_le + (le - prev_le) * (rank - prev_c) / max(c - prev_c, 1e-12)
+        prev_le, prev_c = le, c
+    return prev_le
+
+
 def run(coro, timeout=60.0):
     """Runs an asyncio coroutine with an overall bound."""
     return asyncio.run(asyncio.wait_for(coro, timeout))

@@ -11,7 +11,7 @@ import os
 import time
 import unittest
 
-from harness import SANITIZED, Server, connect, main, recv_json, run
+from harness import SANITIZED, Server, connect, histogram_quantile, main, recv_json, run
 
 N = int(os.environ.get("SHIPTWIN_LOAD_TWINS", "100"))
 SECONDS = float(os.environ.get("SHIPTWIN_LOAD_SECONDS", "10"))
@@ -31,23 +31,6 @@ def scrape(server):
         else:
             values[name] = float(value)
     return buckets, values
-
-
-def quantile(b0, b1, q):
-    """Quantile of the lateness observed between two scrapes (cumulative buckets)."""
-    counts = [(le, c1 - c0) for (le, c1), (_, c0) in zip(b1, b0)]
-    total = counts[-1][1]
-    if total <= 0:
-        return 0.0
-    rank = q * total
-    prev_le, prev_c = 0.0, 0.0
-    for le, c in counts:
-        if c >= rank:
-            if le == float("inf"):
-                return prev_le
-            return prev_le + (le - prev_le) * (rank - prev_c) / max(c - prev_c, 1e-12)
-        prev_le, prev_c = le, c
-    return prev_le
 
 
 class FleetLoad(unittest.TestCase):
@@ -110,8 +93,8 @@ class FleetLoad(unittest.TestCase):
                 - v0["shiptwin_stream_frames_dropped_total"],
                 "ticks_per_s": round((v1["shiptwin_ticks_total"] - v0["shiptwin_ticks_total"]) / wall),
                 "tick_overruns": v1["shiptwin_tick_overruns_total"] - v0["shiptwin_tick_overruns_total"],
-                "tick_lateness_p50_ms": round(1e3 * quantile(b0, b1, 0.50), 3),
-                "tick_lateness_p99_ms": round(1e3 * quantile(b0, b1, 0.99), 3),
+                "tick_lateness_p50_ms": round(1e3 * histogram_quantile(b0, b1, 0.50), 3),
+                "tick_lateness_p99_ms": round(1e3 * histogram_quantile(b0, b1, 0.99), 3),
                 "real_time_factor_min": round(v1["shiptwin_real_time_factor_min"], 4),
                 "sanitized": SANITIZED,
             }

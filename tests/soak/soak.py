@@ -28,6 +28,9 @@ import http.client
 import websockets
 import websockets.exceptions
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "integration"))
+from harness import histogram_quantile  # noqa: E402  (the shared histogram arithmetic)
+
 BIN = os.environ.get("SHIPTWIN_SERVER_BIN", "")
 STATIC_DIR = os.environ.get("SHIPTWIN_STATIC_DIR", "web_static")
 
@@ -83,24 +86,6 @@ def metric(text, name):
         if line.startswith(name + " "):
             return float(line.split()[1])
     return 0.0
-
-
-def quantile(b0, b1, q):
-    """Quantile q of the observations between two cumulative histograms (Prometheus'
-    histogram_quantile: linear inside the bucket)."""
-    diff = [(le, c1 - c0) for (le, c0), (_, c1) in zip(b0, b1)]
-    total = diff[-1][1] if diff else 0
-    if total <= 0:
-        return 0.0
-    rank = q * total
-    prev_le, prev_c = 0.0, 0.0
-    for le, c in diff:
-        if c >= rank:
-            if le == float("inf"):
-                return prev_le
-            return prev_le + (le - prev_le) * (rank - prev_c) / max(c - prev_c, 1e-12)
-        prev_le, prev_c = le, c
-    return prev_le
 
 
 def max_bucket(b0, b1):
@@ -350,8 +335,8 @@ def main():
         "rss_max_mb": round(max(r for _, r in samples), 1),
         "rss_slope_mb_per_min": round(slope_mb_per_min(samples), 3),
         "ticks": int(c1 - c0),
-        "tick_lateness_p50_ms": round(quantile(b0, b1, 0.50) * 1e3, 3),
-        "tick_lateness_p99_ms": round(quantile(b0, b1, 0.99) * 1e3, 3),
+        "tick_lateness_p50_ms": round(histogram_quantile(b0, b1, 0.50) * 1e3, 3),
+        "tick_lateness_p99_ms": round(histogram_quantile(b0, b1, 0.99) * 1e3, 3),
         "tick_lateness_max_bucket_ms": round(max_bucket(b0, b1) * 1e3, 3),
         "overruns": int(metric(end_text, "shiptwin_tick_overruns_total") -
                         metric(start_text, "shiptwin_tick_overruns_total")),
