@@ -245,17 +245,17 @@ json LimitsJson(const core::Twin& twin) {
 }
 
 namespace {
+// The sea's Hs and T1 in effect: a preset's, or the custom ones.
+core::SeaStatePreset EffectiveHsT1(const core::SeaConfig& sea) {
+  return sea.custom ? core::SeaStatePreset{sea.hs_m, sea.t1_s}
+                    : core::SeaStatePresetFor(sea.sea_state);
+}
+
 json SeaEffectiveJson(const core::Twin& twin) {
-  const core::SeaConfig& sea = twin.config().sea;
-  double hs = sea.hs_m, t1 = sea.t1_s;
-  if (!sea.custom) {
-    const core::SeaStatePreset p = core::SeaStatePresetFor(sea.sea_state);
-    hs = p.hs_m;
-    t1 = p.t1_s;
-  }
+  const core::SeaStatePreset sea = EffectiveHsT1(twin.config().sea);
   const core::WaveFilterParams& w = twin.wave_filter();
-  return {{"hs_m", JsonNumber(hs)},
-          {"t1_s", JsonNumber(t1)},
+  return {{"hs_m", JsonNumber(sea.hs_m)},
+          {"t1_s", JsonNumber(sea.t1_s)},
           {"omega0_rad_s", JsonNumber(w.omega0_rad_s)},
           {"wave_rudder_sigma_deg", JsonNumber(RadToDeg(w.sigma_rudder_rad))},
           {"wave_fin_sigma_n", JsonNumber(w.sigma_fin_n)},
@@ -366,16 +366,10 @@ void AppendLimitsText(std::string& out, const core::Twin& twin) {
 }
 
 void AppendSeaEffectiveText(std::string& out, const core::Twin& twin) {
-  const core::SeaConfig& sea = twin.config().sea;
-  double hs = sea.hs_m, t1 = sea.t1_s;
-  if (!sea.custom) {
-    const core::SeaStatePreset p = core::SeaStatePresetFor(sea.sea_state);
-    hs = p.hs_m;
-    t1 = p.t1_s;
-  }
+  const core::SeaStatePreset sea = EffectiveHsT1(twin.config().sea);
   const core::WaveFilterParams& w = twin.wave_filter();
   out += "{\"hs_m\":";
-  AppendJsonNumber(out, hs);
+  AppendJsonNumber(out, sea.hs_m);
   out += ",\"note\":";
   if (w.note.empty()) {
     out += "null";
@@ -385,7 +379,7 @@ void AppendSeaEffectiveText(std::string& out, const core::Twin& twin) {
   out += ",\"omega0_rad_s\":";
   AppendJsonNumber(out, w.omega0_rad_s);
   out += ",\"t1_s\":";
-  AppendJsonNumber(out, t1);
+  AppendJsonNumber(out, sea.t1_s);
   out += ",\"wave_fin_sigma_n\":";
   AppendJsonNumber(out, w.sigma_fin_n);
   out += ",\"wave_rudder_sigma_deg\":";
