@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <ctime>
 
+#include "api/json_text.h"
 #include "api/views.h"
 
 namespace shiptwin::server {
@@ -20,39 +21,6 @@ std::string Rfc3339(int64_t unix_ns) {
   std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900,
                 tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, ms);
   return buf;
-}
-
-void AppendJsonString(std::string& out, std::string_view text) {
-  out += '"';
-  for (char ch : text) {
-    const auto c = static_cast<unsigned char>(ch);
-    switch (ch) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (c < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", c);
-          out += buf;
-        } else {
-          out += ch;
-        }
-    }
-  }
-  out += '"';
 }
 
 namespace {
@@ -73,17 +41,17 @@ std::string Logger::Format(LogLevel level, std::string_view msg,
   line.reserve(128);
   if (format_ == LogFormat::kJson) {
     line += "{\"ts\":";
-    AppendJsonString(line, Rfc3339(unix_ns));
+    api::AppendJsonStringDump(line, Rfc3339(unix_ns));
     line += ",\"level\":";
-    AppendJsonString(line, ToString(level));
+    api::AppendJsonStringDump(line, ToString(level));
     line += ",\"msg\":";
-    AppendJsonString(line, msg);
+    api::AppendJsonStringDump(line, msg);
     for (const LogField& f : fields) {
       line += ',';
-      AppendJsonString(line, f.key);
+      api::AppendJsonStringDump(line, f.key);
       line += ':';
       if (const auto* s = std::get_if<std::string_view>(&f.value)) {
-        AppendJsonString(line, *s);
+        api::AppendJsonStringDump(line, *s);
       } else if (const auto* i = std::get_if<int64_t>(&f.value)) {
         line += std::to_string(*i);
       } else {
@@ -105,7 +73,7 @@ std::string Logger::Format(LogLevel level, std::string_view msg,
       line += '=';
       if (const auto* s = std::get_if<std::string_view>(&f.value)) {
         if (NeedsQuotes(*s)) {
-          AppendJsonString(line, *s);
+          api::AppendJsonStringDump(line, *s);
         } else {
           line += *s;
         }

@@ -61,7 +61,5 @@ class Logger {
 
 // RFC 3339 UTC timestamp with milliseconds: 2026-12-14T18:00:00.123Z.
 std::string Rfc3339(int64_t unix_ns);
-// Appends `text` as a JSON string literal (quotes included, control characters escaped).
-void AppendJsonString(std::string& out, std::string_view text);
 
 }  // namespace shiptwin::server
