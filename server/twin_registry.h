@@ -56,7 +56,6 @@ struct CreateOutcome {
   int status = 201;  // 201 created, 200 PUT of an identical twin
   std::string id;
   std::optional<ViewCapture> capture;  // for the answer's view (not taken for restored twins)
-  nlohmann::json View() const { return capture ? TwinView(*capture, true) : nlohmann::json(); }
 };
 
 // What a resume or a since_seq subscription sends before live frames continue.
@@ -89,7 +88,7 @@ class TwinRegistry {
   bool WithTwin(std::string_view id, const std::function<void(TwinEntry&, Shard&)>& fn);
 
   struct Page {
-    std::vector<ViewCapture> items;  // TwinView(item, false) each
+    std::vector<ViewCapture> items;  // written with AppendTwinView(out, item, false)
     std::optional<std::string> next_cursor;
   };
   // Twin views without state, ordered by id, starting after `cursor` ("" = the first).
