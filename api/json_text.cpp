@@ -1,7 +1,9 @@
 #include "api/json_text.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 
 namespace shiptwin::api {
 
@@ -12,9 +14,63 @@ void AppendJsonNumber(std::string& out, double value) {
     out += "null";
     return;
   }
-  char buf[64];  // nlohmann's number buffer size
-  char* end = nlohmann::detail::to_chars(buf, buf + sizeof buf, value);
-  out.append(buf, static_cast<size_t>(end - buf));
+  // Integral values below 1e15 (most configuration values): the digits and ".0", as nlohmann's
+  // layout prints every integral value with at most 15 digits before the point.
+  if (std::fabs(value) < 1e15 && value == std::trunc(value) &&
+      !(value == 0 && std::signbit(value))) {
+    char buf[24];
+    const auto res = std::to_chars(buf, buf + sizeof buf, static_cast<int64_t>(value));
+    out.append(buf, res.ptr);
+    out += ".0";
+    return;
+  }
+  // The shortest round-trip digits (std::to_chars, scientific: "d.ddde+XX"), laid out as
+  // nlohmann's dtoa_impl::format_buffer lays out grisu2's digits (min_exp -4, max_exp 15).
+  char sci[40];
+  const auto res = std::to_chars(sci, sci + sizeof sci, value, std::chars_format::scientific);
+  const char* p = sci;
+  const char* end = res.ptr;
+  char digits[24];
+  int k = 0;
+  const bool negative = *p == '-';
+  if (negative) ++p;
+  for (; p < end && *p != 'e'; ++p) {
+    if (*p != '.') digits[k++] = *p;
+  }
+  int exp10 = 0;
+  std::from_chars(p + (p[1] == '+' ? 2 : 1), end, exp10);  // "e+XX" / "e-XX"
+  const int n = exp10 + 1;                                 // the decimal point sits after n digits
+  char buf[48];
+  char* o = buf;
+  if (negative) *o++ = '-';
+  if (k <= n && n <= 15) {  // 1234500.0
+    o = std::copy(digits, digits + k, o);
+    o = std::fill_n(o, n - k, '0');
+    *o++ = '.';
+    *o++ = '0';
+  } else if (0 < n && n <= 15) {  // 1234.5
+    o = std::copy(digits, digits + n, o);
+    *o++ = '.';
+    o = std::copy(digits + n, digits + k, o);
+  } else if (-4 < n && n <= 0) {  // 0.0012345
+    *o++ = '0';
+    *o++ = '.';
+    o = std::fill_n(o, -n, '0');
+    o = std::copy(digits, digits + k, o);
+  } else {  // 1.2345e+20, 1e-05
+    *o++ = digits[0];
+    if (k > 1) {
+      *o++ = '.';
+      o = std::copy(digits + 1, digits + k, o);
+    }
+    *o++ = 'e';
+    int e = n - 1;
+    *o++ = e < 0 ? '-' : '+';
+    if (e < 0) e = -e;
+    if (e < 10) *o++ = '0';
+    o = std::to_chars(o, buf + sizeof buf, e).ptr;
+  }
+  out.append(buf, o);
 }
 
 void AppendJsonStringDump(std::string& out, std::string_view s) {

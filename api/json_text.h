@@ -1,8 +1,11 @@
-// JSON text written directly, byte for byte as nlohmann's dump(-1, ' ', false,
-// error_handler_t::replace) prints the same value (the form every REST body and stream message
-// is sent in): doubles by nlohmann's own shortest round-trip formatter (grisu2: 0.1 -> "0.1",
-// 7.0 -> "7.0", 1e-05 -> "1e-05"), non-finite ones as null, strings escaped as it escapes them.
-// For the hot views, which would otherwise build a document only to print it.
+// JSON text written directly, as nlohmann's dump(-1, ' ', false, error_handler_t::replace)
+// prints the same value (the form every REST body and stream message is sent in): members in the
+// document's order, strings escaped as it escapes them, non-finite doubles as null, and doubles
+// laid out as its formatter lays them out (0.1 -> "0.1", 7.0 -> "7.0", 1e-05 -> "1e-05") but
+// with std::to_chars' shortest round-trip digits, which are ~1.5x faster than its grisu2 and
+// differ from them in ~0.1 % of values (grisu2's are then longer or, of equal length, not the
+// closest; both read back as the same double). For the hot views, which would otherwise build a
+// document only to print it.
 #pragma once
 
 #include <string>
@@ -23,6 +26,13 @@ struct JsonMember {
 void AppendJsonNumber(std::string& out, double value);
 // json(s).dump(-1, ' ', false, error_handler_t::replace).
 void AppendJsonStringDump(std::string& out, std::string_view s);
+// "key": for one of the code's own member names (plain ASCII, nothing to escape: the caller's
+// promise, which the views' tests check against the documents).
+inline void AppendJsonKey(std::string& out, std::string_view key) {
+  out.push_back('"');
+  out.append(key);
+  out.append("\":", 2);
+}
 // value.dump(-1, ' ', false, error_handler_t::replace) for any value (scalars written directly).
 void AppendJsonValue(std::string& out, const nlohmann::json& value);
 

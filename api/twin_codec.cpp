@@ -337,8 +337,7 @@ size_t AppendConfigMembers(std::string& out, const ConfigNode& node, const TwinS
     if (c.identity && !with_identity) continue;
     const size_t mark = out.size();
     if (written > 0) out.push_back(',');
-    AppendJsonStringDump(out, c.key);
-    out.push_back(':');
+    AppendJsonKey(out, c.key);
     if (c.binding != nullptr) {
       const json value = c.binding->get(spec);
       if (value.is_null()) {

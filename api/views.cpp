@@ -301,8 +301,7 @@ std::vector<const T*> SortedByName(const T (&fields)[N]) {
 void AppendKey(std::string& out, std::string_view key, bool& first) {
   if (!first) out.push_back(',');
   first = false;
-  AppendJsonStringDump(out, key);
-  out.push_back(':');
+  AppendJsonKey(out, key);
 }
 
 void AppendMetricsBlockText(std::string& out, const core::MetricsBlock& block) {
@@ -560,6 +559,27 @@ json EventJson(EventKind kind, std::string_view twin_id, double t_s, uint64_t se
   return {{"type", "event"}, {"kind", ToWire(kind)},
           {"twin", twin_id}, {"t_s", JsonNumber(t_s)},
           {"seq", seq},      {"details", details.is_object() ? details : json::object()}};
+}
+
+void AppendEventJson(std::string& out, EventKind kind, std::string_view twin_id, double t_s,
+                     uint64_t seq, std::string_view details_json, uint64_t event_id,
+                     int64_t wall_unix_ns) {
+  // The document's members in its (sorted) key order.
+  out += "{\"details\":";
+  out += details_json;
+  out += ",\"event_id\":";
+  AppendInt(out, event_id);
+  out += ",\"kind\":\"";
+  out += ToWire(kind);
+  out += "\",\"seq\":";
+  AppendInt(out, seq);
+  out += ",\"t_s\":";
+  AppendJsonNumber(out, t_s);
+  out += ",\"twin\":";
+  AppendJsonStringDump(out, twin_id);
+  out += ",\"type\":\"event\",\"wall_unix_ns\":";
+  AppendInt(out, wall_unix_ns);
+  out.push_back('}');
 }
 
 json HelloJson(const TwinSpec& identity, const core::Twin& twin, int64_t server_time_unix_ns) {

@@ -83,6 +83,12 @@ std::span<const EventKind> AllEventKinds();
 // {"type":"event","kind","twin","t_s","seq","details":{...}}
 nlohmann::json EventJson(EventKind kind, std::string_view twin_id, double t_s, uint64_t seq,
                          const nlohmann::json& details = nlohmann::json::object());
+// EventJson(kind, twin_id, t_s, seq, details) with the log's "event_id" and "wall_unix_ns"
+// members set, written as text (json_text.h) without building it; `details_json` is the details
+// object as JSON text.
+void AppendEventJson(std::string& out, EventKind kind, std::string_view twin_id, double t_s,
+                     uint64_t seq, std::string_view details_json, uint64_t event_id,
+                     int64_t wall_unix_ns);
 
 // Stream messages: hello (twin view without state), gap, error (a problem body), pong.
 nlohmann::json HelloJson(const TwinSpec& identity, const core::Twin& twin,

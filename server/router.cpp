@@ -403,10 +403,12 @@ HttpResponse Router::Change(const std::string& id, const HttpRequest& request,
     api::ApplyChange(e.twin, *change);
     const core::TwinConfig& after = e.twin.config();
     if (kind == api::RouteId::kSetHeading) {
-      EmitEvent(e, api::EventKind::kSetpointChanged,
-                {{"setpoint_deg", api::WireDegrees(after.heading_setpoint_rad)},
-                 {"previous_deg", api::WireDegrees(before.heading_setpoint_rad)}},
-                ctx_.metrics);
+      std::string details = "{\"previous_deg\":";
+      api::AppendJsonNumber(details, api::WireDegrees(before.heading_setpoint_rad));
+      details += ",\"setpoint_deg\":";
+      api::AppendJsonNumber(details, api::WireDegrees(after.heading_setpoint_rad));
+      details.push_back('}');
+      EmitEventText(e, api::EventKind::kSetpointChanged, details, ctx_.metrics);
     } else if (kind == api::RouteId::kSetSeaState) {
       EmitEvent(e, api::EventKind::kSeaChanged,
                 {{"sea", api::SeaJson(after.sea)}, {"previous", api::SeaJson(before.sea)}},

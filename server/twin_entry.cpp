@@ -70,15 +70,25 @@ void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& met
 
 void EmitEvent(TwinEntry& entry, api::EventKind kind, const nlohmann::json& details,
                ServerMetrics& metrics) {
+  EmitEventText(entry, kind,
+                details.is_object()
+                    ? details.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)
+                    : std::string("{}"),
+                metrics);
+}
+
+void EmitEventText(TwinEntry& entry, api::EventKind kind, std::string_view details_json,
+                   ServerMetrics& metrics) {
   const core::TwinState& st = entry.twin.state();
-  nlohmann::json ev = api::EventJson(kind, entry.identity.id, st.t_s, st.seq, details);
-  ev["event_id"] = ++entry.events_emitted;
-  ev["wall_unix_ns"] = WallNowNs();
-  auto text = std::make_shared<const std::string>(ev.dump());
-  entry.events.push_back({entry.events_emitted, text});
+  std::string text;
+  text.reserve(160 + details_json.size());
+  api::AppendEventJson(text, kind, entry.identity.id, st.t_s, st.seq, details_json,
+                       ++entry.events_emitted, WallNowNs());
+  auto shared = std::make_shared<const std::string>(std::move(text));
+  entry.events.push_back({entry.events_emitted, shared});
   while (entry.events.size() > kEventLogCapacity) entry.events.pop_front();
   metrics.events_total.fetch_add(1, std::memory_order_relaxed);
-  for (const Subscription& s : entry.subscribers) s.sink->PushControl(text);
+  for (const Subscription& s : entry.subscribers) s.sink->PushControl(shared);
 }
 
 ViewCapture CaptureView(const TwinEntry& entry) {

@@ -91,6 +91,9 @@ void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& met
 // Appends an event (kind + details) to the bounded log and sends it to every subscriber.
 void EmitEvent(TwinEntry& entry, api::EventKind kind, const nlohmann::json& details,
                ServerMetrics& metrics);
+// The same with the details object given as JSON text (the hot REST changes write it directly).
+void EmitEventText(TwinEntry& entry, api::EventKind kind, std::string_view details_json,
+                   ServerMetrics& metrics);
 
 // What a twin view needs, copied from the entry under its shard lock (a core::Twin copy is
 // ~0.1 us; the view itself costs tens of us), so the view is built after the lock is released

@@ -14,6 +14,7 @@
 
 #include "api/json_text.h"
 #include "api/units.h"
+#include "tests/unit/api/json_oracle.h"
 
 namespace shiptwin::api {
 namespace {
@@ -237,6 +238,32 @@ TEST(Views, Events) {
   EXPECT_EQ(e["details"]["setpoint_deg"], 10);
 }
 
+// The event written as text is EventJson's document with event_id and wall_unix_ns set.
+TEST(Views, EventTextIsTheDocument) {
+  const std::vector<json> details = {json::object(),
+                                     {{"setpoint_deg", 12.5}, {"previous_deg", -0.1}},
+                                     {{"reason", "diverged: \"phi\" = nan\n"}},
+                                     {{"sea", {{"sea_state", 5}}}, {"previous", nullptr}}};
+  const std::vector<std::string> twins = {"a", "b-2", "caf\xC3\xA9"};
+  const std::vector<double> times = {0.0, 3.52, 1e-7, NAN, 86400.125};
+  int n = 0;
+  for (EventKind kind : AllEventKinds()) {
+    for (size_t i = 0; i < details.size(); ++i) {
+      const std::string& twin = twins[(static_cast<size_t>(n) + i) % twins.size()];
+      const double t_s = times[(static_cast<size_t>(n) + i) % times.size()];
+      json dom = EventJson(kind, twin, t_s, 40 + i, details[i]);
+      dom["event_id"] = 9 + i;
+      dom["wall_unix_ns"] = int64_t{1765000000123456789};
+      std::string text;
+      AppendEventJson(text, kind, twin, t_s, 40 + i, details[i].dump(), 9 + i,
+                      int64_t{1765000000123456789});
+      ASSERT_TRUE(test_oracle::IsDocumentText(text, dom)) << ToWire(kind);
+      ++n;
+    }
+  }
+  EXPECT_EQ(n, 9 * 4);
+}
+
 TEST(Views, StreamMessages) {
   core::Twin twin{core::TwinConfig{}};
   TwinSpec id;
@@ -268,7 +295,8 @@ TEST(Views, ForecastResult) {
   EXPECT_FALSE(ForecastJson(10, twin, traj, false).contains("trajectory"));
 }
 
-// AppendJsonNumber prints a double as the document's dump does (grisu2, "1.0", "1e-05", null).
+// AppendJsonNumber prints a double as the document's dump does ("1.0", "1e-05", null), with the
+// shortest round-trip digits (closest of them) where grisu2's differ.
 TEST(Views, JsonNumberIsTheDocumentsDump) {
   std::mt19937_64 rng(3);
   std::vector<double> values = {0.0,       -0.0,
@@ -289,11 +317,23 @@ TEST(Views, JsonNumberIsTheDocumentsDump) {
                            : static_cast<double>(static_cast<int64_t>(bits % 2000001) - 1000000) /
                                  std::pow(10.0, static_cast<double>(bits % 9)));
   }
+  size_t shorter = 0;
   for (double v : values) {
     std::string got;
     AppendJsonNumber(got, v);
-    ASSERT_EQ(got, json(v).dump()) << std::bit_cast<uint64_t>(v);
+    const std::string want = json(v).dump();
+    if (got == want) continue;
+    // grisu2's digits are not always the shortest, nor of the shortest the closest; std::to_chars'
+    // are both. Laid out the same way, the text must read back as the same double and be no
+    // longer.
+    ASSERT_TRUE(std::isfinite(v)) << want;
+    ASSERT_LE(got.size(), want.size()) << got << " vs " << want;
+    ASSERT_EQ(std::bit_cast<uint64_t>(json::parse(got).get<double>()), std::bit_cast<uint64_t>(v))
+        << got;
+    ASSERT_EQ(got.find('e') == std::string::npos, want.find('e') == std::string::npos) << got;
+    ++shorter;
   }
+  EXPECT_LT(shorter, values.size() / 200) << shorter;  // 232 of these 200,024
 }
 
 TEST(Views, JsonStringIsTheDocumentsDump) {
@@ -319,7 +359,7 @@ TEST(Views, JsonStringIsTheDocumentsDump) {
   }
 }
 
-// The view written as text is the document's dump with the extra members set, byte for byte:
+// The view written as text is the document with the extra members set (json_oracle.h):
 // configurations, controller modes, ticks, runtime changes, paused, faulted (also by a
 // non-finite state), names and fault reasons that need escaping or are not UTF-8.
 TEST(Views, TwinViewTextIsTheDocumentsDump) {
@@ -376,12 +416,12 @@ TEST(Views, TwinViewTextIsTheDocumentsDump) {
         for (const std::vector<JsonMember>& extra : extras) {
           json dom = TwinViewJson(spec, twin, include_state);
           for (const JsonMember& m : extra) dom[std::string(m.key)] = json::parse(m.value_json);
-          const std::string want = dom.dump(-1, ' ', false, json::error_handler_t::replace);
-          ASSERT_EQ(TwinViewText(spec, twin, include_state, extra), want)
+          const std::string text = TwinViewText(spec, twin, include_state, extra);
+          ASSERT_TRUE(test_oracle::IsDocumentText(text, dom))
               << bodies[b] << " variant " << variant;
           std::string appended = "[";
           AppendTwinViewJson(appended, spec, twin, include_state, extra);
-          ASSERT_EQ(appended, "[" + want);
+          ASSERT_EQ(appended, "[" + text);
           ++n;
         }
       }

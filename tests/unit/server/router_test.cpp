@@ -19,6 +19,7 @@
 #include "api/views.h"
 #include "server/scheduler.h"
 #include "server/twin_registry.h"
+#include "tests/unit/api/json_oracle.h"
 
 namespace shiptwin::server {
 namespace {
@@ -170,20 +171,23 @@ TEST_F(RouterTest, TwinViewsWrittenAsTextAreTheDocumentsBytes) {
   ASSERT_EQ(Call("PUT", "/api/v1/twins/" + b + "/heading", R"({"setpoint_deg": 12.5})").status,
             200);
   Advance(b, 3);
-  auto dump = [](const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); };
   for (const std::string& id : {a, b}) {
     json expected;
     ASSERT_TRUE(
         registry_.WithTwin(id, [&](TwinEntry& e, Shard&) { expected = TwinView(e, true); }));
-    EXPECT_EQ(Call("GET", "/api/v1/twins/" + id).body, dump(expected) + "\n");
+    const std::string body = Call("GET", "/api/v1/twins/" + id).body;
+    ASSERT_TRUE(body.ends_with("\n"));
+    EXPECT_TRUE(test_oracle::IsDocumentText(body.substr(0, body.size() - 1), expected));
   }
   // The list: items without state, in id order, then next_cursor and scope.
   json items = json::array();
   for (const std::string& id : {std::min(a, b), std::max(a, b)}) {
     registry_.WithTwin(id, [&](TwinEntry& e, Shard&) { items.push_back(TwinView(e, false)); });
   }
-  EXPECT_EQ(Call("GET", "/api/v1/twins").body,
-            dump({{"items", items}, {"next_cursor", nullptr}, {"scope", "replica"}}) + "\n");
+  const std::string list = Call("GET", "/api/v1/twins").body;
+  EXPECT_TRUE(test_oracle::IsDocumentText(
+      list.substr(0, list.size() - 1),
+      {{"items", items}, {"next_cursor", nullptr}, {"scope", "replica"}}));
   const json first_page = Json(Call("GET", "/api/v1/twins?limit=1"));
   EXPECT_EQ(first_page["next_cursor"], std::min(a, b));
   // A fork's answer: the new twin's view plus forked_from.
@@ -192,7 +196,7 @@ TEST_F(RouterTest, TwinViewsWrittenAsTextAreTheDocumentsBytes) {
   json expected;
   registry_.WithTwin("f1", [&](TwinEntry& e, Shard&) { expected = TwinView(e, true); });
   expected["forked_from"] = a;
-  EXPECT_EQ(fork.body, dump(expected) + "\n");
+  EXPECT_TRUE(test_oracle::IsDocumentText(fork.body.substr(0, fork.body.size() - 1), expected));
 }
 
 TEST_F(RouterTest, ForkIdsKeepTheSourcesRoutingKey) {
