@@ -524,19 +524,17 @@ def ladder(args, results, key, rungs, subscribers):
 
 
 def section_memory(args, results):
-    """RSS per twin without telemetry history. The server refuses --history-s 0 (its range is
-    (0, 86400]) and a ring allocates its first 256-frame chunk (47 KB) at the first frame, so the
-    twins here are created with time_scale 0.001: a tick every 20 s of wall time, the first
-    telemetry frame (and history chunk) after ~100 s, long after the RSS is read. Everything else
-    a twin costs (engine state, entry, event log, indices) is allocated at creation."""
+    """RSS per twin without telemetry history: the twins run (at the default 50 Hz, for 5 s) on
+    a server started with --history-s 0, which keeps no telemetry frames at all; everything else
+    a twin costs (engine state, entry, event log, indices, scheduler slots) is allocated by then."""
     n = args.memory_n
-    log(f"memory: {n} twins, no history frame held yet (time_scale 0.001) ...")
-    server = Server(args.server, limits(n, hz=0.05), args.logs, "memory")
+    log(f"memory: {n} twins running with --history-s 0 ...")
+    server = Server(args.server, limits(n) + ["--history-s", "0"], args.logs, "memory")
     try:
         rss0 = proc_rss_kib(server.pid)
-        body = '{"seed":{i},"time_scale":0.001,"sea":{"sea_state":5,"encounter_angle_deg":90}}'
+        body = '{"seed":{i},"sea":{"sea_state":5,"encounter_angle_deg":90}}'
         loadgen_create(args, server, n, body=body)
-        time.sleep(3)
+        time.sleep(5)
         rss1 = proc_rss_kib(server.pid)
         m = server.metrics()
     finally:
@@ -545,8 +543,8 @@ def section_memory(args, results):
     out = {"n": n, "rss_kib_empty": rss0, "rss_kib_loaded": rss1,
            "rss_kib_per_twin_no_history": round(per, 2),
            "history_frames_held": m.get("shiptwin_history_frames", 0),
-           "method": "twins created with time_scale 0.001 (no telemetry frame within the "
-                     "measurement, so no history chunk); --history-s 0 is refused by the server",
+           "ticks_total": m.get("shiptwin_ticks_total", 0),
+           "method": "twins running 5 s at 50 Hz on a server with --history-s 0 (no frames kept)",
            "target_kib": TARGETS["rss_per_twin_kib"], "pass": per <= TARGETS["rss_per_twin_kib"]}
     full = 300 * 10  # --history-s 300 at telemetry_hz 10
     chunks = -(-full // HISTORY_CHUNK_RECORDS)
@@ -789,7 +787,8 @@ def table(results):
     m = results.get("memory")
     if m:
         add(f"  memory: {m['rss_kib_per_twin_no_history']} KiB RSS per twin without history "
-            f"({m['n']} twins, no frame held yet)   target <= {m['target_kib']} KiB: "
+            f"({m['n']} twins running, --history-s 0, {m['history_frames_held']:.0f} frames "
+            f"held)   target <= {m['target_kib']} KiB: "
             f"{'PASS' if m['pass'] else 'FAIL'}")
         hist = m.get("history_measured_kib_per_twin")
         add(f"  history per twin: {hist} KiB measured holding "

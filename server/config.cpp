@@ -146,10 +146,11 @@ const std::vector<Flag>& Flags() {
        [](ServerConfig& c, const std::string&, double v) { c.idle_timeout_s = v; },
        [](const ServerConfig& c) { return Num(c.idle_timeout_s); },
        "seconds an idle keep-alive HTTP connection is kept (30)"},
-      {"history-s", Kind::kNumber, 0, 86400, true,
+      {"history-s", Kind::kNumber, 0, 86400, false,
        [](ServerConfig& c, const std::string&, double v) { c.history_s = v; },
        [](const ServerConfig& c) { return Num(c.history_s); },
-       "simulated seconds of telemetry kept per twin (300)"},
+       "simulated seconds of telemetry kept per twin (300; 0 = none: no replay, every resume gets "
+       "a gap)"},
       {"drain-delay-s", Kind::kNumber, 0, 3600, false,
        [](ServerConfig& c, const std::string&, double v) { c.drain_delay_s = v; },
        [](const ServerConfig& c) { return Num(c.drain_delay_s); },

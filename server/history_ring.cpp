@@ -7,6 +7,7 @@
 namespace shiptwin::server {
 
 size_t HistoryCapacity(double history_s, double telemetry_hz) {
+  if (!(history_s > 0)) return 0;  // --history-s 0: no history at all
   const double frames = std::ceil(history_s * telemetry_hz - 1e-9);
   return frames < 1 ? 1 : static_cast<size_t>(frames);
 }

@@ -65,7 +65,8 @@ class HistoryRing {
   std::vector<std::unique_ptr<Chunk>> chunks_;
 };
 
-// Frames a ring for `history_s` simulated seconds at `telemetry_hz` holds (at least 1).
+// Frames a ring for `history_s` simulated seconds at `telemetry_hz` holds (at least 1; none
+// when history_s is 0).
 size_t HistoryCapacity(double history_s, double telemetry_hz);
 
 }  // namespace shiptwin::server

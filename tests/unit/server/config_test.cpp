@@ -138,7 +138,7 @@ TEST(ServerConfig, ErrorsNameTheFlagOrVariable) {
   EXPECT_NE(Err({"--port", "80x"}).find("--port"), std::string::npos);
   EXPECT_NE(Err({"--bogus"}).find("--bogus"), std::string::npos);
   EXPECT_NE(Err({"--host"}).find("needs a value"), std::string::npos);
-  EXPECT_NE(Err({"--history-s", "0"}).find("--history-s"), std::string::npos);
+  EXPECT_NE(Err({"--history-s", "-1"}).find("--history-s"), std::string::npos);
   EXPECT_NE(Err({"--shutdown-timeout-s", "-1"}).find("--shutdown-timeout-s"), std::string::npos);
   EXPECT_NE(Err({"--log-level", "loud"}).find("--log-level"), std::string::npos);
   EXPECT_NE(Err({"--sim-threads", "0"}).find("--sim-threads"), std::string::npos);

@@ -20,6 +20,20 @@ TEST(HistoryRing, CapacityFromHistoryAndRate) {
   EXPECT_EQ(HistoryCapacity(300, 50), 15000u);
   EXPECT_EQ(HistoryCapacity(0.05, 10), 1u);
   EXPECT_EQ(HistoryCapacity(1.25, 10), 13u);
+  EXPECT_EQ(HistoryCapacity(0, 10), 0u);  // --history-s 0
+}
+
+TEST(HistoryRing, ZeroCapacityHoldsNothing) {
+  HistoryRing ring(0);
+  for (uint64_t i = 1; i <= 300; ++i) ring.Push(Sample(i, 0.1 * static_cast<double>(i)), 100);
+  EXPECT_TRUE(ring.empty());
+  EXPECT_EQ(ring.allocated_bytes(), 0u);
+  EXPECT_TRUE(ring.Since(0).empty());
+  EXPECT_TRUE(ring.Last(10).empty());
+  EXPECT_EQ(ring.IndexOfSeq(5), 0u);  // == size(): not held
+  ring.Resize(0);
+  ring.Clear();
+  EXPECT_TRUE(ring.empty());
 }
 
 TEST(HistoryRing, KeepsTheNewestAndAllocatesLazily) {

@@ -29,13 +29,13 @@ namespace fs = std::filesystem;
 
 class RouterTest : public ::testing::Test {
  protected:
-  RouterTest()
+  explicit RouterTest(double history_s = 30.0)
       : scheduler_(1, metrics_),
-        registry_(scheduler_, metrics_, {20, 30.0}),
+        registry_(scheduler_, metrics_, {20, history_s}),
         static_root_(fs::temp_directory_path() /
                      ("shiptwin-router-test-" + std::to_string(::getpid()))),
         static_files_(static_root_.string()),
-        router_(RouterContext{registry_, metrics_, static_files_, ready_, 30.0, 2, "9.9.9"}) {
+        router_(RouterContext{registry_, metrics_, static_files_, ready_, history_s, 2, "9.9.9"}) {
     fs::create_directories(static_root_ / "js");
     std::ofstream(static_root_ / "index.html") << "<!doctype html><title>shiptwin</title>";
     std::ofstream(static_root_ / "js" / "app.js") << "console.log(1)";
@@ -683,6 +683,46 @@ TEST_F(RouterTest, QueryParametersAreCheckedAgainstTheRoutesTable) {
     }
   }
   EXPECT_GE(checked, 5);  // limit (2 bounds), last_s, format, hz (2 bounds), since_seq
+}
+
+// --history-s 0: no ring is allocated, the telemetry answer is empty and every resume is a gap
+// up to the current frame; live frames still flow.
+class RouterNoHistoryTest : public RouterTest {
+ protected:
+  RouterNoHistoryTest() : RouterTest(0.0) {}
+};
+
+TEST_F(RouterNoHistoryTest, NothingIsKeptAndResumeIsAGap) {
+  const std::string id = Create({{"telemetry_hz", 10}});
+  auto sink = std::make_shared<StreamSink>();
+  ASSERT_TRUE(registry_.Subscribe(id, sink, 10.0, true, std::nullopt, nullptr).ok());
+  Advance(id, 100);  // 20 frames
+  size_t live = 0;
+  StreamItem item;
+  while (sink->Pop(item)) live += item.kind == StreamItem::Kind::kTelemetry ? 1 : 0;
+  EXPECT_EQ(live, 20u);
+  registry_.WithTwin(id, [&](TwinEntry& e, Shard&) {
+    EXPECT_EQ(e.history.capacity(), 0u);
+    EXPECT_EQ(e.history.allocated_bytes(), 0u);
+  });
+  const json all = Json(Call("GET", "/api/v1/twins/" + id + "/telemetry"));
+  EXPECT_EQ(all["items"].size(), 0u);
+  EXPECT_EQ(all["history_s"], 0.0);
+  EXPECT_EQ(Call("GET", "/api/v1/twins/" + id + "/telemetry?format=csv").body.find('\n') + 1,
+            Call("GET", "/api/v1/twins/" + id + "/telemetry?format=csv").body.size());
+  auto replay = registry_.Resume(id, sink, 5);
+  ASSERT_TRUE(replay.ok());
+  ASSERT_TRUE(replay->gap.has_value());
+  EXPECT_EQ(replay->gap->first, 6u);
+  EXPECT_EQ(replay->gap->second, 20u);
+  EXPECT_TRUE(replay->records.empty());
+  // A change of telemetry rate keeps the ring empty.
+  EXPECT_EQ(Call("PATCH", "/api/v1/twins/" + id, R"({"telemetry_hz": 25})",
+                 "application/merge-patch+json")
+                .status,
+            200);
+  Advance(id, 10);
+  registry_.WithTwin(id, [&](TwinEntry& e, Shard&) { EXPECT_EQ(e.history.size(), 0u); });
 }
 
 TEST_F(RouterTest, StreamsGetStridedFramesAndResumeWithAGap) {
