@@ -465,7 +465,7 @@ const std::vector<Route>& BuildRoutes() {
 }
 
 // Segment-wise match of `path` against `tmpl`; {id} matches one non-empty segment.
-bool MatchTemplate(std::string_view tmpl, std::string_view path, std::string* id) {
+bool MatchTemplate(std::string_view tmpl, std::string_view path, std::string_view* id) {
   while (true) {
     if (tmpl.empty() || path.empty()) return tmpl.empty() && path.empty();
     if (tmpl[0] != '/' || path[0] != '/') return false;
@@ -475,7 +475,7 @@ bool MatchTemplate(std::string_view tmpl, std::string_view path, std::string* id
     const std::string_view tseg = tmpl.substr(0, te), pseg = path.substr(0, pe);
     if (tseg == "{id}") {
       if (pseg.empty()) return false;
-      if (id != nullptr) *id = std::string(pseg);
+      if (id != nullptr) *id = pseg;
     } else if (tseg != pseg) {
       return false;
     }
@@ -497,13 +497,14 @@ const Route& RouteFor(RouteId id) {
 
 RouteMatch MatchRoute(Method method, std::string_view path) {
   RouteMatch m;
+  m.allowed.reserve(8);
   for (const Route& r : Routes()) {
-    std::string id;
+    std::string_view id;
     if (!MatchTemplate(r.path, path, &id)) continue;
     m.allowed.push_back(r.method);
     if (r.method == method && m.route == nullptr) {
       m.route = &r;
-      m.id = std::move(id);
+      m.id = std::string(id);
     }
   }
   if (m.route != nullptr) {
