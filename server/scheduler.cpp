@@ -7,6 +7,8 @@
 #include <limits>
 #include <string>
 
+#include "server/thread_name.h"
+
 #ifdef SHIPTWIN_FAULT_INJECTION
 #include "server/fault_injection.h"
 #endif
@@ -212,7 +214,12 @@ Scheduler::~Scheduler() { Stop(); }
 
 void Scheduler::Start() {
   if (!workers_.empty()) return;
-  for (auto& shard : shards_) workers_.emplace_back([s = shard.get()] { s->Run(); });
+  for (size_t i = 0; i < shards_.size(); ++i) {
+    workers_.emplace_back([s = shards_[i].get(), i] {
+      NameThisThread("sim-" + std::to_string(i));
+      s->Run();
+    });
+  }
 }
 
 void Scheduler::Stop() {

@@ -31,6 +31,7 @@
 #include "server/server_state.h"
 #include "server/snapshotter.h"
 #include "server/static_files.h"
+#include "server/thread_name.h"
 #include "server/twin_registry.h"
 
 namespace shiptwin::server {
@@ -165,6 +166,7 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
   // demo twin on a first start, then the periodic snapshots and readiness. The workers are
   // joined after this thread (below), so Start() and Stop() never race.
   std::thread startup([&] {
+    NameThisThread("startup");
     bool first_start = true;
     if (snapshotter) {
       const RestoreReport report = snapshotter->RestoreAll();
@@ -239,7 +241,12 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
   });
 
   std::vector<std::thread> io_threads;
-  for (int i = 1; i < config.io_threads; ++i) io_threads.emplace_back([&ioc] { ioc.run(); });
+  for (int i = 1; i < config.io_threads; ++i) {
+    io_threads.emplace_back([&ioc, i] {
+      NameThisThread("io-" + std::to_string(i));
+      ioc.run();
+    });
+  }
   ioc.run();
   for (auto& t : io_threads) t.join();
   startup.join();

@@ -13,6 +13,7 @@
 
 #include "api/snapshot.h"
 #include "api/snapshot_file.h"
+#include "server/thread_name.h"
 
 namespace shiptwin::server {
 
@@ -172,7 +173,10 @@ bool Snapshotter::SnapshotNow() {
 
 void Snapshotter::Start() {
   if (thread_.joinable()) return;
-  thread_ = std::thread([this] { Run(); });
+  thread_ = std::thread([this] {
+    NameThisThread("snapshot");
+    Run();
+  });
 }
 
 void Snapshotter::Run() {
