@@ -14,6 +14,7 @@ set(_api_sources
   routes.cpp
   openapi.cpp
   stream_messages.cpp
+  telemetry_binary.cpp
   snapshot.cpp
   snapshot_file.cpp
   version.cpp)

@@ -87,6 +87,8 @@ constexpr NumericField kNumericFields[] = {
     {"rsr_roll_rate_pct", [](const TelemetrySample& s) { return s.rsr_roll_rate_pct; }},
 };
 
+static_assert(std::size(kNumericFields) == kTelemetryNumericFieldCount);
+
 const std::vector<std::string_view>& BuildTelemetryNames() {
   static const std::vector<std::string_view> names = [] {
     std::vector<std::string_view> n = {"twin", "seq"};
@@ -141,6 +143,21 @@ const char* StatusWire(core::TwinStatus status) {
 }
 
 std::span<const std::string_view> TelemetryFieldNames() { return BuildTelemetryNames(); }
+
+std::span<const std::string_view> TelemetryNumericFieldNames() {
+  // After twin and seq.
+  return std::span<const std::string_view>(BuildTelemetryNames())
+      .subspan(2, kTelemetryNumericFieldCount);
+}
+
+std::array<double, kTelemetryNumericFieldCount> TelemetryNumericValues(
+    const TelemetrySample& sample) {
+  std::array<double, kTelemetryNumericFieldCount> values{};
+  for (size_t i = 0; i < kTelemetryNumericFieldCount; ++i) {
+    values[i] = kNumericFields[i].get(sample);
+  }
+  return values;
+}
 
 void AppendTelemetryFrameJson(std::string& out, std::string_view twin_id,
                               const TelemetrySample& sample, int64_t tick_wall_unix_ns) {

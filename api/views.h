@@ -4,6 +4,8 @@
 // with std::to_chars shortest round-trip doubles (non-finite values as null), no nlohmann.
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -24,6 +26,14 @@ inline constexpr std::string_view kSchemaVersion = "1";
 // The telemetry field names of a frame, in order (after "type"): twin, seq, t_s, phi_deg, ...,
 // status, tick_wall_unix_ns. CSV columns are the same names.
 std::span<const std::string_view> TelemetryFieldNames();
+// The numeric telemetry fields (every field but twin, seq, status and tick_wall_unix_ns), in
+// frame order, and one sample's values of them in wire units (degrees in _deg fields; NaN/inf
+// kept as they are): the JSON frame's numbers and the binary frame's float64 values
+// (telemetry_binary.h).
+inline constexpr size_t kTelemetryNumericFieldCount = 20;
+std::span<const std::string_view> TelemetryNumericFieldNames();
+std::array<double, kTelemetryNumericFieldCount> TelemetryNumericValues(
+    const core::TelemetrySample& sample);
 
 // {"type":"telemetry","twin":..., ...every telemetry field...}. tick_wall_unix_ns: the wall
 // time of the tick that produced the frame.
