@@ -28,7 +28,8 @@ void StreamSink::Ring::Grow(size_t capacity) {
   *this = std::move(bigger);
 }
 
-StreamSink::StreamSink(std::atomic<uint64_t>* global_drops) : global_drops_(global_drops) {}
+StreamSink::StreamSink(std::atomic<uint64_t>* global_drops, api::StreamFormat format)
+    : global_drops_(global_drops), format_(format) {}
 
 void StreamSink::SetWaker(std::function<void()> waker) {
   std::lock_guard<std::mutex> lock(mutex_);

@@ -9,7 +9,10 @@
 // oldest frame is dropped (newest telemetry wins); events are kept (a full control ring drops its
 // oldest too, as a last resort). Drops are counted per connection and in a global counter.
 // Frames are shared_ptr<const std::string> serialised once per twin and shared by every
-// subscriber: pushing copies a pointer, it does not allocate.
+// subscriber: pushing copies a pointer, it does not allocate. The sink's format (fixed at
+// construction: the connection's negotiated subprotocol) says which serialisation its telemetry
+// frames are: JSON text or the binary frame of api/telemetry_binary.h; everything else it holds
+// is JSON text.
 //
 // The consumer (the session's strand) pops until the queue is empty, which marks it idle; the
 // next push then calls the waker once (outside the lock) so the session starts writing again.
@@ -24,6 +27,8 @@
 #include <string>
 #include <vector>
 
+#include "api/telemetry_binary.h"
+
 namespace shiptwin::server {
 
 using SharedText = std::shared_ptr<const std::string>;
@@ -32,7 +37,7 @@ struct StreamItem {
   // kReplay marks where the session sends the replay it holds for twin_uid (resume, since_seq).
   enum class Kind : uint8_t { kNone, kTelemetry, kControl, kReplay, kClose };
   Kind kind = Kind::kNone;
-  SharedText text;          // kTelemetry / kControl
+  SharedText text;          // kTelemetry (in the sink's format) / kControl (JSON)
   uint64_t twin_uid = 0;    // kTelemetry / kReplay: the twin the item belongs to
   uint64_t seq = 0;         // kTelemetry
   uint16_t close_code = 0;  // kClose
@@ -42,8 +47,12 @@ class StreamSink {
  public:
   static constexpr size_t kCapacity = 64;
 
-  // `global_drops` (may be null) is incremented for every dropped item.
-  explicit StreamSink(std::atomic<uint64_t>* global_drops = nullptr);
+  // `global_drops` (may be null) is incremented for every dropped item. `format`: what its
+  // telemetry frames are (producers pick the serialisation by it).
+  explicit StreamSink(std::atomic<uint64_t>* global_drops = nullptr,
+                      api::StreamFormat format = api::StreamFormat::kJson);
+
+  api::StreamFormat format() const { return format_; }
 
   // Producers (simulation workers, REST handlers, the session itself). Never block on I/O.
   void PushTelemetry(SharedText frame, uint64_t twin_uid, uint64_t seq);
@@ -101,6 +110,7 @@ class StreamSink {
   std::function<void()> waker_;
   std::atomic<uint64_t> dropped_{0};
   std::atomic<uint64_t>* global_drops_;
+  const api::StreamFormat format_;
 };
 
 }  // namespace shiptwin::server

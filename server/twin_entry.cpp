@@ -3,6 +3,8 @@
 #include <chrono>
 #include <cmath>
 
+#include "api/telemetry_binary.h"
+
 namespace shiptwin::server {
 
 int64_t WallNowNs() {
@@ -56,13 +58,17 @@ void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& met
   metrics.telemetry_frames_total.fetch_add(1, std::memory_order_relaxed);
   if (entry.subscribers.empty()) return;
   const double telemetry_hz = entry.twin.config().telemetry_hz;
-  SharedText frame;
+  // At most one serialisation per format, made when the first subscriber wanting it is found.
+  SharedText json_frame, binary_frame;
   for (const Subscription& s : entry.subscribers) {
     if (sample.seq < s.min_seq) continue;
     if (sample.seq % StreamStride(telemetry_hz, s.hz) != 0) continue;
+    const bool binary = s.sink->format() == api::StreamFormat::kBinary;
+    SharedText& frame = binary ? binary_frame : json_frame;
     if (!frame) {
       frame = std::make_shared<const std::string>(
-          api::TelemetryFrameJson(entry.identity.id, sample, wall_unix_ns));
+          binary ? api::TelemetryFrameBinary(entry.identity.id, sample, wall_unix_ns)
+                 : api::TelemetryFrameJson(entry.identity.id, sample, wall_unix_ns));
     }
     s.sink->PushTelemetry(frame, entry.uid, sample.seq);
   }

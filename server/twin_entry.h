@@ -85,7 +85,9 @@ void Reanchor(TwinEntry& entry, int64_t now_ns);
 double TickPeriodNs(const core::TwinConfig& config);
 
 // Records a telemetry frame: history ring, and (only when someone listens) one serialisation
-// shared by every subscriber whose stride and resume point accept this seq.
+// per format its accepting subscribers want (JSON, binary: the sink's format), each shared by
+// every subscriber in that format whose stride and resume point accept this seq. A twin without
+// binary subscribers never encodes a binary frame, and vice versa.
 void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& metrics);
 
 // Appends an event (kind + details) to the bounded log and sends it to every subscriber.

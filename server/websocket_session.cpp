@@ -4,7 +4,9 @@
 #include <chrono>
 #include <optional>
 #include <set>
+#include <string_view>
 #include <unordered_map>
+#include <vector>
 
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/io_context.hpp>
@@ -15,6 +17,7 @@
 #include <boost/beast/websocket.hpp>
 
 #include "api/stream_messages.h"
+#include "api/telemetry_binary.h"
 #include "api/version.h"
 #include "api/views.h"
 #include "server/wake.h"
@@ -47,7 +50,7 @@ SharedText Text(const json& j) {
 class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, public Closable {
  public:
   WebSocketSession(beast::tcp_stream&& stream, StreamTarget target, ServerState& state,
-                   std::string peer, std::string request_id)
+                   std::string peer, std::string request_id, api::StreamProtocolChoice protocol)
       : ws_(std::move(stream)),
         io_executor_(
             static_cast<net::io_context&>(net::query(ws_.get_executor(), net::execution::context))
@@ -58,7 +61,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
         target_(std::move(target)),
         peer_(std::move(peer)),
         request_id_(std::move(request_id)),
-        sink_(std::make_shared<StreamSink>(&state.metrics.frames_dropped_total)) {
+        protocol_(protocol),
+        binary_(protocol.format == api::StreamFormat::kBinary),
+        sink_(std::make_shared<StreamSink>(&state.metrics.frames_dropped_total, protocol.format)) {
     state_.metrics.websocket_connections.fetch_add(1);
     state_.metrics.websocket_connections_total.fetch_add(1);
   }
@@ -83,8 +88,15 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
     timeouts.idle_timeout = kIdleTimeout;
     timeouts.keep_alive_pings = true;
     ws_.set_option(timeouts);
+    // The negotiated subprotocol goes on the 101 only (the decorator also sees refusals).
     ws_.set_option(websocket::stream_base::decorator(
-        [](websocket::response_type& res) { res.set(http::field::server, "shiptwin-server"); }));
+        [selected = protocol_.selected](websocket::response_type& res) {
+          res.set(http::field::server, "shiptwin-server");
+          if (!selected.empty() && res.result() == http::status::switching_protocols) {
+            res.set(http::field::sec_websocket_protocol,
+                    beast::string_view(selected.data(), selected.size()));
+          }
+        }));
     ws_.read_message_max(api::kMaxStreamMessageBytes);
     ws_.async_accept(request,
                      beast::bind_front_handler(&WebSocketSession::OnAccept, shared_from_this()));
@@ -174,7 +186,8 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
                     {{"request_id", request_id_},
                      {"peer", peer_},
                      {"stream", target_.route == api::RouteId::kStreamTwin ? "twin" : "fleet"},
-                     {"twin", target_.twin_id}});
+                     {"twin", target_.twin_id},
+                     {"telemetry", binary_ ? "binary" : "json"}});
     hz_ = target_.hz;
     if (target_.route == api::RouteId::kStreamTwin) {
       Replay replay;
@@ -315,10 +328,12 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
     }
   }
 
-  // Picks the next message: the replay being sent, else the sink's next item.
+  // Picks the next message: the replay being sent, else the sink's next item. Telemetry goes
+  // out in the connection's format (binary messages with shiptwin.bin.v1), the rest as text.
   void DoWrite() {
     if (writing_ || finished_ || !accepted_ || closing_) return;
     SharedText next;
+    bool telemetry = false;
     while (!next) {
       if (active_replay_) {
         Replay& r = *active_replay_;
@@ -328,7 +343,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
         } else if (replay_index_ < r.records.size()) {
           const HistoryRecord& rec = r.records[replay_index_++];
           next = std::make_shared<const std::string>(
-              api::TelemetryFrameJson(r.twin_id, rec.sample, rec.wall_unix_ns));
+              binary_ ? api::TelemetryFrameBinary(r.twin_id, rec.sample, rec.wall_unix_ns)
+                      : api::TelemetryFrameJson(r.twin_id, rec.sample, rec.wall_unix_ns));
+          telemetry = true;
         }
         if (!r.gap || gap_sent_) {
           if (replay_index_ >= r.records.size()) active_replay_.reset();
@@ -342,6 +359,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
       }
       switch (item.kind) {
         case StreamItem::Kind::kTelemetry:
+          next = std::move(item.text);
+          telemetry = true;
+          break;
         case StreamItem::Kind::kControl:
           next = std::move(item.text);
           break;
@@ -363,7 +383,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
     }
     writing_ = true;
     in_flight_ = std::move(next);
-    ws_.text(true);
+    ws_.binary(telemetry && binary_);
     ws_.async_write(net::buffer(*in_flight_),
                     beast::bind_front_handler(&WebSocketSession::OnWrite, shared_from_this()));
   }
@@ -439,6 +459,8 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   StreamTarget target_;
   std::string peer_;
   std::string request_id_;
+  api::StreamProtocolChoice protocol_;
+  bool binary_;  // telemetry as binary messages (shiptwin.bin.v1)
   std::shared_ptr<StreamSink> sink_;
   WakeSlot wake_slot_;
   beast::flat_buffer read_buffer_;
@@ -470,8 +492,15 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
 void StartWebSocketSession(beast::tcp_stream&& stream, http::request<http::string_body>&& request,
                            StreamTarget target, ServerState& state, std::string peer,
                            std::string request_id) {
-  auto session = std::make_shared<WebSocketSession>(std::move(stream), std::move(target), state,
-                                                    std::move(peer), std::move(request_id));
+  // Sec-WebSocket-Protocol may come as several header lines, each a token list.
+  std::vector<std::string_view> offered;
+  for (auto [it, end] = request.equal_range(http::field::sec_websocket_protocol); it != end; ++it) {
+    offered.emplace_back(it->value().data(), it->value().size());
+  }
+  const api::StreamProtocolChoice protocol = api::NegotiateStreamProtocol(offered);
+  auto session =
+      std::make_shared<WebSocketSession>(std::move(stream), std::move(target), state,
+                                         std::move(peer), std::move(request_id), protocol);
   session->Run(std::move(request));
 }
 

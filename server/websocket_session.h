@@ -8,6 +8,9 @@
 // strand through a preallocated handler (wake.h). Client messages (set_rate, resume, ping,
 // subscribe, unsubscribe) are read continuously; answers (pong, error) go through the same queue.
 // Pings: Beast's idle timeout with keep-alive pings closes connections whose peer went silent.
+// Subprotocol: a client offering `shiptwin.bin.v1` gets its telemetry as binary messages
+// (api/telemetry_binary.h) and every other message as JSON text; `shiptwin.json.v1` or none of
+// ours is JSON throughout (docs/api.md "WebSocket").
 #pragma once
 
 #include <memory>

@@ -1,10 +1,10 @@
 # server unit tests: no sockets (router, registry, scheduler, config, queue policy, history ring,
-# metrics text, logging, edge policy, limits, snapshots), plus the allocation-free wake path and
-# the fault injector.
+# metrics text, logging, edge policy, limits, snapshots, telemetry publishing per format), plus
+# the allocation-free wake path and the fault injector.
 shiptwin_add_gtest(server_tests
   SOURCES config_test.cpp history_ring_test.cpp stream_sink_test.cpp prometheus_test.cpp
           router_test.cpp scheduler_test.cpp logging_test.cpp http_policy_test.cpp
-          registry_limits_test.cpp router_hostile_test.cpp
+          registry_limits_test.cpp router_hostile_test.cpp twin_entry_test.cpp
   LIBS shiptwin_server_lib shiptwin_hostile_inputs
   LABELS unit server)
 
