@@ -15,6 +15,8 @@ endfunction()
 
 shiptwin_add_integration(rest test_rest.py 180)
 shiptwin_add_integration(stream test_stream.py 240 RUN_SERIAL TRUE)
+# The binary telemetry subprotocol shiptwin.bin.v1 (values against JSON, resume, fleet, 1008).
+shiptwin_add_integration(stream_binary test_stream_binary.py 180)
 shiptwin_add_integration(forecast test_forecast.py 240)
 shiptwin_add_integration(lifecycle test_lifecycle.py 180)
 shiptwin_add_integration(readme test_readme.py 180)
