@@ -8,8 +8,10 @@ target_link_libraries(core_bench PRIVATE shiptwin_core shiptwin_api benchmark::b
                                          shiptwin_flags)
 
 add_executable(shiptwin-loadgen clients/loadgen.cpp)
-target_link_libraries(shiptwin-loadgen PRIVATE Boost::headers nlohmann_json::nlohmann_json
-                                               Threads::Threads shiptwin_flags)
+# shiptwin_api for the binary telemetry frame's decoder (--binary).
+target_link_libraries(shiptwin-loadgen PRIVATE shiptwin_api Boost::headers
+                                               nlohmann_json::nlohmann_json Threads::Threads
+                                               shiptwin_flags)
 
 # Bit-identity guard for performance work on core/: one hash per twin over every tick's state,
 # telemetry and metrics (run before and after a change and compare).

@@ -13,7 +13,8 @@ Sections (each prints its figures; all of them go to one JSON file):
             each, by shiptwin-loadgen); frames/s, gaps, tick -> client latency
   memory    RSS per twin with --history-s 0 (no telemetry history), and history per twin
   fanout    frames/s delivered to 1, 100 and 1,000 WebSocket clients (fleet streams all
-            subscribing the same twins, so each frame is serialised once and sent K times)
+            subscribing the same twins, so each frame is serialised once and sent K times), and
+            to 1,000 clients with the binary subprotocol shiptwin.bin.v1 (bytes per frame)
   rest      `hey -z S -c 50 -q 200` (10,000 req/s offered, open loop) on GET /twins/{id} and
             PUT /twins/{id}/heading while 1,000 twins run: achieved rate, p99
   startup   exec -> /readyz 200; restore of 1,000 and 10,000 twins from --state-dir
@@ -566,45 +567,64 @@ def section_memory(args, results):
     results["memory"] = out
 
 
-def section_fanout(args, results):
-    rows = []
+def fanout_row(args, k, binary):
+    """One fan-out run: k fleet streams each subscribing every twin, JSON or binary telemetry."""
     offered = args.fanout_offered
     hz = 50
-    for k in (1, 100, 1000):
-        t = max(1, round(offered / (k * hz)))
-        log(f"fanout: {k} clients x {t} twins at {hz} Hz telemetry ({k * t * hz} frames/s offered) ...")
-        server = Server(args.server, limits(t, connections=k, subscribers_per_twin=k, hz=hz),
-                        args.logs, f"fanout-{k}")
-        try:
-            body = '{"seed":{i},"control_hz":%d,"telemetry_hz":%d,"sea":{"sea_state":5}}' % (hz, hz)
-            loadgen_create(args, server, t, prefix="f", body=body)
-            m0 = server.metrics()
-            r = subprocess.run([args.loadgen, "stream", "--port", str(server.port), "--count",
-                                str(t), "--prefix", "f", "--mode", "fleet", "--fanout",
-                                "--conns", str(k), "--hz", str(hz), "--warmup-s", "3",
-                                "--seconds", str(args.fanout_seconds), "--server-pid",
-                                str(server.pid)],
-                               capture_output=True, text=True,
-                               timeout=args.fanout_seconds + 120)
-            m1 = server.metrics()
-            s = json.loads(r.stdout)
-        finally:
-            server.stop()
-        rows.append({"clients": k, "twins": t, "telemetry_hz": hz, "offered_per_s": k * t * hz,
-                     "delivered_per_s": round(s["frames_per_s"], 0),
-                     "delivered_fraction": round(s["frames_per_s"] / (k * t * hz), 4),
-                     "mbytes_per_s": round(s["bytes_per_s"] / 1e6, 2),
-                     "latency_p50_ms": round(s["latency_us"]["p50"] / 1e3, 3),
-                     "latency_p99_ms": round(s["latency_us"]["p99"] / 1e3, 3),
-                     "latency_max_ms": round(s["latency_us"]["max"] / 1e3, 3),
-                     "gaps": s["gaps"], "missing_frames": s["missing_frames"],
-                     "server_dropped": m1.get("shiptwin_stream_frames_dropped_total", 0) -
-                     m0.get("shiptwin_stream_frames_dropped_total", 0),
-                     "server_cores": s.get("server_cores"), "loadgen_cores": s.get("loadgen_cores"),
-                     "machine_busy_cores": s.get("machine_busy_cores"),
-                     "connect_failed": s["connect_failed"], "window_s": s["window_s"],
-                     "loadavg": loadavg()})
-        log(f"  -> {rows[-1]['delivered_per_s']:.0f} frames/s, p99 {rows[-1]['latency_p99_ms']} ms")
+    fmt = "binary" if binary else "json"
+    t = max(1, round(offered / (k * hz)))
+    log(f"fanout: {k} clients x {t} twins at {hz} Hz telemetry ({k * t * hz} frames/s offered, "
+        f"{fmt}) ...")
+    server = Server(args.server, limits(t, connections=k, subscribers_per_twin=k, hz=hz),
+                    args.logs, f"fanout-{k}{'-binary' if binary else ''}")
+    try:
+        body = '{"seed":{i},"control_hz":%d,"telemetry_hz":%d,"sea":{"sea_state":5}}' % (hz, hz)
+        loadgen_create(args, server, t, prefix="f", body=body)
+        m0 = server.metrics()
+        r = subprocess.run([args.loadgen, "stream", "--port", str(server.port), "--count",
+                            str(t), "--prefix", "f", "--mode", "fleet", "--fanout",
+                            "--conns", str(k), "--hz", str(hz), "--warmup-s", "3",
+                            "--seconds", str(args.fanout_seconds), "--server-pid",
+                            str(server.pid)] + (["--binary"] if binary else []),
+                           capture_output=True, text=True,
+                           timeout=args.fanout_seconds + 120)
+        m1 = server.metrics()
+        s = json.loads(r.stdout)
+    finally:
+        server.stop()
+    row = {"clients": k, "twins": t, "telemetry_hz": hz, "format": fmt,
+           "offered_per_s": k * t * hz,
+           "delivered_per_s": round(s["frames_per_s"], 0),
+           "delivered_fraction": round(s["frames_per_s"] / (k * t * hz), 4),
+           "mbytes_per_s": round(s["bytes_per_s"] / 1e6, 2),
+           "bytes_per_frame": round(s.get("bytes_per_frame", 0), 1),
+           "latency_p50_ms": round(s["latency_us"]["p50"] / 1e3, 3),
+           "latency_p99_ms": round(s["latency_us"]["p99"] / 1e3, 3),
+           "latency_max_ms": round(s["latency_us"]["max"] / 1e3, 3),
+           "gaps": s["gaps"], "missing_frames": s["missing_frames"],
+           "server_dropped": m1.get("shiptwin_stream_frames_dropped_total", 0) -
+           m0.get("shiptwin_stream_frames_dropped_total", 0),
+           "server_cores": s.get("server_cores"), "loadgen_cores": s.get("loadgen_cores"),
+           "machine_busy_cores": s.get("machine_busy_cores"),
+           "connect_failed": s["connect_failed"], "window_s": s["window_s"],
+           "loadavg": loadavg()}
+    if binary:
+        row["malformed"] = s.get("malformed", 0)
+        row["wrong_format"] = s.get("wrong_format", 0)
+        if s["connect_failed"] or row["malformed"] or row["wrong_format"]:
+            raise RuntimeError(f"binary fan-out: {s.get('first_error')!r}, "
+                               f"{row['malformed']} malformed, {row['wrong_format']} in JSON")
+    log(f"  -> {row['delivered_per_s']:.0f} frames/s, {row['bytes_per_frame']} bytes/frame, "
+        f"p99 {row['latency_p99_ms']} ms")
+    return row
+
+
+def section_fanout(args, results):
+    rows = []
+    for k in args.fanout_clients:
+        rows.append(fanout_row(args, k, False))
+    for k in args.fanout_binary_clients:
+        rows.append(fanout_row(args, k, True))
     results["fanout"] = {"rows": rows, "stream": "fleet streams GET /api/v1/stream, every client "
                          "subscribing every twin", "target": TARGETS["fanout_frames_per_s"]}
 
@@ -799,11 +819,13 @@ def table(results):
     f = results.get("fanout")
     if f:
         add(f"4 fan-out ({f['stream']})   target >= {f['target']} frames/s")
-        add("  clients twins  offered/s  delivered/s  fraction  p50_ms  p99_ms  gaps  dropped  "
-            "server loadgen machine")
+        add("  clients format twins  offered/s  delivered/s  fraction  B/frame  p50_ms  p99_ms  "
+            "gaps  dropped  server loadgen machine")
         for r in f["rows"]:
-            add(f"  {r['clients']:>7} {r['twins']:>5}  {r['offered_per_s']:>9}  "
+            add(f"  {r['clients']:>7} {r.get('format', 'json'):>6} {r['twins']:>5}  "
+                f"{r['offered_per_s']:>9}  "
                 f"{r['delivered_per_s']:>11.0f}  {r['delivered_fraction']:>8.3f}  "
+                f"{r.get('bytes_per_frame', 0):>7.0f}  "
                 f"{r['latency_p50_ms']:>6.2f}  {r['latency_p99_ms']:>6.2f}  {r['gaps']:>4}  "
                 f"{r['server_dropped']:>7.0f}  {(r['server_cores'] or 0):>6.2f} "
                 f"{(r['loadgen_cores'] or 0):>7.2f} {(r['machine_busy_cores'] or 0):>7.2f}")
@@ -851,6 +873,9 @@ def main():
     ap.add_argument("--memory-n", type=int, default=10000)
     ap.add_argument("--restore-n", default="1000,10000")
     ap.add_argument("--fanout-offered", type=int, default=110000)
+    ap.add_argument("--fanout-clients", default="1,100,1000", help="JSON fan-out rows")
+    ap.add_argument("--fanout-binary-clients", default="1000",
+                    help="fan-out rows with the binary subprotocol shiptwin.bin.v1")
     ap.add_argument("--full-ladder", action="store_true", help="run rungs above a failing one too")
     ap.add_argument("--server-bin", help="use this shiptwin-server instead of the build's")
     args = ap.parse_args()
@@ -860,6 +885,8 @@ def main():
     args.fanout_seconds = 5.0 if args.quick else 10.0
     args.rest_seconds = 10.0 if args.quick else 30.0
     args.restore_n = [int(x) for x in args.restore_n.split(",") if x]
+    args.fanout_clients = [int(x) for x in args.fanout_clients.split(",") if x]
+    args.fanout_binary_clients = [int(x) for x in args.fanout_binary_clients.split(",") if x]
 
     def binary(name):  # --build may list several dirs (a:b), searched in order, shallowest first
         for root in args.build.split(":"):

@@ -7,10 +7,13 @@
 //       in the body becomes i (seed, name). Prints {created, failed, statuses, seconds, rate}.
 //   shiptwin-loadgen stream --port P --count N [--prefix b] [--mode twin|fleet] [--conns K]
 //       [--fanout] [--hz 10] [--warmup-s 3] [--seconds 30] [--stride 1] [--server-pid PID]
-//       [--linger-s 0]
+//       [--linger-s 0] [--binary]
 //       twin:  one per-twin stream (GET /api/v1/twins/{id}/stream?hz=) per twin;
 //       fleet: K fleet streams (GET /api/v1/stream) sharing the twins, or with --fanout each
 //              subscribing to all N twins (one frame of a twin goes to every connection).
+//       --binary offers the subprotocol shiptwin.bin.v1 (a connection the server answers
+//              without it fails) and decodes the binary telemetry frames (api/telemetry_binary.h);
+//              without it the stream is JSON as before.
 //       Counts the telemetry frames received in the window [warmup, warmup + seconds) after
 //       every connection is up, the tick -> client latency (receive wall clock minus the frame's
 //       tick_wall_unix_ns, same host clock), seq gaps (a jump of more than `stride` seqs), and
@@ -49,6 +52,8 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 #include <nlohmann/json.hpp>
+
+#include "api/telemetry_binary.h"
 
 namespace shiptwin::bench {
 namespace {
@@ -175,6 +180,7 @@ struct Options {
   int max_connecting = 256;
   double deadline_s = 0;  // whole-run bound; 0 = derived from the phase
   double linger_s = 0;    // stream: stay connected this long after the window
+  bool binary = false;    // stream: negotiate shiptwin.bin.v1
 };
 
 tcp::endpoint Loopback(int port) {
@@ -341,6 +347,8 @@ struct StreamRun {
   uint64_t gaps_window = 0;
   uint64_t missing_window = 0;
   uint64_t hellos = 0, events = 0, errors = 0, others = 0;
+  uint64_t malformed = 0;     // binary messages that are not a well-formed telemetry frame
+  uint64_t wrong_format = 0;  // telemetry in the other format than the one negotiated
   std::string first_error_message;
   LogHistogram latency;
   std::unordered_map<std::string, TwinTrack> twins;  // by "<conn>/<twin>" in fanout, else id
@@ -374,11 +382,24 @@ class StreamConn : public std::enable_shared_from_this<StreamConn> {
       if (ec) return self->SetupFailed("connect: " + ec.message());
       self->ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::client));
       self->ws_.read_message_max(1 << 20);
-      self->ws_.async_handshake("127.0.0.1", self->target_, [self](beast::error_code ec2) {
-        if (ec2) return self->SetupFailed("handshake: " + ec2.message());
-        beast::get_lowest_layer(self->ws_).expires_never();
-        self->SendSubscribe();
-      });
+      if (self->run_.options.binary) {
+        self->ws_.set_option(websocket::stream_base::decorator([](websocket::request_type& req) {
+          req.set(http::field::sec_websocket_protocol,
+                  beast::string_view(api::kStreamProtocolBinary.data(),
+                                     api::kStreamProtocolBinary.size()));
+        }));
+      }
+      self->ws_.async_handshake(
+          self->upgrade_, "127.0.0.1", self->target_, [self](beast::error_code ec2) {
+            if (ec2) return self->SetupFailed("handshake: " + ec2.message());
+            const auto field = self->upgrade_[http::field::sec_websocket_protocol];
+            const std::string_view selected(field.data(), field.size());
+            if (self->run_.options.binary && selected != api::kStreamProtocolBinary) {
+              return self->SetupFailed("the server did not select shiptwin.bin.v1");
+            }
+            beast::get_lowest_layer(self->ws_).expires_never();
+            self->SendSubscribe();
+          });
     });
   }
 
@@ -435,10 +456,29 @@ class StreamConn : public std::enable_shared_from_this<StreamConn> {
         return;
       }
       const auto data = self->buffer_.cdata();
-      self->Handle(std::string_view(static_cast<const char*>(data.data()), data.size()), bytes);
+      const std::string_view msg(static_cast<const char*>(data.data()), data.size());
+      if (self->ws_.got_binary()) {
+        self->HandleBinary(msg, bytes);
+      } else {
+        self->Handle(msg, bytes);
+      }
       self->buffer_.consume(self->buffer_.size());
       self->DoRead();
     });
+  }
+
+  // A binary message: with shiptwin.bin.v1, a telemetry frame.
+  void HandleBinary(std::string_view msg, size_t bytes) {
+    if (!run_.options.binary) {
+      ++run_.wrong_format;
+      return;
+    }
+    const auto frame = api::DecodeTelemetryFrameBinary(msg);
+    if (!frame) {
+      ++run_.malformed;
+      return;
+    }
+    Count(frame->twin, frame->seq, frame->tick_wall_unix_ns, bytes);
   }
 
   void Handle(std::string_view msg, size_t bytes) {
@@ -456,9 +496,7 @@ class StreamConn : public std::enable_shared_from_this<StreamConn> {
       }
       return;
     }
-    const int64_t now_wall = WallNs();
-    const int64_t now = SteadyNs();
-    ++run_.frames_total;
+    if (run_.options.binary) ++run_.wrong_format;
     const size_t id_end = msg.find('"', kTelemetry.size());
     const std::string_view twin = msg.substr(kTelemetry.size(), id_end - kTelemetry.size());
     const auto seq = FieldU64(msg, R"("seq":)", id_end);
@@ -466,6 +504,16 @@ class StreamConn : public std::enable_shared_from_this<StreamConn> {
     const auto tick_ns = tick_at == std::string_view::npos
                              ? std::nullopt
                              : FieldU64(msg, R"("tick_wall_unix_ns":)", tick_at);
+    Count(twin, seq,
+          tick_ns ? std::optional<int64_t>(static_cast<int64_t>(*tick_ns)) : std::nullopt, bytes);
+  }
+
+  // One telemetry frame of `twin` (either format): window counts, gaps, latency.
+  void Count(std::string_view twin, std::optional<uint64_t> seq, std::optional<int64_t> tick_ns,
+             size_t bytes) {
+    const int64_t now_wall = WallNs();
+    const int64_t now = SteadyNs();
+    ++run_.frames_total;
     key_.clear();
     if (run_.options.fanout) {
       key_ += std::to_string(index_);
@@ -484,7 +532,7 @@ class StreamConn : public std::enable_shared_from_this<StreamConn> {
     ++t.frames_in_window;
     ++run_.frames_window;
     run_.bytes_window += bytes;
-    if (tick_ns) run_.latency.Add(now_wall - static_cast<int64_t>(*tick_ns));
+    if (tick_ns) run_.latency.Add(now_wall - *tick_ns);
   }
 
   StreamRun& run_;
@@ -494,6 +542,7 @@ class StreamConn : public std::enable_shared_from_this<StreamConn> {
   std::vector<std::string> subscribe_;
   size_t sub_index_ = 0;
   beast::flat_buffer buffer_;
+  websocket::response_type upgrade_;  // the 101 (its Sec-WebSocket-Protocol)
   std::string key_;
 };
 
@@ -603,6 +652,10 @@ int RunStream(const Options& o) {
       {"frames_window", run.frames_window},
       {"frames_per_s", window_s > 0 ? static_cast<double>(run.frames_window) / window_s : 0},
       {"bytes_per_s", window_s > 0 ? static_cast<double>(run.bytes_window) / window_s : 0},
+      {"bytes_per_frame", run.frames_window > 0 ? static_cast<double>(run.bytes_window) /
+                                                      static_cast<double>(run.frames_window)
+                                                : 0},
+      {"binary", o.binary},
       {"gaps", run.gaps_window},
       {"missing_frames", run.missing_window},
       {"tracks", run.twins.size()},
@@ -612,6 +665,8 @@ int RunStream(const Options& o) {
       {"hellos", run.hellos},
       {"events", run.events},
       {"errors", run.errors},
+      {"malformed", run.malformed},
+      {"wrong_format", run.wrong_format},
       {"latency_us",
        {{"p50", run.latency.Quantile(0.50) * 1e-3},
         {"p90", run.latency.Quantile(0.90) * 1e-3},
@@ -646,7 +701,7 @@ const char kUsage[] =
     "       shiptwin-loadgen stream --port P --count N [--prefix b] [--mode twin|fleet]\n"
     "                        [--conns K] [--fanout] [--hz 10] [--warmup-s 3] [--seconds 30]\n"
     "                        [--stride 1] [--server-pid PID] [--max-connecting 256]\n"
-    "                        [--linger-s 0] [--deadline-s S]\n"
+    "                        [--linger-s 0] [--deadline-s S] [--binary]\n"
     "Talks to 127.0.0.1 only; prints one JSON object.\n";
 
 std::optional<Options> Parse(int argc, char** argv) {
@@ -678,6 +733,8 @@ std::optional<Options> Parse(int argc, char** argv) {
         o.mode = value();
       } else if (a == "--fanout") {
         o.fanout = true;
+      } else if (a == "--binary") {
+        o.binary = true;
       } else if (a == "--hz") {
         o.hz = std::stod(value());
       } else if (a == "--warmup-s") {
