@@ -423,6 +423,17 @@ json Operation(const Route& r) {
                       {"description", desc},
                       {"schema", schema}});
   }
+  if (r.websocket) {
+    params.push_back(
+        {{"name", "Sec-WebSocket-Protocol"},
+         {"in", "header"},
+         {"required", false},
+         {"description",
+          "Subprotocols the client accepts, in its order of preference: shiptwin.bin.v1 "
+          "(telemetry as binary frames, everything else JSON text) or shiptwin.json.v1 (JSON, "
+          "the default). The first of them offered is selected; unknown tokens are ignored."},
+         {"schema", {{"type", "string"}}}});
+  }
   if (!params.empty()) op["parameters"] = params;
   if (!r.request_schema.empty()) {
     json content = json::object();
@@ -441,8 +452,16 @@ json Operation(const Route& r) {
     if (status == 204) resp["description"] = "Deleted";
     if (r.websocket) {
       resp["description"] =
-          "Switching Protocols (WebSocket). Each server message is one ServerMessage object.";
+          "Switching Protocols (WebSocket). Each server message is one ServerMessage object "
+          "(a text message), except that with the subprotocol shiptwin.bin.v1 telemetry frames "
+          "are binary messages (docs/api.md, Binary telemetry frames).";
       resp["content"] = {{"application/json", {{"schema", Ref("ServerMessage")}}}};
+      resp["headers"] = {
+          {"Sec-WebSocket-Protocol",
+           {{"description",
+             "The subprotocol selected from the request's: shiptwin.bin.v1 or shiptwin.json.v1; "
+             "absent when none of them was offered (the stream is then JSON)"},
+            {"schema", {{"type", "string"}, {"enum", {"shiptwin.bin.v1", "shiptwin.json.v1"}}}}}}};
     } else if (!r.response_content_type.empty()) {
       json content = json::object();
       content[std::string(r.response_content_type)] = {{"schema", r.response_schema.empty()

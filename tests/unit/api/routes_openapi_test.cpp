@@ -127,7 +127,7 @@ TEST(OpenApi, ListsExactlyTheRoutes) {
   const json& stream = doc["paths"]["/api/v1/twins/{id}/stream"]["get"]["parameters"];
   std::set<std::string> names;
   for (const json& p : stream) names.insert(p["name"]);
-  EXPECT_EQ(names, (std::set<std::string>{"id", "hz", "since_seq"}));
+  EXPECT_EQ(names, (std::set<std::string>{"id", "hz", "since_seq", "Sec-WebSocket-Protocol"}));
   for (const json& p : stream) {
     if (p["name"] == "hz") {
       EXPECT_EQ(p["schema"]["maximum"], 100.0);
