@@ -5,7 +5,8 @@
 //     scheduler shard does (the fleet figure includes cache misses on each twin's state);
 //     counter sim_s_per_s = simulated seconds per CPU second, rhs_per_tick = evaluations a tick;
 //   - the per-frame and per-request work of the server that lives in api/: one telemetry frame
-//     serialised (shared by all subscribers of the frame), one twin view (GET /twins/{id}), one
+//     serialised (shared by all subscribers of the frame; JSON, and the binary frame of
+//     shiptwin.bin.v1), one twin view (GET /twins/{id}), one
 //     POST body parsed and validated, one snapshot record encoded and decoded (restore).
 #include <benchmark/benchmark.h>
 
@@ -17,6 +18,7 @@
 #include "api/json_body.h"
 #include "api/json_text.h"
 #include "api/snapshot.h"
+#include "api/telemetry_binary.h"
 #include "api/twin_codec.h"
 #include "api/views.h"
 #include "core/twin.h"
@@ -149,6 +151,20 @@ void BM_TelemetryFrameJson(benchmark::State& state) {
   state.counters["bytes"] = static_cast<double>(bytes);
 }
 BENCHMARK(BM_TelemetryFrameJson);
+
+void BM_TelemetryFrameBinary(benchmark::State& state) {
+  Twin twin(TwinConfig{});
+  for (int i = 0; i < 500; ++i) twin.Step();
+  const TelemetrySample s = twin.Telemetry();
+  size_t bytes = 0;
+  for (auto _ : state) {
+    std::string frame = api::TelemetryFrameBinary("b-1234", s, 1'700'000'000'000'000'000);
+    bytes = frame.size();
+    benchmark::DoNotOptimize(frame);
+  }
+  state.counters["bytes"] = static_cast<double>(bytes);
+}
+BENCHMARK(BM_TelemetryFrameBinary);
 
 // Out of line so that callgrind can count one view (--toggle-collect='*DomViewText*').
 [[gnu::noinline]] std::string DomViewText(const api::TwinSpec& spec, const Twin& twin) {

@@ -380,6 +380,8 @@ def section_core(args, results):
         "twin_copy_us": round(ns("BM_TwinCopy") / 1e3, 3),
         "frame_json_us": round(ns("BM_TelemetryFrameJson") / 1e3, 3),
         "frame_json_bytes": by["BM_TelemetryFrameJson"].get("bytes"),
+        "frame_binary_us": round(ns("BM_TelemetryFrameBinary") / 1e3, 3),
+        "frame_binary_bytes": by["BM_TelemetryFrameBinary"].get("bytes"),
         "twin_view_json_us": round(ns("BM_TwinViewJson") / 1e3, 2),
         "twin_view_text_us": round(ns("BM_TwinViewText") / 1e3, 2),
         "parse_twin_body_us": round(ns("BM_ParseTwinBody") / 1e3, 2),
@@ -767,7 +769,8 @@ def table(results):
             f"{c['sim_s_per_cpu_s_cvode']:.0f}")
         add(f"  RK4 tick in a fleet (round robin): 100 twins {c['tick_rk4_fleet_100_us']} us, "
             f"10,000 twins {c['tick_rk4_fleet_10000_us']} us (Twin = {c['twin_bytes']:.0f} B)")
-        add(f"  telemetry frame JSON {c['frame_json_us']} us ({c['frame_json_bytes']:.0f} B); twin view "
+        add(f"  telemetry frame JSON {c['frame_json_us']} us ({c['frame_json_bytes']:.0f} B), binary "
+            f"{c['frame_binary_us']} us ({c['frame_binary_bytes']:.0f} B); twin view "
             f"as served (text) {c['twin_view_text_us']} us, as a JSON document + dump "
             f"{c['twin_view_json_us']} us; POST body parse {c['parse_twin_body_us']} us")
         add(f"  snapshot record encode {c['snapshot_encode_us']} us ({c['snapshot_record_bytes']:.0f} B), "
