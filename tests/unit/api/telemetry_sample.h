@@ -1,0 +1,38 @@
+// One telemetry sample with a distinct value in every field (degrees that are not round in
+// radians, an unwrapped heading above 2 pi, a paused status), shared by the tests of the JSON
+// frame (views_test) and of the binary frame (telemetry_binary_test).
+#pragma once
+
+#include "api/units.h"
+#include "core/twin.h"
+
+namespace shiptwin::test_fixture {
+
+inline core::TelemetrySample TelemetrySampleWithEveryField() {
+  core::TelemetrySample s;
+  s.seq = 42;
+  s.t_s = 12.5;
+  s.v_mps = 0.25;
+  s.p_rad_s = 0.01;
+  s.r_rad_s = -0.002;
+  s.phi_rad = 0.1;
+  s.psi_rad = 7.0;  // unwrapped, > 2 pi
+  s.psi_d_rad = api::DegToRad(10);
+  s.delta_cmd_rad = 0.05;
+  s.delta_rad = 0.04;
+  s.fin_force_cmd_n = 1.5e4;
+  s.fin_force_n = 1.25e4;
+  s.fin_angle_rad = 0.2;
+  s.w_rudder_rad = 0.001;
+  s.w_fin_n = -300.5;
+  s.s1 = 0.3;
+  s.s2 = -0.4;
+  s.eta = 1e-3;
+  s.phi_shadow_rad = 0.3;
+  s.rsr_roll_pct = 91.5;
+  s.rsr_roll_rate_pct = 88.25;
+  s.status = core::TwinStatus::kPaused;
+  return s;
+}
+
+}  // namespace shiptwin::test_fixture
