@@ -182,8 +182,8 @@ async def recv_until(ws, predicate, timeout=10.0):
         skipped.append(msg)
 
 
-async def collect(ws, seconds):
-    """All messages received over `seconds` of wall time."""
+async def collect_raw(ws, seconds):
+    """All messages (str for text, bytes for binary) received over `seconds` of wall time."""
     out = []
     deadline = time.monotonic() + seconds
     while True:
@@ -191,9 +191,14 @@ async def collect(ws, seconds):
         if left <= 0:
             return out
         try:
-            out.append(json.loads(await asyncio.wait_for(ws.recv(), left)))
+            out.append(await asyncio.wait_for(ws.recv(), left))
         except asyncio.TimeoutError:
             return out
+
+
+async def collect(ws, seconds):
+    """All messages received over `seconds` of wall time, parsed as JSON."""
+    return [json.loads(m) for m in await collect_raw(ws, seconds)]
 
 
 def connect(url, **kw):

@@ -17,7 +17,7 @@ import time
 import unittest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "probe"))
-from harness import Server, connect, main, run  # noqa: E402
+from harness import Server, collect_raw, connect, main, run  # noqa: E402
 
 import rawws  # noqa: E402
 
@@ -60,17 +60,8 @@ def same_values(test, binary, js):
 
 async def gather_msgs(ws, seconds):
     """(kind, message) for every message over `seconds`: ('bin', decoded) or ('text', json)."""
-    out = []
-    deadline = time.monotonic() + seconds
-    while True:
-        left = deadline - time.monotonic()
-        if left <= 0:
-            return out
-        try:
-            m = await asyncio.wait_for(ws.recv(), left)
-        except asyncio.TimeoutError:
-            return out
-        out.append(("bin", decode(m)) if isinstance(m, bytes) else ("text", json.loads(m)))
+    return [("bin", decode(m)) if isinstance(m, bytes) else ("text", json.loads(m))
+            for m in await collect_raw(ws, seconds)]
 
 
 async def recv_text(ws, timeout=5.0):
