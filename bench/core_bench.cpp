@@ -12,7 +12,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "api/json_body.h"
@@ -138,31 +140,28 @@ api::TwinSpec BenchSpec() {
   return spec;
 }
 
-void BM_TelemetryFrameJson(benchmark::State& state) {
+// One telemetry frame of a twin 10 s in, encoded by `encode` (the JSON or the binary frame).
+void TelemetryFrameBench(benchmark::State& state,
+                         std::string (*encode)(std::string_view, const TelemetrySample&, int64_t)) {
   Twin twin(TwinConfig{});
   for (int i = 0; i < 500; ++i) twin.Step();
   const TelemetrySample s = twin.Telemetry();
   size_t bytes = 0;
   for (auto _ : state) {
-    std::string frame = api::TelemetryFrameJson("b-1234", s, 1'700'000'000'000'000'000);
+    std::string frame = encode("b-1234", s, 1'700'000'000'000'000'000);
     bytes = frame.size();
     benchmark::DoNotOptimize(frame);
   }
   state.counters["bytes"] = static_cast<double>(bytes);
 }
+
+void BM_TelemetryFrameJson(benchmark::State& state) {
+  TelemetryFrameBench(state, api::TelemetryFrameJson);
+}
 BENCHMARK(BM_TelemetryFrameJson);
 
 void BM_TelemetryFrameBinary(benchmark::State& state) {
-  Twin twin(TwinConfig{});
-  for (int i = 0; i < 500; ++i) twin.Step();
-  const TelemetrySample s = twin.Telemetry();
-  size_t bytes = 0;
-  for (auto _ : state) {
-    std::string frame = api::TelemetryFrameBinary("b-1234", s, 1'700'000'000'000'000'000);
-    bytes = frame.size();
-    benchmark::DoNotOptimize(frame);
-  }
-  state.counters["bytes"] = static_cast<double>(bytes);
+  TelemetryFrameBench(state, api::TelemetryFrameBinary);
 }
 BENCHMARK(BM_TelemetryFrameBinary);
 
