@@ -254,8 +254,10 @@ std::vector<FieldSpec> BuildTwinConfig() {
           .Max(100)
           .Default("10")
           .Runtime(kPatch),
-      Field("/time_scale", kNum, "Simulated seconds per wall-clock second")
-          .Min(0, true)
+      Field("/time_scale", kNum,
+            "Simulated seconds per wall-clock second (from 0.001: at the slowest, one 10 Hz "
+            "tick every 100 s of wall time)")
+          .Min(0.001)
           .Max(100)
           .Default("1")
           .Runtime(kPatch),
@@ -343,7 +345,8 @@ std::span<const FieldSpec> ForecastFields() {
       Field("/include_trajectory", kBool, "Return the predicted states every output_interval_s")
           .Default("false"),
       Field("/output_interval_s", kNum,
-            "Trajectory interval, a multiple of the control period (at most 20000 points)")
+            "Trajectory interval, a multiple of the control period (at most 20000 points after "
+            "the starting one)")
           .Unit("s")
           .Min(0, true)
           .Max(3600)

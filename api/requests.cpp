@@ -361,7 +361,7 @@ Result<ForecastRequest> ParseForecastBody(const json& body, const core::TwinConf
     if (req.output_stride_ticks > 0) {
       req.output_interval_s = static_cast<double>(req.output_stride_ticks) / hz;
       if (req.include_trajectory &&
-          req.horizon_ticks / req.output_stride_ticks + 1 > kMaxTrajectoryPoints) {
+          req.horizon_ticks / req.output_stride_ticks > kMaxTrajectoryPoints) {
         problems.ValueError(interval ? "/output_interval_s" : "/horizon_s",
                             "the trajectory would exceed " + std::to_string(kMaxTrajectoryPoints) +
                                 " points: choose a longer output_interval_s");
@@ -374,7 +374,8 @@ Result<ForecastRequest> ParseForecastBody(const json& body, const core::TwinConf
   }
 }
 
-ForecastOutcome RunForecast(const core::Twin& live, const ForecastRequest& request) {
+ForecastOutcome RunForecast(const core::Twin& live, const ForecastRequest& request,
+                            const std::function<bool()>& keep_going) {
   ForecastOutcome out{live, {}};
   core::Twin& twin = out.twin;
   // A paused twin is predicted as if resumed now.
@@ -386,6 +387,10 @@ ForecastOutcome RunForecast(const core::Twin& live, const ForecastRequest& reque
     out.trajectory.push_back(twin.Telemetry());
   }
   for (uint64_t i = 1; i <= request.horizon_ticks; ++i) {
+    if (keep_going && i % kForecastCheckTicks == 0 && !keep_going()) {
+      out.stopped = true;
+      break;
+    }
     if (!twin.Step().advanced) break;  // faulted: the prediction ends there
     if (request.include_trajectory && i % stride == 0) out.trajectory.push_back(twin.Telemetry());
   }

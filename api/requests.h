@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <span>
 #include <string>
@@ -116,10 +117,14 @@ Result<ForecastRequest> ParseForecastBody(const nlohmann::json& body,
 struct ForecastOutcome {
   core::Twin twin;
   std::vector<core::TelemetrySample> trajectory;
+  bool stopped = false;  // keep_going said no before the horizon was reached
 };
 // Runs a forecast on a copy of `live` (never touches it). Deterministic: with no changes the
-// result equals the live twin stepped horizon_ticks, bit for bit.
-ForecastOutcome RunForecast(const core::Twin& live, const ForecastRequest& request);
+// result equals the live twin stepped horizon_ticks, bit for bit. `keep_going`, when given, is
+// asked every kForecastCheckTicks ticks; false stops the run (outcome.stopped).
+inline constexpr uint64_t kForecastCheckTicks = 64;
+ForecastOutcome RunForecast(const core::Twin& live, const ForecastRequest& request,
+                            const std::function<bool()>& keep_going = {});
 
 // Control ticks in `interval_s` when it is a whole multiple (>= 1) of 1 / control_hz, else 0.
 uint64_t TicksInInterval(double interval_s, double control_hz);

@@ -84,7 +84,17 @@ std::vector<FieldSpec> TelemetryQuery() {
       Query("format", FieldType::kEnum, "json (frames) or csv (same as Accept: text/csv)");
   format.enum_values = {"json", "csv"};
   format.default_json = "\"json\"";
-  return {last, format};
+  FieldSpec limit = Query("limit", FieldType::kInteger,
+                          "Most frames in this page (oldest first); next_cursor (JSON) or the "
+                          "X-Next-Cursor header (CSV) continues after it");
+  limit.min = 1;
+  limit.max = static_cast<double>(kMaxTelemetryPage);
+  limit.default_json = "2000";  // kDefaultTelemetryPage (a string_view: a literal)
+  static_assert(kDefaultTelemetryPage == 2000);
+  FieldSpec cursor = Query("cursor", FieldType::kString,
+                           "next_cursor of the previous page: continue after its last frame "
+                           "(last_s is then not applied)");
+  return {last, format, limit, cursor};
 }
 
 const std::vector<Route>& BuildRoutes() {

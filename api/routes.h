@@ -18,6 +18,11 @@
 
 namespace shiptwin::api {
 
+// GET /twins/{id}/telemetry pages: frames per answer by default and at most (a page of JSON
+// frames is ~0.7 kB a frame, so an answer stays within a few MB whatever the history holds).
+inline constexpr size_t kDefaultTelemetryPage = 2000;
+inline constexpr size_t kMaxTelemetryPage = 5000;
+
 enum class Method { kGet, kPost, kPut, kPatch, kDelete };
 const char* ToString(Method method);  // "GET", ...
 std::optional<Method> ParseMethod(std::string_view text);

@@ -185,6 +185,13 @@ void TwinConfigRows(Table& t) {
     b("time_scale negative", R"({"time_scale": -1})", 422, "/time_scale");
     b("time_scale 100.5", R"({"time_scale": 100.5})", 422, "/time_scale");
     b("time_scale tiny", R"({"time_scale": 1e-400})", 422, "/time_scale");
+    // Below 0.001 a tick's period would leave the scheduler's clock arithmetic (1e-13 at 50 Hz
+    // is 2e20 ns a tick): refused, whatever the digits.
+    for (const char* tiny : {"1e-13", "5e-324", "1e-300", "2.2250738585072014e-308", "1e-12",
+                             "0.0009999", "9.99e-4", "1e-4"}) {
+      b(std::string("time_scale ") + tiny, std::string(R"({"time_scale": )") + tiny + "}", 422,
+        "/time_scale");
+    }
     b("seed negative", R"({"seed": -1})", 422, "/seed");
     b("seed 2^53", R"({"seed": 9007199254740992})", 422, "/seed");
     b("seed 2^64", R"({"seed": 18446744073709551616})", 422, "/seed");
@@ -237,6 +244,10 @@ void RuntimeChangeRows(Table& t) {
   t.Body(p, "speed null", R"({"speed_mps": null})", 422, "/speed_mps");
   t.Body(p, "time_scale 0", R"({"time_scale": 0})", 422, "/time_scale");
   t.Body(p, "time_scale 1000", R"({"time_scale": 1000})", 422, "/time_scale");
+  for (const char* tiny : {"1e-13", "5e-324", "1e-300", "0.0009999", "-1e-13"}) {
+    t.Body(p, std::string("time_scale ") + tiny, std::string(R"({"time_scale": )") + tiny + "}",
+           422, "/time_scale");
+  }
   t.Body(p, "telemetry_hz 0", R"({"telemetry_hz": 0})", 422, "/telemetry_hz");
   t.Body(p, "telemetry_hz 7", R"({"telemetry_hz": 7})", 422, "/telemetry_hz");
   t.Body(p, "telemetry_hz 60", R"({"telemetry_hz": 60})", 422, "/telemetry_hz");

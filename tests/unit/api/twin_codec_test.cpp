@@ -123,7 +123,7 @@ TEST(TwinCodec, ContractDefaultsAndRanges) {
       {"/actuators/fin_rate_deg_s", 0, true, 30, false},
       {"/actuators/time_constant_s", 0.01, false, 1, false},
       {"/control_hz", 10, false, 100, false},
-      {"/time_scale", 0, true, 100, false},
+      {"/time_scale", 0.001, false, 100, false},
       {"/seed", 0, false, 9007199254740991.0, false},
       {"/initial_state/phi_deg", -60, true, 60, true},
   };
