@@ -10,6 +10,7 @@ add_library(shiptwin_server_lib STATIC
   history_ring.cpp
   stream_sink.cpp
   twin_entry.cpp
+  cost_model.cpp
   scheduler.cpp
   twin_registry.cpp
   static_files.cpp

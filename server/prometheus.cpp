@@ -187,8 +187,11 @@ std::string ServerMetrics::Render(const ScrapeFigures& f, bool ready,
   Counter(out, "shiptwin_twins_created_total", "Twins created (POST, PUT, fork, demo).",
           twins_created_total.load());
   Counter(out, "shiptwin_twins_deleted_total", "Twins deleted.", twins_deleted_total.load());
-  Counter(out, "shiptwin_twin_faults_total", "Twins that faulted (non-finite state, integrator).",
-          twin_faults_total.load());
+  Counter(out, "shiptwin_twin_faults_total",
+          "Twins that faulted (non-finite state, integrator, overload).", twin_faults_total.load());
+  Counter(out, "shiptwin_twin_overloads_total",
+          "Twins faulted for asking more CPU than one twin may use (kMaxTwinCores).",
+          twin_overloads_total.load());
 
   Header(out, "shiptwin_connections", "gauge", "Open client connections, by kind.");
   Sample(out, "shiptwin_connections", "kind=\"http\"",
@@ -239,9 +242,20 @@ std::string ServerMetrics::Render(const ScrapeFigures& f, bool ready,
   Counter(out, "shiptwin_stream_stall_closes_total",
           "WebSocket connections closed with 1008 for not keeping up (--stall-timeout-s).",
           stream_stall_closes_total.load());
-  Gauge(out, "shiptwin_sim_load", "Simulated load: sum of time_scale x control_hz, ticks/s.",
-        f.sim_load);
-  Gauge(out, "shiptwin_sim_load_limit", "--max-sim-load, ticks/s (0 = none).", f.sim_load_limit);
+  Gauge(out, "shiptwin_sim_load",
+        "Simulated load: sum of time_scale x control_hz x tick weight, RK4 ticks/s.", f.sim_load);
+  Gauge(out, "shiptwin_sim_load_limit", "--max-sim-load, RK4 ticks/s (0 = none).",
+        f.sim_load_limit);
+  Header(out, "shiptwin_tick_cost_seconds", "gauge",
+         "Measured cost of one control tick, by integrator (admission weights).");
+  Sample(out, "shiptwin_tick_cost_seconds", "integrator=\"rk4\"", f.tick_cost_rk4_s);
+  Sample(out, "shiptwin_tick_cost_seconds", "integrator=\"cvode\"", f.tick_cost_cvode_s);
+  Gauge(out, "shiptwin_forecast_cpu_in_flight_seconds",
+        "Estimated CPU seconds of the forecasts admitted and not yet answered.",
+        forecast_cpu_in_flight_s.load());
+  Counter(out, "shiptwin_forecasts_cancelled_total",
+          "Forecasts stopped: client gone, or over the CPU budget.",
+          forecasts_cancelled_total.load());
   Counter(out, "shiptwin_connections_rejected_total",
           "Connections answered 503 and closed because --max-connections were open.",
           connections_rejected_total.load());

@@ -67,8 +67,10 @@ struct ScrapeFigures {
   uint64_t history_frames = 0;          // telemetry frames held in all history rings
   uint64_t subscriptions = 0;           // stream subscriptions over all twins
   uint64_t stream_queue_depth_max = 0;  // the fullest outgoing queue of any subscription
-  double sim_load = 0;                  // sum of time_scale x control_hz, ticks/s
+  double sim_load = 0;                  // sum of time_scale x control_hz x weight, ticks/s
   double sim_load_limit = 0;            // --max-sim-load (0 = none)
+  double tick_cost_rk4_s = 0;           // CostModel's current estimates
+  double tick_cost_cvode_s = 0;
 };
 
 class ServerMetrics {
@@ -89,6 +91,9 @@ class ServerMetrics {
   std::atomic<uint64_t> twins_created_total{0};
   std::atomic<uint64_t> twins_deleted_total{0};
   std::atomic<uint64_t> twin_faults_total{0};
+  std::atomic<uint64_t> twin_overloads_total{0};    // of those: faulted for asking too much CPU
+  std::atomic<double> forecast_cpu_in_flight_s{0};  // estimated, of admitted forecasts
+  std::atomic<uint64_t> forecasts_cancelled_total{0};
   // Refusals at the server's edge (issue 5).
   std::atomic<uint64_t> connections_rejected_total{0};  // over --max-connections
   std::atomic<uint64_t> rate_limited_total{0};          // 429 from --rate-limit-rps

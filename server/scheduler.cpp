@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <exception>
 #include <limits>
 #include <string>
+#include <thread>
 
 #include "server/thread_name.h"
 
@@ -16,9 +18,35 @@
 namespace shiptwin::server {
 
 namespace {
-constexpr int64_t kNever = std::numeric_limits<int64_t>::max();
+constexpr int64_t kNever = kNeverNs;
 constexpr int64_t kTimingWindowNs = 1'000'000'000;
+// How long a worker lets announced lockers go first before it continues (they normally take the
+// lock within microseconds; the bound only matters if one is descheduled meanwhile).
+constexpr int64_t kHandOffWaitNs = 2'000'000;
+
+std::string Figure(double v, int digits) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
+}
 }  // namespace
+
+std::unique_lock<std::mutex> Shard::Lock() {
+  waiting_.fetch_add(1, std::memory_order_acq_rel);
+  std::unique_lock<std::mutex> lock(mutex_);
+  waiting_.fetch_sub(1, std::memory_order_acq_rel);
+  return lock;
+}
+
+void Shard::HandOff(std::unique_lock<std::mutex>& lock) {
+  if (waiting_.load(std::memory_order_acquire) == 0) return;
+  lock.unlock();
+  const int64_t until = SteadyNowNs() + kHandOffWaitNs;
+  while (waiting_.load(std::memory_order_acquire) > 0 && SteadyNowNs() < until) {
+    std::this_thread::yield();
+  }
+  lock.lock();
+}
 
 TwinEntry* Shard::Find(const std::string& id) {
   auto it = index_.find(id);
@@ -85,10 +113,36 @@ void Shard::Stop() {
   cv_.notify_one();
 }
 
+void Shard::CheckOverload(TwinEntry& e, int64_t now) {
+  // The window's cheapest tick is what one tick costs this twin; its configuration asks for
+  // 1e9 / period_ns of them per second.
+  const double tick_ns = e.window_min_tick_ns;
+  e.window_min_tick_ns = 0;
+  if (!(tick_ns > 0)) return;
+  if (costs_) costs_->Observe(e.twin.config().integrator, tick_ns);
+  const double ticks_per_s = 1e9 / e.period_ns;
+  const double cores = tick_ns * 1e-9 * ticks_per_s;
+  if (cores <= kMaxTwinCores) {
+    e.overload_windows = 0;
+    return;
+  }
+  if (++e.overload_windows < kOverloadWindows) return;
+  e.overload_windows = 0;
+  metrics_.twin_overloads_total.fetch_add(1, std::memory_order_relaxed);
+  e.twin.Fault("overloaded: a tick costs " + Figure(tick_ns * 1e-3, 3) + " us and " +
+               Figure(ticks_per_s, 4) + " ticks/s (time_scale x control_hz) need " +
+               Figure(cores, 3) + " of a core, more than the " + Figure(kMaxTwinCores, 2) +
+               " one twin may use; lower time_scale or control_hz (or use rk4), then reset");
+  metrics_.twin_faults_total.fetch_add(1, std::memory_order_relaxed);
+  EmitEvent(e, api::EventKind::kFaulted, {{"reason", e.twin.state().fault_reason}}, metrics_);
+  (void)now;
+}
+
 void Shard::StepTwin(TwinEntry& e, int64_t now) {
   if (!e.Runnable()) return;
   uint64_t n = 0;
   while (e.next_deadline_ns <= now && n < kMaxCatchUpTicks) {
+    const int64_t tick_start = now;
     const double late_s = static_cast<double>(now - e.next_deadline_ns) * 1e-9;
     lateness_.Observe(late_s);
     e.lateness_window_max_s = std::max(e.lateness_window_max_s, late_s);
@@ -114,7 +168,7 @@ void Shard::StepTwin(TwinEntry& e, int64_t now) {
     ++ticks_;
     ++e.ticks_since_anchor;
     e.next_deadline_ns =
-        e.anchor_ns + std::llround(static_cast<double>(e.ticks_since_anchor) * e.period_ns);
+        DeadlineNs(e.anchor_ns, static_cast<double>(e.ticks_since_anchor), e.period_ns);
     if (r.faulted) {
       metrics_.twin_faults_total.fetch_add(1, std::memory_order_relaxed);
       EmitEvent(e, api::EventKind::kFaulted, {{"reason", e.twin.state().fault_reason}}, metrics_);
@@ -125,6 +179,8 @@ void Shard::StepTwin(TwinEntry& e, int64_t now) {
       PublishTelemetry(e, e.last_tick_wall_unix_ns, metrics_);
     }
     now = SteadyNowNs();
+    const double tick_ns = static_cast<double>(now - tick_start);
+    if (e.window_min_tick_ns == 0 || tick_ns < e.window_min_tick_ns) e.window_min_tick_ns = tick_ns;
   }
   if (e.next_deadline_ns <= now) {
     metrics_.tick_overruns_total.fetch_add(1, std::memory_order_relaxed);
@@ -137,10 +193,14 @@ void Shard::StepTwin(TwinEntry& e, int64_t now) {
       const int64_t mark_ns = e.rtf_mark_ns;
       const double mark_t = e.rtf_mark_t_s;
       const double late_max = e.lateness_window_max_s;
+      const double min_tick = e.window_min_tick_ns;
+      const int overloads = e.overload_windows;
       Reanchor(e, now);
       e.rtf_mark_ns = mark_ns;
       e.rtf_mark_t_s = mark_t;
       e.lateness_window_max_s = late_max;
+      e.window_min_tick_ns = min_tick;
+      e.overload_windows = overloads;
     }
   }
   if (now - e.rtf_mark_ns >= kTimingWindowNs) {
@@ -150,6 +210,7 @@ void Shard::StepTwin(TwinEntry& e, int64_t now) {
     e.rtf_mark_ns = now;
     e.rtf_mark_t_s = e.twin.state().t_s;
     e.lateness_window_max_s = 0;
+    CheckOverload(e, now);
   }
 }
 
@@ -163,22 +224,25 @@ bool Shard::Pass(std::unique_lock<std::mutex>& lock, int64_t& next) {
     last_resync_ns_ = now;
   }
   size_t stepped = 0;
+  int64_t chunk_start = now;
   for (size_t i = 0; i < twins_.size(); ++i) {
     if (due_[i] <= now) {
       TwinEntry& e = twins_[i];
       StepTwin(e, now);
       due_[i] = DueOf(e);
       now = SteadyNowNs();
-      if (++stepped % kTwinsPerLock == 0) {
+      if (++stepped % kTwinsPerLock == 0 || now - chunk_start >= kChunkNs) {
         // Let REST handlers in between; entries may move meanwhile (a missed one is still due at
         // the next pass, which starts at once: a handler's change wakes the worker, and a due
         // deadline is in the past).
         FlushCounters();
-        lock.unlock();
-        lock.lock();
-        if (stop_) return false;
-        now = SteadyNowNs();
-        if (i >= twins_.size()) break;
+        if (waiting_.load(std::memory_order_acquire) > 0) {
+          HandOff(lock);
+          if (stop_) return false;
+          now = SteadyNowNs();
+          if (i >= twins_.size()) break;
+        }
+        chunk_start = now;
       }
     }
     next = std::min(next, due_[i]);
@@ -193,6 +257,9 @@ void Shard::Run() {
     woken_ = false;
     int64_t next = kNever;
     if (!Pass(lock, next)) return;
+    // A shard that is always behind never sleeps: it still hands the lock over between passes.
+    HandOff(lock);
+    if (stop_) return;
     if (woken_) continue;
     // Wake at the earliest deadline, and at least once a second for the deadline re-read.
     const int64_t backstop = last_resync_ns_ + kTimingWindowNs;
@@ -207,7 +274,7 @@ void Shard::Run() {
 
 Scheduler::Scheduler(int threads, ServerMetrics& metrics) {
   const int n = std::max(1, threads);
-  for (int i = 0; i < n; ++i) shards_.push_back(std::make_unique<Shard>(metrics));
+  for (int i = 0; i < n; ++i) shards_.push_back(std::make_unique<Shard>(metrics, &costs_));
 }
 
 Scheduler::~Scheduler() { Stop(); }

@@ -15,11 +15,26 @@
 // than by reading every ~13 KB entry at every wake, and adds its tick counts and lateness
 // observations to the shared metrics once per pass.
 //
-// REST handlers mutate a twin under its shard's lock between ticks (the worker releases the lock
-// every kTwinsPerLock stepped twins) and call Shard::Refresh(entry) after changing its schedule or
-// status (Reanchor, resume, reset); Shard::WakeLocked() re-reads every twin's deadline.
+// Nobody waits on a busy worker. REST handlers, streams and the snapshotter take a shard through
+// Shard::Lock(), which announces them: the worker steps its twins in chunks (kTwinsPerLock twins
+// or kChunkNs of work, whichever comes first) and, at the end of every chunk and every pass, hands
+// the lock to whoever announced themselves before it takes it back (std::mutex alone is not fair:
+// a worker that is always behind would re-take it at once, forever). So a caller waits at most
+// about one chunk, however far behind the shard is.
+//
+// A twin that costs more than its share sheds its own load: every timing window (1 s) the worker
+// takes the twin's cheapest tick of the window (its cost, unaffected by preemption) times the
+// ticks per second its time_scale x control_hz asks for; a twin asking for more than
+// kMaxTwinCores of a core for kOverloadWindows windows in a row is faulted with the figures in its
+// reason (event `faulted`; reset it after lowering time_scale or control_hz), so it can never
+// starve the other twins of its shard. The cheapest ticks also feed the CostModel (admission).
+//
+// REST handlers mutate a twin under its shard's lock between ticks and call Shard::Refresh(entry)
+// after changing its schedule or status (Reanchor, resume, reset); Shard::WakeLocked() re-reads
+// every twin's deadline.
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <memory>
@@ -29,6 +44,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "server/cost_model.h"
 #include "server/prometheus.h"
 #include "server/twin_entry.h"
 
@@ -37,11 +53,18 @@ namespace shiptwin::server {
 inline constexpr uint64_t kMaxCatchUpTicks = 8;
 inline constexpr double kMaxLagS = 1.0;
 inline constexpr size_t kTwinsPerLock = 64;
+inline constexpr int64_t kChunkNs = 500'000;   // a worker hands its lock on at least this often
+inline constexpr double kMaxTwinCores = 0.25;  // of one core, what a single twin may ask for
+inline constexpr int kOverloadWindows = 2;     // consecutive windows over it before the fault
 
 class Shard {
  public:
-  explicit Shard(ServerMetrics& metrics) : metrics_(metrics) {}
+  explicit Shard(ServerMetrics& metrics, CostModel* costs = nullptr)
+      : metrics_(metrics), costs_(costs) {}
 
+  // The shard's lock for anyone but its worker: the worker hands it over at its next chunk
+  // boundary (see above), so the wait is bounded by one chunk.
+  std::unique_lock<std::mutex> Lock();
   std::mutex& mutex() { return mutex_; }
   // The following require mutex() held.
   TwinEntry* Find(const std::string& id);
@@ -69,9 +92,14 @@ class Shard {
   void StepTwin(TwinEntry& entry, int64_t now_ns);
   static int64_t DueOf(const TwinEntry& entry);
   void FlushCounters();
+  // Lets every thread waiting in Lock() have the shard before the worker continues.
+  void HandOff(std::unique_lock<std::mutex>& lock);
+  void CheckOverload(TwinEntry& entry, int64_t now_ns);
 
   ServerMetrics& metrics_;
+  CostModel* costs_;
   std::mutex mutex_;
+  std::atomic<int> waiting_{0};
   std::condition_variable cv_;
   std::vector<TwinEntry> twins_;
   std::vector<int64_t> due_;  // due_[i]: twins_[i]'s next deadline, or never when not running
@@ -96,8 +124,11 @@ class Scheduler {
   void Stop();  // joins the workers
   size_t shard_count() const { return shards_.size(); }
   Shard& shard(size_t i) { return *shards_[i]; }
+  CostModel& costs() { return costs_; }
+  const CostModel& costs() const { return costs_; }
 
  private:
+  CostModel costs_;
   std::vector<std::unique_ptr<Shard>> shards_;
   std::vector<std::thread> workers_;
 };

@@ -36,6 +36,15 @@ double TickPeriodNs(const core::TwinConfig& config) {
   return 1e9 / (config.control_hz * config.time_scale);
 }
 
+int64_t DeadlineNs(int64_t anchor_ns, double ticks, double period_ns) {
+  // In double: 9.2e18 ns is beyond any product the API admits, but a bad value must saturate,
+  // not wrap (an int64 overflow would put the deadline in the past and the worker would spin).
+  const double t = static_cast<double>(anchor_ns) + ticks * period_ns;
+  if (!(t < 9.0e18)) return kNeverNs;  // also NaN
+  if (t <= 0) return 0;
+  return static_cast<int64_t>(std::llround(t));
+}
+
 void Reanchor(TwinEntry& entry, int64_t now_ns) {
   entry.period_ns = TickPeriodNs(entry.twin.config());
   // The grid is (k + phase / kPacingPhases) * period from the steady clock's epoch; the first
@@ -43,13 +52,15 @@ void Reanchor(TwinEntry& entry, int64_t now_ns) {
   const double offset = static_cast<double>(entry.uid % kPacingPhases) /
                         static_cast<double>(kPacingPhases) * entry.period_ns;
   const double k = std::ceil((static_cast<double>(now_ns) - offset) / entry.period_ns);
-  entry.anchor_ns = static_cast<int64_t>(std::llround(k * entry.period_ns + offset));
+  entry.anchor_ns = DeadlineNs(0, 1.0, k * entry.period_ns + offset);
   if (entry.anchor_ns < now_ns) entry.anchor_ns = now_ns;
   entry.ticks_since_anchor = 0;
   entry.next_deadline_ns = entry.anchor_ns;
   entry.rtf_mark_ns = now_ns;
   entry.rtf_mark_t_s = entry.twin.state().t_s;
   entry.lateness_window_max_s = 0;
+  entry.window_min_tick_ns = 0;
+  entry.overload_windows = 0;
 }
 
 void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& metrics) {

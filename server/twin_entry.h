@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <memory>
 #include <span>
 #include <string>
@@ -73,6 +74,9 @@ struct TwinEntry {
   double real_time_factor = 0;       // simulated s per wall s over the last completed window
   double lateness_window_max_s = 0;  // max tick lateness in the current window
   double tick_lateness_max_s = 0;    // ... in the last completed window
+  double window_min_tick_ns = 0;     // the cheapest tick of the current window (0 = none yet)
+  int overload_windows = 0;          // consecutive windows asking for more than its share
+  double charged_load = 0;           // what the registry counts for it against --max-sim-load
   int64_t last_tick_wall_unix_ns = 0;
 
   bool Runnable() const { return twin.state().status == core::TwinStatus::kRunning; }
@@ -83,6 +87,10 @@ struct TwinEntry {
 void Reanchor(TwinEntry& entry, int64_t now_ns);
 // The wall-clock period of one control tick, ns.
 double TickPeriodNs(const core::TwinConfig& config);
+// anchor + ticks x period, saturated to [0, kNeverNs] (a period too long for the clock's range
+// yields kNeverNs, never an overflow).
+inline constexpr int64_t kNeverNs = std::numeric_limits<int64_t>::max();
+int64_t DeadlineNs(int64_t anchor_ns, double ticks, double period_ns);
 
 // Records a telemetry frame: history ring, and (only when someone listens) one serialisation
 // per format its accepting subscribers want (JSON, binary: the sink's format), each shared by

@@ -42,7 +42,7 @@ Shard& TwinRegistry::LeastLoadedShard() {
   size_t best_size = std::numeric_limits<size_t>::max();
   for (size_t i = 0; i < scheduler_.shard_count(); ++i) {
     Shard& s = scheduler_.shard(i);
-    std::lock_guard<std::mutex> lock(s.mutex());
+    auto lock = s.Lock();
     if (s.size() < best_size) {
       best = i;
       best_size = s.size();
@@ -51,7 +51,9 @@ Shard& TwinRegistry::LeastLoadedShard() {
   return scheduler_.shard(best);
 }
 
-double SimLoad(const core::TwinConfig& config) { return config.time_scale * config.control_hz; }
+double TwinRegistry::SimLoad(const core::TwinConfig& config) const {
+  return config.time_scale * config.control_hz * scheduler_.costs().Weight(config.integrator);
+}
 
 double TwinRegistry::sim_load() const {
   std::lock_guard<std::mutex> lock(load_mutex_);
@@ -68,9 +70,11 @@ api::Problem TwinRegistry::SimLoadProblem(double extra, std::string_view pointer
   };
   const std::string detail =
       "this server simulates at most " + num(options_.max_sim_load) +
-      " control ticks per second in all (--max-sim-load, the sum of time_scale x control_hz); " +
-      num(now) + " are in use and this needs " + num(extra) +
-      " more: lower time_scale or control_hz, or delete a twin";
+      " RK4 control ticks per second in all (--max-sim-load: the sum of time_scale x control_hz "
+      "x the measured cost of the twin's tick in RK4 ticks, " +
+      num(scheduler_.costs().Weight(core::IntegratorKind::kCvode)) + " for cvode); " + num(now) +
+      " are in use and this needs " + num(extra) +
+      " more: lower time_scale or control_hz, use rk4, or delete a twin";
   return api::MakeProblem(429, detail,
                           {{std::string(pointer), "over the server's simulated load limit"}});
 }
@@ -115,9 +119,10 @@ api::Result<CreateOutcome> TwinRegistry::InsertLocked(
   out.status = 201;
   out.id = identity.id;
   {
-    std::lock_guard<std::mutex> lock(shard.mutex());
+    auto lock = shard.Lock();
     const size_t capacity = HistoryCapacity(options_.history_s, twin.config().telemetry_hz);
     TwinEntry entry(next_uid_.fetch_add(1), std::move(identity), std::move(twin), capacity);
+    entry.charged_load = load;
     Reanchor(entry, SteadyNowNs());
     if (prepare) prepare(entry);
     TwinEntry& placed = shard.Insert(std::move(entry));
@@ -143,7 +148,7 @@ api::Result<CreateOutcome> TwinRegistry::Create(api::TwinSpec spec, CreateMode m
     }
     // PUT: identical -> 200 with the existing twin, different -> 409.
     Shard& shard = scheduler_.shard(it->second);
-    std::lock_guard<std::mutex> shard_lock(shard.mutex());
+    auto shard_lock = shard.Lock();
     TwinEntry* e = shard.Find(spec.id);
     if (!e) return api::MakeProblem(500, "registry out of step for '" + spec.id + "'");
     api::TwinSpec current = e->identity;
@@ -198,7 +203,7 @@ bool TwinRegistry::WithTwin(std::string_view id,
   auto it = shard_of_.find(id);
   if (it == shard_of_.end()) return false;
   Shard& shard = scheduler_.shard(it->second);
-  std::lock_guard<std::mutex> lock(shard.mutex());
+  auto lock = shard.Lock();
   TwinEntry* e = shard.Find(std::string(id));
   if (!e) return false;
   fn(*e, shard);
@@ -211,7 +216,7 @@ TwinRegistry::Page TwinRegistry::List(const std::string& cursor, size_t limit) {
   auto it = cursor.empty() ? shard_of_.begin() : shard_of_.upper_bound(cursor);
   for (; it != shard_of_.end() && page.items.size() < limit; ++it) {
     Shard& shard = scheduler_.shard(it->second);
-    std::lock_guard<std::mutex> lock(shard.mutex());
+    auto lock = shard.Lock();
     if (TwinEntry* e = shard.Find(it->first)) page.items.push_back(CaptureView(*e));
   }
   if (it != shard_of_.end() && !page.items.empty()) {
@@ -226,13 +231,13 @@ bool TwinRegistry::Delete(const std::string& id) {
   if (it == shard_of_.end()) return false;
   Shard& shard = scheduler_.shard(it->second);
   {
-    std::lock_guard<std::mutex> lock(shard.mutex());
+    auto lock = shard.Lock();
     if (TwinEntry* e = shard.Find(id)) {
       EmitEvent(*e, api::EventKind::kDeleted, nlohmann::json::object(), metrics_);
       for (const Subscription& s : e->subscribers) {
         if (s.close_on_delete) s.sink->PushClose(1000);
       }
-      TryChangeLoad(SimLoad(e->twin.config()), 0);
+      TryChangeLoad(e->charged_load, 0);
     }
     shard.Remove(id);
   }
@@ -353,7 +358,7 @@ void TwinRegistry::CopyAll(size_t events_kept,
       out.clear();
       const size_t end = std::min(ids[i].size(), begin + kTwinsPerLock);
       {
-        std::lock_guard<std::mutex> lock(shard.mutex());
+        auto lock = shard.Lock();
         for (size_t k = begin; k < end; ++k) {
           const TwinEntry* e = shard.Find(ids[i][k]);
           if (!e) continue;
@@ -417,7 +422,7 @@ api::Result<CreateOutcome> TwinRegistry::Restore(const api::TwinSpec& identity, 
 void TwinRegistry::ReanchorAll() {
   for (size_t i = 0; i < scheduler_.shard_count(); ++i) {
     Shard& shard = scheduler_.shard(i);
-    std::lock_guard<std::mutex> lock(shard.mutex());
+    auto lock = shard.Lock();
     const int64_t now = SteadyNowNs();
     for (TwinEntry& e : shard.twins()) Reanchor(e, now);
     shard.WakeLocked();
@@ -430,7 +435,7 @@ ScrapeFigures TwinRegistry::Scrape() {
   double rtf_min = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < scheduler_.shard_count(); ++i) {
     Shard& shard = scheduler_.shard(i);
-    std::lock_guard<std::mutex> lock(shard.mutex());
+    auto lock = shard.Lock();
     for (const TwinEntry& e : shard.twins()) {
       switch (e.twin.state().status) {
         case core::TwinStatus::kRunning:
@@ -454,6 +459,8 @@ ScrapeFigures TwinRegistry::Scrape() {
   }
   f.sim_load = sim_load();
   f.sim_load_limit = options_.max_sim_load;
+  f.tick_cost_rk4_s = scheduler_.costs().TickCostNs(core::IntegratorKind::kRk4) * 1e-9;
+  f.tick_cost_cvode_s = scheduler_.costs().TickCostNs(core::IntegratorKind::kCvode) * 1e-9;
   if (f.twins.running) {
     f.real_time_factor_min = rtf_min;
     f.real_time_factor_mean = rtf_sum / static_cast<double>(f.twins.running);

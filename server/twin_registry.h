@@ -1,11 +1,12 @@
 // The twin registry: which twins exist (id -> shard, sorted for paging), their creation and
-// deletion, the limits (--max-twins, --max-sim-load = the sum of time_scale x control_hz over all
-// twins, paused ones included since they may resume at any moment, and
-// --max-subscribers-per-twin), the stream subscriptions (subscribe, set_rate, resume with
-// replay/gap, unsubscribe), and the snapshot side of --state-dir (copying every twin's state for
-// the snapshot writer, hosting twins restored from a snapshot). Everything that touches a twin
-// does it under the twin's shard lock through WithTwin(), so REST changes land between ticks.
-// Lock order: the id map, then a shard, then the load counter.
+// deletion, the limits (--max-twins, --max-sim-load = the sum over all twins of time_scale x
+// control_hz x the measured cost of a tick of its integrator in RK4 ticks (server/cost_model.h),
+// paused ones included since they may resume at any moment, and --max-subscribers-per-twin), the
+// stream subscriptions (subscribe, set_rate, resume with replay/gap, unsubscribe), and the snapshot
+// side of --state-dir (copying every twin's state for the snapshot writer, hosting twins restored
+// from a snapshot). Everything that touches a twin does it under the twin's shard lock through
+// WithTwin(), so REST changes land between ticks. Lock order: the id map, then a shard, then the
+// load counter.
 #pragma once
 
 #include <atomic>
@@ -38,9 +39,6 @@ struct RegistryOptions {
   double max_sim_load = 0;               // ticks/s; 0 = no limit
   int64_t max_subscribers_per_twin = 0;  // 0 = no limit
 };
-
-// A twin's simulated load: control ticks per wall second (time_scale x control_hz).
-double SimLoad(const core::TwinConfig& config);
 
 // What the snapshot writer needs of one twin, copied under its shard lock (about a microsecond)
 // so the encoding runs outside it.
@@ -101,6 +99,10 @@ class TwinRegistry {
   // changed) when the new total would exceed --max-sim-load.
   bool TryChangeLoad(double old_load, double new_load);
   double sim_load() const;
+  // A twin's simulated load: control ticks per wall second (time_scale x control_hz) times the
+  // cost of one of its ticks in RK4 ticks (CostModel::Weight), as charged when it is admitted.
+  double SimLoad(const core::TwinConfig& config) const;
+  const CostModel& costs() const { return scheduler_.costs(); }
   // The 429 answer for a change that would exceed --max-sim-load by adding `extra` ticks/s.
   api::Problem SimLoadProblem(double extra, std::string_view pointer) const;
 

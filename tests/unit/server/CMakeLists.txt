@@ -18,6 +18,7 @@ shiptwin_add_gtest(server_wake_tests
 # and what it uses are compiled again with SHIPTWIN_FAULT_INJECTION (plain C++, no Beast), so the
 # shipped shiptwin-server has no injection hook at all.
 add_library(shiptwin_server_faults STATIC
+  ${PROJECT_SOURCE_DIR}/server/cost_model.cpp
   ${PROJECT_SOURCE_DIR}/server/scheduler.cpp
   ${PROJECT_SOURCE_DIR}/server/twin_registry.cpp
   ${PROJECT_SOURCE_DIR}/server/twin_entry.cpp

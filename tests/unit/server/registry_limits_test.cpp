@@ -34,6 +34,37 @@ api::TwinSpec Spec(const std::string& id, double time_scale = 1.0, double contro
   return s;
 }
 
+// --max-sim-load weighs a twin by what its ticks cost (server/cost_model.h): a CVODE tick counts
+// as many RK4 ticks, so three CVODE twins at 100 Hz x 100 cannot pass for 30,000 ticks/s.
+TEST(RegistryLimits, ATwinIsChargedItsMeasuredCost) {
+  ServerMetrics metrics;
+  Scheduler scheduler(1, metrics);
+  RegistryOptions options;
+  options.max_sim_load = 100000;
+  TwinRegistry registry(scheduler, metrics, options);
+  const double w = scheduler.costs().Weight(core::IntegratorKind::kCvode);
+  ASSERT_GT(w, 10);
+  EXPECT_TRUE(registry.Create(Spec("rk4", 100, 100), TwinRegistry::CreateMode::kPost).ok());
+  EXPECT_EQ(registry.sim_load(), 10000);
+  api::TwinSpec heavy = Spec("cvode", 100, 100);
+  heavy.config.integrator = core::IntegratorKind::kCvode;
+  auto refused = registry.Create(heavy, TwinRegistry::CreateMode::kPost);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.problem().status, 429);
+  EXPECT_EQ(refused.problem().errors.at(0).pointer, "/time_scale");
+  EXPECT_NE(refused.problem().detail.find("cvode"), std::string::npos);
+  EXPECT_EQ(registry.sim_load(), 10000);
+  api::TwinSpec light = Spec("cvode-slow", 1, 50);
+  light.config.integrator = core::IntegratorKind::kCvode;
+  ASSERT_TRUE(registry.Create(light, TwinRegistry::CreateMode::kPost).ok());
+  EXPECT_NEAR(registry.sim_load(), 10000 + 50 * w, 1e-6);
+  // The weight moves with measurements; a deletion gives back exactly what was charged.
+  for (int i = 0; i < 200; ++i) scheduler.costs().Observe(core::IntegratorKind::kCvode, 1e7);
+  EXPECT_GT(scheduler.costs().Weight(core::IntegratorKind::kCvode), w);
+  ASSERT_TRUE(registry.Delete("cvode-slow"));
+  EXPECT_NEAR(registry.sim_load(), 10000, 1e-6);
+}
+
 TEST(RegistryLimits, SimulatedLoadIsBounded) {
   ServerMetrics metrics;
   Scheduler scheduler(1, metrics);

@@ -195,5 +195,117 @@ TEST(Scheduler, EveryPhaseKeepsRealTimeAndTheTickCountsAddUp) {
   }
 }
 
+// Deadline arithmetic saturates: a period beyond the clock's range never wraps into the past.
+TEST(Scheduler, DeadlinesSaturateInsteadOfOverflowing) {
+  EXPECT_EQ(DeadlineNs(1000, 3, 10), 1030);
+  EXPECT_EQ(DeadlineNs(0, 1, 2e20), kNeverNs);  // time_scale 1e-13 at 50 Hz: 2e20 ns a tick
+  EXPECT_EQ(DeadlineNs(5, 1, std::numeric_limits<double>::infinity()), kNeverNs);
+  EXPECT_EQ(DeadlineNs(5, 1, std::numeric_limits<double>::quiet_NaN()), kNeverNs);
+  EXPECT_EQ(DeadlineNs(9'000'000'000'000'000'000, 1e9, 1e9), kNeverNs);
+  EXPECT_EQ(DeadlineNs(10, -1, 100), 0);
+  for (double scale : {1e-13, 1e-20, 5e-324}) {
+    api::TwinSpec spec = Spec("slow", 1.0);
+    api::ResolveDefaults(spec, "slow", 5);
+    spec.config.time_scale = scale;  // below the API's range: only the arithmetic is tested
+    TwinEntry e(1, spec, core::Twin(spec.config), 4);
+    Reanchor(e, 1'000'000'000);
+    EXPECT_GE(e.next_deadline_ns, 1'000'000'000) << scale;  // never due in the past
+  }
+}
+
+// A shard whose worker is always behind (three CVODE twins asking for a core each) still lets
+// other threads in within about one chunk, and sheds the load by faulting the twins that ask for
+// more than a twin may use, with the figures in their reason. Before the hand-off the worker
+// re-took its lock at once and a REST handler waited forever.
+TEST(Scheduler, ABusyWorkerHandsItsLockOverAndFaultsOverloadedTwins) {
+  ServerMetrics metrics;
+  Scheduler scheduler(1, metrics);
+  TwinRegistry registry(scheduler, metrics, {100, 10});  // no --max-sim-load: admission is off
+  for (int i = 0; i < 3; ++i) {
+    api::TwinSpec s = Spec("cvode" + std::to_string(i), 100.0);
+    s.config.integrator = core::IntegratorKind::kCvode;
+    s.config.control_hz = 100;
+    s.config.telemetry_hz = 10;
+    ASSERT_TRUE(registry.Create(s, TwinRegistry::CreateMode::kPost).ok());
+  }
+  ASSERT_TRUE(registry.Create(Spec("rk4", 1.0), TwinRegistry::CreateMode::kPost).ok());
+  scheduler.Start();
+  double worst_wait_s = 0;
+  int faulted = 0;
+  std::string reason;
+  const auto until = std::chrono::steady_clock::now() + 8s;
+  while (std::chrono::steady_clock::now() < until && faulted < 3) {
+    faulted = 0;
+    for (int i = 0; i < 3; ++i) {
+      const auto t0 = std::chrono::steady_clock::now();
+      registry.WithTwin("cvode" + std::to_string(i), [&](TwinEntry& e, Shard&) {
+        if (e.twin.state().status == core::TwinStatus::kFaulted) {
+          ++faulted;
+          reason = e.twin.state().fault_reason;
+        }
+      });
+      worst_wait_s =
+          std::max(worst_wait_s,
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    std::this_thread::sleep_for(5ms);
+  }
+  core::TwinStatus rk4_status = core::TwinStatus::kFaulted;
+  double rk4_t = 0;
+  registry.WithTwin("rk4", [&](TwinEntry& e, Shard&) {
+    rk4_status = e.twin.state().status;
+    rk4_t = e.twin.state().t_s;
+  });
+  scheduler.Stop();
+  EXPECT_EQ(faulted, 3);
+  EXPECT_NE(reason.find("overloaded"), std::string::npos) << reason;
+  EXPECT_NE(reason.find("of a core"), std::string::npos) << reason;
+  EXPECT_EQ(metrics.twin_overloads_total.load(), 3u);
+  EXPECT_EQ(rk4_status, core::TwinStatus::kRunning);  // the cheap twin was never touched
+  EXPECT_GT(rk4_t, 0);
+  if (kTimingAsserted) {
+    EXPECT_LT(worst_wait_s, 0.1) << "a lock wait of " << worst_wait_s << " s";
+  }
+}
+
+TEST(CostModel, CalibratesWeighsAndFollowsMeasurements) {
+  CostModel costs;
+  costs.Calibrate();
+  EXPECT_EQ(costs.Weight(core::IntegratorKind::kRk4), 1.0);
+  // A CVODE tick (BDF with Newton iterations, tight tolerances) costs far more than an RK4 one.
+  EXPECT_GT(costs.Weight(core::IntegratorKind::kCvode), 10);
+  const double rk4 = costs.TickCostNs(core::IntegratorKind::kRk4);
+  EXPECT_GT(rk4, 0);
+  EXPECT_NEAR(costs.CpuSeconds(core::IntegratorKind::kRk4, 1e6), rk4 * 1e-3, 1e-12);
+  // Measurements pull the estimate; nonsense is ignored.
+  for (int i = 0; i < 500; ++i) costs.Observe(core::IntegratorKind::kRk4, 10 * rk4);
+  EXPECT_GT(costs.TickCostNs(core::IntegratorKind::kRk4), 5 * rk4);
+  const double before = costs.TickCostNs(core::IntegratorKind::kCvode);
+  costs.Observe(core::IntegratorKind::kCvode, std::numeric_limits<double>::quiet_NaN());
+  costs.Observe(core::IntegratorKind::kCvode, -1);
+  costs.Observe(core::IntegratorKind::kCvode, 1e300);
+  EXPECT_EQ(costs.TickCostNs(core::IntegratorKind::kCvode), before);
+}
+
+// A cheap twin at the top of the API's rates (100 Hz x time_scale 100) is not overloaded.
+TEST(Scheduler, AFastRk4TwinIsNotOverloaded) {
+  ServerMetrics metrics;
+  Scheduler scheduler(1, metrics);
+  TwinRegistry registry(scheduler, metrics, {100, 10});
+  api::TwinSpec s = Spec("fast", 100.0);
+  s.config.control_hz = 100;
+  s.config.telemetry_hz = 10;
+  ASSERT_TRUE(registry.Create(s, TwinRegistry::CreateMode::kPost).ok());
+  scheduler.Start();
+  std::this_thread::sleep_for(2500ms);
+  scheduler.Stop();
+  if (!kTimingAsserted) return;  // a sanitized tick costs 10-30x: the quarter core may be reached
+  registry.WithTwin("fast", [&](TwinEntry& e, Shard&) {
+    EXPECT_EQ(e.twin.state().status, core::TwinStatus::kRunning) << e.twin.state().fault_reason;
+    EXPECT_GT(e.twin.state().t_s, 50);
+  });
+  EXPECT_EQ(metrics.twin_overloads_total.load(), 0u);
+}
+
 }  // namespace
 }  // namespace shiptwin::server
