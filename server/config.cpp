@@ -132,8 +132,19 @@ const std::vector<Flag>& Flags() {
          return c.max_sim_load > 0 ? Num(c.max_sim_load)
                                    : "0 (auto: " + Num(EffectiveSimLoadLimit(c)) + ")";
        },
-       "most simulated load, sum of time_scale x control_hz over twins, ticks/s; more is 429 "
+       "most simulated load in RK4 ticks/s: the sum over twins of time_scale x control_hz x the "
+       "measured cost of a tick of the twin's integrator in RK4 ticks; more is 429 "
        "(0 = auto: 250000 per --sim-threads)"},
+      {"forecast-cpu-budget-s", Kind::kNumber, 0, 3600, true,
+       [](ServerConfig& c, const std::string&, double v) { c.forecast_cpu_budget_s = v; },
+       [](const ServerConfig& c) { return Num(c.forecast_cpu_budget_s); },
+       "most CPU seconds one forecast may be estimated to take (422 beyond); a run past twice "
+       "it is stopped (10)"},
+      {"max-forecast-cpu-s", Kind::kNumber, 0, 86400, true,
+       [](ServerConfig& c, const std::string&, double v) { c.max_forecast_cpu_s = v; },
+       [](const ServerConfig& c) { return Num(c.max_forecast_cpu_s); },
+       "most estimated CPU seconds of all forecasts in flight, answers not yet written "
+       "included; more is 429 (20)"},
       {"stall-timeout-s", Kind::kNumber, 0, 3600, true,
        [](ServerConfig& c, const std::string&, double v) { c.stall_timeout_s = v; },
        [](const ServerConfig& c) { return Num(c.stall_timeout_s); },

@@ -40,11 +40,13 @@ struct ServerConfig {
   std::string trusted_proxy;               // comma-separated IP addresses
   int64_t max_connections = 1000;          // open TCP connections (HTTP + WebSocket); 503 beyond
   int64_t max_subscribers_per_twin = 256;  // stream subscriptions of one twin; 429 beyond
-  double max_sim_load = 0;        // ticks/s, sum of time_scale x control_hz; 0 = auto (see below)
-  double stall_timeout_s = 10;    // a WebSocket client not keeping up this long: close 1008
-  double request_timeout_s = 10;  // a request's head and body must arrive within this
-  double idle_timeout_s = 30;     // an idle keep-alive HTTP connection is closed after this
-  double history_s = 300;         // telemetry ring length per twin, simulated seconds
+  double max_sim_load = 0;  // RK4 ticks/s, sum of time_scale x control_hz x weight; 0 = auto
+  double forecast_cpu_budget_s = 10;  // one forecast's estimated CPU (422 beyond)
+  double max_forecast_cpu_s = 20;     // all forecasts in flight (429 beyond)
+  double stall_timeout_s = 10;        // a WebSocket client not keeping up this long: close 1008
+  double request_timeout_s = 10;      // a request's head and body must arrive within this
+  double idle_timeout_s = 30;         // an idle keep-alive HTTP connection is closed after this
+  double history_s = 300;             // telemetry ring length per twin, simulated seconds
   double drain_delay_s = 0;
   double shutdown_timeout_s = 8;
   LogLevel log_level = LogLevel::kInfo;

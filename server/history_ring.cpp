@@ -100,6 +100,38 @@ std::vector<HistoryRecord> HistoryRing::Since(uint64_t since_seq, uint64_t strid
   return out;
 }
 
+std::vector<HistoryRecord> HistoryRing::Page(std::optional<uint64_t> after_seq, double last_s,
+                                             size_t limit, bool& more) const {
+  std::vector<HistoryRecord> out;
+  more = false;
+  if (size_ == 0) return out;
+  size_t i = 0;
+  if (after_seq) {
+    const uint64_t first = at(0).sample.seq;
+    if (*after_seq >= first) {
+      i = static_cast<size_t>(std::min<uint64_t>(*after_seq - first + 1, size_));
+      while (i > 0 && at(i - 1).sample.seq > *after_seq) --i;
+      while (i < size_ && at(i).sample.seq <= *after_seq) ++i;
+    }
+  } else {
+    const double newest_t = newest().sample.t_s;
+    i = size_;
+    double later_t = newest_t;
+    while (i > 0) {
+      const HistoryRecord& r = at(i - 1);
+      if (r.sample.t_s > later_t) break;  // a reset: t_s went back to 0 after this record
+      if (newest_t - r.sample.t_s > last_s + 1e-9) break;
+      later_t = r.sample.t_s;
+      --i;
+    }
+  }
+  const size_t n = std::min(limit, size_ - i);
+  out.reserve(n);
+  for (size_t k = 0; k < n; ++k) out.push_back(at(i + k));
+  more = i + n < size_;
+  return out;
+}
+
 std::vector<HistoryRecord> HistoryRing::Last(double last_s) const {
   std::vector<HistoryRecord> out;
   if (size_ == 0) return out;

@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "core/twin.h"
@@ -51,6 +52,10 @@ class HistoryRing {
   // The records of the last `last_s` simulated seconds up to the newest (stops at a reset, where
   // t_s goes back), oldest first.
   std::vector<HistoryRecord> Last(double last_s) const;
+  // One page of at most `limit` records, oldest first: those after `after_seq` when given, else
+  // those of the last `last_s` seconds (as Last). `more` tells whether records follow the page.
+  std::vector<HistoryRecord> Page(std::optional<uint64_t> after_seq, double last_s, size_t limit,
+                                  bool& more) const;
   // Index of the record with `seq`, or size() when not held.
   size_t IndexOfSeq(uint64_t seq) const;
 

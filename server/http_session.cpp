@@ -5,6 +5,9 @@
 #include <optional>
 #include <random>
 
+#include <sys/socket.h>
+#include <cerrno>
+
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/strand.hpp>
@@ -294,18 +297,39 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     if (out.deferred) {
       auto job = std::move(out.deferred);
       std::string route = out.route;
+      if (out.cancel) WatchForHangUp(out.cancel);
       state_.run_blocking(
           [self = shared_from_this(), job = std::move(job), route, version, keep_alive]() mutable {
             HttpResponse answer = job();
             answer.route = route;
             net::post(self->stream_.get_executor(),
                       [self, answer = std::move(answer), version, keep_alive]() mutable {
+                        self->watching_ = false;
+                        beast::error_code ignored;
+                        self->stream_.socket().cancel(ignored);  // the hang-up watch
                         self->Send(std::move(answer), version, keep_alive);
                       });
           });
       return;
     }
     Send(std::move(out), version, keep_alive);
+  }
+
+  // While a deferred job runs nothing reads the socket: wait for it to become readable. End of
+  // stream or an error there means the client has gone, and the job is told to stop; bytes of a
+  // pipelined next request are left for the next read.
+  void WatchForHangUp(const std::shared_ptr<std::atomic<bool>>& cancel) {
+    watching_ = true;
+    stream_.socket().async_wait(
+        tcp::socket::wait_read, [self = shared_from_this(), cancel](beast::error_code ec) {
+          if (!self->watching_ || ec == net::error::operation_aborted) return;
+          char byte;
+          const ssize_t n =
+              ::recv(self->stream_.socket().native_handle(), &byte, 1, MSG_PEEK | MSG_DONTWAIT);
+          if (ec || n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK)) {
+            cancel->store(true);
+          }
+        });
   }
 
   void Send(HttpResponse out, unsigned version, bool keep_alive) {
@@ -347,7 +371,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
 
     stream_.expires_after(Seconds(state_.config.request_timeout_s));
     http::async_write(stream_, *res,
-                      [self = shared_from_this(), res, keep](beast::error_code ec, std::size_t) {
+                      [self = shared_from_this(), res, keep, hold = std::move(out.hold)](
+                          beast::error_code ec, std::size_t) {
+                        (void)hold;  // released here, once the bytes are written
                         if (ec || !keep) return self->DoClose();
                         self->DoRead();
                       });
@@ -376,6 +402,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
   bool busy_ = false;
   bool shutdown_ = false;
   bool close_after_ = false;
+  bool watching_ = false;  // a hang-up watch is pending (WatchForHangUp)
 };
 
 }  // namespace

@@ -4,6 +4,8 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
+#include <ctime>
 #include <memory>
 
 #include "api/json_body.h"
@@ -40,6 +42,19 @@ std::string MediaType(std::string_view content_type) {
 api::Problem QueryProblem(const std::string& name, const std::string& detail) {
   return api::MakeProblem(422, "query parameter " + name + ": " + detail,
                           {{"/query/" + name, detail}});
+}
+
+std::string Figure(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
+// CPU time of the calling thread, s.
+double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
 }
 
 api::Problem NoTwin(const std::string& id) { return api::MakeProblem(404, "no twin '" + id + "'"); }
@@ -355,11 +370,12 @@ HttpResponse Router::PatchTwin(const std::string& id, const HttpRequest& request
     if (patch->time_scale && *patch->time_scale != old_scale) {
       core::TwinConfig next = e.twin.config();
       next.time_scale = *patch->time_scale;
-      if (!ctx_.registry.TryChangeLoad(SimLoad(e.twin.config()), SimLoad(next))) {
-        problem =
-            ctx_.registry.SimLoadProblem(SimLoad(next) - SimLoad(e.twin.config()), "/time_scale");
+      const double next_load = ctx_.registry.SimLoad(next);
+      if (!ctx_.registry.TryChangeLoad(e.charged_load, next_load)) {
+        problem = ctx_.registry.SimLoadProblem(next_load - e.charged_load, "/time_scale");
         return;
       }
+      e.charged_load = next_load;
     }
     api::ApplyPatch(e.identity, e.twin, *patch);
     if (e.twin.config().telemetry_hz != old_hz) {
@@ -513,33 +529,110 @@ HttpResponse Router::ForecastTwin(const std::string& id, const HttpRequest& requ
   });
   if (!found) return ProblemResponse(NoTwin(id));
   if (problem) return ProblemResponse(*problem);
-  if (ctx_.metrics.forecasts_in_flight.fetch_add(1) >= ctx_.max_forecasts_in_flight) {
-    ctx_.metrics.forecasts_in_flight.fetch_sub(1);
-    HttpResponse r = ProblemResponse(api::MakeProblem(
-        429, "too many forecasts in progress (" + std::to_string(ctx_.max_forecasts_in_flight) +
-                 "); retry shortly"));
+  // Admission by cost: the estimated CPU of this forecast (its ticks at the measured cost of its
+  // integrator's tick), alone against the per-forecast budget, and with the others in flight
+  // against the total.
+  const CostModel& costs = ctx_.registry.costs();
+  const core::IntegratorKind integrator = copy->config().integrator;
+  const double cpu_s = costs.CpuSeconds(integrator, static_cast<double>(forecast.horizon_ticks));
+  const auto figure = Figure;
+  if (cpu_s > ctx_.forecast_cpu_budget_s) {
+    return ProblemResponse(
+        api::MakeProblem(422,
+                         "this forecast would take about " + figure(cpu_s) + " s of CPU (" +
+                             std::to_string(forecast.horizon_ticks) + " ticks of " +
+                             (integrator == core::IntegratorKind::kCvode ? "cvode" : "rk4") +
+                             " at " + figure(costs.TickCostNs(integrator) * 1e-3) +
+                             " us), more than one forecast may use (--forecast-cpu-budget-s " +
+                             figure(ctx_.forecast_cpu_budget_s) + "): shorten horizon_s",
+                         {{"/horizon_s", "over the forecast CPU budget"}}));
+  }
+  auto too_busy = [&](std::string detail) {
+    HttpResponse r = ProblemResponse(api::MakeProblem(429, std::move(detail)));
     r.headers.emplace_back("Retry-After", "1");
     return r;
+  };
+  if (ctx_.metrics.forecasts_in_flight.fetch_add(1) >= ctx_.max_forecasts_in_flight) {
+    ctx_.metrics.forecasts_in_flight.fetch_sub(1);
+    return too_busy("too many forecasts in progress (" +
+                    std::to_string(ctx_.max_forecasts_in_flight) + "); retry shortly");
   }
-  // The in-flight count drops when the job is destroyed, run or not.
+  {
+    double before = ctx_.metrics.forecast_cpu_in_flight_s.load();
+    bool over = false;
+    while (true) {
+      // A forecast alone is always admitted (it is within its budget); others must fit beside it.
+      if (before > 0 && before + cpu_s > ctx_.max_forecast_cpu_s) {
+        over = true;
+        break;
+      }
+      if (ctx_.metrics.forecast_cpu_in_flight_s.compare_exchange_weak(before, before + cpu_s)) {
+        break;
+      }
+    }
+    if (over) {
+      ctx_.metrics.forecasts_in_flight.fetch_sub(1);
+      return too_busy("the forecasts in progress need about " + figure(before) +
+                      " s of CPU and this one " + figure(cpu_s) +
+                      " more, over --max-forecast-cpu-s " + figure(ctx_.max_forecast_cpu_s) +
+                      "; retry shortly");
+    }
+  }
+  // The in-flight count and cost drop when the last holder goes: the job, then the answer
+  // until its bytes are written (an unread answer keeps counting).
   struct InFlight {
     ServerMetrics* metrics;
-    ~InFlight() { metrics->forecasts_in_flight.fetch_sub(1); }
+    double cpu_s;
+    ~InFlight() {
+      metrics->forecasts_in_flight.fetch_sub(1);
+      double v = metrics->forecast_cpu_in_flight_s.load();
+      while (
+          !metrics->forecast_cpu_in_flight_s.compare_exchange_weak(v, std::max(0.0, v - cpu_s))) {
+      }
+    }
   };
-  std::shared_ptr<InFlight> in_flight(new InFlight{&ctx_.metrics});
+  std::shared_ptr<InFlight> in_flight(new InFlight{&ctx_.metrics, cpu_s});
   HttpResponse r;
+  r.cancel = std::make_shared<std::atomic<bool>>(false);
   ServerMetrics* metrics = &ctx_.metrics;
-  r.deferred = [copy, forecast, metrics, id, in_flight]() {
+  const std::atomic<bool>* stopping = ctx_.stopping;
+  // The job's own CPU budget: the estimate can be wrong (a stiff sea for CVODE); a run past
+  // twice the per-forecast budget is stopped.
+  const double cpu_limit_s = 2 * ctx_.forecast_cpu_budget_s;
+  r.deferred = [copy, forecast, metrics, id, in_flight, cancel = r.cancel, stopping,
+                cpu_limit_s]() {
     const double from_t_s = copy->state().t_s;
     const uint64_t from_seq = copy->state().seq;
-    api::ForecastOutcome out = api::RunForecast(*copy, forecast);
+    const double cpu_start = ThreadCpuSeconds();
+    bool over_budget = false;
+    auto keep_going = [&] {
+      if (cancel->load(std::memory_order_relaxed)) return false;
+      if (stopping && stopping->load(std::memory_order_relaxed)) return false;
+      if (ThreadCpuSeconds() - cpu_start > cpu_limit_s) {
+        over_budget = true;
+        return false;
+      }
+      return true;
+    };
+    api::ForecastOutcome out = api::RunForecast(*copy, forecast, keep_going);
+    if (out.stopped) {
+      metrics->forecasts_cancelled_total.fetch_add(1);
+      HttpResponse stopped = ProblemResponse(api::MakeProblem(
+          503, over_budget ? "the forecast used more than its CPU budget of " +
+                                 Figure(cpu_limit_s) + " s and was stopped"
+                           : "the forecast was stopped (client gone or server stopping)"));
+      stopped.headers.emplace_back("Retry-After", "1");
+      return stopped;
+    }
     json answer = api::ForecastJson(forecast.horizon_s, out.twin, out.trajectory,
                                     forecast.include_trajectory);
     answer["twin"] = id;
     answer["from_t_s"] = from_t_s;
     answer["from_seq"] = from_seq;
     metrics->forecasts_total.fetch_add(1);
-    return JsonResponse(200, answer);
+    HttpResponse done = JsonResponse(200, answer);
+    done.hold = in_flight;
+    return done;
   };
   return r;
 }
@@ -547,19 +640,36 @@ HttpResponse Router::ForecastTwin(const std::string& id, const HttpRequest& requ
 HttpResponse Router::Telemetry(const std::string& id, const json& query,
                                const HttpRequest& request) const {
   // last_s beyond --history-s is clamped (the answer says what it covers), so a client asking for
-  // a longer window than this server keeps gets what there is rather than an error.
-  double last_s = ctx_.history_s;  // range and format enum checked against the routes table
+  // a longer window than this server keeps gets what there is rather than an error. An answer
+  // holds at most `limit` frames; next_cursor (the seq of its last frame) continues after it.
+  double last_s = ctx_.history_s;  // ranges and the format enum checked against the routes table
   if (auto l = query.find("last_s"); l != query.end()) {
     last_s = std::min(l->get<double>(), ctx_.history_s);
   }
+  size_t limit = api::kDefaultTelemetryPage;
+  if (auto l = query.find("limit"); l != query.end()) limit = l->get<size_t>();
+  std::optional<uint64_t> after;
+  if (auto c = query.find("cursor"); c != query.end()) {
+    const std::string text = c->get<std::string>();
+    uint64_t seq = 0;
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), seq);
+    if (text.empty() || ec != std::errc() || end != text.data() + text.size() ||
+        seq > 9007199254740991ULL) {
+      return ProblemResponse(QueryProblem("cursor", "not a cursor this server gave"));
+    }
+    after = seq;
+  }
   std::vector<HistoryRecord> records;
+  bool more = false;
   double telemetry_hz = 0;
   if (!ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
-        records = e.history.Last(last_s);
+        records = e.history.Page(after, last_s, limit, more);
         telemetry_hz = e.twin.config().telemetry_hz;
       })) {
     return ProblemResponse(NoTwin(id));
   }
+  std::optional<std::string> next;
+  if (more && !records.empty()) next = std::to_string(records.back().sample.seq);
   HttpResponse r;
   if (WantsCsv(request, query)) {
     r.content_type = "text/csv; charset=utf-8; header=present";
@@ -568,6 +678,7 @@ HttpResponse Router::Telemetry(const std::string& id, const json& query,
     for (const HistoryRecord& rec : records) {
       api::AppendTelemetryCsvRow(r.body, id, rec.sample, rec.wall_unix_ns);
     }
+    if (next) r.headers.emplace_back("X-Next-Cursor", *next);
     return r;
   }
   r.content_type = "application/json";
@@ -585,7 +696,13 @@ HttpResponse Router::Telemetry(const std::string& id, const json& query,
     if (i) r.body += ',';
     api::AppendTelemetryFrameJson(r.body, id, records[i].sample, records[i].wall_unix_ns);
   }
-  r.body += "],\"next_cursor\":null}\n";
+  r.body += "],\"next_cursor\":";
+  if (next) {
+    api::AppendJsonStringDump(r.body, *next);
+  } else {
+    r.body += "null";
+  }
+  r.body += "}\n";
   return r;
 }
 

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -41,6 +42,11 @@ struct HttpResponse {
   std::string route = "unmatched";  // metrics label: the route template, "static", "unmatched"
   // Run off the I/O thread; its answer replaces this one (route label kept).
   std::function<HttpResponse()> deferred;
+  // Set by the session when the client goes away while `deferred` runs (the job stops early).
+  std::shared_ptr<std::atomic<bool>> cancel;
+  // Kept alive until the answer has been written to the socket (or the connection is gone):
+  // what an answer counts against (forecasts in flight) lasts as long as its bytes are held.
+  std::shared_ptr<const void> hold;
 };
 
 // Server state the router reads; all owned elsewhere.
@@ -52,6 +58,12 @@ struct RouterContext {
   double history_s = 300;
   int64_t max_forecasts_in_flight = 8;
   std::string version = "0.0.0";
+  // Forecast admission by cost (server/cost_model.h): one forecast's estimated CPU, and the sum
+  // over those in flight (admitted and not yet written to their client).
+  double forecast_cpu_budget_s = 10;
+  double max_forecast_cpu_s = 20;
+  // True once the server is stopping: running forecasts give up.
+  const std::atomic<bool>* stopping = nullptr;
 };
 
 // A WebSocket upgrade the router accepted: which stream, for which twin, and its options from

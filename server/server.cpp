@@ -8,7 +8,12 @@
 #include <thread>
 #include <vector>
 
+#include <pthread.h>
+#include <signal.h>
 #include <sys/resource.h>
+#include <sys/syscall.h>
+#include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -16,7 +21,6 @@
 #include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/post.hpp>
-#include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/thread_pool.hpp>
 
@@ -61,6 +65,16 @@ void CreateDemoTwin(TwinRegistry& registry, Logger& log) {
   log.Info("demo twin created", {{"twin", created->id}});
 }
 
+// Forecasts run below the real-time twins: a pool thread takes nice 19 before its first job
+// (Linux applies setpriority to one thread id), so under contention the simulation workers get
+// the cores first.
+void LowerThisThreadsPriority() {
+  thread_local bool lowered = false;
+  if (lowered) return;
+  lowered = true;
+  setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
+}
+
 std::string VersionText() {
   const nlohmann::json v = api::VersionJson();
   return v.value("version", std::string("?"));
@@ -88,9 +102,19 @@ void RaiseOpenFileLimit(const ServerConfig& config, Logger& log) {
 }  // namespace
 
 int RunServer(const ServerConfig& config, std::ostream& out) {
+  // SIGINT and SIGTERM are taken by a thread of their own (below) with sigwait, never by a
+  // handler on the io_context: whatever an I/O or simulation thread is doing, a stop request is
+  // seen. Blocked here, before any thread starts, so every thread inherits the mask.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+
   Logger log(config.log_level, config.log_format, std::cerr);
   ServerMetrics metrics;
   Scheduler scheduler(config.sim_threads, metrics);
+  scheduler.costs().Calibrate();  // admission weights for this machine (a few ms)
   RegistryOptions options;
   options.max_twins = config.max_twins;
   options.history_s = config.history_s;
@@ -104,7 +128,8 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
   std::atomic<bool> shutdown_requested{false};
   const std::string version = VersionText();
   Router router(RouterContext{registry, metrics, static_files, ready, config.history_s,
-                              std::max<int64_t>(2, 2 * config.sim_threads), version});
+                              std::max<int64_t>(2, 2 * config.sim_threads), version,
+                              config.forecast_cpu_budget_s, config.max_forecast_cpu_s, &draining});
   SecurityPolicy security(config);
   RateLimiter rate_limiter(config.rate_limit_rps);
   const std::vector<std::string> trusted_proxies = SplitList(config.trusted_proxy);
@@ -129,20 +154,24 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
   // that timed out) own sessions whose destructors use these.
   net::thread_pool blocking_pool(static_cast<size_t>(std::max(1, config.sim_threads / 2 + 1)));
   ConnectionTracker connections;
-  ServerState state{
-      config,
-      log,
-      metrics,
-      registry,
-      router,
-      [&blocking_pool](std::function<void()> job) { net::post(blocking_pool, std::move(job)); },
-      connections,
-      ready,
-      draining,
-      security,
-      rate_limiter,
-      trusted_proxies,
-      started};
+  ServerState state{config,
+                    log,
+                    metrics,
+                    registry,
+                    router,
+                    [&blocking_pool](std::function<void()> job) {
+                      net::post(blocking_pool, [job = std::move(job)] {
+                        LowerThisThreadsPriority();
+                        job();
+                      });
+                    },
+                    connections,
+                    ready,
+                    draining,
+                    security,
+                    rate_limiter,
+                    trusted_proxies,
+                    started};
 
   net::io_context ioc(config.io_threads);
   auto listener = std::make_shared<Listener>(ioc, state);
@@ -190,7 +219,6 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
     return std::clamp(2 * last + 0.5, 0.5, config.shutdown_timeout_s / 2);
   };
   auto work = net::make_work_guard(ioc);
-  net::signal_set signals(ioc, SIGINT, SIGTERM);
   net::steady_timer drain_timer(ioc);
   net::steady_timer poll_timer(ioc);
   const auto shutdown_started = std::make_shared<std::chrono::steady_clock::time_point>();
@@ -205,7 +233,6 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
         log.Warn("shutdown timeout: closing remaining connections",
                  {{"open", static_cast<int64_t>(connections.size())}});
       }
-      signals.cancel();
       drain_timer.cancel();
       work.reset();
       ioc.stop();
@@ -216,9 +243,7 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
       if (!ec) poll_closed();
     });
   };
-  signals.async_wait([&](boost::system::error_code ec, int signo) {
-    if (ec) return;
-    *shutdown_started = std::chrono::steady_clock::now();
+  auto on_stop_signal = [&](int signo) {
     shutdown_requested.store(true);
     ready.store(false);
     const double reserve = snapshot_reserve_s();
@@ -238,6 +263,39 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
       connections.ShutdownAll();
       poll_closed();
     });
+  };
+
+  // The signal thread. The first SIGINT/SIGTERM starts the graceful shutdown on the io_context
+  // and a watchdog: if the process has not finished by --shutdown-timeout-s after the signal
+  // (the graceful path plans to finish inside it), or a second signal comes, it logs an error
+  // and exits at once with status 1 (the final snapshot may be missing; the previous periodic
+  // one is on disk).
+  std::atomic<bool> exiting{false};
+  std::thread signal_thread([&] {
+    NameThisThread("signals");
+    bool requested = false;
+    std::chrono::steady_clock::time_point deadline{};
+    while (!exiting.load()) {
+      timespec wait{0, 50'000'000};
+      const int signo = sigtimedwait(&stop_signals, nullptr, &wait);
+      const auto now = std::chrono::steady_clock::now();
+      if (signo > 0 && !requested) {
+        requested = true;
+        *shutdown_started = now;
+        deadline = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                             std::chrono::duration<double>(config.shutdown_timeout_s));
+        net::post(ioc, [&on_stop_signal, signo] { on_stop_signal(signo); });
+        continue;
+      }
+      if (signo > 0 || (requested && now >= deadline && !exiting.load())) {
+        log.Error(signo > 0 ? "second stop signal: exiting now"
+                            : "shutdown did not finish within --shutdown-timeout-s: exiting now",
+                  {{"shutdown_timeout_s", config.shutdown_timeout_s}});
+        std::cout.flush();
+        std::cerr.flush();
+        std::_Exit(1);
+      }
+    }
   });
 
   std::vector<std::thread> io_threads;
@@ -274,6 +332,8 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
     std::_Exit(0);
   }
   joiner.join();
+  exiting.store(true);
+  signal_thread.join();
   log.Info("stopped", {{"twins", static_cast<int64_t>(registry.size())}});
   return 0;
 }

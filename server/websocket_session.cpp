@@ -240,8 +240,8 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
       }
     } else if (!ws_.got_text()) {
       Error(api::MakeProblem(400, "client messages are JSON text, not binary"));
-    } else {
-      Handle(text);
+    } else if (!Handle(text)) {
+      return;  // a long subscribe goes on in chunks and reads the next message when done
     }
     if (!finished_) DoRead();
   }
@@ -250,7 +250,49 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
     sink_->PushControl(Text(api::ErrorMessageJson(problem)));
   }
 
-  void Handle(const std::string& text) {
+  // Subscribes the ids of pending_subscribe_ from pending_index_ on, kTwinsPerLock at a time:
+  // each twin's hello costs tens of microseconds, so a subscription to thousands of twins would
+  // hold the I/O thread for a good fraction of a second. Between chunks the thread serves
+  // everyone else (a posted continuation); this client's next message is read when it is done.
+  void ContinueSubscribe() {
+    if (finished_) return;
+    const size_t end = std::min(pending_subscribe_.size(), pending_index_ + kTwinsPerLock);
+    for (; pending_index_ < end; ++pending_index_) {
+      const std::string& id = pending_subscribe_[pending_index_];
+      auto hello = state_.registry.Subscribe(id, sink_, hz_, false, std::nullopt, nullptr);
+      if (!hello) {
+        api::Problem p = hello.problem();
+        p.errors.push_back(
+            {api::JsonPointerAppend("/twins", pending_index_),
+             p.status == 429 ? "the twin's subscriber limit is reached" : "no twin '" + id + "'"});
+        Error(p);
+        continue;
+      }
+      twins_.insert(id);
+    }
+    if (pending_index_ < pending_subscribe_.size()) {
+      net::post(ws_.get_executor(), [self = shared_from_this()] { self->ContinueSubscribe(); });
+      return;
+    }
+    pending_subscribe_.clear();
+    pending_index_ = 0;
+    if (subscribe_deferred_) {
+      subscribe_deferred_ = false;
+      DoRead();
+    }
+  }
+
+  // Returns false when the message's work continues later (ContinueSubscribe reads on).
+  bool Handle(const std::string& text) {
+    HandleOp(text);
+    if (pending_subscribe_.empty()) return true;
+    ContinueSubscribe();
+    if (pending_subscribe_.empty()) return true;
+    subscribe_deferred_ = true;
+    return false;
+  }
+
+  void HandleOp(const std::string& text) {
     auto op = api::ParseClientOp(text);
     if (!op) return Error(op.problem());
     const bool fleet = target_.route == api::RouteId::kStreamFleet;
@@ -279,19 +321,8 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
         if (op->hz) hz_ = *op->hz;
         const size_t n = twins_.size() + op->twins.size();
         sink_->SetCapacity(StreamSink::kCapacity + 2 * n, StreamSink::kCapacity + 2 * n);
-        for (size_t i = 0; i < op->twins.size(); ++i) {
-          const std::string& id = op->twins[i];
-          auto hello = state_.registry.Subscribe(id, sink_, hz_, false, std::nullopt, nullptr);
-          if (!hello) {
-            api::Problem p = hello.problem();
-            p.errors.push_back({api::JsonPointerAppend("/twins", i),
-                                p.status == 429 ? "the twin's subscriber limit is reached"
-                                                : "no twin '" + id + "'"});
-            Error(p);
-            continue;
-          }
-          twins_.insert(id);
-        }
+        pending_subscribe_ = std::move(op->twins);
+        pending_index_ = 0;
         return;
       }
       case api::ClientOpKind::kUnsubscribe:
@@ -466,6 +497,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   beast::flat_buffer read_buffer_;
   SharedText in_flight_;
   std::set<std::string> twins_;
+  std::vector<std::string> pending_subscribe_;  // a subscribe in progress (ContinueSubscribe)
+  size_t pending_index_ = 0;
+  bool subscribe_deferred_ = false;               // OnRead returned without reading on
   std::unordered_map<uint64_t, Replay> replays_;  // by twin uid, sent where the marker pops
   std::optional<Replay> active_replay_;
   size_t replay_index_ = 0;

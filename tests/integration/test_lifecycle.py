@@ -146,7 +146,10 @@ class Lifecycle(unittest.TestCase):
 
 
     def test_sigterm_during_a_long_forecast_exits_within_the_timeout(self):
-        s = Server("--no-demo", "--shutdown-timeout-s", "2")
+        # A budget large enough to admit a 3600 s CVODE forecast (~20 s of CPU): the point is a
+        # forecast still running at SIGTERM.
+        s = Server("--no-demo", "--shutdown-timeout-s", "2", "--forecast-cpu-budget-s", "1000",
+                   "--max-forecast-cpu-s", "1000")
         tid = s.create({"seed": 3, "integrator": "cvode"})["id"]
         answer = {}
 

@@ -79,10 +79,29 @@ export const api = {
   action: (id, what) => request('POST', `${API}/twins/${enc(id)}/${what}`),   // pause | resume | reset
   fork: (id, changes) => request('POST', `${API}/twins/${enc(id)}/fork`, changes || {}),
   forecast: (id, body) => request('POST', `${API}/twins/${enc(id)}/forecast`, body),
-  telemetry: (id, lastS) => request('GET', `${API}/twins/${enc(id)}/telemetry?last_s=${lastS}`, undefined, { accept: 'application/json' }),
+  telemetry: (id, lastS) => telemetryPages(id, lastS),
   events: id => request('GET', `${API}/twins/${enc(id)}/events`),
   version: () => request('GET', `${API}/version`),
 };
+
+// The telemetry history of the last `lastS` seconds: the server answers pages of at most `limit`
+// frames and a `next_cursor` to continue after the last one; the pages are joined (at most
+// kMaxTelemetryPages of them, newest frames last).
+const kTelemetryPage = 5000;
+const kMaxTelemetryPages = 40;
+async function telemetryPages(id, lastS) {
+  const base = `${API}/twins/${enc(id)}/telemetry?limit=${kTelemetryPage}`;
+  const first = await request('GET', `${base}&last_s=${lastS}`, undefined, { accept: 'application/json' });
+  const data = first.data;
+  let cursor = data.next_cursor;
+  for (let page = 1; cursor && page < kMaxTelemetryPages; page++) {
+    const next = await request('GET', `${base}&cursor=${enc(cursor)}`, undefined, { accept: 'application/json' });
+    data.items = data.items.concat(next.data.items);
+    cursor = next.data.next_cursor;
+  }
+  data.next_cursor = cursor;
+  return first;
+}
 
 // The items of a list answer ({"items": [...]}) or of a bare array.
 export function itemsOf(data, ...keys) {

@@ -2,6 +2,9 @@
 // seq (with strides), last_s windows that stop at a reset, capacity changes.
 #include "server/history_ring.h"
 
+#include <optional>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 namespace shiptwin::server {
@@ -34,6 +37,41 @@ TEST(HistoryRing, ZeroCapacityHoldsNothing) {
   ring.Resize(0);
   ring.Clear();
   EXPECT_TRUE(ring.empty());
+}
+
+// Pages: at most `limit` records; following the cursor (the last seq of a page) gives every
+// record of the window once, in order, whatever the page size; an old cursor starts at the
+// oldest record held; `more` is false on the last page.
+TEST(HistoryRing, PagesCoverTheWindowOnceInOrder) {
+  HistoryRing ring(1000);
+  for (uint64_t i = 1; i <= 2500; ++i) ring.Push(Sample(i, 0.1 * static_cast<double>(i)), 100);
+  for (size_t limit : {1u, 7u, 333u, 1000u, 5000u}) {
+    std::vector<uint64_t> seqs;
+    bool more = true;
+    std::optional<uint64_t> after;
+    size_t pages = 0;
+    while (more) {
+      auto page = ring.Page(after, 50.0, limit, more);  // the last 50 s: 501 records
+      ASSERT_LE(page.size(), limit);
+      ASSERT_TRUE(!page.empty() || !more);
+      for (const auto& r : page) seqs.push_back(r.sample.seq);
+      if (!page.empty()) after = page.back().sample.seq;
+      ASSERT_LT(++pages, 1000u);
+    }
+    ASSERT_EQ(seqs.size(), 501u) << limit;
+    for (size_t k = 0; k < seqs.size(); ++k) EXPECT_EQ(seqs[k], 2000 + k) << limit;
+  }
+  bool more = false;
+  auto first = ring.Page(std::optional<uint64_t>(3), 1.0, 10, more);  // older than the ring
+  ASSERT_EQ(first.size(), 10u);
+  EXPECT_EQ(first.front().sample.seq, 1501u);
+  EXPECT_TRUE(more);
+  auto none = ring.Page(std::optional<uint64_t>(2500), 1.0, 10, more);  // the newest: nothing after
+  EXPECT_TRUE(none.empty());
+  EXPECT_FALSE(more);
+  none = ring.Page(std::optional<uint64_t>(99999), 1.0, 10, more);  // a future seq
+  EXPECT_TRUE(none.empty());
+  EXPECT_FALSE(more);
 }
 
 TEST(HistoryRing, KeepsTheNewestAndAllocatesLazily) {

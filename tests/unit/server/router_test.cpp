@@ -443,7 +443,12 @@ TEST_F(RouterTest, ForecastWithoutChangesEqualsTheLiveTwinLaterAndLeavesItUntouc
   EXPECT_EQ(metrics_.forecasts_in_flight.load(), 1);
   HttpResponse done = pending.deferred();
   pending.deferred = nullptr;
+  // The answer still counts until its bytes are written (the session drops `hold` then).
+  EXPECT_EQ(metrics_.forecasts_in_flight.load(), 1);
+  ASSERT_TRUE(done.hold != nullptr);
+  done.hold.reset();
   EXPECT_EQ(metrics_.forecasts_in_flight.load(), 0);
+  EXPECT_EQ(metrics_.forecast_cpu_in_flight_s.load(), 0);
   ASSERT_EQ(done.status, 200) << done.body;
   const json f = Json(done);
   EXPECT_EQ(f["twin"], id);
@@ -511,6 +516,106 @@ TEST_F(RouterTest, TelemetryAsJsonAndCsv) {
   ExpectProblem(Call("GET", "/api/v1/twins/" + id + "/telemetry?format=xml"), 422, "/query/format");
   ExpectProblem(Call("GET", "/api/v1/twins/" + id + "/telemetry?last_s=-1"), 422, "/query/last_s");
   ExpectProblem(Call("GET", "/api/v1/twins/nope/telemetry"), 404);
+}
+
+// Forecast admission by cost: the estimate (ticks x the measured cost of the integrator's tick)
+// against one forecast's budget (422) and, with those in flight, against the total (429); a
+// cheap forecast still gets in beside an expensive one; a cancelled job stops early (503).
+TEST_F(RouterTest, ForecastsAreAdmittedByTheirCost) {
+  Router router(
+      RouterContext{registry_, metrics_, static_files_, ready_, 30.0, 8, "t", 10, 12, nullptr});
+  auto call = [&](const std::string& id, const std::string& body) {
+    HttpRequest r;
+    r.method = "POST";
+    r.target = "/api/v1/twins/" + id + "/forecast";
+    r.body = body;
+    r.content_type = "application/json";
+    return router.Handle(r);
+  };
+  const std::string cvode = Create({{"integrator", "cvode"}});
+  const std::string rk4 = Create();
+  const CostModel& costs = registry_.costs();
+  // A horizon whose estimate is 70 % of the per-forecast budget, and one at 120 % of it.
+  const double tick_s = costs.TickCostNs(core::IntegratorKind::kCvode) * 1e-9;
+  const double ok_h = std::floor(0.7 * 10 / tick_s / 50),
+               over_h = std::ceil(1.2 * 10 / tick_s / 50);
+  ASSERT_LE(over_h, 3600) << "the CVODE prior is too cheap for this test";
+  ExpectProblem(call(cvode, json{{"horizon_s", over_h}}.dump()), 422, "/horizon_s");
+  ExpectProblem(call(cvode, R"({"horizon_s": 3600})"), 422, "/horizon_s");  // the finding
+  HttpResponse first = call(cvode, json{{"horizon_s", ok_h}}.dump());
+  ASSERT_TRUE(static_cast<bool>(first.deferred)) << first.body;
+  EXPECT_NEAR(metrics_.forecast_cpu_in_flight_s.load(), 7, 0.1);
+  HttpResponse second = call(cvode, json{{"horizon_s", ok_h}}.dump());  // 14 > 12 in flight
+  ExpectProblem(second, 429);
+  EXPECT_FALSE(std::find(second.headers.begin(), second.headers.end(),
+                         std::pair<std::string, std::string>{"Retry-After", "1"}) ==
+               second.headers.end());
+  HttpResponse cheap = call(rk4, R"({"horizon_s": 3600})");  // RK4: a fraction of a second
+  ASSERT_TRUE(static_cast<bool>(cheap.deferred)) << cheap.body;
+  first = HttpResponse{};  // dropped: its cost is given back
+  HttpResponse again = call(cvode, json{{"horizon_s", ok_h}}.dump());
+  ASSERT_TRUE(static_cast<bool>(again.deferred)) << again.body;
+  // Cancelled (client gone): stops at the first check, answers 503, counts.
+  again.cancel->store(true);
+  HttpResponse stopped = again.deferred();
+  ExpectProblem(stopped, 503);
+  EXPECT_EQ(metrics_.forecasts_cancelled_total.load(), 1u);
+  again = HttpResponse{};
+  cheap = HttpResponse{};
+  EXPECT_EQ(metrics_.forecasts_in_flight.load(), 0);
+  EXPECT_NEAR(metrics_.forecast_cpu_in_flight_s.load(), 0, 1e-9);
+}
+
+// The trajectory limit counts points after the start: 3600 s at 0.18 s (20,000 of them) is
+// allowed, one more interval is not.
+TEST_F(RouterTest, ForecastTrajectoryOf20000PointsIsAllowed) {
+  const std::string id = Create();
+  HttpResponse ok =
+      Call("POST", "/api/v1/twins/" + id + "/forecast",
+           R"({"horizon_s": 3600, "include_trajectory": true, "output_interval_s": 0.18})");
+  ASSERT_TRUE(static_cast<bool>(ok.deferred)) << ok.body;
+  const json f = Json(ok.deferred());
+  EXPECT_EQ(f["trajectory"].size(), 20001u);  // the start and 20,000 more
+  ExpectProblem(
+      Call("POST", "/api/v1/twins/" + id + "/forecast",
+           R"({"horizon_s": 3600, "include_trajectory": true, "output_interval_s": 0.16})"),
+      422, "/output_interval_s");
+  ExpectProblem(
+      Call("POST", "/api/v1/twins/" + id + "/forecast",
+           R"({"horizon_s": 3600.02, "include_trajectory": true, "output_interval_s": 0.18})"),
+      422);
+}
+
+// Telemetry answers are pages of at most `limit` frames; the cursor chain gives every frame once.
+TEST_F(RouterTest, TelemetryIsPaged) {
+  const std::string id = Create({{"seed", 2}, {"telemetry_hz", 50}});
+  Advance(id, 3000);  // 60 s at 50 Hz; the ring keeps 30 s = 1500 frames
+  const std::string base = "/api/v1/twins/" + id + "/telemetry";
+  const json all = Json(Call("GET", base));
+  EXPECT_EQ(all["items"].size(), 1500u);  // under the default page
+  EXPECT_TRUE(all["next_cursor"].is_null());
+  std::vector<uint64_t> seqs;
+  std::string target = base + "?limit=400&last_s=20";
+  for (int page = 0; page < 10; ++page) {
+    const json p = Json(Call("GET", target));
+    ASSERT_LE(p["items"].size(), 400u);
+    for (const auto& item : p["items"]) seqs.push_back(item["seq"].get<uint64_t>());
+    if (p["next_cursor"].is_null()) break;
+    EXPECT_EQ(p["next_cursor"], std::to_string(seqs.back()));
+    target = base + "?limit=400&cursor=" + p["next_cursor"].get<std::string>();
+  }
+  ASSERT_EQ(seqs.size(), 1001u);  // the last 20 s at 50 Hz, both ends included
+  for (size_t i = 1; i < seqs.size(); ++i) EXPECT_EQ(seqs[i], seqs[i - 1] + 1);
+  EXPECT_EQ(seqs.back(), 3000u);
+  HttpResponse csv = Call("GET", base + "?limit=10&format=csv");
+  bool header = false;
+  for (const auto& [name, value] : csv.headers) header = header || name == "X-Next-Cursor";
+  EXPECT_TRUE(header);
+  for (const char* bad : {"limit=0", "limit=5001", "limit=1.5", "cursor=abc", "cursor=-1",
+                          "cursor=", "cursor=1e3", "cursor=99999999999999999999"}) {
+    const HttpResponse r = Call("GET", base + "?" + bad);
+    EXPECT_EQ(r.status, 422) << bad << ": " << r.body;
+  }
 }
 
 TEST_F(RouterTest, TwinMetricsHaveBothBlocks) {
