@@ -26,5 +26,7 @@ shiptwin_add_integration(fleet_load test_fleet_load.py 240 RUN_SERIAL TRUE)
 # and --state-dir restores (bit for bit, SIGTERM, kill -9, damaged snapshots).
 shiptwin_add_integration(slow_client test_slow_client.py 180 RUN_SERIAL TRUE)
 shiptwin_add_integration(restore test_restore.py 240)
+# tests/fixtures/state/: the snapshot files a released server wrote, restored by this build.
+shiptwin_add_integration(golden_state test_golden_state.py 120)
 shiptwin_add_integration(security test_security.py 180)
 shiptwin_add_integration(hostile test_hostile.py 240)
