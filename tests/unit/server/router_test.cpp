@@ -97,17 +97,72 @@ class RouterTest : public ::testing::Test {
   Router router_;
 };
 
+// Each route's answer carries something only its own handler writes (a switch without a default:
+// a route added to the table without a case here is a -Wswitch error, and warnings are errors).
+std::string HandlerMark(api::RouteId id) {
+  using api::RouteId;
+  switch (id) {
+    case RouteId::kCreateTwin:
+    case RouteId::kGetTwin:
+    case RouteId::kPutTwin:
+    case RouteId::kPatchTwin:
+    case RouteId::kSetHeading:
+    case RouteId::kSetSeaState:
+    case RouteId::kSetController:
+    case RouteId::kPauseTwin:
+    case RouteId::kResumeTwin:
+    case RouteId::kResetTwin:
+      return "\"sea_effective\"";  // a twin view
+    case RouteId::kListTwins:
+      return "\"scope\"";
+    case RouteId::kDeleteTwin:
+      return "";  // 204, no body; the twin's absence is checked after the loop
+    case RouteId::kForkTwin:
+      return "\"forked_from\"";
+    case RouteId::kForecastTwin:
+      return "\"from_seq\"";
+    case RouteId::kGetTelemetry:
+      return "\"history_s\"";
+    case RouteId::kGetEvents:
+      return "\"setpoint_changed\"";
+    case RouteId::kGetTwinMetrics:
+      return "\"since_reset\"";
+    case RouteId::kStreamTwin:
+    case RouteId::kStreamFleet:
+      return "WebSocket endpoint";
+    case RouteId::kGetOpenApi:
+      return "\"openapi\"";
+    case RouteId::kGetVersion:
+      return "\"api_version\"";
+    case RouteId::kLivez:
+      return "\"live\"";
+    case RouteId::kReadyz:
+      return "\"ready\"";
+    case RouteId::kPrometheusMetrics:
+      return "# TYPE shiptwin_twins gauge";
+  }
+  return "no such route";
+}
+
+// Every row of api/routes.h's table, in the table's order, reaches its own handler: the answer
+// has the route's success status, the route's label, and the handler's mark; the DELETE row gets
+// a twin of its own so that the rows after it still have one. The loop must visit every row.
 TEST_F(RouterTest, EveryRouteOfTheTableIsDispatched) {
   const std::string id = Create({{"name", "probe"}});
+  const std::string doomed = Create({{"name", "the DELETE row's"}});
+  Advance(id, 10);
+  std::vector<api::RouteId> dispatched;
   for (const api::Route& route : api::Routes()) {
     std::string path(route.path);
-    if (auto p = path.find("{id}"); p != std::string::npos) path.replace(p, 4, id);
+    const std::string& twin = route.id == api::RouteId::kDeleteTwin ? doomed : id;
+    if (auto p = path.find("{id}"); p != std::string::npos) path.replace(p, 4, twin);
     std::string body;
     if (route.id == api::RouteId::kForecastTwin) body = R"({"horizon_s":0.1})";
     if (route.id == api::RouteId::kSetHeading) body = R"({"setpoint_deg":1})";
     if (route.id == api::RouteId::kSetSeaState) body = R"({"sea_state":2})";
     if (route.id == api::RouteId::kSetController) body = R"({"mode":"off"})";
     if (route.id == api::RouteId::kPatchTwin) body = R"({"name":"x"})";
+    if (route.id == api::RouteId::kForkTwin) body = R"({"id":"forked"})";
     if (route.id == api::RouteId::kPutTwin) {
       path = "/api/v1/twins/put-" + std::to_string(&route - api::Routes().data());
       body = "{}";  // PUT takes a body (the routes table says it is required)
@@ -121,16 +176,33 @@ TEST_F(RouterTest, EveryRouteOfTheTableIsDispatched) {
                            ? "application/json"
                            : std::string(route.request_content_types.front());
     HttpResponse res = router_.Handle(r);
-    if (res.deferred) res = res.deferred();
-    EXPECT_NE(res.status, 500) << route.path << ": " << res.body;
-    EXPECT_NE(res.status, 404) << route.path << ": " << res.body;
-    if (route.websocket) {
-      EXPECT_EQ(res.status, 426) << route.path;  // a plain GET on a WebSocket endpoint
-    } else {
-      EXPECT_EQ(res.status, route.success_status) << route.path << ": " << res.body;
-    }
-    if (route.id == api::RouteId::kDeleteTwin) break;  // the twin is gone after this one
+    EXPECT_EQ(res.route, route.path);
+    if (res.deferred) res = res.deferred();  // the forecast runs as a deferred job
+    const int expected = route.websocket ? 426 : route.success_status;  // 426: plain GET
+    EXPECT_EQ(res.status, expected) << route.path << ": " << res.body;
+    EXPECT_NE(res.body.find(HandlerMark(route.id)), std::string::npos)
+        << route.path << ": " << res.body.substr(0, 300);
+    dispatched.push_back(route.id);
   }
+  // Every row was visited, each once (24 routes today).
+  ASSERT_EQ(dispatched.size(), api::Routes().size());
+  EXPECT_EQ(dispatched.size(), 24u);
+  for (size_t i = 0; i < dispatched.size(); ++i) {
+    EXPECT_EQ(std::count(dispatched.begin(), dispatched.end(), dispatched[i]), 1) << i;
+  }
+  // The mutations took effect on the twins they named.
+  ExpectProblem(Call("GET", "/api/v1/twins/" + doomed), 404);
+  EXPECT_EQ(Call("GET", "/api/v1/twins/forked").status, 200);
+  const json v = Json(Call("GET", "/api/v1/twins/" + id));
+  EXPECT_EQ(v["name"], "x");
+  EXPECT_EQ(v["config"]["heading"]["setpoint_deg"], 1.0);
+  EXPECT_EQ(v["config"]["sea"]["sea_state"], 2);
+  EXPECT_EQ(v["config"]["controller"]["mode"], "off");
+  std::vector<std::string> kinds;
+  const json events = Json(Call("GET", "/api/v1/twins/" + id + "/events"));
+  for (const auto& e : events["items"]) kinds.push_back(e["kind"]);
+  EXPECT_EQ(kinds, (std::vector<std::string>{"setpoint_changed", "sea_changed",
+                                             "controller_changed", "paused", "resumed", "reset"}));
 }
 
 TEST_F(RouterTest, RouteLabelsAreTemplates) {
