@@ -234,11 +234,18 @@ json Components() {
                                {"description", "The latest telemetry fields"},
                                {"required", RequiredAll(sprops)},
                                {"properties", sprops}};
-  schemas["TelemetryHistory"] = {{"type", "object"},
-                                 {"required", {"items"}},
-                                 {"properties",
-                                  {{"items", {{"type", "array"}, {"items", Ref("TelemetryFrame")}}},
-                                   {"next_cursor", {{"type", "string"}, {"nullable", true}}}}}};
+  schemas["TelemetryHistory"] = {
+      {"type", "object"},
+      {"required", {"twin", "telemetry_hz", "last_s", "history_s", "items"}},
+      {"properties",
+       {{"twin", {{"type", "string"}, {"description", "Twin id"}}},
+        {"telemetry_hz", NumberProp("telemetry_hz", "The twin's telemetry rate.")},
+        {"last_s", NumberProp("last_s",
+                              "The history returned: the query's last_s, at most "
+                              "history_s.")},
+        {"history_s", NumberProp("history_s", "Simulated seconds the server keeps (--history-s).")},
+        {"items", {{"type", "array"}, {"items", Ref("TelemetryFrame")}}},
+        {"next_cursor", {{"type", "string"}, {"nullable", true}}}}}};
 
   json mprops = json::object();
   for (std::string_view n : MetricNames()) mprops[std::string(n)] = NumberProp(n, "");
@@ -247,7 +254,14 @@ json Components() {
   schemas["Metrics"] = {
       {"type", "object"},
       {"required", {"since_reset", "window"}},
-      {"properties", {{"since_reset", Ref("MetricsBlock")}, {"window", Ref("MetricsBlock")}}}};
+      {"properties",
+       {{"since_reset", Ref("MetricsBlock")},
+        {"window", Ref("MetricsBlock")},
+        {"twin", {{"type", "string"}, {"description", "Twin id (GET .../metrics only)"}}},
+        {"t_s", NumberProp("t_s", "Simulated time of the metrics (GET .../metrics only).")},
+        {"metrics_window_s",
+         NumberProp("metrics_window_s",
+                    "Length of the sliding window of `window` (GET .../metrics only).")}}}};
   json lprops = {
       {"rudder_max_deg", NumberProp("rudder_max_deg", "")},
       {"rudder_rate_deg_s", NumberProp("rudder_rate_deg_s", "")},
@@ -293,11 +307,16 @@ json Components() {
          {{"type", "number"}, {"description", "Worst tick lateness in that window. Unit: s."}}},
         {"forked_from",
          {{"type", "string"}, {"description", "The parent's id (in the answer to a fork)"}}}}}};
-  schemas["TwinList"] = {{"type", "object"},
-                         {"required", {"items", "next_cursor"}},
-                         {"properties",
-                          {{"items", {{"type", "array"}, {"items", Ref("TwinView")}}},
-                           {"next_cursor", {{"type", "string"}, {"nullable", true}}}}}};
+  schemas["TwinList"] = {
+      {"type", "object"},
+      {"required", {"scope", "items", "next_cursor"}},
+      {"properties",
+       {{"scope",
+         {{"type", "string"},
+          {"enum", {"replica"}},
+          {"description", "The list holds this server's twins (each replica lists its own)"}}},
+        {"items", {{"type", "array"}, {"items", Ref("TwinView")}}},
+        {"next_cursor", {{"type", "string"}, {"nullable", true}}}}}};
   json kinds = json::array();
   for (EventKind k : AllEventKinds()) kinds.push_back(ToWire(k));
   schemas["Event"] = {{"type", "object"},

@@ -28,5 +28,8 @@ shiptwin_add_integration(slow_client test_slow_client.py 180 RUN_SERIAL TRUE)
 shiptwin_add_integration(restore test_restore.py 240)
 # tests/fixtures/state/: the snapshot files a released server wrote, restored by this build.
 shiptwin_add_integration(golden_state test_golden_state.py 120)
+# Every answer of a scripted session (REST and stream messages) against the served OpenAPI
+# document, with python3-jsonschema and additionalProperties: false on the response schemas.
+shiptwin_add_integration(contract test_contract.py 180)
 shiptwin_add_integration(security test_security.py 180)
 shiptwin_add_integration(hostile test_hostile.py 240)
