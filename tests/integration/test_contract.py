@@ -265,7 +265,12 @@ class ContractTest(unittest.TestCase):
                 msg, skipped = await recv_until(ws, lambda m: m["type"] == "error")
                 for m in skipped + [msg]:
                     check(per_twin, m)
-                # The history holds 2 s (20 frames at 10 Hz x time scale 2): seq 1 is long gone.
+                # The history holds 2 simulated seconds (20 frames at 10 Hz): once the twin is
+                # past seq 40, seq 2 onwards are gone and a resume from 1 starts with a gap.
+                deadline = time.monotonic() + 60
+                while self.s.json("GET", f"/api/v1/twins/{tid}", expect=200)[2]["seq"] < 40:
+                    self.assertLess(time.monotonic(), deadline)
+                    await asyncio.sleep(0.1)
                 await ws.send(json.dumps({"op": "resume", "since_seq": 1}))
                 msg, skipped = await recv_until(ws, lambda m: m["type"] == "gap")
                 for m in skipped + [msg]:
