@@ -19,7 +19,7 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(Warnings)
 include(Dependencies)
 
-# Dependency direction: server -> api -> core (architecture.md). The link lines enforce it.
+# Dependency direction: server -> api -> core (README.md, "What is in the box"). The link lines enforce it.
 add_subdirectory(core)
 add_subdirectory(api)
 add_subdirectory(server)

@@ -158,7 +158,7 @@ std::vector<FieldSpec> BuildTwinConfig() {
           .Enum({"vsc", "baseline", "off"})
           .Default("\"vsc\"")
           .Runtime(kController),
-      Field("/controller/vsc", kObj, "VSC gains (model.md section 4)").Runtime(kController),
+      Field("/controller/vsc", kObj, "VSC gains (docs/model.md section 4)").Runtime(kController),
       Field("/controller/vsc/lambda_roll_per_s", kNum, "Roll sliding-surface slope lambda_1")
           .Unit("1/s")
           .Min(0, true)
@@ -191,7 +191,7 @@ std::vector<FieldSpec> BuildTwinConfig() {
           .Min(0, true)
           .Default("20")
           .Runtime(kController),
-      Field("/controller/baseline", kObj, "Baseline PD gains (model.md section 7)")
+      Field("/controller/baseline", kObj, "Baseline PD gains (docs/model.md section 7)")
           .Runtime(kController),
       Field("/controller/baseline/k_psi", kNum, "Rudder per heading error")
           .Unit("rad/rad")

@@ -1,7 +1,7 @@
-// The ONE table of every wire field of a twin configuration (api-contract.md "Twin
-// configuration") and of the other request bodies, with JSON pointer, type, unit, range (and
+// The ONE table of every wire field of a twin configuration (docs/api.md "Twin
+// view", `config`) and of the other request bodies, with JSON pointer, type, unit, range (and
 // whether each bound is exclusive), enum values, default, description and whether the field may
-// change while the twin runs (architecture.md habit 4). The codecs validate through
+// change while the twin runs (and by which route). The codecs validate through
 // CheckField(); the OpenAPI document is generated from these tables; a unit test checks that
 // the two agree with each other and with the contract.
 //

@@ -1,4 +1,4 @@
-// Request-body parsing with the limits of api-contract.md "Conventions": a body over 64 KiB is a
+// Request-body parsing with the limits of docs/api.md "Conventions": a body over 64 KiB is a
 // 413; invalid UTF-8, malformed JSON, NaN/Infinity literals (not JSON, RFC 8259 §6), duplicate
 // object keys, nesting deeper than max_depth or arrays longer than max_array_length are 400s
 // naming the position. Numbers beyond double's range parse as +-infinity and are then rejected

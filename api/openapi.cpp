@@ -105,7 +105,7 @@ json SchemaFor(std::span<const FieldSpec> table, const FieldSpec& f,
   return s;
 }
 
-// Unit of a wire name from its suffix (api-contract.md "Conventions").
+// Unit of a wire name from its suffix (docs/api.md "Conventions").
 std::string UnitOfName(std::string_view name) {
   auto ends = [&](std::string_view suffix) { return name.ends_with(suffix); };
   if (ends("_deg_s")) return "deg/s";

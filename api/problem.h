@@ -1,4 +1,4 @@
-// RFC 9457 problem details (application/problem+json) as api-contract.md "Conventions" fixes
+// RFC 9457 problem details (application/problem+json) as docs/api.md "Conventions" fixes
 // them: {"type", "title", "status", "detail", "errors": [{"pointer", "detail"}]}, where `errors`
 // lists EVERY bad field as an RFC 6901 JSON Pointer into the request body.
 //

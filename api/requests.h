@@ -1,4 +1,4 @@
-// Runtime-change and other request bodies (api-contract.md "REST"): heading, sea state,
+// Runtime-change and other request bodies (docs/api.md "REST"): heading, sea state,
 // controller, PATCH (RFC 7386 merge patch), fork and forecast. Every parser is strict (unknown
 // keys 422, wrong type 400, out of range 422, every problem named by its JSON pointer), takes the
 // twin's current configuration for the checks that depend on it, and never throws.

@@ -1,4 +1,4 @@
-// The table of every route shiptwin-server serves (api-contract.md "REST", "WebSocket", and the
+// The table of every route shiptwin-server serves (docs/api.md "REST", "WebSocket", and the
 // probes outside /api/v1). The server's router dispatches from it (by RouteId) and the OpenAPI
 // document lists exactly these routes, so the two cannot disagree. The static dashboard at `/`
 // is the router's fallback for GET and is not an API route.

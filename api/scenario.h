@@ -1,4 +1,4 @@
-// Scenario files of `shiptwin-sim run` (api-contract.md "Twin configuration", last paragraph):
+// Scenario files of `shiptwin-sim run` (tools/README.md):
 // a twin configuration plus `duration_s` (0, 86400], `output_interval_s` (a multiple of the
 // control period) and `events` [{"t_s", "heading"?, "sea"?, "controller"?, "speed_mps"?}].
 // Parsed strictly (problems name their pointers, e.g. "/events/2/sea/hs_m"). Events are sorted

@@ -1,4 +1,4 @@
-// Snapshot codec (issue 5, "Nothing lost"): every twin's whole state — identity, the effective
+// Snapshot codec (docs/api.md "Snapshots"): every twin's whole state — identity, the effective
 // core::TwinConfig (vessel parameters and integrator options included), core::TwinState in full
 // (time, tick, seq, the 16-state vector, held command and noise, last control output, bumpless
 // transfer, the mt19937_64 engine, the metrics tracker's accumulators, wave direction, status,

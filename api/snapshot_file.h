@@ -1,4 +1,4 @@
-// Snapshot files on disk (issue 5, "Nothing lost"): the only file I/O of api/, kept here.
+// Snapshot files on disk (docs/api.md "Snapshots"): the only file I/O of api/, kept here.
 //
 // WriteSnapshotFile() writes `<path>.tmp`, fsyncs it once, renames it over `<path>` and fsyncs
 // the directory, so `<path>` is at every moment either the previous complete snapshot or the new

@@ -1,4 +1,4 @@
-// Client -> server WebSocket messages (api-contract.md "WebSocket"): {"op": "subscribe",
+// Client -> server WebSocket messages (docs/api.md "WebSocket"): {"op": "subscribe",
 // "twins": [...], "hz"?}, {"op": "unsubscribe", "twins": [...]}, {"op": "set_rate", "hz"},
 // {"op": "resume", "since_seq", "twin"?}, {"op": "ping"}. On the fleet stream set_rate may name
 // "twins" (default: all subscribed) and resume names its "twin". Strict like every body: a problem

@@ -1,4 +1,4 @@
-// Twin configuration codec (api-contract.md "Twin configuration"): strict parsing of the wire
+// Twin configuration codec (docs/api.md "Twin view", `config`): strict parsing of the wire
 // form (degrees, nested objects, every field optional) into core::TwinConfig (SI), and the
 // effective configuration back to JSON. Validation is driven by config_schema.h's table:
 // unknown keys 422, wrong JSON type 400, out of range 422, and the cross-field rules

@@ -1,4 +1,4 @@
-// Unit conversions of the wire (api-contract.md "Conventions"): API fields whose names say
+// Unit conversions of the wire (docs/api.md "Conventions"): API fields whose names say
 // `_deg` / `_deg_s` are in degrees, core/ is SI. This is the only place api/ converts.
 //
 // DegToRad multiplies by core::kDegToRad, so a wire value maps to exactly the radians core/

@@ -1,4 +1,4 @@
-// Response and stream views (api-contract.md "REST", "WebSocket", "Metrics block"): telemetry
+// Response and stream views (docs/api.md "REST", "WebSocket", "Twin view"): telemetry
 // frames (JSON and CSV), metrics blocks, the twin view, events, hello, gap and error messages.
 // Degrees where field names say _deg. Telemetry frames are the hot path: a hand-written writer
 // with std::to_chars shortest round-trip doubles (non-finite values as null), no nlohmann.

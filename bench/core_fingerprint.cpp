@@ -1,5 +1,5 @@
 // core_fingerprint: a hash of everything the engine computes, for performance work on core/ that
-// must keep results bit-identical for the same seed (issue 6). It runs a set of twins covering
+// must keep results bit-identical for the same seed. It runs a set of twins covering
 // both integrators, both model variants, both encounter modes, the three controller modes, other
 // speeds and rates, and runtime events (heading, sea, controller, speed, telemetry rate, reset),
 // and folds every tick's state vector, telemetry sample, metrics report (since reset and window)

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The shiptwin benchmark suite (issue 6). Run it through scripts/bench.sh, which builds Release,
+"""The shiptwin benchmark suite (docs/performance.md). Run it through scripts/bench.sh, which builds Release,
 raises `ulimit -n` and calls this with --build. Python standard library only (/usr/bin/python3).
 
 Sections (each prints its figures; all of them go to one JSON file):
@@ -414,7 +414,7 @@ def section_paper(args, results):
 
 
 def limits(twins, connections=0, subscribers_per_twin=0, hz=50):
-    """Flags lifting the server's admission limits (issue 5) above what a measurement needs, so
+    """Flags lifting the server's admission limits (docs/api.md "The server") above what a measurement needs, so
     they measure the engine rather than the guard: --max-twins, --max-sim-load (ticks/s; auto =
     250,000 per sim thread), --max-connections (1000), --max-subscribers-per-twin (256)."""
     out = ["--no-demo", "--max-twins", str(twins + 10),
@@ -730,7 +730,7 @@ def section_startup(args, results):
                 log_text = open(server.log_path).read()
                 row["pending"] = ("the server did not restore the twins "
                                   f"({restored} of {n}); --state-dir restore is pending in "
-                                  "server/ (issue 5)")
+                                  "server/")
                 if "not enforced" in log_text:
                     row["server_says"] = "--state-dir parsed but not enforced yet"
             row["pass"] = restored == n and (n < 10000 or row["ready_s"] < TARGETS["restore_10000_s"])

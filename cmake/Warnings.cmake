@@ -1,4 +1,4 @@
-# Warning, determinism and sanitizer flags shared by every target (architecture.md, habit 10).
+# Warning, determinism and sanitizer flags shared by every target.
 option(SHIPTWIN_WERROR "Treat warnings as errors" ON)
 set(SHIPTWIN_SANITIZER "" CACHE STRING "'' | asan-ubsan | tsan")
 
@@ -20,7 +20,7 @@ if(SHIPTWIN_SANITIZER STREQUAL "asan-ubsan")
   target_link_options(shiptwin_flags INTERFACE ${_san})
 elseif(SHIPTWIN_SANITIZER STREQUAL "tsan")
   # g++ 12 warns that atomic_thread_fence is unsupported under TSan inside Boost 1.74 Asio
-  # (machine-notes.md); -Wno-tsan keeps -Werror usable.
+  # (a diagnostic about Boost's fences, not a race); -Wno-tsan keeps -Werror usable.
   set(_san -fsanitize=thread)
   target_compile_options(shiptwin_flags INTERFACE ${_san} -Wno-tsan -O1 -g)
   target_link_options(shiptwin_flags INTERFACE ${_san})

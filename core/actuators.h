@@ -1,4 +1,4 @@
-// Fin/rudder machinery (model.md §2.3, [LIB] "Fin/Rudder Machinery", Van Amerongen):
+// Fin/rudder machinery (docs/model.md §2.3, [LIB] "Fin/Rudder Machinery", Van Amerongen):
 //   x_a_dot = sat_{+-rate}((u_c - x_a) / t_c),   x_a <- sat_{+-max}(x_a)
 // The wave disturbance is added after the actuator: the hull sees T_cs (x_a + w_H).
 #pragma once

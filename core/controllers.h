@@ -1,13 +1,13 @@
 // Controllers (PX4's habit: plain functions of measurement, setpoint and parameters; no stored
 // configuration, no hidden state).
 //
-// MIMO VSC of the paper (§4, eqs. 41-44; model.md §4):
+// MIMO VSC of the paper (§4, eqs. 41-44; docs/model.md §4):
 //   xi1 = [phi; psi~],  xi2 = [p; r cos phi],  s = xi2 + Lambda xi1
 //   u = G^-1 ( -F - Lambda xi2 - K tanh(eps .* s) )
 // with F = [f_p(x); cos phi f_r(x) - p r sin phi], G = [[g12, g22]; [g13 cos phi, g23 cos phi]]
 // from the exact model (nominal = true, for reproduction).
 //
-// Baseline (model.md §7): independent PD heading autopilot on the rudder and PD roll damping
+// Baseline (docs/model.md §7): independent PD heading autopilot on the rudder and PD roll damping
 // on the fins:  delta_c = k_psi psi~ + k_r r,   N_c = -k_phi phi - k_p p.
 #pragma once
 
@@ -18,7 +18,7 @@ namespace shiptwin::core {
 
 enum class ControllerMode { kVsc, kBaseline, kOff };
 
-struct VscGains {  // model.md §4 tuned defaults
+struct VscGains {  // docs/model.md §4 tuned defaults
   double lambda_roll_per_s = 1.5;
   double k_roll_rad_s2 = 0.2;
   double eps_roll_s_per_rad = 20.0;
@@ -27,7 +27,7 @@ struct VscGains {  // model.md §4 tuned defaults
   double eps_yaw_s_per_rad = 20.0;
 };
 
-struct BaselineGains {           // model.md §7
+struct BaselineGains {           // docs/model.md §7
   double k_psi = 1.0;            // rad rudder per rad heading error
   double k_r_s = 4.0;            // rad rudder per rad/s yaw rate
   double k_phi_n_per_rad = 2e5;  // N fin force per rad roll

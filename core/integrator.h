@@ -1,4 +1,4 @@
-// Integrators of the closed-loop ODE over one control tick (architecture.md habit 2):
+// Integrators of the closed-loop ODE over one control tick (docs/physics.md "Control tick"):
 // fixed-step RK4 (the default; whole steps inside the tick) and CVODE (SUNDIALS 6.4, BDF with a
 // dense direct solver, stopped and re-initialised at every tick, since the held inputs change
 // there). CVODE is hidden behind CvodeIntegrator: no other file sees SUNDIALS.

@@ -1,4 +1,4 @@
-// Roll-reduction metrics (api-contract.md "Metrics block"; paper eq. 45):
+// Roll-reduction metrics (docs/api.md "Twin view"; paper eq. 45):
 //   RSR = 100 (1 - S_c / S_u), S = RMS of phi (or phi_dot), controlled vs the shadow
 //   (uncontrolled) plant on the same wave realisation.
 // Two blocks: since the last reset, and over a sliding window of simulated time kept as a ring
@@ -60,7 +60,7 @@ class MetricsTracker {
   void Reset();
   MetricsBlock SinceReset() const { return Summarise(total_, dt_); }
   // Changes only when a bucket completes (once filled): kept from then, so a telemetry frame
-  // does not merge kWindowBuckets accumulators (issue 6; the same merge, the same result).
+  // does not merge kWindowBuckets accumulators (the same merge, the same result).
   MetricsBlock Window() const;
   // +1 each time the kept window is recomputed (a bucket completed, or a reset / restore): a
   // reader can tell whether Window() changed since it last looked.

@@ -1,4 +1,4 @@
-// The nonlinear 3-DOF sway-roll-yaw model (paper eqs. 2-15; model.md §1-§2).
+// The nonlinear 3-DOF sway-roll-yaw model (paper eqs. 2-15; docs/model.md §1-§2).
 //
 //   M3 [v_dot p_dot r_dot]^T = tau_hyd(x) + tau_coriolis(x) + T_cs (u + w_H)
 //   phi_dot = p,   psi_dot = r cos(phi)   (kPaper)   |   psi_dot = r   (kMss)
@@ -33,9 +33,9 @@ class ShipModel {
   // tau*_rud per rad and tau*_fins per N (columns of T_cs, rows Y, K, N).
   const Mat32& ControlColumns() const { return t_cs_; }
 
-  // gamma_rud(U) = 0.5 rho A U^2 dCL/dalpha [N/rad] (model.md §2.1; 2.345935e5 at 7 m/s).
+  // gamma_rud(U) = 0.5 rho A U^2 dCL/dalpha [N/rad] (docs/model.md §2.1; 2.345935e5 at 7 m/s).
   double RudderLiftPerRad() const { return gamma_rud_; }
-  // Fin normal force per rad of fin angle at this speed: K_fin (U/U_ref)^2 (model.md §2.2).
+  // Fin normal force per rad of fin angle at this speed: K_fin (U/U_ref)^2 (docs/model.md §2.2).
   double FinForcePerRad() const { return fin_k_; }
 
  private:
@@ -47,7 +47,7 @@ class ShipModel {
   Mat3 m3_inv_;
   Mat32 t_cs_;
   Mat32 g_;
-  // DriftAccel's leading speed-only factors, computed once (issue 6). Each is the left-most
+  // DriftAccel's leading speed-only factors, computed once per speed. Each is the left-most
   // part of its product as DriftAccel evaluated it left to right, so results are unchanged
   // bit for bit: e.g. (y_uv |U|) v is the same expression as y_uv * |U| * v.
   struct DriftFactors {

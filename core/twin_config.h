@@ -1,5 +1,5 @@
 // A twin's configuration in SI units (the wire form with degrees lives in api/). Every field has
-// the default of api-contract.md; ranges are validated at the API edge (api/config_schema).
+// the API default; ranges are validated at the API edge (api/config_schema, the defaults too).
 #pragma once
 
 #include <cstdint>

@@ -1,4 +1,4 @@
-// Vessel parameters of the 51.5 m naval vessel (model.md §1-§2; sources [NV], [DEMO], [LIB], [P]).
+// Vessel parameters of the 51.5 m naval vessel (docs/model.md §1-§2; [NV], [DEMO], [LIB], [P]).
 // Plain data: every coefficient in SI, dimensional, as in MSS navalvessel.m. Speed-dependent
 // quantities (rudder lift, fin force limits) are derived from these in ShipModel.
 #pragma once
@@ -20,7 +20,7 @@ struct VesselParams {
   double gm_m = 1.10;    // metacentric height
   double x_g_m = -3.38;  // CG from the PMM origin
   double z_g_m = -1.06;  // -(VCG - D)
-  double lcg_m = 20.41;  // rudder stock to CG (model.md §2.1 default)
+  double lcg_m = 20.41;  // rudder stock to CG (docs/model.md §2.1 default)
   double vcg_m = 3.36;
 
   // --- Added mass [NV] (M_A as in paper eq. 8) ---
@@ -41,13 +41,13 @@ struct VesselParams {
   double n_vv = 0.0;  // N_v|v| = 0 in [NV] (D5); kept so the zero dynamics read it from here
   double n_phiuv = -2.14e5, n_phiur = -4.98e6, n_phiuu = -8.0e3;
 
-  // --- Rudder [DEMO]/[LIB] (model.md §2.1) ---
+  // --- Rudder [DEMO]/[LIB] (docs/model.md §2.1) ---
   double rudder_rho_kg_m3 = 1025.0;  // [DEMO] rudder block
   double rudder_area_m2 = 3.0;       // 2 x 1.5 m^2
   double rudder_dcl_dalpha_per_rad = 1.25 / (23.0 * 3.14159265358979323846 / 180.0);
   double rudder_roll_arm_m = 2.61;  // R_rud = VCG - span/2 [LIB]
 
-  // --- Fins [ASSUMED]/[INFERRED] (model.md §2.2) ---
+  // --- Fins [ASSUMED]/[INFERRED] (docs/model.md §2.2) ---
   double fin_roll_arm_m = 4.0;                                  // R_fins
   double fin_yaw_arm_m = 2.0;                                   // F_CG (> 0 forward of CG)
   double fin_tilt_rad = 20.0 * 3.14159265358979323846 / 180.0;  // beta_tilt

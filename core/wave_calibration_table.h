@@ -1,4 +1,4 @@
-// The fin-channel wave calibration table (docs/wave-calibration/, model.md §5.3 extended to the
+// The fin-channel wave calibration table (docs/wave-calibration/: docs/model.md §5.3 over the
 // whole envelope): sigma_fin [N] = RMS of the fin-channel filter output that reproduces the
 // RAO-based open-loop roll of the vessel, per preset, speed and encounter angle.
 #pragma once

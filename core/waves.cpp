@@ -21,7 +21,7 @@ constexpr std::array<SeaStatePreset, kMaxSeaState + 1> kPresets{{
     {4.0, 8.5},   // 6
 }};
 
-// sigma_rudder = 0.5 deg * Hs / 2.5 m (model.md §5.3 [ASSUMED], bounded by the paper's Fig. 4).
+// sigma_rudder = 0.5 deg * Hs / 2.5 m (docs/model.md §5.3 [A], bounded by the paper's Fig. 4).
 double RudderSigma(double hs_m) { return 0.5 * kDegToRad * hs_m / 2.5; }
 
 }  // namespace
@@ -100,7 +100,7 @@ WaveFilterParams CalibratedWaveFilter(const SeaSpec& sea, double chi_rad, double
   const double root = 2.0 * std::sqrt(wf.lambda * wf.omega0_rad_s);
   wf.sigma_fin_n = CalibratedFinSigma(preset, chi_deg, speed_mps) * hs_scale;
   wf.sigma_rudder_rad = RudderSigma(hs);
-  // K_w = 2 sigma_y sqrt(lambda w0) for unit-intensity noise (q = 1, model.md §5.1).
+  // K_w = 2 sigma_y sqrt(lambda w0) for unit-intensity noise (q = 1, docs/model.md §5.1).
   wf.kw_fin = wf.sigma_fin_n * root;
   wf.kw_rudder = wf.sigma_rudder_rad * root;
   return wf;

@@ -1,4 +1,4 @@
-// Wave disturbance (model.md §5; api-contract.md sea-state presets).
+// Wave disturbance (docs/model.md §5, with the sea-state presets).
 //
 // The paper's disturbance: unit-intensity white noise through Fossen's 2nd-order wave filter
 //   h(s) = K_w s / (s^2 + 2 lambda w0 s + w0^2)
@@ -22,7 +22,7 @@ struct SeaStatePreset {
   double hs_m;
   double t1_s;
 };
-// Presets 0-6 of api-contract.md (0 = calm, no waves).
+// Presets 0-6 of docs/model.md §5.2 (0 = calm, no waves).
 SeaStatePreset SeaStatePresetFor(int sea_state);
 inline constexpr int kMaxSeaState = 6;
 
@@ -62,7 +62,7 @@ double CalibratedFinSigma(int sea_state, double chi_deg, double speed_mps);
 
 // Draws the two noise samples of one control tick from the twin's generator: a Box-Muller pair
 // from two 53-bit uniforms; the first normal feeds the rudder channel, the second the fin
-// channel (api-contract.md "Randomness"). Implemented here so results do not depend on the
+// channel (docs/physics.md "Control tick"). Implemented here so results do not depend on the
 // standard library's normal_distribution.
 struct NormalPair {
   double rudder;

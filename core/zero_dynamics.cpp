@@ -7,7 +7,7 @@ namespace shiptwin::core {
 ZeroDynamics ComputeZeroDynamics(const ShipModel& model) {
   const Mat32& g = model.InputGain();
   // [alpha beta 1] spans ker(g^T): the cross product of the two input columns, scaled to
-  // gamma = 1 (paper eqs. 25-32; model.md §3).
+  // gamma = 1 (paper eqs. 25-32; docs/model.md §3).
   const double g11 = g(0, 0), g12 = g(1, 0), g13 = g(2, 0);
   const double g21 = g(0, 1), g22 = g(1, 1), g23 = g(2, 1);
   const double den = g11 * g22 - g12 * g21;

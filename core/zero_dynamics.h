@@ -1,4 +1,4 @@
-// Internal coordinate and zero dynamics (paper §3, eqs. 25-40; model.md §3).
+// Internal coordinate and zero dynamics (paper §3, eqs. 25-40; docs/model.md §3).
 //   eta = alpha v + beta p + r,  [alpha beta 1] in ker(g^T)
 //   eta_dot = -a |eta| eta - b eta on the zero dynamics (xi = 0)
 // Computed from the model for the current vessel and speed, never hard-coded.

@@ -1,5 +1,5 @@
 #!/bin/bash
-# The benchmark suite (issue 6; docs/performance.md): builds Release with `cmake --preset release`
+# The benchmark suite (docs/performance.md): builds Release with `cmake --preset release`
 # (or into $SHIPTWIN_BENCH_BUILD), raises the open-files limit for the many sockets, installs `hey`
 # when missing, then runs bench/suite.py, which prints a table and writes JSON
 # (build/bench/results.json unless --out). Everything talks to 127.0.0.1 only; every wait is bounded.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# libFuzzer runs of the fuzz targets in tests/fuzz (issue 5): configures build-fuzz with clang
+# libFuzzer runs of the fuzz targets in tests/fuzz (tests/fuzz/README.md): configures build-fuzz with clang
 # (only core/, api/ and the router's part of server/ are compiled, instrumented with
 # -fsanitize=fuzzer,address,undefined), builds the three targets, runs each for SECONDS from its
 # committed seed corpus (tests/fuzz/corpus/<target>, read-only; new inputs go to

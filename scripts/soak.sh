@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Soak test (issue 5; not part of the CI test command): a Release shiptwin-server on loopback
+# Soak test (docs/reliability.md; not part of the CI test command): a Release shiptwin-server on loopback
 # with twins created and deleted continuously (100 long-lived twins plus ~2 created and ~2 deleted
 # per second), 12 stream clients coming and going, a fleet client subscribing and unsubscribing,
 # REST reads, forecasts and snapshots every 5 s; after a 2-minute warm-up it measures for MINUTES

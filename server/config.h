@@ -1,4 +1,4 @@
-// shiptwin-server's command line (api-contract.md "Command lines"): every flag is also read from
+// shiptwin-server's command line (docs/api.md "The server"): every flag is also read from
 // the environment as SHIPTWIN_<NAME> (dashes -> underscores, booleans 1/0); precedence is
 // flag > environment > default. Parsing is a pure function of the arguments and an environment
 // lookup so that it is unit-tested without a process.

@@ -1,4 +1,4 @@
-// Test-only fault injection (issue 5, "Faults"): a hook the scheduler calls before every tick of
+// Test-only fault injection (docs/api.md, faults): a hook the scheduler calls before every tick of
 // every twin, compiled in only when SHIPTWIN_FAULT_INJECTION is defined — a compile definition set
 // on test targets (tests/unit/server/CMakeLists.txt). The shipped server binary contains none of
 // it, and no HTTP route reaches it.

@@ -1,9 +1,9 @@
-// What the server checks about a request before the router sees it (issue 5, "Nobody in" and
-// "Load"): API keys, Origins of WebSocket upgrades, CORS for the REST API, the per-client rate
+// What the server checks about a request before the router sees it (docs/api.md "Security" and
+// flags): API keys, Origins of WebSocket upgrades, CORS for the REST API, the per-client rate
 // limit, the client address behind a trusted proxy, security headers of the dashboard, and the
 // redaction of secrets in logged targets. Plain C++ (no Beast), so every rule is unit-tested.
 //
-// Keys (api-contract.md "Command lines", RFC 6750 for the Bearer scheme): with --api-key every
+// Keys (docs/api.md "Security", RFC 6750 for the Bearer scheme): with --api-key every
 // mutating request (POST, PUT, PATCH, DELETE under /api/v1) needs `Authorization: Bearer KEY`;
 // with --read-key too, reads (GET under /api/v1, /metrics, stream upgrades) need the read key or
 // the API key. A WebSocket upgrade may carry the key as `?access_token=` (browsers cannot set

@@ -1,5 +1,5 @@
 // shiptwin-server: hosts many live digital twins behind the REST + WebSocket API of
-// api-contract.md. See server/server.h for the lifecycle and server/config.h for the flags.
+// docs/api.md. See server/server.h for the lifecycle and server/config.h for the flags.
 #include <cstdlib>
 #include <iostream>
 #include <string>

@@ -89,7 +89,7 @@ class ServerMetrics {
   std::atomic<uint64_t> twins_created_total{0};
   std::atomic<uint64_t> twins_deleted_total{0};
   std::atomic<uint64_t> twin_faults_total{0};
-  // Refusals at the server's edge (issue 5).
+  // Refusals at the server's edge (keys, origins, limits).
   std::atomic<uint64_t> connections_rejected_total{0};  // over --max-connections
   std::atomic<uint64_t> rate_limited_total{0};          // 429 from --rate-limit-rps
   std::atomic<uint64_t> auth_refused_total{0};          // 401 / 403

@@ -108,7 +108,7 @@ class Router {
 // Checks the query parameters against the route's rows in api/routes.h's table
 // (api::ParseRouteQuery: types and ranges, so the OpenAPI document and the router cannot
 // disagree); problems name `/query/<name>`. A parameter the route does not declare, or one given
-// twice, is a 422 (issue 5: unknown fields are refused), except `access_token` on the stream
+// twice, is a 422 (unknown fields are refused, as in bodies), except `access_token` on the stream
 // upgrades, which carries the key. Returns the valid values by name, typed.
 api::Result<nlohmann::json> ValidateQuery(const api::Route& route, const QueryParams& query);
 

@@ -1,7 +1,7 @@
 // The server's lifecycle: builds metrics, scheduler, registry, router and the I/O context from a
 // ServerConfig; prints the effective configuration and `listening http://HOST:PORT`; creates the
 // demo twin unless --no-demo; runs --io-threads I/O threads and --sim-threads workers; and on
-// SIGTERM/SIGINT follows api-contract.md: /readyz 503 at once, keep serving --drain-delay-s,
+// SIGTERM/SIGINT follows docs/api.md: /readyz 503 at once, keep serving --drain-delay-s,
 // stop accepting, close WebSockets with 1001, finish in-flight requests, exit 0 within
 // --shutdown-timeout-s.
 #pragma once

@@ -55,7 +55,7 @@ struct ServerState {
   ConnectionTracker& connections;
   const std::atomic<bool>& ready;
   const std::atomic<bool>& draining;  // answers close their connection; no new keep-alive
-  // Issue 5: keys, origins, CORS; the per-client rate limit; proxies whose X-Forwarded-For is
+  // Edge: keys, origins, CORS; the per-client rate limit; proxies whose X-Forwarded-For is
   // believed; false until the snapshot is restored (API requests answer 503 meanwhile).
   const SecurityPolicy& security;
   RateLimiter& rate_limiter;

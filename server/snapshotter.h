@@ -1,4 +1,4 @@
-// --state-dir (issue 5, "Nothing lost"): every twin's whole state in one snapshot file
+// --state-dir (docs/api.md "Snapshots"): every twin's whole state in one snapshot file
 // (api/snapshot.h: schema version, a CRC-32 per record) written every --snapshot-interval-s and
 // once more at shutdown, through api/snapshot_file.h (a temporary file, one fsync, rename, so the
 // previous good file stays until the new one is complete); restored at start before /readyz turns

@@ -1,4 +1,4 @@
-// One WebSocket connection's outgoing queue (architecture.md habit 7): bounded, never blocks a
+// One WebSocket connection's outgoing queue (docs/api.md "WebSocket"): bounded, never blocks a
 // producer, and keeps a slow client from growing memory.
 //
 // Two bounded rings, one for telemetry frames and one for control messages (events, hello,

@@ -1,4 +1,4 @@
-// A WebSocket connection (api-contract.md "WebSocket"): the per-twin stream
+// A WebSocket connection (docs/api.md "WebSocket"): the per-twin stream
 // (/api/v1/twins/{id}/stream) or the multiplexed fleet stream (/api/v1/stream).
 //
 // Roles, as in Beast's chat-multi example but with a bounded queue: all socket work runs on the

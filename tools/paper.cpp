@@ -22,7 +22,7 @@ constexpr double kHeadingStepDeg = 10.0;
 }  // namespace
 
 std::span<const PaperCase> PaperCases() {
-  // [P] Tables 1-2, rows read RSR(phi_dot) first, then RSR(phi) (model.md §6).
+  // [P] Tables 1-2, rows read RSR(phi_dot) first, then RSR(phi) (docs/model.md §6).
   static constexpr PaperCase kCases[] = {
       {3, 45, 90.1423, 89.0501}, {3, 90, 93.8579, 95.2255}, {3, 135, 89.7812, 93.9063},
       {5, 45, 88.8968, 86.8729}, {5, 90, 90.5029, 90.8779}, {5, 135, 91.6357, 93.3571},

@@ -1,4 +1,4 @@
-// `shiptwin-sim paper`: the paper's Tables 1-2 (Carletti et al. 2010, §4.2; model.md §6).
+// `shiptwin-sim paper`: the paper's Tables 1-2 (Carletti et al. 2010, §4.2; docs/model.md §6).
 // SS3 / SS5 x 45 / 90 / 135 deg at U = 7 m/s, 1000 s: controller off until 300 s, then VSC
 // (an event, bumpless), heading setpoint 0 -> 10 deg at 600 s; seeds 1..N. RSR = 100 (1 - S_c /
 // S_u) with S the RMS of phi (or phi_dot) of the controlled plant and of the twin's shadow

@@ -1,4 +1,4 @@
-// shiptwin-sim: batch simulation without the server (api-contract.md "Command lines").
+// shiptwin-sim: batch simulation without the server (tools/README.md).
 //   shiptwin-sim run SCENARIO.json [--csv OUT]
 //   shiptwin-sim paper [--seeds N] [--json] [--threads K]
 // Exit codes: 0 done; 1 the simulation faulted or an output could not be written; 2 bad usage

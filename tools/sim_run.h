@@ -1,6 +1,6 @@
 // `shiptwin-sim run`: runs a scenario (api/scenario.h) through core::Twin, applying each event
 // before the first tick that starts at or after its time, and writes the SI CSV of
-// api-contract.md "Command lines" every output_interval_s (first row at t = 0).
+// tools/README.md every output_interval_s (first row at t = 0).
 #pragma once
 
 #include <cstdint>

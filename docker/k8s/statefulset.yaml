@@ -1,6 +1,6 @@
 # shiptwin replicas on Kubernetes (docs/deployment.md, "Kubernetes"). NOT applied to a cluster:
 # no cluster runs where this was written; tests/deploy/manifests_test.py parses these files and
-# checks what issue 7 names. Build and push the image first (docker/Dockerfile) and set `image:`.
+# checks what docs/deployment.md describes. Build and push the image first (docker/Dockerfile) and set `image:`.
 #
 # Each replica is a StatefulSet pod with its own volume (its twins' snapshots); the headless
 # Service gives the pods stable identities, and one ClusterIP Service per pod gives the nginx

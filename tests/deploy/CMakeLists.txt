@@ -5,7 +5,7 @@ if(NOT SHIPTWIN_SYSTEM_PYTHON)
   set(SHIPTWIN_SYSTEM_PYTHON /usr/bin/python3)  # Debian's, which sees python3-yaml/-websockets
 endif()
 
-# Dockerfile, compose, nginx routing and Kubernetes manifests carry what issue 7 names.
+# Dockerfile, compose, nginx routing and Kubernetes manifests carry what docs/deployment.md describes.
 add_test(NAME deploy.manifests
   COMMAND ${SHIPTWIN_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/manifests_test.py
           --root ${PROJECT_SOURCE_DIR})

@@ -1,6 +1,6 @@
 #!/usr/bin/python3
-"""Container test (issue 7, "Container"): runs the image built from docker/Dockerfile with podman
-(scripts/container-test.sh builds it first, as ../shared/docs/containers.md shows), on a named
+"""Container test (docs/deployment.md, "Container"): runs the image built from docker/Dockerfile with podman
+(scripts/container-test.sh builds it first, as docs/deployment.md shows), on a named
 volume for the state directory and a loopback port, and checks:
 
   - the image's HEALTHCHECK (the server's own --probe of /readyz) reports healthy;

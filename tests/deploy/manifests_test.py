@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Static checks of the deployment files (issue 7): docker/Dockerfile, .dockerignore,
+"""Static checks of the deployment files (docs/deployment.md): docker/Dockerfile, .dockerignore,
 docker/compose.yaml, docker/nginx/*.conf and the Kubernetes manifests in docker/k8s/ parse and
 carry what the issue names. No cluster runs here, so this is what checks the manifests; with
 nginx installed it also runs `nginx -t` on the proxy's ConfigMap as a pod would see it.
@@ -377,7 +377,7 @@ def main():
     check_k8s(fail, root, flags)
     if not fail.items:
         print("deployment files: Dockerfile, compose.yaml, nginx routing and Kubernetes manifests "
-              "carry what issue 7 names")
+              "carry what docs/deployment.md describes")
     return fail.report()
 
 

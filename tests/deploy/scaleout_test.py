@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Scale-out on loopback (issue 7, "Past one machine"): two shiptwin-server replicas, each with its
+"""Scale-out on loopback (docs/deployment.md): two shiptwin-server replicas, each with its
 own --state-dir, behind Debian's nginx configured with docker/nginx/shiptwin-http.conf and
 shiptwin-proxy.conf exactly as shipped (only the upstream's two loopback addresses and the listen
 port are this test's).

@@ -1,4 +1,4 @@
-# tests/fuzz: libFuzzer targets (issue 5), clang only, each built with
+# tests/fuzz: libFuzzer targets (README.md here), clang only, each built with
 # -fsanitize=fuzzer,address,undefined (UB aborts):
 #   fuzz_http_request  raw bytes -> request line + headers + body -> server::Router (a pure
 #                      function over an in-memory registry: api::MatchRoute, the route's body /

@@ -1,4 +1,4 @@
-// libFuzzer target: WebSocket client messages -> api::ParseClientOp (issue 5).
+// libFuzzer target: WebSocket client messages -> api::ParseClientOp.
 //
 // Checks, each a crash when broken: an accepted message satisfies the contract (known op, ids
 // that match the id pattern, at most kMaxSubscribeTwins of them, hz in (0, 100], since_seq

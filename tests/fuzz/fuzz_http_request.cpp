@@ -1,4 +1,4 @@
-// libFuzzer target: the HTTP request path, parser -> router -> validation (issue 5).
+// libFuzzer target: the HTTP request path, parser -> router -> validation.
 //
 // The input is a raw HTTP/1.1 request: a request line, headers, an empty line, the body (the
 // rest of the input; Content-Length is not needed). It goes to server::Router::Handle (and

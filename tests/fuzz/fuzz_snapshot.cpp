@@ -1,4 +1,4 @@
-// libFuzzer target: the snapshot decoder (issue 5, "Nothing lost").
+// libFuzzer target: the snapshot decoder (docs/api.md "Snapshots").
 //
 // Every input is decoded twice: as a whole file (DecodeSnapshot: header, framing, checksums,
 // resynchronisation) and as one record payload (DecodeSnapshotPayload), which the fuzzer can

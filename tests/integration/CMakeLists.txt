@@ -21,7 +21,7 @@ shiptwin_add_integration(forecast test_forecast.py 240)
 shiptwin_add_integration(lifecycle test_lifecycle.py 180)
 shiptwin_add_integration(readme test_readme.py 180)
 shiptwin_add_integration(fleet_load test_fleet_load.py 240 RUN_SERIAL TRUE)
-# Issue 5: a stalled reader (queue cap, drops, 1008, RSS, the others' rate), the edge policy
+# A stalled reader (queue cap, drops, 1008, RSS, the others' rate), the edge policy
 # (keys, origins, CORS, rate limit, limits), hostile requests to a paused twin over real sockets,
 # and --state-dir restores (bit for bit, SIGTERM, kill -9, damaged snapshots).
 shiptwin_add_integration(slow_client test_slow_client.py 180 RUN_SERIAL TRUE)

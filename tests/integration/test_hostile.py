@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Bad input at the server's edge changes nothing (issue 5), over real sockets: a twin `a` is
+"""Bad input at the server's edge changes nothing (docs/reliability.md), over real sockets: a twin `a` is
 paused (so nothing but a request could change it); then
 
 - every request of the fuzz seed corpus (tests/fuzz/corpus/http_request: a valid request per

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""--state-dir against the real binary (issue 5, "Nothing lost"):
+"""--state-dir against the real binary (docs/api.md "Snapshots"):
 
 - bit for bit: a paused twin is forecast 3 s ahead (with its trajectory) by the uninterrupted
   server; the server is stopped (SIGTERM: final snapshot) and started again on the same folder;

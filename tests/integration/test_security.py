@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Who may do what (issue 5, "Nobody in" and "Limits"), against the real binary:
+"""Who may do what (docs/api.md "Security" and the limits of "The server"), against the real binary:
 
 - --api-key: every mutation needs `Authorization: Bearer KEY` (or ?access_token= on an upgrade);
   missing or wrong: 401 with WWW-Authenticate; reads stay open;

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""A subscriber that stops reading cannot grow the server's memory (issue 5): a client with a
+"""A subscriber that stops reading cannot grow the server's memory (docs/api.md "WebSocket"): a client with a
 4 KiB receive buffer opens a stream of a 50 Hz twin and never reads. The test watches the server
 through /metrics and /proc: the kernel buffers fill, then the connection's queue reaches its cap
 (64 frames), the drop counter rises (newest frame wins), and after --stall-timeout-s without

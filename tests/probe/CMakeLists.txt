@@ -1,4 +1,4 @@
-# Transport probes (issue 5): raw sockets against the real shiptwin-server on loopback, driven by
+# Transport probes (docs/api.md "Security", "Transport"): raw sockets against the real shiptwin-server on loopback, driven by
 # /usr/bin/python3 (no client library: the probes send what libraries refuse to). Labels
 # `probe;integration;server`, so the README's test command, `ctest -L integration` and the TSan
 # run of the server tests (`ctest -L server`) all include them. Each test bounds its own waits.

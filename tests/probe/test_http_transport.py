@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Transport probes over raw sockets against the real server (issue 5, "Malformed transport
+"""Transport probes over raw sockets against the real server ("Malformed transport
 never crashes or wedges the server and timeouts reclaim connections"): truncated requests, huge
 heads, slowloris, idle connections, smuggling-shaped heads, oversize bodies, pipelining, and
 --max-connections. After every probe the server still answers, and at the end nothing leaked

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""RFC 6455 probes over raw sockets against the real server (issue 5): each protocol violation
+"""RFC 6455 probes over raw sockets against the real server (docs/api.md "WebSocket", close codes): each protocol violation
 a client can commit gets the close code the RFC asks for —
 
   unmasked client frame, RSV bits set, unknown opcode, fragmented or oversized control frame,

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Soak test of shiptwin-server (issue 5, "Load and slow consumers"): a real server on loopback,
+"""Soak test of shiptwin-server (docs/reliability.md): a real server on loopback,
 twins created and deleted continuously, stream clients coming and going, REST reads, forecasts
 and snapshots, for a warm-up and then a measured period. Reports the RSS slope over the measured
 period (least squares, MB/min) and the tick lateness p50/p99/max over it (from the server's

@@ -94,7 +94,7 @@ export function itemsOf(data, ...keys) {
 }
 
 // ws:// or wss:// URL for a stream path; the key travels as ?access_token= (browsers cannot set
-// headers on a WebSocket upgrade; api-contract.md).
+// headers on a WebSocket upgrade; docs/api.md "Security").
 export function wsUrl(path) {
   const proto = location.protocol === 'https:' ? 'wss:' : 'ws:';
   const q = accessKey ? `${path.includes('?') ? '&' : '?'}access_token=${enc(accessKey)}` : '';

@@ -52,8 +52,8 @@ export class Controls {
     for (const b of $('mode-seg').querySelectorAll('button')) {
       b.addEventListener('click', () => this.sendController({ mode: b.dataset.mode }));
     }
-    this.buildGains('gains-vsc', 'VSC (sliding mode, model.md §4)', VSC_GAINS, 'vsc');
-    this.buildGains('gains-baseline', 'PD baseline (model.md §7)', BASELINE_GAINS, 'baseline');
+    this.buildGains('gains-vsc', 'VSC (sliding mode, docs/model.md §4)', VSC_GAINS, 'vsc');
+    this.buildGains('gains-baseline', 'PD baseline (docs/model.md §7)', BASELINE_GAINS, 'baseline');
     $('gains-apply').addEventListener('click', () => this.sendGains());
 
     // time scale

@@ -1,6 +1,6 @@
 // Small formatting and DOM helpers shared by the dashboard modules.
 
-// Sea-state presets of api-contract.md (Hs m, T1 s); 3 and 5 are the paper's.
+// Sea-state presets of docs/model.md §5.2 (Hs m, T1 s); 3 and 5 are the paper's.
 export const SEA_PRESETS = [
   { state: 0, hs: 0, t1: 0, name: 'calm (no waves)' },
   { state: 1, hs: 0.05, t1: 3.5 },

@@ -70,7 +70,7 @@ export class Instruments {
     let waveText = 'calm';
     if (sea && Number.isFinite(sea.encounter_angle_deg) && sea.sea_state !== 0 && Number.isFinite(psi)) {
       // Encounter angle beta: 0 = following, 180 = head seas; propagation bearing = psi + beta
-      // (api-contract.md, follows_heading: angle = wave direction - psi).
+      // (docs/physics.md, follows_heading: angle = wave direction - psi).
       const chi = psi + sea.encounter_angle_deg;
       this.waves.setAttribute('transform', `rotate(${chi})`);
       this.waves.classList.remove('hidden');

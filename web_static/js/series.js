@@ -1,7 +1,7 @@
 // Column store of one twin's telemetry frames, ordered by seq, trimmed to the chart window.
 // Live frames are appended; history from GET /telemetry and replays after `resume` are merged
 // by seq, so a frame never appears twice and order never breaks. A reset (t_s going back while
-// seq keeps counting, api-contract.md) starts a fresh record, because the x axis is t_s.
+// seq keeps counting, docs/api.md) starts a fresh record, because the x axis is t_s.
 
 export const FIELDS = ['t_s', 'phi_deg', 'phi_shadow_deg', 'psi_deg', 'psi_d_deg', 'delta_deg',
   'delta_cmd_deg', 'fin_force_n', 'fin_force_cmd_n', 'eta', 'p_deg_s'];

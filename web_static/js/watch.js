@@ -15,7 +15,7 @@ const LIVE_MS = 100;
 // server clamps a longer last_s to it.
 let historyS = Infinity;
 const EVENT_LOG_MAX = 40;
-// Fin force per fin and radian of fin angle at 7 m/s (model.md §2.2: 1.5e5 N/s at 23°/s), ∝ U².
+// Fin force per fin and radian of fin angle at 7 m/s (docs/model.md §2.2: 1.5e5 N/s at 23°/s), ∝ U².
 const K_FIN_REF = 1.5e5 / (23 * Math.PI / 180);
 
 export class Watch {

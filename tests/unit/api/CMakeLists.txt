@@ -1,4 +1,4 @@
-# The hostile-input table of issue 5, as a library so that server tests can send the same rows
+# The hostile-input table, as a library so that server tests can send the same rows
 # through the router (tests/unit/api is added before tests/unit/server).
 add_library(shiptwin_hostile_inputs STATIC hostile_inputs.cpp)
 target_include_directories(shiptwin_hostile_inputs PUBLIC ${PROJECT_SOURCE_DIR})

@@ -1,4 +1,4 @@
-// Hostile inputs of issue 5 ("Bad input gets a clear error and changes nothing"), one row per
+// Hostile inputs ("bad input gets a clear error and changes nothing"), one row per
 // input: which route's body / query or which WebSocket client message it is, the bytes, and the
 // contract's answer (status + a JSON Pointer the problem's `errors` must name).
 //

@@ -1,4 +1,4 @@
-// Issue 5: every hostile input of hostile_inputs.cpp gets the contract's 4xx as problem+json
+// Every hostile input of hostile_inputs.cpp gets the contract's 4xx as problem+json
 // naming the field, from the same api/ calls the server makes; valid inputs next to them are
 // accepted (so the table cannot pass by rejecting everything).
 #include "tests/unit/api/hostile_inputs.h"

@@ -24,7 +24,7 @@ std::string Lower(const char* s) {
 }
 
 TEST(Routes, TheContractsRoutesAndNoOthers) {
-  // api-contract.md "REST" (under /api/v1), the WebSocket routes and the probes.
+  // docs/api.md "REST" (under /api/v1), the WebSocket routes and the probes.
   const std::set<std::pair<std::string, std::string>> want = {
       {"POST", "/api/v1/twins"},
       {"PUT", "/api/v1/twins/{id}"},

@@ -1,5 +1,5 @@
 // Views (views.h): telemetry frames, CSV, metrics, twin view and stream messages carry exactly
-// the contract's names (api-contract.md "WebSocket", "Metrics block", "Twin view").
+// the contract's names (docs/api.md "WebSocket", "Twin view").
 #include "api/views.h"
 
 #include <gtest/gtest.h>

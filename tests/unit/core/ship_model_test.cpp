@@ -1,4 +1,4 @@
-// The plant against model.md §8 reference values (RK4, h = 0.01 s, U = 7 m/s, inputs straight
+// The plant against docs/model.md §8 reference values (RK4, h = 0.01 s, U = 7 m/s, inputs straight
 // to the hull) and the linearised roll mode of §1.
 #include "core/ship_model.h"
 
@@ -39,7 +39,7 @@ TEST(ShipModel, RudderLiftAndInputGain) {
   EXPECT_NEAR(m.RudderLiftPerRad(), 2.345935e5, 0.05);
   EXPECT_NEAR(m.FinForcePerRad() * 28.8 * kDegToRad, 1.88e5, 500.0);  // fin force limit
   EXPECT_NEAR(m.FinForcePerRad() * 23.0 * kDegToRad, 1.5e5, 1e-6);    // fin rate limit
-  const Mat32& g = m.InputGain();                                     // model.md §3
+  const Mat32& g = m.InputGain();                                     // docs/model.md §3
   EXPECT_NEAR(g(0, 0), 0.50896, 5e-5);
   EXPECT_NEAR(g(1, 0), -0.20853, 5e-5);
   EXPECT_NEAR(g(2, 0), -0.044919, 5e-7);
@@ -64,7 +64,7 @@ TEST(ShipModel, DerivativeReferenceMssVariant) {
   p.variant = ModelVariant::kMss;
   const ShipModel m(p, 7.0);
   const Vec5 dx = m.Derivative(State(0.5, 0.05, 0.02, 0.1, 0.2), Vec2(0.1, 2e4));
-  // model.md §8 prints psi_dot with the paper's cos(phi); MSS has psi_dot = r.
+  // docs/model.md §8 prints psi_dot with the paper's cos(phi); MSS has psi_dot = r.
   const double want[4] = {0.026356168, -0.11392359, -0.018347292, 0.05};
   for (int i = 0; i < 4; ++i) EXPECT_NEAR(dx[i], want[i], PrintedTolerance(want[i], 8)) << i;
   EXPECT_EQ(dx[kPsi], 0.02);
@@ -114,7 +114,7 @@ TEST(ShipModel, RollDecayReference) {
 }
 
 // GIVEN a 0.5 deg roll release, WHEN the hull rolls freely, THEN the damped frequency and the
-// damping ratio are those of the linearised roll mode (model.md §1: -0.104 +- 1.136j).
+// damping ratio are those of the linearised roll mode (docs/model.md §1: -0.104 +- 1.136j).
 TEST(ShipModel, SmallFreeDecayMatchesLinearRollMode) {
   const ShipModel m(VesselParams{}, 7.0);
   Vec5 x = State(0, 0, 0, 0.5 * kDegToRad, 0);

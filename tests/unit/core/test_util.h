@@ -1,5 +1,5 @@
 // Helpers shared by the core tests: an independent fixed-step RK4 over the bare plant, used to
-// apply inputs straight to the hull (model.md §8 bypasses the actuator machinery).
+// apply inputs straight to the hull (docs/model.md §8 bypasses the actuator machinery).
 #pragma once
 
 #include "core/ship_model.h"

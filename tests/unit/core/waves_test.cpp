@@ -15,7 +15,7 @@
 namespace shiptwin::core {
 namespace {
 
-TEST(Waves, EncounterFrequencyOfThePaperCase) {  // model.md §5.2: SS5, 135 deg -> 0.857 rad/s
+TEST(Waves, EncounterFrequencyOfThePaperCase) {  // docs/model.md §5.2: SS5, 135 deg -> 0.857 rad/s
   const double wp = IttcPeakFrequency(7.5);
   EXPECT_NEAR(wp, 0.6465, 5e-5);
   EXPECT_NEAR(EncounterFrequency(wp, 7.0, 135.0 * kDegToRad), 0.857, 5e-4);
@@ -48,7 +48,7 @@ TEST(Waves, CalmSeaHasNoDisturbance) {
 
 TEST(Waves, PaperCaseGainsAgreeWithModelMd) {
   // Rudder K_w of §5.3 agree to 0.5 %; the fin K_w of the tables are 0.9-3.7 % above §5.3's
-  // printed values (wave-calibration/README.md "Against model.md §5.3").
+  // printed values (wave-calibration/README.md "Against docs/model.md §5.3").
   const WaveFilterParams wf = CalibratedWaveFilter({5}, 135 * kDegToRad, 7.0);
   EXPECT_NEAR(wf.kw_rudder, 8.20e-3, 0.005 * 8.20e-3);
   EXPECT_GT(wf.kw_fin, 1.409e4 * 1.009);
@@ -122,7 +122,7 @@ TEST(Waves, BoxMullerPairIsStandardNormalAndSeeded) {
 }
 
 // GIVEN unit-intensity noise N(0,1)/sqrt(dt) held over 0.02 s ticks, WHEN the filters run
-// 20,000 s, THEN the output RMS is within 5 % of the calibrated sigma (model.md §5.1).
+// 20,000 s, THEN the output RMS is within 5 % of the calibrated sigma (docs/model.md §5.1).
 TEST(Waves, FilterOutputRmsMatchesCalibratedSigma) {
   const ShipModel model(VesselParams{}, 7.0);
   ClosedLoopSystem sys;

@@ -5,7 +5,7 @@
 namespace shiptwin::core {
 namespace {
 
-TEST(ZeroDynamics, DefaultGeometryAtSevenMetresPerSecond) {  // model.md §3
+TEST(ZeroDynamics, DefaultGeometryAtSevenMetresPerSecond) {  // docs/model.md §3
   const ZeroDynamics zd = ComputeZeroDynamics(ShipModel(VesselParams{}, 7.0));
   EXPECT_NEAR(zd.alpha, 0.17068, 5e-6);
   EXPECT_NEAR(zd.beta, 0.20118, 5e-6);
@@ -30,7 +30,7 @@ TEST(ZeroDynamics, KernelOfInputGainAndSpeedScaling) {
   EXPECT_NEAR(zd10.b, zd7.b * 10.0 / 7.0, 1e-12);
 }
 
-TEST(ZeroDynamics, BetaTiltZeroCase) {  // model.md §3 robustness line
+TEST(ZeroDynamics, BetaTiltZeroCase) {  // docs/model.md §3 robustness line
   VesselParams p;
   p.fin_tilt_rad = 0.0;
   const ZeroDynamics zd = ComputeZeroDynamics(ShipModel(p, 7.0));

@@ -1,4 +1,4 @@
-// Issue 5, "Faults": with the test-only fault injector (server/fault_injection.h, compiled in by
+// Faults: with the test-only fault injector (server/fault_injection.h, compiled in by
 // SHIPTWIN_FAULT_INJECTION on this target only), three twins go wrong in three ways while they
 // share one simulation worker with 30 healthy twins: one diverges numerically (roll rate 1e300,
 // caught by the engine's finiteness checks), one gets NaN into its state, one throws from its

@@ -1,4 +1,4 @@
-// Issue 5, "Bad input gets a clear error and changes nothing": every body and query row of the
+// Bad input gets a clear error and changes nothing: every body and query row of the
 // hostile-input table (tests/unit/api/hostile_inputs.cpp) goes through the server's router to a
 // paused twin that has history and events; each gets the row's 4xx as problem+json naming the
 // row's field, and afterwards the twin's configuration, whole engine state, seq, event log and
