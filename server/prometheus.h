@@ -94,7 +94,7 @@ class ServerMetrics {
   std::atomic<uint64_t> twin_overloads_total{0};    // of those: faulted for asking too much CPU
   std::atomic<double> forecast_cpu_in_flight_s{0};  // estimated, of admitted forecasts
   std::atomic<uint64_t> forecasts_cancelled_total{0};
-  // Refusals at the server's edge (issue 5).
+  // Refusals at the server's edge (keys, origins, limits).
   std::atomic<uint64_t> connections_rejected_total{0};  // over --max-connections
   std::atomic<uint64_t> rate_limited_total{0};          // 429 from --rate-limit-rps
   std::atomic<uint64_t> auth_refused_total{0};          // 401 / 403

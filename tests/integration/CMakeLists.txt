@@ -21,11 +21,16 @@ shiptwin_add_integration(forecast test_forecast.py 240)
 shiptwin_add_integration(lifecycle test_lifecycle.py 180)
 shiptwin_add_integration(readme test_readme.py 180)
 shiptwin_add_integration(fleet_load test_fleet_load.py 240 RUN_SERIAL TRUE)
-# Issue 5: a stalled reader (queue cap, drops, 1008, RSS, the others' rate), the edge policy
+# A stalled reader (queue cap, drops, 1008, RSS, the others' rate), the edge policy
 # (keys, origins, CORS, rate limit, limits), hostile requests to a paused twin over real sockets,
 # and --state-dir restores (bit for bit, SIGTERM, kill -9, damaged snapshots).
 shiptwin_add_integration(slow_client test_slow_client.py 180 RUN_SERIAL TRUE)
 shiptwin_add_integration(restore test_restore.py 240)
+# tests/fixtures/state/: the snapshot files a released server wrote, restored by this build.
+shiptwin_add_integration(golden_state test_golden_state.py 120)
+# Every answer of a scripted session (REST and stream messages) against the served OpenAPI
+# document, with python3-jsonschema and additionalProperties: false on the response schemas.
+shiptwin_add_integration(contract test_contract.py 180)
 shiptwin_add_integration(security test_security.py 180)
 shiptwin_add_integration(hostile test_hostile.py 240)
 # Nothing holds the server: tiny time scales, CVODE twins and forecasts weighed by their cost,
