@@ -253,6 +253,12 @@ std::string ServerMetrics::Render(const ScrapeFigures& f, bool ready,
   Gauge(out, "shiptwin_forecast_cpu_in_flight_seconds",
         "Estimated CPU seconds of the forecasts admitted and not yet answered.",
         forecast_cpu_in_flight_s.load());
+  Gauge(out, "shiptwin_stream_replay_records",
+        "History records copied for stream replays and not yet sent (bounded).",
+        static_cast<double>(replay_records_held.load()));
+  Counter(out, "shiptwin_stream_replay_records_refused_total",
+          "Records a resume asked for beyond the replay budget, reported in its gap instead.",
+          replay_records_refused_total.load());
   Counter(out, "shiptwin_forecasts_cancelled_total",
           "Forecasts stopped: client gone, or over the CPU budget.",
           forecasts_cancelled_total.load());

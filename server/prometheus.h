@@ -94,6 +94,8 @@ class ServerMetrics {
   std::atomic<uint64_t> twin_overloads_total{0};    // of those: faulted for asking too much CPU
   std::atomic<double> forecast_cpu_in_flight_s{0};  // estimated, of admitted forecasts
   std::atomic<uint64_t> forecasts_cancelled_total{0};
+  std::atomic<uint64_t> replay_records_held{0};           // stream replays waiting to be sent
+  std::atomic<uint64_t> replay_records_refused_total{0};  // reported as gaps: over the budget
   // Refusals at the server's edge (keys, origins, limits).
   std::atomic<uint64_t> connections_rejected_total{0};  // over --max-connections
   std::atomic<uint64_t> rate_limited_total{0};          // 429 from --rate-limit-rps

@@ -41,6 +41,9 @@ constexpr int kSendBuffer = 128 * 1024;
 constexpr double kMessagesPerSecond = 20;
 constexpr double kMessageBurst = 50;
 constexpr int kMaxDroppedMessages = 500;
+// Replay copies held: per connection and per server (Keep).
+constexpr size_t kMaxSessionReplayRecords = 20000;
+constexpr uint64_t kMaxServerReplayRecords = 500000;
 
 SharedText Text(const json& j) {
   return std::make_shared<const std::string>(
@@ -137,8 +140,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
                                                                {"peer", peer_},
                                                                {"behind_s", behind_s},
                                                                {"dropped", sink_->dropped()}});
-    active_replay_.reset();
-    replays_.clear();
+    DropReplays();
     close_reason_ = "not keeping up: no progress for " +
                     std::to_string(static_cast<int>(state_.config.stall_timeout_s)) + " s";
     sink_->PushClose(websocket::close_code::policy_error, true);
@@ -201,7 +203,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
                                                        : websocket::close_code::normal);
       } else {
         twins_.insert(target_.twin_id);
-        if (target_.since_seq) replays_[replay.twin_uid] = std::move(replay);
+        if (target_.since_seq) Keep(std::move(replay));
       }
     } else {
       sink_->PushControl(Text(api::FleetHelloJson(WallNowNs())));
@@ -352,11 +354,55 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
             Error(replay.problem());
             continue;
           }
-          replays_[replay->twin_uid] = std::move(*replay);
+          Keep(std::move(*replay));
         }
         return;
       }
     }
+  }
+
+  // Replays wait here as copies of history records (~0.2 kB each) until their marker pops and
+  // they are sent one frame at a time. What they hold is bounded per connection
+  // (kMaxSessionReplayRecords) and per server (kMaxServerReplayRecords): a resume that would go
+  // beyond keeps the newest records that fit and reports the older ones as part of its gap (they
+  // are still in GET /telemetry's pages while the history holds them).
+  void Keep(Replay&& replay) {
+    if (auto old = replays_.find(replay.twin_uid); old != replays_.end()) {
+      Release(old->second.records.size());
+      replays_.erase(old);
+    }
+    const uint64_t server_held = state_.metrics.replay_records_held.load();
+    const size_t room_session =
+        held_records_ < kMaxSessionReplayRecords ? kMaxSessionReplayRecords - held_records_ : 0;
+    const size_t room_server = server_held < kMaxServerReplayRecords
+                                   ? static_cast<size_t>(kMaxServerReplayRecords - server_held)
+                                   : 0;
+    const size_t room = std::min(room_session, room_server);
+    std::vector<HistoryRecord>& records = replay.records;
+    if (records.size() > room) {
+      const size_t cut = records.size() - room;
+      const uint64_t from = replay.gap ? replay.gap->first : records.front().sample.seq;
+      replay.gap = std::make_pair(from, records[cut - 1].sample.seq);
+      records.erase(records.begin(), records.begin() + static_cast<std::ptrdiff_t>(cut));
+      state_.metrics.replay_records_refused_total.fetch_add(cut, std::memory_order_relaxed);
+    }
+    held_records_ += records.size();
+    state_.metrics.replay_records_held.fetch_add(records.size(), std::memory_order_relaxed);
+    const uint64_t uid = replay.twin_uid;
+    replays_[uid] = std::move(replay);
+  }
+
+  void Release(size_t records) {
+    const size_t n = std::min(held_records_, records);
+    held_records_ -= n;
+    state_.metrics.replay_records_held.fetch_sub(n, std::memory_order_relaxed);
+  }
+
+  void DropReplays() {
+    for (const auto& [uid, r] : replays_) Release(r.records.size());
+    replays_.clear();
+    if (active_replay_) Release(active_replay_->records.size());
+    active_replay_.reset();
   }
 
   // Picks the next message: the replay being sent, else the sink's next item. Telemetry goes
@@ -379,7 +425,10 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
           telemetry = true;
         }
         if (!r.gap || gap_sent_) {
-          if (replay_index_ >= r.records.size()) active_replay_.reset();
+          if (replay_index_ >= r.records.size()) {
+            Release(active_replay_->records.size());
+            active_replay_.reset();
+          }
         }
         continue;
       }
@@ -470,8 +519,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
     for (const std::string& id : twins_) state_.registry.Unsubscribe(id, sink_.get());
     twins_.clear();
     sink_->Detach();
-    replays_.clear();
-    active_replay_.reset();
+    DropReplays();
     close_timer_.cancel();
     stall_timer_.cancel();
     state_.connections.Remove(tracker_id_);
@@ -502,6 +550,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   bool subscribe_deferred_ = false;               // OnRead returned without reading on
   std::unordered_map<uint64_t, Replay> replays_;  // by twin uid, sent where the marker pops
   std::optional<Replay> active_replay_;
+  size_t held_records_ = 0;  // records in replays_ and active_replay_ (Keep, Release)
   size_t replay_index_ = 0;
   bool gap_sent_ = false;
   double hz_ = 0;

@@ -250,6 +250,48 @@ class PagedTelemetry(unittest.TestCase):
                                  bad)
 
 
+class ReplayBudget(unittest.TestCase):
+    def test_a_resume_of_a_long_history_holds_a_bounded_replay(self):
+        import asyncio
+
+        import websockets
+
+        with Server("--no-demo", "--history-s", "300") as srv:
+            tid = srv.create({"control_hz": 100, "telemetry_hz": 100, "time_scale": 100})["id"]
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline:
+                if srv.json("GET", f"/api/v1/twins/{tid}")[2]["t_s"] > 320:
+                    break
+                time.sleep(0.5)
+            srv.json("POST", f"/api/v1/twins/{tid}/pause", expect=200)
+
+            async def resume():
+                async with websockets.connect(srv.ws_base + f"/api/v1/twins/{tid}/stream?since_seq=0",
+                                              max_size=None) as ws:
+                    msgs = []
+                    end = time.monotonic() + (60 if SANITIZED else 20)
+                    while time.monotonic() < end:
+                        try:
+                            m = json.loads(await asyncio.wait_for(ws.recv(), 3))
+                        except asyncio.TimeoutError:
+                            break
+                        msgs.append(m)
+                        if m["type"] == "telemetry" and len([x for x in msgs if x["type"] == "telemetry"]) >= 20000:
+                            break
+                    return msgs
+
+            msgs = asyncio.run(asyncio.wait_for(resume(), 120))
+            gaps = [m for m in msgs if m["type"] == "gap"]
+            frames = [m for m in msgs if m["type"] == "telemetry"]
+            self.assertEqual(len(gaps), 1, [m["type"] for m in msgs[:5]])
+            self.assertEqual(len(frames), 20000)  # the per-connection replay budget
+            self.assertEqual(gaps[0]["from_seq"], 1)
+            self.assertEqual(gaps[0]["to_seq"] + 1, frames[0]["seq"])
+            self.assertEqual([f["seq"] for f in frames], list(range(frames[0]["seq"], frames[0]["seq"] + 20000)))
+            self.assertGreaterEqual(metric(srv, "shiptwin_stream_replay_records_refused_total"), 9000)
+            self.assertEqual(metric(srv, "shiptwin_stream_replay_records"), 0)
+
+
 class FleetBurst(unittest.TestCase):
     def test_large_fleet_subscriptions_do_not_stall_livez(self):
         import asyncio
