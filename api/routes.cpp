@@ -434,7 +434,8 @@ const std::vector<Route>& BuildRoutes() {
        M::kGet,
        "/readyz",
        "readyz",
-       "Readiness probe: 503 until restore is done and while draining",
+       "Readiness probe: 503 until restore is done, while draining and while snapshots keep "
+       "failing",
        "probes",
        "",
        {},

@@ -256,6 +256,9 @@ std::string ServerMetrics::Render(const ScrapeFigures& f, bool ready,
           snapshots_total.load());
   Counter(out, "shiptwin_snapshot_failures_total", "Snapshots that could not be written.",
           snapshot_failures_total.load());
+  Gauge(out, "shiptwin_snapshot_consecutive_failures",
+        "Snapshots that failed in a row since the last good one (/readyz is 503 from 3).",
+        static_cast<double>(snapshot_consecutive_failures.load()));
   Gauge(out, "shiptwin_snapshot_last_success_unix_seconds",
         "When the last good snapshot was taken (0 = none yet).",
         static_cast<double>(snapshot_last_unix_ns.load()) * 1e-9);

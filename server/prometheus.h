@@ -102,6 +102,11 @@ class ServerMetrics {
   std::atomic<uint64_t> snapshot_last_bytes{0};
   std::atomic<uint64_t> snapshot_last_twins{0};
   std::atomic<double> snapshot_last_duration_s{0};
+  // Snapshot health, for /readyz (server/snapshotter.h, SnapshotUnreadyReason).
+  std::atomic<uint64_t> snapshot_consecutive_failures{0};  // 0 after every good one
+  std::atomic<int> snapshot_last_errno{0};                 // of the last failure
+  std::atomic<double> snapshot_stale_after_s{0};           // 0 = no periodic snapshots running
+  std::atomic<int64_t> snapshot_good_steady_ns{0};  // last good snapshot, or the periodic start
   std::atomic<uint64_t> twins_restored_total{0};
   std::atomic<uint64_t> snapshot_restore_problems_total{0};
   DurationHistogram tick_lateness;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <charconv>
+#include <chrono>
 #include <cmath>
 #include <memory>
 
@@ -14,6 +15,7 @@
 #include "api/units.h"
 #include "api/version.h"
 #include "api/views.h"
+#include "server/snapshotter.h"
 
 namespace shiptwin::server {
 
@@ -235,9 +237,16 @@ HttpResponse Router::Dispatch(const api::Route& route, const std::string& id, co
       return JsonResponse(200, api::VersionJson());
     case RouteId::kLivez:
       return JsonResponse(200, {{"status", "live"}});
-    case RouteId::kReadyz:
-      if (ctx_.ready.load()) return JsonResponse(200, {{"status", "ready"}});
-      return ProblemResponse(api::MakeProblem(503, "not ready: starting or draining"));
+    case RouteId::kReadyz: {
+      if (!ctx_.ready.load()) {
+        return ProblemResponse(api::MakeProblem(503, "not ready: starting or draining"));
+      }
+      const std::string snapshots =
+          SnapshotUnreadyReason(ctx_.metrics, std::chrono::steady_clock::now());
+      if (!snapshots.empty())
+        return ProblemResponse(api::MakeProblem(503, "not ready: " + snapshots));
+      return JsonResponse(200, {{"status", "ready"}});
+    }
     case RouteId::kPrometheusMetrics: {
       HttpResponse r;
       r.content_type = "text/plain; version=0.0.4; charset=utf-8";

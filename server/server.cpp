@@ -255,7 +255,8 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
   // shutdown timeout. The twins stop first, so the final snapshot is their last state.
   blocking_pool.stop();
   scheduler.Stop();
-  if (snapshotter) snapshotter->Final();
+  // A final snapshot that fails is an error exit: the twins' last state is not on disk.
+  const int exit_status = !snapshotter || snapshotter->Final() ? 0 : kExitFinalSnapshotFailed;
   std::promise<void> joined;
   std::future<void> pool_done = joined.get_future();
   std::thread joiner([&] {
@@ -271,11 +272,12 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
   if (pool_done.wait_for(std::chrono::duration<double>(left)) != std::future_status::ready) {
     log.Warn("exiting with forecasts still running (shutdown timeout)");
     std::cout.flush();
-    std::_Exit(0);
+    std::_Exit(exit_status);
   }
   joiner.join();
-  log.Info("stopped", {{"twins", static_cast<int64_t>(registry.size())}});
-  return 0;
+  log.Info("stopped",
+           {{"twins", static_cast<int64_t>(registry.size())}, {"exit_status", exit_status}});
+  return exit_status;
 }
 
 }  // namespace shiptwin::server

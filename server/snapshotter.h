@@ -19,16 +19,27 @@
 // Restore: every good record becomes a twin again (running, paused or faulted as it was), with
 // an event `restored`; each bad record (checksum, truncation, impossible content) is logged and
 // skipped, and a file that had any problem is copied aside to `twins.snapshot.bad-<unix s>`
-// before the next snapshot replaces it. Nothing in the file can stop the server from starting.
-// The folder is locked (flock on `<state-dir>/lock`) so two servers never share it.
+// before the next snapshot replaces it. A symbolic link (or anything but a regular file) in the
+// snapshot's place is reported and neither followed nor read. Nothing in the folder can stop the
+// server from starting. The folder is locked (flock on `<state-dir>/lock`) so two servers never
+// share it. Files are created through api/snapshot_file.h (O_EXCL | O_NOFOLLOW, relative to the
+// folder): nothing planted in the folder is ever written through.
+//
+// Health: a failed snapshot leaves the previous good file in place, and is counted. After
+// kSnapshotFailuresUnready failures in a row, or when the periodic snapshots have had no success
+// for max(3 intervals, kSnapshotStaleMinS) (a write that hangs), /readyz answers 503 with the
+// reason (SnapshotUnreadyReason); the next good snapshot makes it 200 again. A final snapshot that
+// fails is logged at error level and the process exits kExitFinalSnapshotFailed.
 #pragma once
 
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <mutex>
 #include <string>
 #include <thread>
 
+#include "api/snapshot_file.h"
 #include "server/logging.h"
 #include "server/prometheus.h"
 #include "server/twin_registry.h"
@@ -37,6 +48,17 @@ namespace shiptwin::server {
 
 inline constexpr size_t kSnapshotEvents = 32;
 inline constexpr std::string_view kSnapshotFileName = "twins.snapshot";
+inline constexpr std::string_view kLockFileName = "lock";
+inline constexpr uint64_t kSnapshotFailuresUnready = 3;
+inline constexpr double kSnapshotStaleMinS = 30;
+// The server's exit status when its final snapshot could not be written (the twins' last state
+// is not on disk); 1 and 2 are start-up errors and bad flags.
+inline constexpr int kExitFinalSnapshotFailed = 3;
+
+// Why /readyz must answer 503 because of the snapshots ("" = it need not), from the health
+// figures the Snapshotter keeps in `metrics`.
+std::string SnapshotUnreadyReason(const ServerMetrics& metrics,
+                                  std::chrono::steady_clock::time_point now);
 
 struct RestoreReport {
   bool file_found = false;  // a snapshot file existed (a first start has none)
@@ -61,7 +83,8 @@ class Snapshotter {
   RestoreReport RestoreAll();
   // Starts the periodic snapshots (after RestoreAll).
   void Start();
-  // Stops the periodic thread (waiting for a snapshot in progress) and writes the final one.
+  // Stops the periodic thread (waiting for a snapshot in progress) and writes the final one;
+  // false (logged at error level) when it could not be written.
   bool Final();
   // One snapshot now (serialised with the periodic ones); false when it could not be written.
   bool SnapshotNow();
@@ -70,6 +93,7 @@ class Snapshotter {
 
  private:
   void Run();
+  api::SnapshotWriteResult Write();
 
   TwinRegistry& registry_;
   ServerMetrics& metrics_;
