@@ -111,6 +111,41 @@ def slope_mb_per_min(samples):
     return 60.0 * num / den if den > 0 else 0.0
 
 
+def start_server(state, extra_args, log_level="warn"):
+    """Starts SHIPTWIN_SERVER_BIN on a free loopback port (--no-demo, --state-dir STATE, logs to
+    STATE/server.log) and waits (bounded) for /readyz. -> (proc, port, log file, log path);
+    RuntimeError when it does not start."""
+    log_path = os.path.join(state, "server.log")
+    log = open(log_path, "w")
+    proc = subprocess.Popen([BIN, "--host", "127.0.0.1", "--port", "0", "--static-dir", STATIC_DIR,
+                             "--no-demo", "--state-dir", state, "--log-level", log_level,
+                             *extra_args],
+                            stdout=subprocess.PIPE, stderr=log, text=True)
+    port = None
+    t_start = time.monotonic()
+    while port is None and time.monotonic() - t_start < 20:
+        line = proc.stdout.readline()
+        if not line and proc.poll() is not None:
+            break
+        m = re.match(r"listening http://\S+:(\d+)$", line.strip())
+        if m:
+            port = int(m.group(1))
+    if port is None:
+        proc.kill()
+        log.close()
+        raise RuntimeError("server did not start; log: " + log_path)
+    threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()
+    probe = Http(port)
+    for _ in range(200):
+        try:
+            if probe.call("GET", "/readyz")[0] == 200:
+                break
+        except OSError:
+            pass
+        time.sleep(0.05)
+    return proc, port, log, log_path
+
+
 class Load:
     """The workload: churned twins, stream clients, REST reads, forecasts."""
 
@@ -254,35 +289,15 @@ def main():
         print(f"SHIPTWIN_SERVER_BIN not set or missing: {BIN!r}", file=sys.stderr)
         return 2
     state = tempfile.mkdtemp(prefix="shiptwin-soak-")
-    log_path = os.path.join(state, "server.log")
-    log = open(log_path, "w")
     # --history-s 60: a long-lived twin's telemetry ring is full after one minute, inside the
     # warm-up, so the measured period sees the steady state (the default 300 s would still be
     # filling). Snapshots every 5 s exercise --state-dir too.
-    proc = subprocess.Popen([BIN, "--host", "127.0.0.1", "--port", "0", "--static-dir", STATIC_DIR,
-                             "--no-demo", "--history-s", "60", "--state-dir", state,
-                             "--snapshot-interval-s", "5", "--log-level", "warn"],
-                            stdout=subprocess.PIPE, stderr=log, text=True)
-    port = None
-    t_start = time.monotonic()
-    while port is None and time.monotonic() - t_start < 20:
-        line = proc.stdout.readline()
-        m = re.match(r"listening http://\S+:(\d+)$", line.strip())
-        if m:
-            port = int(m.group(1))
-    if port is None:
-        proc.kill()
-        print("server did not start; log: " + log_path, file=sys.stderr)
+    try:
+        proc, port, log, log_path = start_server(
+            state, ["--history-s", "60", "--snapshot-interval-s", "5"])
+    except RuntimeError as e:
+        print(e, file=sys.stderr)
         return 1
-    threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()
-    probe = Http(port)
-    for _ in range(200):
-        try:
-            if probe.call("GET", "/readyz")[0] == 200:
-                break
-        except OSError:
-            pass
-        time.sleep(0.05)
 
     warmup_s = args.warmup_minutes * 60
     measure_s = args.minutes * 60
