@@ -25,6 +25,9 @@ services:
       SHIPTWIN_LOG_FORMAT: "json"
       # SHIPTWIN_API_KEY: "..."            # set to require a key for every API call
       # SHIPTWIN_ALLOWED_ORIGINS: "https://twins.example.org"
+      # Behind a proxy that passes the public Host (docker/nginx does), list that name too;
+      # the default (localhost, 127.0.0.1, [::1]) covers http://localhost:8080/ and the probe.
+      # SHIPTWIN_ALLOWED_HOSTS: "twins.example.org,localhost,127.0.0.1"
     volumes:
       - shiptwin-state:/var/lib/shiptwin/state
     # The same probe as the image's HEALTHCHECK: /readyz answers 2xx once the snapshots are

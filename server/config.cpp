@@ -10,6 +10,8 @@
 #include <limits>
 #include <sstream>
 
+#include "server/http_policy.h"
+
 namespace shiptwin::server {
 namespace {
 
@@ -104,6 +106,15 @@ const std::vector<Flag>& Flags() {
        },
        "comma-separated Origins allowed to call the REST API cross-origin (CORS; default none; "
        "* = any)"},
+      {"allowed-hosts", Kind::kString, 0, 0, false,
+       [](ServerConfig& c, const std::string& s, double) { c.allowed_hosts = s; },
+       [](const ServerConfig& c) {
+         return c.allowed_hosts.empty() ? std::string("(localhost, 127.0.0.1, [::1], --host)")
+                                        : c.allowed_hosts;
+       },
+       "comma-separated host names the server answers for, any port, checked on the Host header "
+       "of every request but /livez and /readyz; others get 421 (default: localhost, 127.0.0.1, "
+       "[::1] and --host; * = any)"},
       {"rate-limit-rps", Kind::kNumber, 0, kBig, false,
        [](ServerConfig& c, const std::string&, double v) { c.rate_limit_rps = v; },
        [](const ServerConfig& c) { return Num(c.rate_limit_rps); },
@@ -146,6 +157,13 @@ const std::vector<Flag>& Flags() {
        [](ServerConfig& c, const std::string&, double v) { c.idle_timeout_s = v; },
        [](const ServerConfig& c) { return Num(c.idle_timeout_s); },
        "seconds an idle keep-alive HTTP connection is kept (30)"},
+      {"max-answer-bytes", Kind::kInt, 65536, kBig, false,
+       [](ServerConfig& c, const std::string&, double v) {
+         c.max_answer_bytes = static_cast<int64_t>(v);
+       },
+       [](const ServerConfig& c) { return std::to_string(c.max_answer_bytes); },
+       "most bytes of HTTP answers queued and not yet written to their clients, over all "
+       "connections; an answer beyond it is 503 with Retry-After (268435456 = 256 MiB)"},
       {"history-s", Kind::kNumber, 0, 86400, false,
        [](ServerConfig& c, const std::string&, double v) { c.history_s = v; },
        [](const ServerConfig& c) { return Num(c.history_s); },
@@ -294,6 +312,18 @@ std::string CheckOrigins(std::string_view flag, const std::string& list) {
   return {};
 }
 
+std::string CheckHosts(std::string_view flag, const std::string& list) {
+  for (const std::string& host : SplitList(list)) {
+    if (host == "*") continue;
+    if (!AllowedHostEntry(host)) {
+      return std::string(flag) + ": '" + host +
+             "' is not a host name or IP address without a port (e.g. twins.example.org, "
+             "10.0.0.5, [fd00::5], or *)";
+    }
+  }
+  return {};
+}
+
 std::string CheckAddresses(std::string_view flag, const std::string& list) {
   for (const std::string& address : SplitList(list)) {
     unsigned char buf[sizeof(in6_addr)];
@@ -310,6 +340,7 @@ std::string CheckCrossFlagRules(const ServerConfig& c) {
        {CheckKey("--api-key", c.api_key), CheckKey("--read-key", c.read_key),
         CheckOrigins("--allowed-origins", c.allowed_origins),
         CheckOrigins("--cors-origins", c.cors_origins),
+        CheckHosts("--allowed-hosts", c.allowed_hosts),
         CheckAddresses("--trusted-proxy", c.trusted_proxy)}) {
     if (!err.empty()) return err;
   }

@@ -5,7 +5,8 @@
 //
 // Cross-flag rules: --read-key needs --api-key (a read key alone would leave writes open while
 // closing reads); keys are at least 16 characters with no spaces or control characters; origins
-// are `scheme://host[:port]` (or `*`); --trusted-proxy lists IP addresses. Keys are never printed
+// are `scheme://host[:port]` (or `*`); --allowed-hosts lists host names or IP addresses without
+// ports (or `*`); --trusted-proxy lists IP addresses. Keys are never printed
 // (EffectiveConfigText redacts them).
 #pragma once
 
@@ -36,6 +37,7 @@ struct ServerConfig {
   std::string read_key;
   std::string allowed_origins;             // comma-separated
   std::string cors_origins;                // comma-separated
+  std::string allowed_hosts;               // comma-separated; "" = localhost + the bind address
   double rate_limit_rps = 0;               // 0 = off
   std::string trusted_proxy;               // comma-separated IP addresses
   int64_t max_connections = 1000;          // open TCP connections (HTTP + WebSocket); 503 beyond
@@ -44,7 +46,8 @@ struct ServerConfig {
   double stall_timeout_s = 10;    // a WebSocket client not keeping up this long: close 1008
   double request_timeout_s = 10;  // a request's head and body must arrive within this
   double idle_timeout_s = 30;     // an idle keep-alive HTTP connection is closed after this
-  double history_s = 300;         // telemetry ring length per twin, simulated seconds
+  int64_t max_answer_bytes = int64_t{256} << 20;  // HTTP answers queued and unwritten; 503 beyond
+  double history_s = 300;  // telemetry ring length per twin, simulated seconds
   double drain_delay_s = 0;
   double shutdown_timeout_s = 8;
   LogLevel log_level = LogLevel::kInfo;

@@ -1,5 +1,8 @@
 #include "server/http_policy.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+
 #include <algorithm>
 #include <cctype>
 #include <charconv>
@@ -118,7 +121,185 @@ bool SecretName(std::string_view decoded_name) {
   return false;
 }
 
+// RFC 9110 §5.6.2 tchar.
+bool IsTokenChar(char c) {
+  if ((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9')) return true;
+  return std::string_view("!#$%&'*+-.^_`|~").find(c) != std::string_view::npos;
+}
+
+// An IPv6 address (no brackets, no zone) in its canonical text form, bracketed.
+std::optional<std::string> CanonicalIpv6(std::string_view text) {
+  if (text.empty() || text.size() > 45) return std::nullopt;
+  const std::string s(text);
+  in6_addr addr{};
+  if (inet_pton(AF_INET6, s.c_str(), &addr) != 1) return std::nullopt;
+  char buf[INET6_ADDRSTRLEN] = {};
+  if (inet_ntop(AF_INET6, &addr, buf, sizeof buf) == nullptr) return std::nullopt;
+  return "[" + std::string(buf) + "]";
+}
+
+// A registered name or IPv4 address of a Host: letters, digits, '-', '.', '_' (RFC 3986
+// reg-name without percent escapes and sub-delims, which no real host name uses), no empty
+// label, lower case, one trailing dot removed.
+std::optional<std::string> CanonicalName(std::string_view text) {
+  if (!text.empty() && text.back() == '.') text.remove_suffix(1);
+  if (text.empty() || text.size() > 253) return std::nullopt;
+  if (text.front() == '.' || text.back() == '.' || text.find("..") != std::string_view::npos) {
+    return std::nullopt;
+  }
+  for (char c : text) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                    c == '-' || c == '.' || c == '_';
+    if (!ok) return std::nullopt;
+  }
+  return Lower(text);
+}
+
 }  // namespace
+
+EdgeVerdict CheckTransferEncoding(unsigned version, const std::vector<std::string_view>& values,
+                                  bool has_content_length) {
+  EdgeVerdict v;
+  if (values.empty()) return v;
+  auto fail = [&](int status, std::string detail) {
+    v.status = status;
+    v.detail = std::move(detail);
+    return v;
+  };
+  if (version < 11) return fail(400, "Transfer-Encoding is not allowed in an HTTP/1.0 request");
+  if (has_content_length) {
+    return fail(400, "a request may not carry both Transfer-Encoding and Content-Length");
+  }
+  std::vector<std::string> codings;
+  for (std::string_view value : values) {
+    while (true) {
+      const size_t comma = value.find(',');
+      const std::string_view item = Trim(value.substr(0, comma));
+      if (item.empty()) return fail(400, "an empty element in Transfer-Encoding");
+      if (!std::all_of(item.begin(), item.end(), IsTokenChar)) {
+        return fail(400, "Transfer-Encoding holds something that is not a transfer coding name");
+      }
+      codings.push_back(Lower(item));
+      if (codings.size() > 8) return fail(400, "too many transfer codings");
+      if (comma == std::string_view::npos) break;
+      value = value.substr(comma + 1);
+    }
+  }
+  if (codings.back() != "chunked") {
+    return fail(400,
+                "the last transfer coding must be chunked (the only one this server "
+                "implements), else the body's length is unknown");
+  }
+  for (size_t i = 0; i + 1 < codings.size(); ++i) {
+    if (codings[i] == "chunked") return fail(400, "chunked may be applied only once");
+  }
+  if (codings.size() > 1) {
+    return fail(501, "transfer coding '" + codings.front() +
+                         "' is not implemented: send the body with Transfer-Encoding: chunked "
+                         "alone, or with Content-Length");
+  }
+  return v;
+}
+
+std::optional<std::string> HostName(std::string_view host_field) {
+  std::string_view text = Trim(host_field);
+  if (text.empty()) return std::nullopt;
+  std::string_view host;
+  std::string_view port;
+  bool has_port = false;
+  if (text.front() == '[') {
+    const size_t close = text.find(']');
+    if (close == std::string_view::npos) return std::nullopt;
+    host = text.substr(0, close + 1);
+    const std::string_view rest = text.substr(close + 1);
+    if (!rest.empty()) {
+      if (rest.front() != ':') return std::nullopt;
+      port = rest.substr(1);
+      has_port = true;
+    }
+  } else {
+    const size_t colon = text.find(':');
+    host = text.substr(0, colon);
+    if (colon != std::string_view::npos) {
+      port = text.substr(colon + 1);
+      has_port = true;
+    }
+  }
+  if (has_port) {
+    // RFC 3986 allows an empty port; a port is at most 5 digits up to 65535.
+    if (port.size() > 5) return std::nullopt;
+    if (!std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+      return std::nullopt;
+    }
+    int number = 0;
+    if (!port.empty()) std::from_chars(port.data(), port.data() + port.size(), number);
+    if (number > 65535) return std::nullopt;
+  }
+  if (!host.empty() && host.front() == '[') return CanonicalIpv6(host.substr(1, host.size() - 2));
+  return CanonicalName(host);
+}
+
+std::optional<std::string> AllowedHostEntry(std::string_view entry) {
+  entry = Trim(entry);
+  if (entry.empty()) return std::nullopt;
+  if (entry.front() == '[') {
+    if (entry.back() != ']') return std::nullopt;
+    return CanonicalIpv6(entry.substr(1, entry.size() - 2));
+  }
+  if (entry.find(':') != std::string_view::npos) return CanonicalIpv6(entry);
+  return CanonicalName(entry);
+}
+
+HostPolicy::HostPolicy(const std::string& allowed_hosts, const std::string& bind_host) {
+  auto add = [&](std::string_view entry) {
+    if (auto name = AllowedHostEntry(entry)) {
+      if (std::find(names_.begin(), names_.end(), *name) == names_.end()) {
+        names_.push_back(std::move(*name));
+      }
+    }
+  };
+  const std::vector<std::string> listed = SplitList(allowed_hosts);
+  if (listed.empty()) {
+    for (std::string_view h : {"localhost", "127.0.0.1", "[::1]"}) add(h);
+    auto bind = AllowedHostEntry(bind_host);
+    if (bind && *bind != "0.0.0.0" && *bind != "[::]") add(*bind);
+  }
+  for (const std::string& item : listed) {
+    if (item == "*") {
+      any_ = true;
+    } else {
+      add(item);
+    }
+  }
+}
+
+EdgeVerdict HostPolicy::Check(unsigned version, const std::vector<std::string_view>& hosts) const {
+  EdgeVerdict v;
+  if (hosts.size() > 1) {
+    v.status = 400;
+    v.detail = "a request has at most one Host header";
+    return v;
+  }
+  if (hosts.empty()) {
+    if (version >= 11) {
+      v.status = 400;
+      v.detail = "an HTTP/1.1 request needs a Host header";
+    }
+    return v;
+  }
+  if (Trim(hosts.front()).empty()) return v;  // no name to check (RFC 9112 §3.2)
+  const auto name = HostName(hosts.front());
+  if (!name) {
+    v.status = 400;
+    v.detail = "the Host header is not host[:port]";
+    return v;
+  }
+  if (any_ || std::find(names_.begin(), names_.end(), *name) != names_.end()) return v;
+  v.status = 421;
+  v.detail = "this server does not answer for host '" + *name +
+             "' (--allowed-hosts lists the names it answers for)";
+  return v;
+}
 
 Access AccessFor(std::string_view method, std::string_view path) {
   if (path == "/livez" || path == "/readyz") return Access::kOpen;
@@ -145,7 +326,9 @@ bool ConstantTimeEquals(std::string_view given, std::string_view secret) {
 }
 
 SecurityPolicy::SecurityPolicy(const ServerConfig& config)
-    : api_key_(config.api_key), read_key_(config.read_key) {
+    : hosts_(config.allowed_hosts, config.host),
+      api_key_(config.api_key),
+      read_key_(config.read_key) {
   allowed_origins_ = NormalizedList(config.allowed_origins, &allowed_any_);
   cors_origins_ = NormalizedList(config.cors_origins, &cors_any_);
 }

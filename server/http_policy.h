@@ -48,6 +48,49 @@ Access AccessFor(std::string_view method, std::string_view path);
 // True when a and b are equal, in time that depends only on the length of `given`.
 bool ConstantTimeEquals(std::string_view given, std::string_view secret);
 
+// Request framing (RFC 9112 §6.1, §6.3), checked on the head before any body byte is read.
+// The server implements one transfer coding, chunked, and takes a Transfer-Encoding only when
+// its whole value (all its header lines joined) is exactly that one coding: case-insensitive,
+// optional whitespace around it, no parameters. Otherwise the answer is an error and the
+// connection is closed, since where the body ends is not known:
+//   - Transfer-Encoding in an HTTP/1.0 request, or together with Content-Length: 400;
+//   - a list whose last coding is not chunked (`gzip`, `identity`, `chunked, identity`), chunked
+//     twice (`chunked, chunked`, or two header lines), an empty element, parameters or bytes that
+//     are not a token (whitespace inside a coding, which is what an obs-fold leaves): 400;
+//   - chunked last after other codings we do not implement (`gzip, chunked`): 501.
+struct EdgeVerdict {
+  int status = 0;  // 0 = go on, else the answer's status (the connection is closed)
+  std::string detail;
+};
+EdgeVerdict CheckTransferEncoding(unsigned version, const std::vector<std::string_view>& values,
+                                  bool has_content_length);
+
+// Host (RFC 9112 §3.2, RFC 9110 §7.2): an HTTP/1.1 request has exactly one Host header, else 400;
+// HTTP/1.0 may have none (at most one). A Host that is not `host[:port]` is 400.
+// The allow-list (--allowed-hosts, DNS rebinding): the host part of Host, lower case, without a
+// trailing dot, IPv6 addresses in their canonical bracketed form (so [0:0::1] is [::1]), must be
+// on the list, any port; `*` allows any. Default: localhost, 127.0.0.1, [::1] and the bind
+// address (--host) unless it is a wildcard (0.0.0.0, ::). A request without a Host name
+// (HTTP/1.0, or an empty Host) has nothing to check and passes. Refused: 421.
+// The canonical host part of a Host value, or nullopt when it is not `host[:port]`.
+std::optional<std::string> HostName(std::string_view host_field);
+// The canonical form of an --allowed-hosts entry (host name, IPv4, IPv6 bare or bracketed; no
+// port), or nullopt when it is not one.
+std::optional<std::string> AllowedHostEntry(std::string_view entry);
+
+class HostPolicy {
+ public:
+  HostPolicy(const std::string& allowed_hosts, const std::string& bind_host);
+  // `hosts` = the request's Host header values (0, 1 or more).
+  EdgeVerdict Check(unsigned version, const std::vector<std::string_view>& hosts) const;
+  bool any() const { return any_; }
+  const std::vector<std::string>& names() const { return names_; }
+
+ private:
+  std::vector<std::string> names_;
+  bool any_ = false;
+};
+
 struct AuthOutcome {
   int status = 0;  // 0 = allowed, else 401 / 403
   std::string detail;
@@ -75,7 +118,11 @@ class SecurityPolicy {
   // The answer headers of a preflight from an allowed origin.
   HeaderList PreflightHeaders(std::string_view origin) const;
 
+  // The Host rules (--allowed-hosts), checked before the Origin rules.
+  const HostPolicy& hosts() const { return hosts_; }
+
  private:
+  HostPolicy hosts_;
   std::string api_key_;
   std::string read_key_;
   std::vector<std::string> allowed_origins_;  // lower case; empty = the localhost default

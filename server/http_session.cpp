@@ -63,6 +63,37 @@ bool IsProbe(std::string_view route) {
   return route == "/livez" || route == "/readyz" || route == "/metrics";
 }
 
+// Bytes of one unwritten answer, counted in the server's gauge while this lives.
+class QueuedBytes {
+ public:
+  QueuedBytes(std::atomic<int64_t>& gauge, int64_t bytes) : gauge_(gauge), bytes_(bytes) {}
+  QueuedBytes(const QueuedBytes&) = delete;
+  QueuedBytes& operator=(const QueuedBytes&) = delete;
+  ~QueuedBytes() { gauge_.fetch_sub(bytes_); }
+
+ private:
+  std::atomic<int64_t>& gauge_;
+  int64_t bytes_;
+};
+
+// An Allow header that lists GET also lists HEAD (every GET route answers HEAD).
+std::string AllowWithHead(const std::string& allow) {
+  bool get = false;
+  bool head = false;
+  for (const std::string& m : SplitList(allow)) {
+    get = get || m == "GET";
+    head = head || m == "HEAD";
+  }
+  if (!get || head) return allow;
+  std::string out;
+  for (const std::string& m : SplitList(allow)) {
+    out += out.empty() ? "" : ", ";
+    out += m;
+    if (m == "GET") out += ", HEAD";
+  }
+  return out;
+}
+
 class HttpSession : public std::enable_shared_from_this<HttpSession>, public Closable {
  public:
   HttpSession(tcp::socket&& socket, ServerState& state)
@@ -135,6 +166,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     origin_.clear();
     started_ = std::chrono::steady_clock::now();
     auto& req = parser_->get();
+    head_ = req.method() == http::verb::head;  // a refusal of a HEAD has no body either
     request_id_ = ResolveRequestId(Sv(req["X-Request-Id"]));
     method_ = LogSafe(Sv(req.method_string()), 32);
     target_ = LogSafe(RedactTarget(Sv(req.target())));  // never a key, nor raw bytes, in logs
@@ -143,6 +175,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
       return Fail(413, "the body exceeds " + std::to_string(api::kMaxBodyBytes) + " bytes");
     }
     if (ec) return Fail(ec == http::error::header_limit ? 431 : 400, ec.message());
+    if (EdgeVerdict v = CheckHead(req); v.status != 0) {
+      return Fail(v.status, v.detail, v.status == 421 ? "refused" : "unmatched");
+    }
     if (const auto length = parser_->content_length(); length && *length > api::kMaxBodyBytes) {
       return Fail(413, "the body exceeds " + std::to_string(api::kMaxBodyBytes) + " bytes");
     }
@@ -177,11 +212,37 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     Handle(parser_->release());
   }
 
-  // A request that cannot be parsed: answer and close, since the stream position is unknown.
-  void Fail(int status, const std::string& detail) {
+  // A request that cannot be parsed, or is refused on its head: answer and close, since the
+  // stream position is unknown (its body is never read).
+  void Fail(int status, const std::string& detail, std::string route = "unmatched") {
     HttpResponse r = Router::ProblemResponse(api::MakeProblem(status, detail));
+    r.route = std::move(route);
     close_after_ = true;
     Send(std::move(r), 11, false);
+  }
+
+  // The checks on the head alone, before the body is read (http_policy.h): the framing
+  // (Transfer-Encoding, RFC 9112 §6), the Host count and the Host allow-list (--allowed-hosts;
+  // /livez and /readyz are exempt: health checkers address the pod by its IP).
+  EdgeVerdict CheckHead(const http::request<http::string_body>& req) {
+    std::vector<std::string_view> te;
+    std::vector<std::string_view> hosts;
+    for (const auto& f : req) {
+      if (f.name() == http::field::transfer_encoding) te.push_back(Sv(f.value()));
+      if (f.name() == http::field::host) hosts.push_back(Sv(f.value()));
+    }
+    const bool content_length = req.find(http::field::content_length) != req.end();
+    EdgeVerdict v = CheckTransferEncoding(req.version(), te, content_length);
+    if (v.status == 0) v = state_.security.hosts().Check(req.version(), hosts);
+    if (v.status == 421) {
+      const std::string_view target = Sv(req.target());
+      const std::string_view path = target.substr(0, target.find('?'));
+      if (path == "/livez" || path == "/readyz") return {};
+      state_.metrics.host_refused_total.fetch_add(1, std::memory_order_relaxed);
+    } else if (v.status != 0) {
+      state_.metrics.framing_refused_total.fetch_add(1, std::memory_order_relaxed);
+    }
+    return v;
   }
 
   // The edge checks of http_policy.h, before the router: rate limit, start-up, CORS
@@ -257,6 +318,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
   void Handle(http::request<http::string_body>&& req) {
     HttpRequest request;
     request.method = std::string(req.method_string());
+    // HEAD is GET without the body (RFC 9110 §9.3.2): routed as GET, the answer's headers kept.
+    head_ = request.method == "HEAD";
+    if (head_) request.method = "GET";
     request.target = std::string(req.target());
     request.content_type = std::string(req[http::field::content_type]);
     request.accept = std::string(req[http::field::accept]);
@@ -308,8 +372,36 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     Send(std::move(out), version, keep_alive);
   }
 
+  // Reserves the answer's bytes in the server-wide budget (--max-answer-bytes) until it is
+  // written; an answer that does not fit becomes a 503 (the built body is freed at once).
+  std::shared_ptr<QueuedBytes> Reserve(HttpResponse& out) {
+    auto& queued = state_.metrics.http_answer_bytes_queued;
+    auto bytes = [&] { return head_ ? int64_t{0} : static_cast<int64_t>(out.body.size()); };
+    int64_t n = bytes();
+    const int64_t before = queued.fetch_add(n);
+    if (n > 0 && before + n > state_.config.max_answer_bytes) {
+      queued.fetch_sub(n);
+      state_.metrics.http_answers_refused_total.fetch_add(1, std::memory_order_relaxed);
+      std::string route = std::move(out.route);
+      out = Router::ProblemResponse(api::MakeProblem(
+          503, "the server holds " + std::to_string(before) +
+                   " bytes of answers its clients have not read yet; this one (" +
+                   std::to_string(n) + " bytes) would pass --max-answer-bytes (" +
+                   std::to_string(state_.config.max_answer_bytes) + "); retry shortly"));
+      out.route = std::move(route);
+      out.headers.emplace_back("Retry-After", "1");
+      n = bytes();
+      queued.fetch_add(n);
+    }
+    auto& most = state_.metrics.http_answer_bytes_queued_max;
+    for (int64_t seen = most.load(); n > seen && !most.compare_exchange_weak(seen, n);) {
+    }
+    return std::make_shared<QueuedBytes>(queued, n);
+  }
+
   void Send(HttpResponse out, unsigned version, bool keep_alive) {
     const bool keep = keep_alive && !close_after_ && !shutdown_ && !state_.draining.load();
+    std::shared_ptr<QueuedBytes> reserved = Reserve(out);
     auto res = std::make_shared<http::response<http::string_body>>();
     res->version(version);
     res->result(static_cast<unsigned>(out.status));
@@ -317,7 +409,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     res->set("X-Request-Id", request_id_);
     res->set("X-Content-Type-Options", "nosniff");
     if (!out.content_type.empty()) res->set(http::field::content_type, out.content_type);
-    for (const auto& [name, value] : out.headers) res->set(name, value);
+    for (auto& [name, value] : out.headers) {
+      if (beast::iequals(name, "Allow")) value = AllowWithHead(value);
+      res->set(name, value);
+    }
     if (out.route == "static") {
       for (const auto& [name, value] : DashboardSecurityHeaders()) res->set(name, value);
     }
@@ -345,9 +440,24 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
                     {"peer", peer_},
                     {"client", client_}});
 
+    // A client that does not read its answer within --request-timeout-s is closed (the
+    // deadline covers the whole write, not each chunk of it).
     stream_.expires_after(Seconds(state_.config.request_timeout_s));
+    if (head_) {
+      const auto length = res->body().size();
+      auto head = std::make_shared<http::response<http::empty_body>>(std::move(res->base()));
+      head->content_length(length);
+      return Write(std::move(head), std::move(reserved), keep);
+    }
+    Write(std::move(res), std::move(reserved), keep);
+  }
+
+  template <class Message>
+  void Write(std::shared_ptr<Message> res, std::shared_ptr<QueuedBytes> reserved, bool keep) {
     http::async_write(stream_, *res,
-                      [self = shared_from_this(), res, keep](beast::error_code ec, std::size_t) {
+                      [self = shared_from_this(), res, reserved = std::move(reserved), keep](
+                          beast::error_code ec, std::size_t) mutable {
+                        reserved.reset();  // written (or given up): the bytes are freed
                         if (ec || !keep) return self->DoClose();
                         self->DoRead();
                       });
@@ -376,6 +486,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
   bool busy_ = false;
   bool shutdown_ = false;
   bool close_after_ = false;
+  bool head_ = false;  // the request being answered is a HEAD
 };
 
 }  // namespace

@@ -22,7 +22,9 @@ Listener::Listener(net::io_context& ioc, ServerState& state)
     : ioc_(ioc),
       acceptor_(net::make_strand(ioc)),
       retry_timer_(acceptor_.get_executor()),
-      state_(state) {}
+      state_(state) {
+  state_.metrics.http_answer_bytes_budget.store(state_.config.max_answer_bytes);
+}
 
 std::string Listener::Open(const std::string& host, int port) {
   boost::system::error_code ec;

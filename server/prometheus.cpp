@@ -252,6 +252,25 @@ std::string ServerMetrics::Render(const ScrapeFigures& f, bool ready,
           "Requests refused 401/403 for a missing or wrong key.", auth_refused_total.load());
   Counter(out, "shiptwin_origin_refused_total",
           "Requests refused 403 for an Origin that is not allowed.", origin_refused_total.load());
+  Counter(out, "shiptwin_host_refused_total",
+          "Requests refused 421 for a Host that is not on --allowed-hosts.",
+          host_refused_total.load());
+  Counter(out, "shiptwin_http_framing_refused_total",
+          "Requests refused 400/501 and closed for their Transfer-Encoding (or Host count).",
+          framing_refused_total.load());
+  Gauge(out, "shiptwin_http_answer_bytes_queued",
+        "Bytes of HTTP answers built and not yet written to their clients, all connections.",
+        static_cast<double>(http_answer_bytes_queued.load()));
+  Gauge(out, "shiptwin_http_answer_bytes_queued_connection_max",
+        "The most bytes of one connection's unwritten answer seen since start.",
+        static_cast<double>(http_answer_bytes_queued_max.load()));
+  Gauge(out, "shiptwin_http_answer_bytes_budget",
+        "--max-answer-bytes: answers beyond it while others are unwritten get 503.",
+        static_cast<double>(http_answer_bytes_budget.load()));
+  Counter(out, "shiptwin_http_answers_refused_total",
+          "Answers replaced by 503 because the unwritten answers would exceed "
+          "--max-answer-bytes.",
+          http_answers_refused_total.load());
   Counter(out, "shiptwin_snapshots_total", "Snapshots written to --state-dir.",
           snapshots_total.load());
   Counter(out, "shiptwin_snapshot_failures_total", "Snapshots that could not be written.",

@@ -95,6 +95,13 @@ class ServerMetrics {
   std::atomic<uint64_t> auth_refused_total{0};          // 401 / 403
   std::atomic<uint64_t> origin_refused_total{0};        // 403 for an Origin not allowed
   std::atomic<uint64_t> stream_stall_closes_total{0};   // WebSocket closed 1008 (not reading)
+  std::atomic<uint64_t> host_refused_total{0};          // 421 for a Host not on --allowed-hosts
+  std::atomic<uint64_t> framing_refused_total{0};       // 400/501 for a Transfer-Encoding
+  // HTTP answers built and not yet written (bounded by --max-answer-bytes).
+  std::atomic<int64_t> http_answer_bytes_queued{0};
+  std::atomic<int64_t> http_answer_bytes_queued_max{0};  // the largest of one connection so far
+  std::atomic<int64_t> http_answer_bytes_budget{0};      // --max-answer-bytes
+  std::atomic<uint64_t> http_answers_refused_total{0};   // 503 because of that budget
   // --state-dir.
   std::atomic<uint64_t> snapshots_total{0};
   std::atomic<uint64_t> snapshot_failures_total{0};

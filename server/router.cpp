@@ -109,10 +109,37 @@ api::Result<json> ReadJsonBody(const HttpRequest& request,
 Router::Router(RouterContext context) : ctx_(std::move(context)) {}
 
 HttpResponse Router::ProblemResponse(const api::Problem& problem) {
+  auto cut = [](const std::string& text, size_t most) {
+    return text.size() <= most ? text : text.substr(0, most) + "...";
+  };
+  api::Problem bounded;
+  bounded.status = problem.status;
+  bounded.type = problem.type;
+  bounded.title = problem.title;
+  bounded.detail = cut(problem.detail, kMaxProblemDetail);
+  size_t pointer_bytes = 0;
+  for (const api::FieldProblem& e : problem.errors) {
+    if (bounded.errors.size() == kMaxProblemErrors) break;
+    pointer_bytes += e.pointer.size();
+    if (!bounded.errors.empty() && pointer_bytes > kMaxProblemPointerBytes) break;
+    bounded.errors.push_back({e.pointer, cut(e.detail, kMaxProblemText)});
+  }
+  const size_t omitted = problem.errors.size() - bounded.errors.size();
   HttpResponse r;
   r.status = problem.status;
   r.content_type = std::string(api::kProblemContentType);
-  r.body = api::ProblemJson(problem);
+  if (omitted == 0) {
+    r.body = api::ProblemJson(bounded);
+  } else {
+    bounded.detail += " (" + std::to_string(omitted) + " more errors not listed)";
+    try {
+      json j = api::ProblemToJson(bounded);
+      j["errors_omitted"] = omitted;
+      r.body = j.dump(-1, ' ', false, json::error_handler_t::replace);
+    } catch (...) {
+      r.body = api::ProblemJson(bounded);
+    }
+  }
   r.body += '\n';  // curl users see the next prompt on its own line
   return r;
 }

@@ -77,6 +77,15 @@ class Router {
   // 422 query, 405 method).
   std::variant<StreamTarget, HttpResponse> ResolveStream(const HttpRequest& request) const;
 
+  // The problem+json answer, bounded whatever the request held: the first kMaxProblemErrors
+  // entries of `errors` at most, and of those only while their pointers add up to
+  // kMaxProblemPointerBytes (the first entry is always listed: a pointer is never cut, so it
+  // still names its field); `errors_omitted` and the detail say how many more there were. Each
+  // entry's detail is cut to kMaxProblemText bytes, the problem's detail to kMaxProblemDetail.
+  static constexpr size_t kMaxProblemErrors = 20;
+  static constexpr size_t kMaxProblemPointerBytes = 16 * 1024;
+  static constexpr size_t kMaxProblemText = 256;
+  static constexpr size_t kMaxProblemDetail = 1024;
   static HttpResponse ProblemResponse(const api::Problem& problem);
   static HttpResponse JsonResponse(int status, const nlohmann::json& body);
   // A body already written as JSON text (the twin views: server/twin_entry.h TwinViewText).

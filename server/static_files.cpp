@@ -59,6 +59,30 @@ std::string_view ContentTypeFor(std::string_view path) {
   return "application/octet-stream";
 }
 
+bool ServedType(std::string_view path) {
+  const auto slash = path.rfind('/');
+  const std::string_view name = slash == std::string_view::npos ? path : path.substr(slash + 1);
+  const auto dot = name.rfind('.');
+  if (dot == std::string_view::npos || dot == 0) return false;
+  std::string ext(name.substr(dot + 1));
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (std::string_view served : kServedExtensions) {
+    if (ext == served) return true;
+  }
+  return false;
+}
+
+namespace {
+
+// The requested path in a problem's detail, cut so a long target cannot make a long answer.
+std::string LogSafeDetail(std::string_view path) {
+  constexpr size_t kMost = 200;
+  if (path.size() <= kMost) return std::string(path);
+  return std::string(path.substr(0, kMost)) + "...";
+}
+
+}  // namespace
+
 StaticFiles::StaticFiles(std::string root) : root_(std::move(root)) {}
 
 std::optional<StaticFile> StaticFiles::Load(std::string_view path) const {
@@ -92,15 +116,19 @@ StaticLookup StaticFiles::Lookup(std::string_view path) const {
   std::string rel = decoded->substr(1);
   if (rel.empty() || rel.back() == '/') rel += "index.html";
   std::stringstream segments(rel);
+  bool hidden = false;
   for (std::string seg; std::getline(segments, seg, '/');) {
     if (seg.empty()) return refuse("empty path segments (//) are not allowed");
     if (seg == "." || seg == "..") return refuse("'.' and '..' segments are not allowed");
+    if (seg.front() == '.') hidden = true;
   }
-  out.detail = "no file " + std::string(path);
-  if (root_.empty()) return out;
+  out.detail = "no file " + LogSafeDetail(path);
+  if (root_.empty() || hidden) return out;
   std::error_code ec;
   const fs::path base = fs::canonical(root_, ec);
   if (ec) return out;
+  // Not the dashboard's type: not looked up at all (a directory's index is checked below).
+  if (!ServedType(rel) && !fs::is_directory(base / rel, ec)) return out;
   fs::path file = fs::canonical(base / rel, ec);
   if (ec) return out;
   if (fs::is_directory(file, ec)) {
@@ -111,6 +139,8 @@ StaticLookup StaticFiles::Lookup(std::string_view path) const {
   const std::string b = base.string() + "/";
   if (file.string().compare(0, b.size(), b) != 0) return out;
   if (!fs::is_regular_file(file, ec)) return out;
+  // Checked on the resolved file too: a directory's index.html, or a symlink to another type.
+  if (!ServedType(file.string())) return out;
   std::ifstream in(file, std::ios::binary);
   if (!in) return out;
   std::ostringstream body;

@@ -4,6 +4,10 @@
 // backslash or control character, a `.` or `..` segment (also when encoded, %2E%2E), an empty
 // segment (`//`, which would make an absolute path). Then the resolved real path — symlinks
 // followed — must lie inside the folder's real path, else 404 like a missing file.
+// Only the dashboard's asset types are served, whatever the folder holds: a path whose last
+// segment (and the file it resolves to) does not end in one of kServedExtensions, or any segment
+// starting with a dot (.git, .env), is 404 like a missing file — so a source folder's
+// CMakeLists.txt, *.cmake, README.md, package.json or a licence file is never sent.
 #pragma once
 
 #include <optional>
@@ -37,6 +41,13 @@ class StaticFiles {
  private:
   std::string root_;
 };
+
+// The extensions served (lower case, compared case-insensitively): the dashboard's page,
+// scripts, styles, images and fonts.
+inline constexpr std::string_view kServedExtensions[] = {"html", "js",  "mjs", "css",
+                                                         "svg",  "png", "ico", "woff2"};
+// Whether the last segment of `path` ends in one of kServedExtensions.
+bool ServedType(std::string_view path);
 
 // "text/html; charset=utf-8" for .html, ... ; application/octet-stream when unknown.
 std::string_view ContentTypeFor(std::string_view path);

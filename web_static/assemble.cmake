@@ -1,5 +1,8 @@
-# Copies the pinned uPlot build into web_static/vendor/ (run by the `web_static` target).
-# Inputs: PROJECT_ROOT (the repository root), VENDOR_DIR (destination).
+# Copies the pinned uPlot build into web_static/vendor/ (run by the `web_static` target), then,
+# when DIST_DIR is given, assembles the servable dashboard there: the page's own file types only
+# (the server's allow-list, server/static_files.h kServedExtensions) and uPlot's licence.
+# Inputs: PROJECT_ROOT (the repository root), VENDOR_DIR (destination), SOURCE_DIR (web_static/),
+# DIST_DIR (optional: the assembled folder).
 set(uplot_dist "${PROJECT_ROOT}/node_modules/uplot/dist")
 set(uplot_files uPlot.iife.min.js uPlot.min.css)
 
@@ -30,4 +33,26 @@ endforeach()
 if(EXISTS "${PROJECT_ROOT}/node_modules/uplot/LICENSE")
   execute_process(COMMAND "${CMAKE_COMMAND}" -E copy_if_different
                           "${PROJECT_ROOT}/node_modules/uplot/LICENSE" "${VENDOR_DIR}/uPlot.LICENSE")
+endif()
+
+if(DIST_DIR)
+  # Rebuilt from scratch each time, so a file removed from web_static/ leaves the folder too.
+  file(REMOVE_RECURSE "${DIST_DIR}")
+  file(MAKE_DIRECTORY "${DIST_DIR}")
+  set(served)
+  foreach(ext html js mjs css svg png ico woff2)
+    file(GLOB_RECURSE found RELATIVE "${SOURCE_DIR}" "${SOURCE_DIR}/*.${ext}")
+    list(APPEND served ${found})
+  endforeach()
+  list(APPEND served vendor/uPlot.LICENSE)
+  foreach(f IN LISTS served)
+    if(EXISTS "${SOURCE_DIR}/${f}")
+      get_filename_component(dir "${DIST_DIR}/${f}" DIRECTORY)
+      file(MAKE_DIRECTORY "${dir}")
+      file(COPY "${SOURCE_DIR}/${f}" DESTINATION "${dir}")
+    endif()
+  endforeach()
+  if(NOT EXISTS "${DIST_DIR}/index.html" OR NOT EXISTS "${DIST_DIR}/vendor/uPlot.iife.min.js")
+    message(FATAL_ERROR "web_static: the assembled dashboard in ${DIST_DIR} is incomplete")
+  endif()
 endif()

@@ -58,6 +58,10 @@ spec:
             - {name: SHIPTWIN_SIM_THREADS, value: "2"}
             - {name: SHIPTWIN_SNAPSHOT_INTERVAL_S, value: "10"}
             - {name: SHIPTWIN_LOG_FORMAT, value: "json"}
+            # The names clients reach the proxy by (nginx passes their Host on); any other Host
+            # is 421. Set your Ingress host here. The kubelet's probes (Host: the pod IP) are
+            # exempt: /livez and /readyz answer whatever the Host.
+            - {name: SHIPTWIN_ALLOWED_HOSTS, value: "twins.example.org,localhost,127.0.0.1"}
           ports:
             - {name: http, containerPort: 8080}
           # /readyz answers 2xx only after the restore (and not while draining); the startup probe

@@ -130,7 +130,7 @@ class Lifecycle(unittest.TestCase):
         sock = socket.create_connection(("127.0.0.1", s.port))
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
         key = base64.b64encode(os.urandom(16)).decode()
-        sock.sendall((f"GET /api/v1/twins/{tid}/stream HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\n"
+        sock.sendall((f"GET /api/v1/twins/{tid}/stream HTTP/1.1\r\nHost: localhost\r\nUpgrade: websocket\r\n"
                       f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
                       "Sec-WebSocket-Version: 13\r\n\r\n").encode())
         # An idle keep-alive HTTP connection too.

@@ -259,7 +259,7 @@ class Rest(unittest.TestCase):
         self.assertIn("GET", hdrs["allow"])
         self.assertIn("POST", hdrs["allow"])
         hdrs, _ = self.problem("POST", f"/api/v1/twins/{tid}/telemetry", {}, 405)
-        self.assertEqual(hdrs["allow"], "GET")
+        self.assertEqual(hdrs["allow"], "GET, HEAD")
         self.problem("PUT", "/api/v1/twins/x1", raw="{}", status=415,
                      headers={"Content-Type": "text/plain"})
         self.problem("PATCH", f"/api/v1/twins/{tid}", raw='{"name":"x"}', status=415,

@@ -279,7 +279,7 @@ class Stream(unittest.TestCase):
             sock = socket.create_connection(("127.0.0.1", self.s.port))
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
             key = base64.b64encode(os.urandom(16)).decode()
-            sock.sendall((f"GET /api/v1/twins/{tid}/stream HTTP/1.1\r\nHost: x\r\n"
+            sock.sendall((f"GET /api/v1/twins/{tid}/stream HTTP/1.1\r\nHost: localhost\r\n"
                           "Upgrade: websocket\r\nConnection: Upgrade\r\n"
                           f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n").encode())
             stalled.append(sock)  # never read

@@ -5,9 +5,10 @@
 set(_env
   "SHIPTWIN_SERVER_BIN=$<TARGET_FILE:shiptwin-server>"
   "SHIPTWIN_STATIC_DIR=${PROJECT_SOURCE_DIR}/web_static"
+  "SHIPTWIN_DIST_DIR=${PROJECT_BINARY_DIR}/web_static/dist"
   "SHIPTWIN_SANITIZER=${SHIPTWIN_SANITIZER}"
   "PYTHONDONTWRITEBYTECODE=1")
-foreach(probe http_transport websocket_protocol)
+foreach(probe http_transport http_edge websocket_protocol)
   add_test(NAME probe.${probe}
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_${probe}.py)
   set_tests_properties(probe.${probe} PROPERTIES

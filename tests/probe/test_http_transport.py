@@ -67,8 +67,8 @@ class HttpTransport(unittest.TestCase):
             s.close()
 
     def test_truncated_requests_are_dropped(self):
-        for data in (b"GET /livez HT", b"GET /livez HTTP/1.1\r\nHost: x\r\n",
-                     b"POST /api/v1/twins HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+        for data in (b"GET /livez HT", b"GET /livez HTTP/1.1\r\nHost: localhost\r\n",
+                     b"POST /api/v1/twins HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\n"
                      b"Content-Length: 100\r\n\r\n{\"name\":"):
             s = send(self.port, data)
             s.shutdown(socket.SHUT_WR)  # the client gives up half way
@@ -79,7 +79,7 @@ class HttpTransport(unittest.TestCase):
     def test_a_request_that_never_completes_times_out(self):
         # The head arrives, the body never does: reclaimed after --request-timeout-s.
         t0 = time.monotonic()
-        s = send(self.port, b"POST /api/v1/twins HTTP/1.1\r\nHost: x\r\nContent-Type: application/json"
+        s = send(self.port, b"POST /api/v1/twins HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json"
                             b"\r\nContent-Length: 50\r\n\r\n{")
         self.assertTrue(rawws.closed_by_peer(s, REQUEST_TIMEOUT + 3))
         took = time.monotonic() - t0
@@ -121,36 +121,36 @@ class HttpTransport(unittest.TestCase):
         if not SANITIZED:
             self.assertGreater(took, IDLE_TIMEOUT - 0.5)
         # A keep-alive connection is reclaimed after an answer too.
-        s = send(self.port, b"GET /livez HTTP/1.1\r\nHost: x\r\n\r\n")
+        s = send(self.port, b"GET /livez HTTP/1.1\r\nHost: localhost\r\n\r\n")
         self.assertEqual(rawws.read_http_response(s)[0], 200)
         self.assertTrue(rawws.closed_by_peer(s, IDLE_TIMEOUT + 3))
         s.close()
 
     def test_huge_heads_get_431(self):
-        self.answer(b"GET /livez HTTP/1.1\r\nHost: x\r\nX-Big: " + b"a" * 20000 + b"\r\n\r\n", 431)
+        self.answer(b"GET /livez HTTP/1.1\r\nHost: localhost\r\nX-Big: " + b"a" * 20000 + b"\r\n\r\n", 431)
         many = b"".join(b"X-H%d: v\r\n" % i for i in range(3000))
-        self.answer(b"GET /livez HTTP/1.1\r\nHost: x\r\n" + many + b"\r\n", 431)
-        self.answer(b"GET /" + b"a" * 20000 + b" HTTP/1.1\r\nHost: x\r\n\r\n", 431)
+        self.answer(b"GET /livez HTTP/1.1\r\nHost: localhost\r\n" + many + b"\r\n", 431)
+        self.answer(b"GET /" + b"a" * 20000 + b" HTTP/1.1\r\nHost: localhost\r\n\r\n", 431)
 
     def test_malformed_heads_get_400(self):
         for data in (b"GET\r\n\r\n",
-                     b"GET /livez HTTP/9.9\r\nHost: x\r\n\r\n",
+                     b"GET /livez HTTP/9.9\r\nHost: localhost\r\n\r\n",
                      b"GET /livez HTTP/1.1\r\nBad Header\r\n\r\n",
                      b"GET /livez HTTP/1.1\r\nX-Nul: a\x00b\r\n\r\n",
                      b"G\x01T /livez HTTP/1.1\r\n\r\n",
-                     b"POST /api/v1/twins HTTP/1.1\r\nHost: x\r\nContent-Length: 5\r\n"
+                     b"POST /api/v1/twins HTTP/1.1\r\nHost: localhost\r\nContent-Length: 5\r\n"
                      b"Content-Length: 6\r\n\r\n{}   ",
-                     b"POST /api/v1/twins HTTP/1.1\r\nHost: x\r\nContent-Length: -1\r\n\r\n",
+                     b"POST /api/v1/twins HTTP/1.1\r\nHost: localhost\r\nContent-Length: -1\r\n\r\n",
                      # Request smuggling shapes: both framings, or a bad chunk size.
-                     b"POST /api/v1/twins HTTP/1.1\r\nHost: x\r\nContent-Length: 4\r\n"
+                     b"POST /api/v1/twins HTTP/1.1\r\nHost: localhost\r\nContent-Length: 4\r\n"
                      b"Transfer-Encoding: chunked\r\n\r\n0\r\n\r\n",
-                     b"POST /api/v1/twins HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n\r\n"
+                     b"POST /api/v1/twins HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: chunked\r\n\r\n"
                      b"zz\r\n{}\r\n0\r\n\r\n"):
             self.answer(data, 400)
 
     def test_oversize_bodies_get_413_before_they_are_read(self):
         # Announced: answered at once, without waiting for (or reading) the body.
-        s = send(self.port, b"POST /api/v1/twins HTTP/1.1\r\nHost: x\r\nContent-Type: application/json"
+        s = send(self.port, b"POST /api/v1/twins HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json"
                             b"\r\nContent-Length: 10000000\r\n\r\n")
         r = rawws.read_http_response(s, timeout=3)
         s.close()
@@ -158,7 +158,7 @@ class HttpTransport(unittest.TestCase):
         self.count(413)
         # Chunked, over 64 KiB in all.
         chunk = b"%x\r\n%s\r\n" % (8192, b" " * 8192)
-        s = send(self.port, b"POST /api/v1/twins HTTP/1.1\r\nHost: x\r\nContent-Type: application/json"
+        s = send(self.port, b"POST /api/v1/twins HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json"
                             b"\r\nTransfer-Encoding: chunked\r\n\r\n" + chunk * 9)
         r = rawws.read_http_response(s, timeout=3)
         s.close()
@@ -167,15 +167,15 @@ class HttpTransport(unittest.TestCase):
 
     def test_expect_continue_and_pipelining(self):
         # Two requests in one write are answered in order on the same connection.
-        s = send(self.port, b"GET /livez HTTP/1.1\r\nHost: x\r\nX-Request-Id: one\r\n\r\n"
-                            b"GET /readyz HTTP/1.1\r\nHost: x\r\nX-Request-Id: two\r\n\r\n")
+        s = send(self.port, b"GET /livez HTTP/1.1\r\nHost: localhost\r\nX-Request-Id: one\r\n\r\n"
+                            b"GET /readyz HTTP/1.1\r\nHost: localhost\r\nX-Request-Id: two\r\n\r\n")
         first = rawws.read_http_response(s)
         self.assertEqual((first[0], first[1]["x-request-id"]), (200, "one"))
         second = rawws.read_http_response(s, leftover=first[3])
         self.assertEqual((second[0], second[1]["x-request-id"]), (200, "two"))
         s.close()
         self.count(200)
-        s = send(self.port, b"POST /api/v1/twins HTTP/1.1\r\nHost: x\r\nContent-Type: application/json"
+        s = send(self.port, b"POST /api/v1/twins HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json"
                             b"\r\nExpect: 100-continue\r\nContent-Length: 2\r\n\r\n")
         r = rawws.read_http_response(s)
         self.assertEqual(r[0], 100)

@@ -162,7 +162,7 @@ class WebSocketProtocol(unittest.TestCase):
         self.assertEqual(status, 422)
         # Wrong version: Beast answers 426 with the version it speaks.
         sock = rawws.connect(self.port)
-        sock.sendall((f"GET {p} HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+        sock.sendall((f"GET {p} HTTP/1.1\r\nHost: localhost\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
                       "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 8\r\n"
                       "\r\n").encode())
         r = rawws.read_http_response(sock)
@@ -170,7 +170,7 @@ class WebSocketProtocol(unittest.TestCase):
         self.assertIn(r[0], (400, 426))
         # No key.
         sock = rawws.connect(self.port)
-        sock.sendall((f"GET {p} HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+        sock.sendall((f"GET {p} HTTP/1.1\r\nHost: localhost\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
                       "Sec-WebSocket-Version: 13\r\n\r\n").encode())
         r = rawws.read_http_response(sock)
         sock.close()

@@ -226,5 +226,31 @@ TEST(ServerConfig, KeyOriginAndProxyRules) {
   EXPECT_EQ(SplitList(" a, ,b ,"), (std::vector<std::string>{"a", "b"}));
 }
 
+TEST(ServerConfig, AllowedHostsAndAnswerBudget) {
+  EXPECT_EQ(Ok({}).allowed_hosts, "");
+  EXPECT_EQ(Ok({}).max_answer_bytes, int64_t{256} << 20);
+  EXPECT_EQ(Ok({"--allowed-hosts", "twins.example.org, 10.0.0.5, ::1, [fd00::5], *"}).allowed_hosts,
+            "twins.example.org, 10.0.0.5, ::1, [fd00::5], *");
+  EXPECT_EQ(Ok({}, {{"SHIPTWIN_ALLOWED_HOSTS", "a.example"}}).allowed_hosts, "a.example");
+  EXPECT_EQ(
+      Ok({"--allowed-hosts=b.example"}, {{"SHIPTWIN_ALLOWED_HOSTS", "a.example"}}).allowed_hosts,
+      "b.example");
+  for (std::string bad : {"twins.example.org:443", "https://twins.example.org", "a b", "[::1",
+                          "user@host", "host/path"}) {
+    EXPECT_NE(Err({"--allowed-hosts", bad}).find("--allowed-hosts"), std::string::npos) << bad;
+  }
+  EXPECT_NE(Err({}, {{"SHIPTWIN_ALLOWED_HOSTS", "x:1"}}).find("--allowed-hosts"),
+            std::string::npos);
+  EXPECT_EQ(Ok({"--max-answer-bytes", "1048576"}).max_answer_bytes, 1048576);
+  EXPECT_EQ(Ok({}, {{"SHIPTWIN_MAX_ANSWER_BYTES", "65536"}}).max_answer_bytes, 65536);
+  EXPECT_NE(Err({"--max-answer-bytes", "100"}).find("--max-answer-bytes"), std::string::npos);
+  EXPECT_NE(Err({"--max-answer-bytes", "1.5e6"}).find("--max-answer-bytes"), std::string::npos);
+  const std::string text = EffectiveConfigText(Ok({}));
+  for (std::string flag : {"--allowed-hosts", "--max-answer-bytes"}) {
+    EXPECT_NE(text.find(flag), std::string::npos) << flag;
+    EXPECT_NE(UsageText().find(flag), std::string::npos) << flag;
+  }
+}
+
 }  // namespace
 }  // namespace shiptwin::server

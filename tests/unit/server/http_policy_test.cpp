@@ -1,6 +1,7 @@
 // server/http_policy: keys (401/403, Bearer, access_token), constant-time comparison, WebSocket
 // Origins (same origin, localhost default, allow-list), CORS, the client address behind a
-// trusted proxy, the per-client rate limit, security headers and the redaction of secrets.
+// trusted proxy, the per-client rate limit, security headers, the redaction of secrets, request
+// framing (Transfer-Encoding) and the Host rules (count, form, --allowed-hosts).
 #include "server/http_policy.h"
 
 #include <chrono>
@@ -219,6 +220,185 @@ TEST(HttpPolicy, SecretsAreRedactedAndTokensRead) {
   EXPECT_EQ(AccessToken("/s?access_token=a+b"), "a b");  // form encoding: + is a space
   EXPECT_FALSE(AccessToken("/s?hz=1"));
   EXPECT_FALSE(AccessToken("/s"));
+}
+
+// RFC 9112 §6.1/§6.3: exactly one `chunked` passes; every other shape is refused before the body.
+TEST(HttpPolicy, TransferEncodingOnlyExactlyChunked) {
+  using V = std::vector<std::string_view>;
+  EXPECT_EQ(CheckTransferEncoding(11, {}, false).status, 0);  // no Transfer-Encoding
+  EXPECT_EQ(CheckTransferEncoding(11, {}, true).status, 0);   // Content-Length alone
+  for (std::string_view ok :
+       {"chunked", "CHUNKED", "Chunked", " chunked", "chunked\t", "\tchunked "}) {
+    EXPECT_EQ(CheckTransferEncoding(11, V{ok}, false).status, 0) << ok;
+  }
+  // The last coding is not chunked: the body's length is unknown (400).
+  for (std::string_view bad : {"gzip",
+                               "identity",
+                               "compress",
+                               "deflate",
+                               "x-foo",
+                               "IDENTITY",
+                               "chunked, identity",
+                               "chunked,gzip",
+                               "chunkedx",
+                               "chunk",
+                               "chunked;q=1",
+                               "chunked ;x",
+                               "chunked chunked",
+                               "gzip   chunked",
+                               "chunked\x0b",
+                               "\"chunked\"",
+                               "chunked, chunked",
+                               "chunked,chunked",
+                               "CHUNKED, chunked",
+                               "gzip, chunked, chunked",
+                               "",
+                               " ",
+                               ",",
+                               "chunked,",
+                               ", chunked",
+                               "chunked,,",
+                               "gzip,,chunked",
+                               "ch\xc3\xbcnked",
+                               "chunked\r\n"}) {
+    const EdgeVerdict v = CheckTransferEncoding(11, V{bad}, false);
+    EXPECT_EQ(v.status, 400) << "[" << bad << "]";
+    EXPECT_FALSE(v.detail.empty());
+  }
+  // Chunked last after a coding we do not implement: 501.
+  for (std::string_view unknown : {"gzip, chunked", "gzip,chunked", "x-foo, chunked",
+                                   "identity, chunked", "Deflate ,\tChunked"}) {
+    EXPECT_EQ(CheckTransferEncoding(11, V{unknown}, false).status, 501) << unknown;
+  }
+  // Two header lines are one list: chunked twice, or gzip then chunked.
+  EXPECT_EQ(CheckTransferEncoding(11, V{"chunked", "chunked"}, false).status, 400);
+  EXPECT_EQ(CheckTransferEncoding(11, V{"chunked", "identity"}, false).status, 400);
+  EXPECT_EQ(CheckTransferEncoding(11, V{"gzip", "chunked"}, false).status, 501);
+  EXPECT_EQ(CheckTransferEncoding(11, V{"chunked", ""}, false).status, 400);
+  // With Content-Length, or in HTTP/1.0: 400 whatever the coding.
+  for (std::string_view te : {"chunked", "gzip", "identity"}) {
+    EXPECT_EQ(CheckTransferEncoding(11, V{te}, true).status, 400) << te;
+    EXPECT_EQ(CheckTransferEncoding(10, V{te}, false).status, 400) << te;
+    EXPECT_EQ(CheckTransferEncoding(10, V{te}, true).status, 400) << te;
+  }
+  // A long list stays bounded (and refused).
+  std::string many;
+  for (int i = 0; i < 1000; ++i) many += "gzip, ";
+  EXPECT_EQ(CheckTransferEncoding(11, V{many + "chunked"}, false).status, 400);
+}
+
+TEST(HttpPolicy, HostNamesAreCanonical) {
+  EXPECT_EQ(HostName("localhost"), "localhost");
+  EXPECT_EQ(HostName("LocalHost:8080"), "localhost");
+  EXPECT_EQ(HostName("localhost.:80"), "localhost");
+  EXPECT_EQ(HostName(" 127.0.0.1:1 "), "127.0.0.1");
+  EXPECT_EQ(HostName("localhost:"), "localhost");  // RFC 3986: the port may be empty
+  EXPECT_EQ(HostName("[::1]"), "[::1]");
+  EXPECT_EQ(HostName("[::1]:8080"), "[::1]");
+  EXPECT_EQ(HostName("[0:0:0:0:0:0:0:1]:8080"), "[::1]");
+  EXPECT_EQ(HostName("[0000::0001]"), "[::1]");
+  EXPECT_EQ(HostName("[::FFFF:127.0.0.1]"), "[::ffff:127.0.0.1]");
+  EXPECT_EQ(HostName("[FD00::A]"), "[fd00::a]");
+  for (std::string_view bad : {"",
+                               " ",
+                               "::1",
+                               "[::1",
+                               "::1]",
+                               "[::1]x",
+                               "[::1]:x",
+                               "[fe80::1%25eth0]",
+                               "[localhost]",
+                               "a b",
+                               "a@b",
+                               "user@localhost",
+                               "localhost:8080:1",
+                               "localhost:99999",
+                               "localhost:123456",
+                               "localhost:-1",
+                               "localhost:+80",
+                               "local/host",
+                               "local\\host",
+                               "localhost?",
+                               "loc%41lhost",
+                               "\xc3\xa9.example",
+                               ":8080",
+                               "..",
+                               "a,b",
+                               "127.0.0..",
+                               "localhost..:80",
+                               ".localhost"}) {
+    EXPECT_FALSE(HostName(bad)) << "[" << bad << "]";
+  }
+  EXPECT_EQ(AllowedHostEntry("::1"), "[::1]");
+  EXPECT_EQ(AllowedHostEntry("[::1]"), "[::1]");
+  EXPECT_EQ(AllowedHostEntry("Twins.Example.org"), "twins.example.org");
+  EXPECT_EQ(AllowedHostEntry("10.0.0.5"), "10.0.0.5");
+  EXPECT_FALSE(AllowedHostEntry("twins.example.org:443"));  // any port: none is given
+  EXPECT_FALSE(AllowedHostEntry("https://twins.example.org"));
+  EXPECT_FALSE(AllowedHostEntry(""));
+}
+
+TEST(HttpPolicy, HostAllowListDefaultsToLocalhostAndTheBindAddress) {
+  const std::vector<std::string_view> none;
+  auto check = [](const HostPolicy& p, std::string_view host, unsigned version = 11) {
+    return p.Check(version, std::vector<std::string_view>{host}).status;
+  };
+  const HostPolicy local("", "127.0.0.1");
+  for (std::string_view ok :
+       {"localhost", "localhost:8080", "LOCALHOST:1", "localhost.", "127.0.0.1", "127.0.0.1:65535",
+        "[::1]", "[::1]:8080", "[0:0:0:0:0:0:0:1]:9", ""}) {
+    EXPECT_EQ(check(local, ok), 0) << ok;
+  }
+  for (std::string_view other :
+       {"rebind.evil.example", "rebind.evil.example:8080", "localhost.evil.example",
+        "evil.localhost.example", "127.0.0.2", "127.1", "2130706433", "0x7f000001", "0.0.0.0",
+        "[::]", "[::2]", "[::ffff:127.0.0.1]", "[fd00::1]:8080", "10.0.0.5", "example.org:80"}) {
+    EXPECT_EQ(check(local, other), 421) << other;
+  }
+  EXPECT_EQ(check(local, "user@localhost"), 400);
+  EXPECT_EQ(check(local, "[::1"), 400);
+  // Host count: exactly one in HTTP/1.1, at most one in HTTP/1.0.
+  EXPECT_EQ(local.Check(11, none).status, 400);
+  EXPECT_EQ(local.Check(10, none).status, 0);
+  EXPECT_EQ(local.Check(11, {"localhost", "localhost"}).status, 400);
+  EXPECT_EQ(local.Check(10, {"localhost", "localhost"}).status, 400);
+  EXPECT_EQ(local.Check(11, {"localhost", "rebind.evil.example"}).status, 400);
+  EXPECT_EQ(check(local, "rebind.evil.example", 10), 421);
+  // The bind address joins the default; a wildcard bind adds nothing.
+  EXPECT_EQ(check(HostPolicy("", "10.0.0.5"), "10.0.0.5:8080"), 0);
+  EXPECT_EQ(check(HostPolicy("", "10.0.0.5"), "localhost"), 0);
+  EXPECT_EQ(check(HostPolicy("", "::1"), "[::1]:1"), 0);
+  EXPECT_EQ(check(HostPolicy("", "fd00::5"), "[fd00:0::5]:1"), 0);
+  EXPECT_EQ(check(HostPolicy("", "0.0.0.0"), "0.0.0.0"), 421);
+  EXPECT_EQ(check(HostPolicy("", "::"), "[::]"), 421);
+  EXPECT_EQ(check(HostPolicy("", "0.0.0.0"), "localhost"), 0);
+}
+
+TEST(HttpPolicy, HostAllowListReplacesTheDefaultWhenGiven) {
+  auto check = [](const HostPolicy& p, std::string_view host) {
+    return p.Check(11, std::vector<std::string_view>{host}).status;
+  };
+  const HostPolicy listed("Twins.Example.org, fd00::5, 10.0.0.7", "0.0.0.0");
+  EXPECT_EQ(check(listed, "twins.example.org"), 0);
+  EXPECT_EQ(check(listed, "TWINS.EXAMPLE.ORG:443"), 0);
+  EXPECT_EQ(check(listed, "[fd00::5]:8080"), 0);
+  EXPECT_EQ(check(listed, "10.0.0.7"), 0);
+  EXPECT_EQ(check(listed, "localhost"), 421);  // the list replaces the default
+  EXPECT_EQ(check(listed, "example.org"), 421);
+  EXPECT_EQ(check(listed, "evil.twins.example.org"), 421);
+  EXPECT_EQ(check(listed, "twins.example.org.evil"), 421);
+  const HostPolicy any("*", "127.0.0.1");
+  EXPECT_TRUE(any.any());
+  EXPECT_EQ(check(any, "rebind.evil.example:1"), 0);
+  EXPECT_EQ(check(any, "bad host"), 400);  // still a Host
+  EXPECT_EQ(any.Check(11, {}).status, 400);
+  // Through the security policy, from the configuration.
+  SecurityPolicy p(Config({{"allowed-hosts", "twins.example.org"}}));
+  EXPECT_EQ(check(p.hosts(), "twins.example.org:8080"), 0);
+  EXPECT_EQ(check(p.hosts(), "localhost"), 421);
+  SecurityPolicy d(Config());
+  EXPECT_EQ(check(d.hosts(), "localhost:8080"), 0);
+  EXPECT_EQ(check(d.hosts(), "rebind.evil.example:8080"), 421);
 }
 
 }  // namespace
