@@ -1,8 +1,9 @@
 # tests/fuzz: libFuzzer targets (issue 5), clang only, each built with
 # -fsanitize=fuzzer,address,undefined (UB aborts):
-#   fuzz_http_request  raw bytes -> request line + headers + body -> server::Router (a pure
-#                      function over an in-memory registry: api::MatchRoute, the route's body /
-#                      query parsers, the handlers) -> checks on the answer
+#   fuzz_http_request  raw bytes -> request line + headers + body -> the edge's head checks
+#                      (Transfer-Encoding, Host) and server::Router (a pure function over an
+#                      in-memory registry: api::MatchRoute, the route's body / query parsers,
+#                      the handlers) -> checks on the verdicts and the answer
 #   fuzz_client_op     WebSocket client messages -> api::ParseClientOp
 #   fuzz_snapshot      snapshot files and single record payloads -> api::DecodeSnapshot /
 #                      DecodeSnapshotPayload -> restore, step, re-encode
@@ -56,7 +57,7 @@ file(GLOB _core_sources CONFIGURE_DEPENDS ${SHIPTWIN_ROOT}/core/*.cpp)
 file(GLOB _api_sources CONFIGURE_DEPENDS ${SHIPTWIN_ROOT}/api/*.cpp)
 set(_server_sources)
 foreach(f router twin_registry scheduler twin_entry history_ring stream_sink prometheus
-          static_files)
+          static_files http_policy config)
   list(APPEND _server_sources ${SHIPTWIN_ROOT}/server/${f}.cpp)
 endforeach()
 

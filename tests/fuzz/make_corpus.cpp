@@ -160,6 +160,40 @@ void HttpCorpus(const fs::path& root) {
       d.Write(in.name, Request(api::ToString(r.method), path, in.text, type));
     }
   }
+  // The edge's head rules: transfer codings (case, whitespace, lists, obs-fold, repeats, with
+  // Content-Length, HTTP/1.0) and Host shapes (IPv6 forms, ports, case, repeats, none).
+  auto raw = [](const std::string& version, const std::string& headers,
+                const std::string& body = "") {
+    return "POST /api/v1/twins " + version + "\r\nContent-Type: application/json\r\n" + headers +
+           "\r\n" + body;
+  };
+  const std::string chunk = "2\r\n{}\r\n0\r\n\r\n";
+  for (const std::string& te :
+       {"chunked", "CHUNKED", " chunked\t", "gzip", "identity", "x-foo", "gzip, chunked",
+        "chunked, identity", "chunked, chunked", "chunked;q=1", ", chunked", "gzip\r\n chunked",
+        "chunked\r\nTransfer-Encoding: chunked"}) {
+    d.Write("te " + te, raw("HTTP/1.1", "Host: 127.0.0.1\r\nTransfer-Encoding: " + te + "\r\n",
+                            chunk + "DELETE /api/v1/twins/a HTTP/1.1\r\n\r\n"));
+  }
+  d.Write("te with length", raw("HTTP/1.1",
+                                "Host: 127.0.0.1\r\nTransfer-Encoding: chunked\r\n"
+                                "Content-Length: 7\r\n",
+                                chunk));
+  d.Write("te in 1.0", raw("HTTP/1.0", "Transfer-Encoding: chunked\r\n", chunk));
+  for (const std::string& host : {"localhost:8080", "LOCALHOST.", "[::1]:8080", "[0:0:0:0:0:0:0:1]",
+                                  "[::ffff:127.0.0.1]", "rebind.evil.example:8080", "127.1",
+                                  "user@localhost", "[fe80::1%25eth0]", "localhost:99999", ""}) {
+    d.Write("host " + host, "GET /api/v1/twins HTTP/1.1\r\nHost: " + host + "\r\n\r\n");
+  }
+  d.Write("host twice", "GET /api/v1/twins HTTP/1.1\r\nHost: localhost\r\nHost: evil\r\n\r\n");
+  d.Write("host none", "GET /api/v1/twins HTTP/1.1\r\n\r\n");
+  d.Write("host none 1.0", "GET /api/v1/twins HTTP/1.0\r\n\r\n");
+  d.Write("head static", Request("HEAD", "/index.html"));
+  d.Write("head api", Request("HEAD", "/api/v1/twins/a"));
+  d.Write("static source file", Request("GET", "/CMakeLists.txt"));
+  std::string many;
+  for (int i = 0; i < 200; ++i) many += (i ? "&p" : "p") + std::to_string(i) + "=1";
+  d.Write("many unknown parameters", Request("GET", "/api/v1/twins?" + many));
   std::printf("http_request: %d seeds\n", d.count());
 }
 
@@ -292,9 +326,42 @@ void Dictionaries(const fs::path& root) {
     http.insert(std::string(r.path));
     for (const api::FieldSpec& q : r.query) http.insert(std::string(q.pointer) + "=");
   }
-  for (const char* t : {" HTTP/1.1\r\n", "\r\n\r\n", "Content-Type: ", "application/json",
-                        "application/merge-patch+json", "Accept: text/csv", "X-Twin-Id: ",
-                        "/api/v1/twins/a", "/api/v1/twins/f", "%2F", "%2e%2e", "..", "?", "&"}) {
+  for (const char* t : {" HTTP/1.1\r\n",
+                        "\r\n\r\n",
+                        "Content-Type: ",
+                        "application/json",
+                        "application/merge-patch+json",
+                        "Accept: text/csv",
+                        "X-Twin-Id: ",
+                        "/api/v1/twins/a",
+                        "/api/v1/twins/f",
+                        "%2F",
+                        "%2e%2e",
+                        "..",
+                        "?",
+                        "&",
+                        "HEAD",
+                        " HTTP/1.0\r\n",
+                        "Transfer-Encoding: ",
+                        "chunked",
+                        "gzip",
+                        "identity",
+                        ", ",
+                        ";",
+                        "\r\n ",
+                        "Content-Length: ",
+                        "Host: ",
+                        "localhost",
+                        "127.0.0.1",
+                        "[::1]",
+                        ":8080",
+                        "[",
+                        "]",
+                        "@",
+                        ".cmake",
+                        ".txt",
+                        ".js",
+                        ".html"}) {
     http.insert(t);
   }
   std::ofstream h(root / "http_request.dict");
