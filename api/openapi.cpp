@@ -179,18 +179,25 @@ json Components() {
       {"properties",
        {{"pointer", {{"type", "string"}, {"description", "JSON Pointer (RFC 6901) into the body"}}},
         {"detail", {{"type", "string"}}}}}};
-  schemas["Problem"] = {{"type", "object"},
-                        {"description", "RFC 9457 problem details (application/problem+json)"},
-                        {"required", {"type", "title", "status", "detail"}},
-                        {"properties",
-                         {{"type", {{"type", "string"}}},
-                          {"title", {{"type", "string"}}},
-                          {"status", {{"type", "integer"}}},
-                          {"detail", {{"type", "string"}}},
-                          {"errors",
-                           {{"type", "array"},
-                            {"description", "Every bad field"},
-                            {"items", Ref("FieldProblem")}}}}}};
+  schemas["Problem"] = {
+      {"type", "object"},
+      {"description", "RFC 9457 problem details (application/problem+json)"},
+      {"required", {"type", "title", "status", "detail"}},
+      {"properties",
+       {{"type", {{"type", "string"}}},
+        {"title", {{"type", "string"}}},
+        {"status", {{"type", "integer"}}},
+        {"detail", {{"type", "string"}}},
+        {"errors",
+         {{"type", "array"},
+          {"description",
+           "The bad fields: every one, up to 20 (and pointers of 16 KiB in "
+           "all; the first is always listed)"},
+          {"items", Ref("FieldProblem")}}},
+        {"errors_omitted",
+         {{"type", "integer"},
+          {"minimum", 1},
+          {"description", "How many bad fields `errors` leaves out (present only then)"}}}}}};
 
   json config = ObjectSchema(TwinConfigFields(), "", no_refs);
   config["description"] =

@@ -420,6 +420,8 @@ class Edge(unittest.TestCase):
         self.assertEqual(status, 422)
         self.assertEqual(len(problem["errors"]) + problem["errors_omitted"], 1500)
         self.assertIn(f"{problem['errors_omitted']} more", problem["detail"])
+        doc = json.loads(self.s.request("GET", "/api/v1/openapi.json")[2])
+        self.assertIn("errors_omitted", doc["components"]["schemas"]["Problem"]["properties"])
         # A body with many bad fields, within the 64 KiB body limit.
         many = {f"unknown_{i}": i for i in range(2500)}
         status, _, body = self.s.request("POST", "/api/v1/twins", body=many)
