@@ -66,7 +66,6 @@ bool IsProbe(std::string_view route) {
   return route == "/livez" || route == "/readyz" || route == "/metrics";
 }
 
-// Bytes of one unwritten answer, counted in the server's gauge while this lives.
 // An answer's bytes counted against --max-answer-bytes until written, and what else the answer
 // keeps until then (HttpResponse::hold: a forecast's in-flight slot).
 class QueuedBytes {
