@@ -165,7 +165,10 @@ export class Charts {
     for (const [name, spec] of Object.entries(SPECS)) {
       const plot = this.plots[name];
       if (!b) { plot.setData([[], ...spec.series.map(() => [])]); continue; }
-      plot.setData([b.cols.t_s, ...spec.columns(b, this.limits)]);
+      // Copies: the buffer's columns grow and are trimmed in place between draws, and a chart
+      // holding them would pair the x values of later frames with the derived series (ψd, kN)
+      // computed at this draw.
+      plot.setData([b.cols.t_s, ...spec.columns(b, this.limits)].map(col => col.slice()));
     }
   }
 
