@@ -36,4 +36,4 @@ shiptwin_add_integration(hostile test_hostile.py 240)
 # Nothing holds the server: tiny time scales, CVODE twins and forecasts weighed by their cost,
 # overloaded twins faulted, forecasts cancelled when their client goes, paged telemetry, fleet
 # subscription bursts, SIGTERM with a saturated worker.
-shiptwin_add_integration(no_freeze test_no_freeze.py 300 RUN_SERIAL TRUE)
+shiptwin_add_integration(no_freeze test_no_freeze.py 900 RUN_SERIAL TRUE)

@@ -14,7 +14,10 @@ from harness import Server, main
 class Forecast(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.s = Server("--no-demo", "--history-s", "30")
+        # A forecast CPU budget that admits the long CVODE forecast below even in sanitizer
+        # builds (where a tick costs several times more).
+        cls.s = Server("--no-demo", "--history-s", "30", "--forecast-cpu-budget-s", "300",
+                       "--max-forecast-cpu-s", "600")
 
     @classmethod
     def tearDownClass(cls):

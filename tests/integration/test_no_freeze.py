@@ -257,8 +257,9 @@ class ReplayBudget(unittest.TestCase):
         import websockets
 
         with Server("--no-demo", "--history-s", "300") as srv:
-            tid = srv.create({"control_hz": 100, "telemetry_hz": 100, "time_scale": 100})["id"]
-            deadline = time.monotonic() + 30
+            # 5,000 ticks/s: far from the overload fault even at a sanitized tick's cost
+            tid = srv.create({"control_hz": 100, "telemetry_hz": 100, "time_scale": 50})["id"]
+            deadline = time.monotonic() + (90 if SANITIZED else 30)
             while time.monotonic() < deadline:
                 if srv.json("GET", f"/api/v1/twins/{tid}")[2]["t_s"] > 320:
                     break
