@@ -113,7 +113,7 @@ void Shard::Stop() {
   cv_.notify_one();
 }
 
-void Shard::CheckOverload(TwinEntry& e, int64_t now) {
+void Shard::CheckOverload(TwinEntry& e) {
   // The window's cheapest tick is what one tick costs this twin; its configuration asks for
   // 1e9 / period_ns of them per second.
   const double tick_ns = e.window_min_tick_ns;
@@ -135,7 +135,6 @@ void Shard::CheckOverload(TwinEntry& e, int64_t now) {
                " one twin may use; lower time_scale or control_hz (or use rk4), then reset");
   metrics_.twin_faults_total.fetch_add(1, std::memory_order_relaxed);
   EmitEvent(e, api::EventKind::kFaulted, {{"reason", e.twin.state().fault_reason}}, metrics_);
-  (void)now;
 }
 
 void Shard::StepTwin(TwinEntry& e, int64_t now) {
@@ -210,7 +209,7 @@ void Shard::StepTwin(TwinEntry& e, int64_t now) {
     e.rtf_mark_ns = now;
     e.rtf_mark_t_s = e.twin.state().t_s;
     e.lateness_window_max_s = 0;
-    CheckOverload(e, now);
+    CheckOverload(e);
   }
 }
 

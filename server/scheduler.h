@@ -94,7 +94,8 @@ class Shard {
   void FlushCounters();
   // Lets every thread waiting in Lock() have the shard before the worker continues.
   void HandOff(std::unique_lock<std::mutex>& lock);
-  void CheckOverload(TwinEntry& entry, int64_t now_ns);
+  // At the end of a timing window: feeds the cost model and faults a twin over its share.
+  void CheckOverload(TwinEntry& entry);
 
   ServerMetrics& metrics_;
   CostModel* costs_;
