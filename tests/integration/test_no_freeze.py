@@ -96,21 +96,24 @@ class TinyTimeScale(unittest.TestCase, StopInTime):
 
 class CostlyTwins(unittest.TestCase, StopInTime):
     def test_cvode_twins_are_weighed_by_their_cost(self):
-        with Server("--no-demo") as srv:
+        # A limit of 40,000 RK4 ticks/s: an RK4 twin at 100 Hz x 100 (10,000) fits; the same
+        # CVODE twin (10,000 x its weight, more than 10 on any build) does not; a CVODE twin in
+        # real time (50 x the weight) does, and raising its time scale to 100 does not.
+        with Server("--no-demo", "--max-sim-load", "40000") as srv:
+            cost = metric(srv, "shiptwin_tick_cost_seconds", 'integrator="cvode"')
+            rk4 = metric(srv, "shiptwin_tick_cost_seconds", 'integrator="rk4"')
+            self.assertGreater(cost / rk4, 10)
+            self.assertLess(cost / rk4, 800)
+            rk = srv.create({"control_hz": 100, "time_scale": 100})["id"]
             heavy = {"integrator": "cvode", "control_hz": 100, "time_scale": 100}
             p = srv.json("POST", "/api/v1/twins", heavy, expect=429)[2]
             self.assertEqual(p["errors"][0]["pointer"], "/time_scale")
             self.assertIn("cvode", p["detail"])
-            # the RK4 twin of the same rates is cheap and admitted
-            srv.create({"control_hz": 100, "time_scale": 100})
-            # a CVODE twin in real time is admitted; raising its time scale is weighed too
+            srv.json("DELETE", f"/api/v1/twins/{rk}", expect=204)
             tid = srv.create({"integrator": "cvode"})["id"]
             st, _, data = srv.request("PATCH", f"/api/v1/twins/{tid}", '{"time_scale": 100}',
                                       {"Content-Type": "application/merge-patch+json"})
             self.assertEqual(st, 429, data)
-            cost = metric(srv, "shiptwin_tick_cost_seconds", 'integrator="cvode"')
-            rk4 = metric(srv, "shiptwin_tick_cost_seconds", 'integrator="rk4"')
-            self.assertGreater(cost / rk4, 10)
 
     def test_an_overloaded_twin_is_faulted_and_nobody_else_waits(self):
         # With admission switched off (a huge --max-sim-load) the scheduler still protects the
@@ -203,15 +206,22 @@ class CostlyForecasts(unittest.TestCase):
             self.assertGreaterEqual(metric(srv, "shiptwin_forecasts_cancelled_total"), 1)
 
     def test_an_unread_forecast_answer_keeps_counting_until_written(self):
-        with Server("--no-demo", "--request-timeout-s", "3") as srv:
+        timeout_s = 20 if SANITIZED else 3
+        with Server("--no-demo", "--request-timeout-s", str(timeout_s)) as srv:
             tid = srv.create({"seed": 4})["id"]
             body = json.dumps({"horizon_s": 3600, "include_trajectory": True,
                                "output_interval_s": 0.18}).encode()  # 20,000 points: ~11 MB
             s = raw_request(srv.port, "POST", f"/api/v1/twins/{tid}/forecast", body)
-            time.sleep(1.5 if not SANITIZED else 6)  # done computing, stuck writing
+            # computed: the answer's bytes wait in the edge's budget, stuck writing
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline:
+                if (metric(srv, "shiptwin_http_answer_bytes_queued") or 0) > 10e6:
+                    break
+                time.sleep(0.1)
+            self.assertGreater(metric(srv, "shiptwin_http_answer_bytes_queued"), 10e6)
             self.assertEqual(metric(srv, "shiptwin_forecasts_in_flight"), 1)
             # the write times out after --request-timeout-s and the slot is given back
-            deadline = time.monotonic() + 10
+            deadline = time.monotonic() + timeout_s + 10
             while time.monotonic() < deadline and metric(srv, "shiptwin_forecasts_in_flight"):
                 time.sleep(0.2)
             self.assertEqual(metric(srv, "shiptwin_forecasts_in_flight"), 0)
