@@ -82,59 +82,19 @@ size_t HistoryRing::IndexOfSeq(uint64_t seq) const {
   return size_;
 }
 
-std::vector<HistoryRecord> HistoryRing::Since(uint64_t since_seq, uint64_t stride) const {
-  std::vector<HistoryRecord> out;
-  if (size_ == 0) return out;
-  if (stride == 0) stride = 1;
+size_t HistoryRing::FirstAfter(uint64_t seq) const {
+  if (size_ == 0) return 0;
   const uint64_t first = at(0).sample.seq;
-  size_t i = 0;
-  if (since_seq >= first) {
-    i = static_cast<size_t>(std::min<uint64_t>(since_seq - first + 1, size_));
-    // Consecutive seqs assumed above; step back if that did not hold.
-    while (i > 0 && at(i - 1).sample.seq > since_seq) --i;
-  }
-  for (; i < size_; ++i) {
-    const HistoryRecord& r = at(i);
-    if (r.sample.seq > since_seq && r.sample.seq % stride == 0) out.push_back(r);
-  }
-  return out;
+  if (seq < first) return 0;
+  size_t i = static_cast<size_t>(std::min<uint64_t>(seq - first + 1, size_));
+  // Consecutive seqs assumed above; step back or on if that did not hold.
+  while (i > 0 && at(i - 1).sample.seq > seq) --i;
+  while (i < size_ && at(i).sample.seq <= seq) ++i;
+  return i;
 }
 
-std::vector<HistoryRecord> HistoryRing::Page(std::optional<uint64_t> after_seq, double last_s,
-                                             size_t limit, bool& more) const {
-  std::vector<HistoryRecord> out;
-  more = false;
-  if (size_ == 0) return out;
-  size_t i = 0;
-  if (after_seq) {
-    const uint64_t first = at(0).sample.seq;
-    if (*after_seq >= first) {
-      i = static_cast<size_t>(std::min<uint64_t>(*after_seq - first + 1, size_));
-      while (i > 0 && at(i - 1).sample.seq > *after_seq) --i;
-      while (i < size_ && at(i).sample.seq <= *after_seq) ++i;
-    }
-  } else {
-    const double newest_t = newest().sample.t_s;
-    i = size_;
-    double later_t = newest_t;
-    while (i > 0) {
-      const HistoryRecord& r = at(i - 1);
-      if (r.sample.t_s > later_t) break;  // a reset: t_s went back to 0 after this record
-      if (newest_t - r.sample.t_s > last_s + 1e-9) break;
-      later_t = r.sample.t_s;
-      --i;
-    }
-  }
-  const size_t n = std::min(limit, size_ - i);
-  out.reserve(n);
-  for (size_t k = 0; k < n; ++k) out.push_back(at(i + k));
-  more = i + n < size_;
-  return out;
-}
-
-std::vector<HistoryRecord> HistoryRing::Last(double last_s) const {
-  std::vector<HistoryRecord> out;
-  if (size_ == 0) return out;
+size_t HistoryRing::FirstWithin(double last_s) const {
+  if (size_ == 0) return 0;
   const double newest_t = newest().sample.t_s;
   size_t i = size_;
   double later_t = newest_t;
@@ -145,8 +105,35 @@ std::vector<HistoryRecord> HistoryRing::Last(double last_s) const {
     later_t = r.sample.t_s;
     --i;
   }
+  return i;
+}
+
+std::vector<HistoryRecord> HistoryRing::Since(uint64_t since_seq, uint64_t stride) const {
+  std::vector<HistoryRecord> out;
+  if (stride == 0) stride = 1;
+  for (size_t i = FirstAfter(since_seq); i < size_; ++i) {
+    const HistoryRecord& r = at(i);
+    if (r.sample.seq > since_seq && r.sample.seq % stride == 0) out.push_back(r);
+  }
+  return out;
+}
+
+std::vector<HistoryRecord> HistoryRing::Page(std::optional<uint64_t> after_seq, double last_s,
+                                             size_t limit, bool& more) const {
+  const size_t i = after_seq ? FirstAfter(*after_seq) : FirstWithin(last_s);
+  const size_t n = std::min(limit, size_ - i);
+  std::vector<HistoryRecord> out;
+  out.reserve(n);
+  for (size_t k = 0; k < n; ++k) out.push_back(at(i + k));
+  more = i + n < size_;
+  return out;
+}
+
+std::vector<HistoryRecord> HistoryRing::Last(double last_s) const {
+  std::vector<HistoryRecord> out;
+  const size_t i = FirstWithin(last_s);
   out.reserve(size_ - i);
-  for (; i < size_; ++i) out.push_back(at(i));
+  for (size_t k = i; k < size_; ++k) out.push_back(at(k));
   return out;
 }
 

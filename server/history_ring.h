@@ -61,6 +61,10 @@ class HistoryRing {
 
  private:
   using Chunk = std::array<HistoryRecord, kChunkRecords>;
+  // Index of the first record with a seq after `seq` (size() when none).
+  size_t FirstAfter(uint64_t seq) const;
+  // Index of the oldest record of the last `last_s` seconds before the newest, stopping at a reset.
+  size_t FirstWithin(double last_s) const;
   HistoryRecord& Slot(size_t position);
   const HistoryRecord& Slot(size_t position) const;
 
