@@ -279,7 +279,18 @@ json Components() {
                        {"description", "Effective actuator limits at the current speed"},
                        {"required", RequiredAll(lprops)},
                        {"properties", lprops}};
-  json seaeff = {{"hs_m", NumberProp("hs_m", "Unit: m.")},
+  json seaeff = {{"encounter_angle_deg",
+                  NumberProp("encounter_angle_deg",
+                             "Encounter angle chi(t) now, in (-180, 180] (0 following seas, 180 "
+                             "head seas; the wave filter uses |chi|). Unit: deg.")},
+                 {"wave_direction_deg",
+                  {{"type", "number"},
+                   {"nullable", true},
+                   {"description",
+                    "Wave direction beta in [0, 360): where the waves travel to, clockwise "
+                    "from north (chi = beta - psi); null when encounter_mode is fixed (the sea "
+                    "turns with the ship). Unit: deg."}}},
+                 {"hs_m", NumberProp("hs_m", "Unit: m.")},
                  {"t1_s", NumberProp("t1_s", "")},
                  {"omega0_rad_s", NumberProp("omega0_rad_s", "Wave filter centre frequency.")},
                  {"wave_rudder_sigma_deg", NumberProp("wave_rudder_sigma_deg", "")},

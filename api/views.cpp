@@ -268,10 +268,20 @@ core::SeaStatePreset EffectiveHsT1(const core::SeaConfig& sea) {
                     : core::SeaStatePresetFor(sea.sea_state);
 }
 
+// beta in [0, 360) deg when the sea keeps its direction (follows_heading), else null.
+json WaveDirectionJson(const core::Twin& twin) {
+  if (twin.config().sea.encounter_mode != core::EncounterMode::kFollowsHeading) return nullptr;
+  double beta = std::fmod(twin.state().wave_direction_rad, 2 * core::kPi);
+  if (beta < 0) beta += 2 * core::kPi;
+  return JsonNumber(WireDegrees(beta));
+}
+
 json SeaEffectiveJson(const core::Twin& twin) {
   const core::SeaStatePreset sea = EffectiveHsT1(twin.config().sea);
   const core::WaveFilterParams& w = twin.wave_filter();
-  return {{"hs_m", JsonNumber(sea.hs_m)},
+  return {{"encounter_angle_deg", JsonNumber(WireDegrees(w.encounter_angle_rad))},
+          {"wave_direction_deg", WaveDirectionJson(twin)},
+          {"hs_m", JsonNumber(sea.hs_m)},
           {"t1_s", JsonNumber(sea.t1_s)},
           {"omega0_rad_s", JsonNumber(w.omega0_rad_s)},
           {"wave_rudder_sigma_deg", JsonNumber(RadToDeg(w.sigma_rudder_rad))},
@@ -384,7 +394,9 @@ void AppendLimitsText(std::string& out, const core::Twin& twin) {
 void AppendSeaEffectiveText(std::string& out, const core::Twin& twin) {
   const core::SeaStatePreset sea = EffectiveHsT1(twin.config().sea);
   const core::WaveFilterParams& w = twin.wave_filter();
-  out += "{\"hs_m\":";
+  out += "{\"encounter_angle_deg\":";
+  AppendJsonNumber(out, WireDegrees(w.encounter_angle_rad));
+  out += ",\"hs_m\":";
   AppendJsonNumber(out, sea.hs_m);
   out += ",\"note\":";
   if (w.note.empty()) {
@@ -396,6 +408,8 @@ void AppendSeaEffectiveText(std::string& out, const core::Twin& twin) {
   AppendJsonNumber(out, w.omega0_rad_s);
   out += ",\"t1_s\":";
   AppendJsonNumber(out, sea.t1_s);
+  out += ",\"wave_direction_deg\":";
+  AppendJsonValue(out, WaveDirectionJson(twin));
   out += ",\"wave_fin_sigma_n\":";
   AppendJsonNumber(out, w.sigma_fin_n);
   out += ",\"wave_rudder_sigma_deg\":";

@@ -1,10 +1,13 @@
-// A twin's configuration in SI units (the wire form with degrees lives in api/). Every field has
-// the API default; ranges are validated at the API edge (api/config_schema, the defaults too).
+// A twin's configuration in SI units, with its field declarations (core/fields.h): the member
+// initialisers are the defaults, the Visit lists give ranges, units and descriptions. The wire
+// form (degrees, the identity, the cross-field rules) is derived in api/.
 #pragma once
 
 #include <cstdint>
+#include <string_view>
 
 #include "core/controllers.h"
+#include "core/fields.h"
 #include "core/types.h"
 #include "core/vessel_params.h"
 
@@ -14,22 +17,106 @@ enum class EncounterMode {
   kFixed,           // the paper: the encounter angle stays as set
   kFollowsHeading,  // angle = wave direction - psi, updated every tick
 };
+inline constexpr std::string_view kEncounterModeNames[] = {"fixed", "follows_heading"};
+enum class WaveModel { kFilteredNoise };
+inline constexpr std::string_view kWaveModelNames[] = {"filtered_noise"};
+inline constexpr std::string_view kModelVariantNames[] = {"paper", "mss"};
 
 struct SeaConfig {
-  int sea_state = 5;    // preset 0-6 (0 = calm)
-  bool custom = false;  // hs_m / t1_s given explicitly (override the preset)
-  double hs_m = 2.5;    // used only when custom
-  double t1_s = 7.5;    // used only when custom
-  double encounter_angle_rad = 135.0 * kDegToRad;  // [0, pi]; 0 following, pi head seas
+  int sea_state = 5;                      // preset 0-6 (0 = calm)
+  bool custom = false;                    // hs_m / t1_s given explicitly (override the preset)
+  double hs_m = 2.5;                      // used only when custom
+  double t1_s = 7.5;                      // used only when custom
+  double encounter_angle_rad = Deg(135);  // [0, pi]; 0 following, pi head seas
   EncounterMode encounter_mode = EncounterMode::kFixed;
+  WaveModel model = WaveModel::kFilteredNoise;
+
+  template <class Self, class V>
+  static void Visit(Self& s, V&& v) {
+    v(s.sea_state, {.name = "sea_state",
+                    .description = "Sea-state preset (Hs m, T1 s): 0 calm (no waves), 1: 0.05, "
+                                   "3.5; 2: 0.15, 5.0; 3: 0.3, 6.0; 4: 1.2, 6.8; 5: 2.5, 7.5; "
+                                   "6: 4.0, 8.5",
+                    .min = 0,
+                    .max = 6,
+                    .runtime = true});
+    v(s.hs_m,
+      {.name = "hs_m",
+       .description = "Significant wave height; with t1_s (both or neither) overrides the preset",
+       .unit = "m",
+       .min = 0,
+       .max = 14,
+       .min_open = true,
+       .runtime = true,
+       .default_note = "the preset's"},
+      s.custom);
+    v(s.t1_s,
+      {.name = "t1_s",
+       .description = "Mean wave period T1; with hs_m (both or neither) overrides the preset",
+       .unit = "s",
+       .min = 2,
+       .max = 20,
+       .runtime = true,
+       .default_note = "the preset's"},
+      s.custom);
+    v(s.encounter_angle_rad,
+      {.name = "encounter_angle_rad",
+       .description = "Encounter angle chi between the heading and the wave direction: 0 "
+                      "following seas, 180 head seas",
+       .unit = "rad",
+       .min = 0,
+       .max = Deg(180),
+       .runtime = true});
+    v(s.encounter_mode, {.name = "encounter_mode",
+                         .description = "fixed: the angle stays as set (the paper); "
+                                        "follows_heading: angle = wave direction - psi",
+                         .runtime = true,
+                         .enum_names = kEncounterModeNames});
+    v(s.model, {.name = "model",
+                .description = "Wave disturbance model (v1 accepts only filtered_noise)",
+                .enum_names = kWaveModelNames});
+  }
 };
 
 struct ActuatorConfig {
-  double rudder_max_rad = 40.0 * kDegToRad;
-  double rudder_rate_rad_s = 20.0 * kDegToRad;
-  double fin_max_rad = 28.8 * kDegToRad;     // fin force limit = K_fin(U) * fin_max
-  double fin_rate_rad_s = 23.0 * kDegToRad;  // fin force rate limit = K_fin(U) * fin_rate
+  double rudder_max_rad = Deg(40);
+  double rudder_rate_rad_s = Deg(20);
+  double fin_max_rad = Deg(28.8);     // fin force limit = K_fin(U) * fin_max
+  double fin_rate_rad_s = Deg(23.0);  // fin force rate limit = K_fin(U) * fin_rate
   double time_constant_s = 0.1;
+
+  template <class Self, class V>
+  static void Visit(Self& s, V&& v) {
+    v(s.rudder_max_rad, {.name = "rudder_max_rad",
+                         .description = "Rudder angle limit",
+                         .unit = "rad",
+                         .min = 0,
+                         .max = Deg(45),
+                         .min_open = true});
+    v(s.rudder_rate_rad_s, {.name = "rudder_rate_rad_s",
+                            .description = "Rudder rate limit",
+                            .unit = "rad/s",
+                            .min = 0,
+                            .max = Deg(30),
+                            .min_open = true});
+    v(s.fin_max_rad, {.name = "fin_max_rad",
+                      .description = "Fin angle limit (force limit = K_fin(U) x fin_max)",
+                      .unit = "rad",
+                      .min = 0,
+                      .max = Deg(35),
+                      .min_open = true});
+    v(s.fin_rate_rad_s, {.name = "fin_rate_rad_s",
+                         .description = "Fin rate limit (force rate limit = K_fin(U) x fin_rate)",
+                         .unit = "rad/s",
+                         .min = 0,
+                         .max = Deg(30),
+                         .min_open = true});
+    v(s.time_constant_s, {.name = "time_constant_s",
+                          .description = "Servo time constant",
+                          .unit = "s",
+                          .min = 0.01,
+                          .max = 1});
+  }
 };
 
 struct InitialState {
@@ -38,9 +125,25 @@ struct InitialState {
   double r_rad_s = 0.0;
   double phi_rad = 0.0;
   double psi_rad = 0.0;
+
+  template <class Self, class V>
+  static void Visit(Self& s, V&& v) {
+    v(s.v_mps, {.name = "v_mps", .description = "Sway velocity v (finite)", .unit = "m/s"});
+    v(s.p_rad_s, {.name = "p_rad_s", .description = "Roll rate p (finite)", .unit = "rad/s"});
+    v(s.r_rad_s, {.name = "r_rad_s", .description = "Yaw rate r (finite)", .unit = "rad/s"});
+    v(s.phi_rad, {.name = "phi_rad",
+                  .description = "Roll angle phi",
+                  .unit = "rad",
+                  .min = Deg(-60),
+                  .max = Deg(60),
+                  .min_open = true,
+                  .max_open = true});
+    v(s.psi_rad, {.name = "psi_rad", .description = "Heading psi (finite)", .unit = "rad"});
+  }
 };
 
 enum class IntegratorKind { kRk4, kCvode };
+inline constexpr std::string_view kIntegratorNames[] = {"rk4", "cvode"};
 
 struct IntegratorOptions {
   double rk4_max_step_s = 0.02;  // whole RK4 steps of at most this inside each control tick
@@ -63,6 +166,68 @@ struct TwinConfig {
   uint64_t seed = 0;
   InitialState initial_state;
   double metrics_window_s = 60.0;  // simulated seconds of the sliding metrics window
+
+  // The wire form's order. Vessel coefficients and integrator options are the build's model
+  // (only the variant is chosen), so they are not fields.
+  template <class Self, class V>
+  static void Visit(Self& s, V&& v) {
+    v(s.speed_mps, {.name = "speed_mps",
+                    .description = "Forward speed U (surge is frozen)",
+                    .unit = "m/s",
+                    .min = 3,
+                    .max = 10,
+                    .runtime = true});
+    v(s.vessel.variant, {.name = "model_variant",
+                         .description = "paper: psi_dot = r cos(phi), N_phi|uv| on phi|U v| (the "
+                                        "paper); mss: MSS navalvessel.m",
+                         .enum_names = kModelVariantNames});
+    v(s.sea, {.name = "sea", .description = "Sea state and wave encounter", .runtime = true});
+    v.Group({.name = "heading", .description = "Heading autopilot", .runtime = true}, [&](auto& g) {
+      g(s.heading_setpoint_rad, {.name = "setpoint_rad",
+                                 .description = "Heading setpoint psi_d",
+                                 .unit = "rad",
+                                 .min = Deg(-180),
+                                 .max = Deg(180),
+                                 .max_open = true,
+                                 .runtime = true});
+    });
+    v(s.controller,
+      {.name = "controller", .description = "Fins-rudder controller", .runtime = true});
+    v(s.actuators, {.name = "actuators",
+                    .description = "Rudder and fin machinery (rate-limited first-order servos)"});
+    v(s.integrator, {.name = "integrator",
+                     .description = "rk4: fixed-step RK4 (default); cvode: SUNDIALS CVODE BDF",
+                     .enum_names = kIntegratorNames});
+    v(s.control_hz, {.name = "control_hz",
+                     .description = "Control rate (zero-order hold period 1/control_hz)",
+                     .unit = "Hz",
+                     .min = 10,
+                     .max = 100});
+    v(s.telemetry_hz, {.name = "telemetry_hz",
+                       .description = "Telemetry frame rate; at most control_hz and dividing it",
+                       .unit = "Hz",
+                       .min = 1,
+                       .max = 100,
+                       .runtime = true});
+    v(s.time_scale, {.name = "time_scale",
+                     .description = "Simulated seconds per wall-clock second (from 0.001: at the "
+                                    "slowest, one 10 Hz tick every 100 s of wall time)",
+                     .min = 0.001,
+                     .max = 100,
+                     .runtime = true});
+    v(s.seed, {.name = "seed",
+               .description = "Seed of the twin's mt19937_64 wave-noise generator",
+               .min = 0,
+               .max = 9007199254740991.0,
+               .default_note = "drawn by the server, echoed back"});
+    v(s.metrics_window_s, {.name = "metrics_window_s",
+                           .description = "Length of the sliding metrics window (simulated time)",
+                           .unit = "s",
+                           .min = 10,
+                           .max = 3600});
+    v(s.initial_state,
+      {.name = "initial_state", .description = "Initial plant state (after reset too)"});
+  }
 };
 
 }  // namespace shiptwin::core

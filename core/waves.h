@@ -41,6 +41,9 @@ struct WaveFilterParams {
   double kw_fin = 0.0;            // K_w of the fin channel [N * sqrt(s)]
   double sigma_rudder_rad = 0.0;  // stationary RMS of the filter outputs
   double sigma_fin_n = 0.0;
+  // The encounter angle chi the filter was made for, wrapped to (-pi, pi] (the filter itself
+  // uses |chi|: the response is port/starboard symmetric). Set by the twin.
+  double encounter_angle_rad = 0.0;
   // Set when the calibration could not be used as is: a custom (Hs, T1) scaled from the nearest
   // preset T1, or a speed clamped to the table's [3, 10] m/s. Empty otherwise.
   std::string note;
