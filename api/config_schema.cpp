@@ -1,13 +1,21 @@
 #include "api/config_schema.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstring>
+#include <deque>
 #include <map>
 #include <mutex>
 #include <optional>
 #include <regex>
+#include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <utility>
+
+#include "api/units.h"
+#include "core/twin_config.h"
 
 namespace shiptwin::api {
 
@@ -83,204 +91,159 @@ constexpr std::string_view kSea = "PUT /api/v1/twins/{id}/sea-state";
 constexpr std::string_view kController = "PUT /api/v1/twins/{id}/controller";
 constexpr std::string_view kPatch = "PATCH /api/v1/twins/{id}";
 
-std::vector<FieldSpec> BuildTwinConfig() {
-  return {
-      Field("/id", kStr,
-            "Twin id; on POST the server makes one unless the X-Twin-Id header gives it")
-          .Pattern(kIdPattern)
-          .Min(1)
-          .Max(36)
-          .Note("made by the server"),
-      Field("/name", kStr, "Display name (no control characters)")
-          .Max(64)
-          .Pattern(kNamePattern)
-          .Note("the id")
-          .Runtime(kPatch),
-      Field("/speed_mps", kNum, "Forward speed U (surge is frozen)")
-          .Unit("m/s")
-          .Min(3)
-          .Max(10)
-          .Default("7")
-          .Runtime(kPatch),
-      Field(
-          "/model_variant", kEnumT,
-          "paper: psi_dot = r cos(phi), N_phi|uv| on phi|U v| (the paper); mss: MSS navalvessel.m")
-          .Enum({"paper", "mss"})
-          .Default("\"paper\""),
-      Field("/sea", kObj, "Sea state and wave encounter").Runtime(kSea),
-      Field("/sea/sea_state", kInt,
-            "Sea-state preset (Hs m, T1 s): 0 calm (no waves), 1: 0.05, 3.5; 2: 0.15, 5.0; "
-            "3: 0.3, 6.0; 4: 1.2, 6.8; 5: 2.5, 7.5; 6: 4.0, 8.5")
-          .Min(0)
-          .Max(6)
-          .Default("5")
-          .Runtime(kSea),
-      Field("/sea/hs_m", kNum,
-            "Significant wave height; with t1_s (both or neither) overrides the preset")
-          .Unit("m")
-          .Min(0, true)
-          .Max(14)
-          .Note("the preset's")
-          .Runtime(kSea),
-      Field("/sea/t1_s", kNum,
-            "Mean wave period T1; with hs_m (both or neither) overrides the preset")
-          .Unit("s")
-          .Min(2)
-          .Max(20)
-          .Note("the preset's")
-          .Runtime(kSea),
-      Field("/sea/encounter_angle_deg", kNum, "Encounter angle: 0 following seas, 180 head seas")
-          .Unit("deg")
-          .Min(0)
-          .Max(180)
-          .Default("135")
-          .Runtime(kSea),
-      Field("/sea/encounter_mode", kEnumT,
-            "fixed: the angle stays as set (the paper); follows_heading: angle = wave direction - "
-            "psi")
-          .Enum({"fixed", "follows_heading"})
-          .Default("\"fixed\"")
-          .Runtime(kSea),
-      Field("/sea/model", kEnumT, "Wave disturbance model (v1 accepts only filtered_noise)")
-          .Enum({"filtered_noise"})
-          .Default("\"filtered_noise\""),
-      Field("/heading", kObj, "Heading autopilot").Runtime(kHeading),
-      Field("/heading/setpoint_deg", kNum, "Heading setpoint psi_d")
-          .Unit("deg")
-          .Min(-180)
-          .Max(180, true)
-          .Default("0")
-          .Runtime(kHeading),
-      Field("/controller", kObj, "Fins-rudder controller").Runtime(kController),
-      Field("/controller/mode", kEnumT,
-            "vsc: the paper's MIMO sliding-mode controller; baseline: PD autopilot + PD fin roll "
-            "damping; off: actuators commanded to zero")
-          .Enum({"vsc", "baseline", "off"})
-          .Default("\"vsc\"")
-          .Runtime(kController),
-      Field("/controller/vsc", kObj, "VSC gains (docs/model.md section 4)").Runtime(kController),
-      Field("/controller/vsc/lambda_roll_per_s", kNum, "Roll sliding-surface slope lambda_1")
-          .Unit("1/s")
-          .Min(0, true)
-          .Default("1.5")
-          .Runtime(kController),
-      Field("/controller/vsc/k_roll_rad_s2", kNum, "Roll switching gain k_1")
-          .Unit("rad/s^2")
-          .Min(0, true)
-          .Default("0.2")
-          .Runtime(kController),
-      Field("/controller/vsc/eps_roll_s_per_rad", kNum,
-            "Roll boundary-layer sharpness epsilon_1 (tanh)")
-          .Unit("s/rad")
-          .Min(0, true)
-          .Default("20")
-          .Runtime(kController),
-      Field("/controller/vsc/lambda_yaw_per_s", kNum, "Yaw sliding-surface slope lambda_2")
-          .Unit("1/s")
-          .Min(0, true)
-          .Default("0.1")
-          .Runtime(kController),
-      Field("/controller/vsc/k_yaw_rad_s2", kNum, "Yaw switching gain k_2")
-          .Unit("rad/s^2")
-          .Min(0, true)
-          .Default("0.003")
-          .Runtime(kController),
-      Field("/controller/vsc/eps_yaw_s_per_rad", kNum,
-            "Yaw boundary-layer sharpness epsilon_2 (tanh)")
-          .Unit("s/rad")
-          .Min(0, true)
-          .Default("20")
-          .Runtime(kController),
-      Field("/controller/baseline", kObj, "Baseline PD gains (docs/model.md section 7)")
-          .Runtime(kController),
-      Field("/controller/baseline/k_psi", kNum, "Rudder per heading error")
-          .Unit("rad/rad")
-          .Min(0)
-          .Default("1")
-          .Runtime(kController),
-      Field("/controller/baseline/k_r_s", kNum, "Rudder per yaw rate")
-          .Unit("s")
-          .Min(0)
-          .Default("4")
-          .Runtime(kController),
-      Field("/controller/baseline/k_phi_n_per_rad", kNum, "Fin force per roll angle")
-          .Unit("N/rad")
-          .Min(0)
-          .Default("200000")
-          .Runtime(kController),
-      Field("/controller/baseline/k_p_n_s_per_rad", kNum, "Fin force per roll rate")
-          .Unit("N s/rad")
-          .Min(0)
-          .Default("500000")
-          .Runtime(kController),
-      Field("/actuators", kObj, "Rudder and fin machinery (rate-limited first-order servos)"),
-      Field("/actuators/rudder_max_deg", kNum, "Rudder angle limit")
-          .Unit("deg")
-          .Min(0, true)
-          .Max(45)
-          .Default("40"),
-      Field("/actuators/rudder_rate_deg_s", kNum, "Rudder rate limit")
-          .Unit("deg/s")
-          .Min(0, true)
-          .Max(30)
-          .Default("20"),
-      Field("/actuators/fin_max_deg", kNum, "Fin angle limit (force limit = K_fin(U) x fin_max)")
-          .Unit("deg")
-          .Min(0, true)
-          .Max(35)
-          .Default("28.8"),
-      Field("/actuators/fin_rate_deg_s", kNum,
-            "Fin rate limit (force rate limit = K_fin(U) x fin_rate)")
-          .Unit("deg/s")
-          .Min(0, true)
-          .Max(30)
-          .Default("23"),
-      Field("/actuators/time_constant_s", kNum, "Servo time constant")
-          .Unit("s")
-          .Min(0.01)
-          .Max(1)
-          .Default("0.1"),
-      Field("/integrator", kEnumT, "rk4: fixed-step RK4 (default); cvode: SUNDIALS CVODE BDF")
-          .Enum({"rk4", "cvode"})
-          .Default("\"rk4\""),
-      Field("/control_hz", kNum, "Control rate (zero-order hold period 1/control_hz)")
-          .Unit("Hz")
-          .Min(10)
-          .Max(100)
-          .Default("50"),
-      Field("/telemetry_hz", kNum, "Telemetry frame rate; at most control_hz and dividing it")
-          .Unit("Hz")
-          .Min(1)
-          .Max(100)
-          .Default("10")
-          .Runtime(kPatch),
-      Field("/time_scale", kNum,
-            "Simulated seconds per wall-clock second (from 0.001: at the slowest, one 10 Hz "
-            "tick every 100 s of wall time)")
-          .Min(0.001)
-          .Max(100)
-          .Default("1")
-          .Runtime(kPatch),
-      Field("/seed", kInt, "Seed of the twin's mt19937_64 wave-noise generator")
-          .Min(0)
-          .Max(9007199254740991.0)
-          .Note("drawn by the server, echoed back"),
-      Field("/metrics_window_s", kNum, "Length of the sliding metrics window (simulated time)")
-          .Unit("s")
-          .Min(10)
-          .Max(3600)
-          .Default("60"),
-      Field("/initial_state", kObj, "Initial plant state (after reset too)"),
-      Field("/initial_state/v_mps", kNum, "Sway velocity v (finite)").Unit("m/s").Default("0"),
-      Field("/initial_state/p_deg_s", kNum, "Roll rate p (finite)").Unit("deg/s").Default("0"),
-      Field("/initial_state/r_deg_s", kNum, "Yaw rate r (finite)").Unit("deg/s").Default("0"),
-      Field("/initial_state/phi_deg", kNum, "Roll angle phi")
-          .Unit("deg")
-          .Min(-60, true)
-          .Max(60, true)
-          .Default("0"),
-      Field("/initial_state/psi_deg", kNum, "Heading psi (finite)").Unit("deg").Default("0"),
-  };
+// The twin configuration's rows, derived from core::TwinConfig::Visit by the wire rule
+// (docs/api.md "Conventions"): one row per object and leaf, pointer = the path of member names,
+// except that a field whose SI unit is rad or rad/s goes on the wire in degrees (deg, deg/s) with
+// its name's `_rad` / `_rad_s` suffix turned into `_deg` / `_deg_s` and its range and default
+// converted by WireDegrees. The default is the default-constructed struct's value. Runtime
+// changes go through the object's route (heading, sea, controller) or, for top-level fields,
+// PATCH. The identity rows (id, name) are the API's own.
+struct ConfigTable {
+  std::vector<FieldSpec> rows;
+  std::vector<ConfigLeaf> leaves;
+  std::deque<std::string> text;  // the derived pointers and defaults the rows point into
+};
+
+std::string_view RouteOf(std::string_view top) {
+  if (top == "heading") return kHeading;
+  if (top == "sea") return kSea;
+  if (top == "controller") return kController;
+  return kPatch;
+}
+
+std::string WireName(const core::FieldInfo& f, bool degrees) {
+  std::string name(f.name);
+  if (!degrees) return name;
+  for (auto [si, wire] : {std::pair{"_rad_s", "_deg_s"}, std::pair{"_rad", "_deg"}}) {
+    const std::string_view suffix = si;
+    if (name.ends_with(suffix)) return name.substr(0, name.size() - suffix.size()) + wire;
+  }
+  throw std::logic_error("an angle field's name must end in _rad or _rad_s: " + name);
+}
+
+struct TableBuilder {
+  ConfigTable& table;
+  const char* base;  // the default configuration being visited
+  std::string prefix;
+  std::string_view changed_by;
+
+  std::string_view Keep(std::string s) { return table.text.emplace_back(std::move(s)); }
+
+  template <class F>
+  void Object(const core::FieldInfo& f, F&& members) {
+    const std::string saved = prefix;
+    const std::string_view saved_route = changed_by;
+    if (prefix.empty()) changed_by = f.runtime ? RouteOf(f.name) : std::string_view{};
+    prefix += "/" + std::string(f.name);
+    FieldSpec row = Field(Keep(prefix), kObj, f.description);
+    if (f.runtime) {
+      row.runtime_changeable = true;
+      row.changed_by = changed_by;
+    }
+    table.rows.push_back(row);
+    members(*this);
+    prefix = saved;
+    changed_by = saved_route;
+  }
+  template <class F>
+  void Group(const core::FieldInfo& f, F&& members) {
+    Object(f, members);
+  }
+  template <class T>
+  void operator()(const T& member, const core::FieldInfo& f) {
+    if constexpr (core::HasFields<T>) {
+      Object(f, [&](auto& self) { T::Visit(member, self); });
+    } else {
+      Leaf(member, f, nullptr);
+    }
+  }
+  template <class T>
+  void operator()(const T& member, const core::FieldInfo& f, const bool& present) {
+    Leaf(member, f, &present);
+  }
+
+  template <class T>
+  void Leaf(const T& member, const core::FieldInfo& f, const bool* present) {
+    ConfigLeaf leaf;
+    leaf.offset = static_cast<size_t>(reinterpret_cast<const char*>(&member) - base);
+    if (present) leaf.presence = static_cast<size_t>(reinterpret_cast<const char*>(present) - base);
+    FieldSpec row;
+    const bool degrees = f.unit == "rad" || f.unit == "rad/s";
+    if constexpr (std::is_enum_v<T>) {
+      static_assert(std::is_same_v<std::underlying_type_t<T>, int>);
+      leaf.kind = LeafKind::kEnum;
+      row.type = kEnumT;
+      row.enum_values.assign(f.enum_names.begin(), f.enum_names.end());
+      row.default_json = Keep("\"" + std::string(f.enum_names[static_cast<size_t>(member)]) + "\"");
+    } else if constexpr (std::is_same_v<T, double>) {
+      leaf.kind = degrees ? LeafKind::kDegrees : LeafKind::kNumber;
+      row.type = kNum;
+      char buf[40];
+      const auto end = std::to_chars(buf, buf + sizeof buf, degrees ? WireDegrees(member) : member);
+      row.default_json = Keep(std::string(buf, end.ptr));
+    } else if constexpr (std::is_same_v<T, int>) {
+      leaf.kind = LeafKind::kInteger;
+      row.type = kInt;
+      row.default_json = Keep(std::to_string(member));
+    } else {
+      static_assert(std::is_same_v<T, uint64_t>, "a field type the wire rule does not know");
+      leaf.kind = LeafKind::kUnsigned;
+      row.type = kInt;
+      row.default_json = Keep(std::to_string(member));
+    }
+    auto wire = [&](double v) { return degrees ? WireDegrees(v) : v; };
+    row.pointer = Keep(prefix + "/" + WireName(f, degrees));
+    row.unit = degrees ? (f.unit == "rad" ? "deg" : "deg/s") : f.unit;
+    if (std::isfinite(f.min)) {
+      row.min = wire(f.min);
+      row.min_exclusive = f.min_open;
+    }
+    if (std::isfinite(f.max)) {
+      row.max = wire(f.max);
+      row.max_exclusive = f.max_open;
+    }
+    row.description = f.description;
+    if (!f.default_note.empty()) {
+      row.default_json = {};
+      row.default_note = f.default_note;
+    }
+    if (f.runtime) {
+      row.runtime_changeable = true;
+      row.changed_by = prefix.empty() ? kPatch : changed_by;
+    }
+    table.rows.push_back(row);
+    table.leaves.push_back(leaf);
+  }
+};
+
+const ConfigTable& TwinConfigTable() {
+  static const ConfigTable table = [] {
+    ConfigTable t;
+    t.rows.push_back(Field("/id", kStr,
+                           "Twin id; on POST the server makes one unless the X-Twin-Id header "
+                           "gives it")
+                         .Pattern(kIdPattern)
+                         .Min(1)
+                         .Max(36)
+                         .Note("made by the server"));
+    t.rows.push_back(Field("/name", kStr, "Display name (no control characters)")
+                         .Max(64)
+                         .Pattern(kNamePattern)
+                         .Note("the id")
+                         .Runtime(kPatch));
+    const core::TwinConfig defaults;
+    TableBuilder builder{t, reinterpret_cast<const char*>(&defaults), "", {}};
+    core::TwinConfig::Visit(defaults, builder);
+    // The leaves point at their rows once the rows stop moving.
+    size_t leaf = 0;
+    for (const FieldSpec& row : t.rows) {
+      if (row.type != kObj && row.pointer != "/id" && row.pointer != "/name") {
+        t.leaves[leaf++].row = &row;
+      }
+    }
+    return t;
+  }();
+  return table;
 }
 
 std::vector<FieldSpec> CopyRows(std::span<const FieldSpec> from, std::string_view prefix) {
@@ -318,9 +281,67 @@ std::vector<FieldSpec> BuildPatch() {
 
 }  // namespace
 
-std::span<const FieldSpec> TwinConfigFields() {
-  static const std::vector<FieldSpec> table = BuildTwinConfig();
-  return table;
+std::span<const FieldSpec> TwinConfigFields() { return TwinConfigTable().rows; }
+
+std::span<const ConfigLeaf> TwinConfigLeaves() { return TwinConfigTable().leaves; }
+
+const ConfigLeaf* FindLeaf(std::string_view pointer) {
+  for (const ConfigLeaf& leaf : TwinConfigLeaves()) {
+    if (leaf.row->pointer == pointer) return &leaf;
+  }
+  return nullptr;
+}
+
+json ConfigLeaf::Get(const core::TwinConfig& config) const {
+  const char* at = reinterpret_cast<const char*>(&config) + offset;
+  if (presence) {
+    bool present = false;
+    std::memcpy(&present, reinterpret_cast<const char*>(&config) + *presence, sizeof present);
+    if (!present) return nullptr;
+  }
+  auto load = [at](auto v) {
+    std::memcpy(&v, at, sizeof v);
+    return v;
+  };
+  switch (kind) {
+    case LeafKind::kNumber:
+      return load(double{});
+    case LeafKind::kDegrees:
+      return WireDegrees(load(double{}));
+    case LeafKind::kInteger:
+      return load(int{});
+    case LeafKind::kUnsigned:
+      return load(uint64_t{});
+    case LeafKind::kEnum:
+      return row->enum_values.at(static_cast<size_t>(load(int{})));
+  }
+  return nullptr;
+}
+
+void ConfigLeaf::Set(core::TwinConfig& config, const json& value) const {
+  char* at = reinterpret_cast<char*>(&config) + offset;
+  if (presence) {
+    const bool present = true;
+    std::memcpy(reinterpret_cast<char*>(&config) + *presence, &present, sizeof present);
+  }
+  auto store = [at](auto v) { std::memcpy(at, &v, sizeof v); };
+  switch (kind) {
+    case LeafKind::kNumber:
+      return store(value.get<double>());
+    case LeafKind::kDegrees:
+      return store(DegToRad(value.get<double>()));
+    case LeafKind::kInteger:
+      return store(static_cast<int>(value.get<double>()));
+    case LeafKind::kUnsigned:  // validated: an integer in range, possibly written as 3.0
+      return store(value.is_number_float() ? static_cast<uint64_t>(value.get<double>())
+                                           : value.get<uint64_t>());
+    case LeafKind::kEnum: {
+      const std::string& name = value.get_ref<const std::string&>();
+      const auto& names = row->enum_values;
+      const auto it = std::find(names.begin(), names.end(), name);
+      return store(static_cast<int>(it == names.end() ? 0 : it - names.begin()));
+    }
+  }
 }
 
 std::span<const FieldSpec> RuntimeChangeFields() {

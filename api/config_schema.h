@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api/problem.h"
+#include "core/twin_config.h"
 
 namespace shiptwin::api {
 
@@ -44,7 +45,24 @@ struct FieldSpec {
 };
 
 // Twin configuration: POST/PUT body, scenario files, snapshots, the twin view's `config`.
+// Derived from core::TwinConfig::Visit (core/fields.h) by the wire rule; plus id and name.
 std::span<const FieldSpec> TwinConfigFields();
+
+// Where each leaf row of TwinConfigFields() (other than id and name) lives in a
+// core::TwinConfig, and its conversion: the one binding of every configuration field.
+enum class LeafKind { kNumber, kDegrees, kInteger, kUnsigned, kEnum };
+struct ConfigLeaf {
+  const FieldSpec* row = nullptr;
+  LeafKind kind = LeafKind::kNumber;
+  size_t offset = 0;               // of the member in core::TwinConfig
+  std::optional<size_t> presence;  // of the bool that says the member is set (hs_m, t1_s)
+  // The member's wire value (degrees where the row says deg; null when not present).
+  nlohmann::json Get(const core::TwinConfig& config) const;
+  // Stores a value that passed CheckField(*row) (and sets the presence flag).
+  void Set(core::TwinConfig& config, const nlohmann::json& value) const;
+};
+std::span<const ConfigLeaf> TwinConfigLeaves();  // in row order
+const ConfigLeaf* FindLeaf(std::string_view pointer);
 // POST /twins/{id}/forecast body; `changes` has the RuntimeChange shape (RuntimeChangeFields).
 std::span<const FieldSpec> ForecastFields();
 // POST /twins/{id}/fork body: optional `id`, `name`, `changes`.

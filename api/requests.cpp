@@ -5,7 +5,6 @@
 #include <utility>
 
 #include "api/config_schema.h"
-#include "api/units.h"
 
 namespace shiptwin::api {
 
@@ -19,120 +18,37 @@ uint64_t TicksInInterval(double interval_s, double control_hz) {
   return static_cast<uint64_t>(n);
 }
 
-core::SeaConfig MergeSea(const core::SeaConfig& current, const SeaChange& change) {
-  core::SeaConfig out = current;
-  if (change.sea_state) {
-    out.sea_state = *change.sea_state;
-    out.custom = false;
-  }
-  if (change.hs_m && change.t1_s) {
-    out.custom = true;
-    out.hs_m = *change.hs_m;
-    out.t1_s = *change.t1_s;
-  }
-  if (change.encounter_angle_rad) out.encounter_angle_rad = *change.encounter_angle_rad;
-  if (change.encounter_mode) out.encounter_mode = *change.encounter_mode;
-  return out;
-}
-
-core::ControllerConfig MergeController(const core::ControllerConfig& current,
-                                       const ControllerChange& change) {
-  core::ControllerConfig out = current;
-  if (change.mode) out.mode = *change.mode;
-  const VscGainsChange& v = change.vsc;
-  if (v.lambda_roll_per_s) out.vsc.lambda_roll_per_s = *v.lambda_roll_per_s;
-  if (v.k_roll_rad_s2) out.vsc.k_roll_rad_s2 = *v.k_roll_rad_s2;
-  if (v.eps_roll_s_per_rad) out.vsc.eps_roll_s_per_rad = *v.eps_roll_s_per_rad;
-  if (v.lambda_yaw_per_s) out.vsc.lambda_yaw_per_s = *v.lambda_yaw_per_s;
-  if (v.k_yaw_rad_s2) out.vsc.k_yaw_rad_s2 = *v.k_yaw_rad_s2;
-  if (v.eps_yaw_s_per_rad) out.vsc.eps_yaw_s_per_rad = *v.eps_yaw_s_per_rad;
-  const BaselineGainsChange& b = change.baseline;
-  if (b.k_psi) out.baseline.k_psi = *b.k_psi;
-  if (b.k_r_s) out.baseline.k_r_s = *b.k_r_s;
-  if (b.k_phi_n_per_rad) out.baseline.k_phi_n_per_rad = *b.k_phi_n_per_rad;
-  if (b.k_p_n_s_per_rad) out.baseline.k_p_n_s_per_rad = *b.k_p_n_s_per_rad;
-  return out;
-}
-
 core::TwinConfig MergeChange(const core::TwinConfig& current, const RuntimeChange& change) {
   core::TwinConfig out = current;
-  if (change.speed_mps) out.speed_mps = *change.speed_mps;
-  if (change.sea) out.sea = MergeSea(current.sea, *change.sea);
-  if (change.heading_setpoint_rad) out.heading_setpoint_rad = *change.heading_setpoint_rad;
-  if (change.controller) out.controller = MergeController(current.controller, *change.controller);
+  bool preset = false, custom = false;
+  for (const auto& [leaf, value] : change.values) {
+    leaf->Set(out, value);
+    preset = preset || leaf->row->pointer == "/sea/sea_state";
+    custom = custom || leaf->row->pointer == "/sea/hs_m";
+  }
+  if (preset && !custom) out.sea.custom = false;
   return out;
 }
 
 void ApplyChange(core::Twin& twin, const RuntimeChange& change) {
+  const core::TwinConfig merged = MergeChange(twin.config(), change);
   // Speed first: the wave filter of the new sea depends on it.
-  if (change.speed_mps) twin.SetSpeed(*change.speed_mps);
-  if (change.sea) twin.SetSea(MergeSea(twin.config().sea, *change.sea));
-  if (change.heading_setpoint_rad) twin.SetHeadingSetpoint(*change.heading_setpoint_rad);
-  if (change.controller) {
-    twin.SetController(MergeController(twin.config().controller, *change.controller));
-  }
+  if (change.speed) twin.SetSpeed(merged.speed_mps);
+  if (change.sea) twin.SetSea(merged.sea);
+  if (change.heading) twin.SetHeadingSetpoint(merged.heading_setpoint_rad);
+  if (change.controller) twin.SetController(merged.controller);
 }
 
 namespace {
 
-core::ControllerMode ModeFromWire(const std::string& m) {
-  if (m == "off") return core::ControllerMode::kOff;
-  if (m == "baseline") return core::ControllerMode::kBaseline;
-  return core::ControllerMode::kVsc;
-}
-
-// Lands one validated leaf (named by its twin-configuration table pointer) in the change.
-void AssignLeaf(std::string_view p, const json& v, RuntimeChange& c) {
-  auto sea = [&]() -> SeaChange& {
-    if (!c.sea) c.sea.emplace();
-    return *c.sea;
-  };
-  auto ctl = [&]() -> ControllerChange& {
-    if (!c.controller) c.controller.emplace();
-    return *c.controller;
-  };
-  const auto d = [&] { return v.get<double>(); };
-  if (p == "/heading/setpoint_deg") {
-    c.heading_setpoint_rad = DegToRad(d());
-  } else if (p == "/speed_mps") {
-    c.speed_mps = d();
-  } else if (p == "/sea/sea_state") {
-    sea().sea_state = static_cast<int>(d());
-  } else if (p == "/sea/hs_m") {
-    sea().hs_m = d();
-  } else if (p == "/sea/t1_s") {
-    sea().t1_s = d();
-  } else if (p == "/sea/encounter_angle_deg") {
-    sea().encounter_angle_rad = DegToRad(d());
-  } else if (p == "/sea/encounter_mode") {
-    sea().encounter_mode = v.get<std::string>() == "follows_heading"
-                               ? core::EncounterMode::kFollowsHeading
-                               : core::EncounterMode::kFixed;
-  } else if (p == "/sea/model") {
-    sea();  // only filtered_noise exists: nothing to change
-  } else if (p == "/controller/mode") {
-    ctl().mode = ModeFromWire(v.get<std::string>());
-  } else if (p == "/controller/vsc/lambda_roll_per_s") {
-    ctl().vsc.lambda_roll_per_s = d();
-  } else if (p == "/controller/vsc/k_roll_rad_s2") {
-    ctl().vsc.k_roll_rad_s2 = d();
-  } else if (p == "/controller/vsc/eps_roll_s_per_rad") {
-    ctl().vsc.eps_roll_s_per_rad = d();
-  } else if (p == "/controller/vsc/lambda_yaw_per_s") {
-    ctl().vsc.lambda_yaw_per_s = d();
-  } else if (p == "/controller/vsc/k_yaw_rad_s2") {
-    ctl().vsc.k_yaw_rad_s2 = d();
-  } else if (p == "/controller/vsc/eps_yaw_s_per_rad") {
-    ctl().vsc.eps_yaw_s_per_rad = d();
-  } else if (p == "/controller/baseline/k_psi") {
-    ctl().baseline.k_psi = d();
-  } else if (p == "/controller/baseline/k_r_s") {
-    ctl().baseline.k_r_s = d();
-  } else if (p == "/controller/baseline/k_phi_n_per_rad") {
-    ctl().baseline.k_phi_n_per_rad = d();
-  } else if (p == "/controller/baseline/k_p_n_s_per_rad") {
-    ctl().baseline.k_p_n_s_per_rad = d();
-  }
+// Lands one validated leaf (named by its twin-configuration row) in the change.
+void AssignLeaf(const FieldSpec& row, const json& v, RuntimeChange& c) {
+  const std::string_view p = row.pointer;
+  c.heading = c.heading || p.starts_with("/heading/");
+  c.sea = c.sea || p.starts_with("/sea/");
+  c.controller = c.controller || p.starts_with("/controller/");
+  c.speed = c.speed || p == "/speed_mps";
+  if (const ConfigLeaf* leaf = FindLeaf(p)) c.values.emplace_back(leaf, v);
 }
 
 // hs_m / t1_s both or neither, reported at `at` (the sea object's pointer in the body).
@@ -146,10 +62,9 @@ void CheckSeaPair(const json& sea, const std::string& at, ProblemCollector& prob
 // One sub-body (heading / sea / controller) of the twin-configuration table at `table_ptr`.
 void CollectSection(std::string_view table_ptr, const json& body, const std::string& at,
                     ProblemCollector& problems, RuntimeChange& change) {
-  ValidateObject(TwinConfigFields(), table_ptr, body, at, problems,
-                 [&](const FieldSpec& row, const json& v, const std::string&) {
-                   AssignLeaf(row.pointer, v, change);
-                 });
+  ValidateObject(
+      TwinConfigFields(), table_ptr, body, at, problems,
+      [&](const FieldSpec& row, const json& v, const std::string&) { AssignLeaf(row, v, change); });
 }
 
 void CollectRuntimeChange(const json& body, const std::string& at,
@@ -157,9 +72,7 @@ void CollectRuntimeChange(const json& body, const std::string& at,
                           RuntimeChange& change) {
   ValidateObject(
       RuntimeChangeFields(), "", body, at, problems,
-      [&](const FieldSpec& row, const json& v, const std::string&) {
-        AssignLeaf(row.pointer, v, change);
-      },
+      [&](const FieldSpec& row, const json& v, const std::string&) { AssignLeaf(row, v, change); },
       extra_keys);
   if (!body.is_object()) return;
   if (auto s = body.find("sea"); s != body.end()) {
@@ -230,7 +143,7 @@ Result<RuntimeChange> ParseSeaBody(const json& body, const core::TwinConfig& cur
                           "encounter_mode");
     }
     if (!problems.empty()) return problems.Build();
-    if (!change.sea) change.sea.emplace();
+    change.sea = true;
     return change;
   } catch (const std::exception& e) {
     return MakeProblem(400, std::string("invalid sea-state body: ") + e.what());
@@ -246,7 +159,7 @@ Result<RuntimeChange> ParseControllerBody(const json& body, const core::TwinConf
     CollectSection("/controller", body, "", problems, change);
     if (body.empty()) problems.ValueError("", "give mode and/or vsc / baseline gains");
     if (!problems.empty()) return problems.Build();
-    if (!change.controller) change.controller.emplace();
+    change.controller = true;
     return change;
   } catch (const std::exception& e) {
     return MakeProblem(400, std::string("invalid controller body: ") + e.what());

@@ -14,10 +14,12 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "api/config_schema.h"
 #include "api/problem.h"
 #include "api/twin_codec.h"
 #include "core/twin.h"
@@ -25,42 +27,20 @@
 
 namespace shiptwin::api {
 
-struct SeaChange {                   // PUT /twins/{id}/sea-state; every member optional
-  std::optional<int> sea_state;      // a preset; clears a custom hs/t1 unless both given too
-  std::optional<double> hs_m, t1_s;  // both or neither; override the preset
-  std::optional<double> encounter_angle_rad;
-  std::optional<core::EncounterMode> encounter_mode;
-};
-
-struct VscGainsChange {
-  std::optional<double> lambda_roll_per_s, k_roll_rad_s2, eps_roll_s_per_rad;
-  std::optional<double> lambda_yaw_per_s, k_yaw_rad_s2, eps_yaw_s_per_rad;
-};
-struct BaselineGainsChange {
-  std::optional<double> k_psi, k_r_s, k_phi_n_per_rad, k_p_n_s_per_rad;
-};
-struct ControllerChange {  // PUT /twins/{id}/controller
-  std::optional<core::ControllerMode> mode;
-  VscGainsChange vsc;
-  BaselineGainsChange baseline;
-};
-
+// A runtime change: the configuration leaves it sets (wire values that passed their rows, in
+// body order) and the parts it touches; a part may be touched without a leaf changing
+// ({"sea": {"model": "filtered_noise"}} still re-applies the sea).
 struct RuntimeChange {
-  std::optional<double> heading_setpoint_rad;
-  std::optional<SeaChange> sea;
-  std::optional<ControllerChange> controller;
-  std::optional<double> speed_mps;
-  bool empty() const { return !heading_setpoint_rad && !sea && !controller && !speed_mps; }
+  std::vector<std::pair<const ConfigLeaf*, nlohmann::json>> values;
+  bool heading = false, sea = false, controller = false, speed = false;
+  bool empty() const { return !heading && !sea && !controller && !speed; }
 };
 
-// Merges a patch onto a current value.
-core::SeaConfig MergeSea(const core::SeaConfig& current, const SeaChange& change);
-core::ControllerConfig MergeController(const core::ControllerConfig& current,
-                                       const ControllerChange& change);
-// The configuration after the change (only the runtime-changeable parts differ).
+// The configuration after the change (only the runtime-changeable parts differ). A sea_state
+// without hs_m / t1_s returns the sea to its preset.
 core::TwinConfig MergeChange(const core::TwinConfig& current, const RuntimeChange& change);
-// Calls the Twin setters for every part present (heading, sea, controller, speed), merging onto
-// the twin's current configuration.
+// Calls the Twin setters for every part touched (speed first, then sea, heading, controller),
+// with the change merged onto the twin's current configuration.
 void ApplyChange(core::Twin& twin, const RuntimeChange& change);
 
 // {"setpoint_deg"} (required) -> a change with only the heading.

@@ -15,24 +15,17 @@ namespace shiptwin::api {
 
 using nlohmann::json;
 
-const char* ToWire(core::ModelVariant v) { return v == core::ModelVariant::kMss ? "mss" : "paper"; }
-const char* ToWire(core::IntegratorKind k) {
-  return k == core::IntegratorKind::kCvode ? "cvode" : "rk4";
+namespace {
+template <class E, size_t N>
+const char* NameOf(E e, const std::string_view (&names)[N]) {
+  const auto i = static_cast<size_t>(e);
+  return (i < N ? names[i] : names[0]).data();  // the names are literals: NUL-terminated
 }
-const char* ToWire(core::ControllerMode m) {
-  switch (m) {
-    case core::ControllerMode::kVsc:
-      return "vsc";
-    case core::ControllerMode::kBaseline:
-      return "baseline";
-    case core::ControllerMode::kOff:
-      return "off";
-  }
-  return "vsc";
-}
-const char* ToWire(core::EncounterMode m) {
-  return m == core::EncounterMode::kFollowsHeading ? "follows_heading" : "fixed";
-}
+}  // namespace
+const char* ToWire(core::ModelVariant v) { return NameOf(v, core::kModelVariantNames); }
+const char* ToWire(core::IntegratorKind k) { return NameOf(k, core::kIntegratorNames); }
+const char* ToWire(core::ControllerMode m) { return NameOf(m, core::kControllerModeNames); }
+const char* ToWire(core::EncounterMode m) { return NameOf(m, core::kEncounterModeNames); }
 
 bool IsValidTwinId(std::string_view id) {
   if (id.empty() || id.size() > 36) return false;
@@ -47,136 +40,35 @@ bool IsValidTwinId(std::string_view id) {
 
 namespace {
 
-// One binding per leaf row of TwinConfigFields(): how the wire value lands in the TwinSpec and
-// how it is read back. A unit test checks that rows and bindings match one to one.
+// A leaf row and where its value lives: the identity (id, name) or a configuration leaf.
 struct Binding {
+  const ConfigLeaf* leaf = nullptr;  // null: /id or /name
   std::string_view pointer;
-  std::function<void(TwinSpec&, const json&)> set;
-  std::function<json(const TwinSpec&)> get;  // null = omitted from the effective config
+  void set(TwinSpec& s, const json& v) const {
+    if (leaf != nullptr) {
+      leaf->Set(s.config, v);
+      s.seed_given = s.seed_given || pointer == "/seed";
+    } else if (pointer == "/id") {
+      s.id = v.get<std::string>();
+      s.id_given = true;
+    } else {
+      s.name = v.get<std::string>();
+      s.name_given = true;
+    }
+  }
+  json get(const TwinSpec& s) const {
+    if (leaf != nullptr) return leaf->Get(s.config);
+    if (pointer == "/id") return s.id.empty() ? json() : json(s.id);
+    return s.name.empty() && s.id.empty() ? json() : json(s.name);
+  }
 };
 
-double D(const json& v) { return v.get<double>(); }
-
 const std::vector<Binding>& Bindings() {
-  using core::TwinConfig;
-  static const std::vector<Binding> bindings = {
-      {"/id",
-       [](TwinSpec& s, const json& v) {
-         s.id = v.get<std::string>();
-         s.id_given = true;
-       },
-       [](const TwinSpec& s) { return s.id.empty() ? json() : json(s.id); }},
-      {"/name",
-       [](TwinSpec& s, const json& v) {
-         s.name = v.get<std::string>();
-         s.name_given = true;
-       },
-       [](const TwinSpec& s) { return s.name.empty() && s.id.empty() ? json() : json(s.name); }},
-      {"/speed_mps", [](TwinSpec& s, const json& v) { s.config.speed_mps = D(v); },
-       [](const TwinSpec& s) { return json(s.config.speed_mps); }},
-      {"/model_variant",
-       [](TwinSpec& s, const json& v) {
-         s.config.vessel.variant =
-             v.get<std::string>() == "mss" ? core::ModelVariant::kMss : core::ModelVariant::kPaper;
-       },
-       [](const TwinSpec& s) { return json(ToWire(s.config.vessel.variant)); }},
-      {"/sea/sea_state", [](TwinSpec& s, const json& v) { s.config.sea.sea_state = v.get<int>(); },
-       [](const TwinSpec& s) { return json(s.config.sea.sea_state); }},
-      {"/sea/hs_m",
-       [](TwinSpec& s, const json& v) {
-         s.config.sea.hs_m = D(v);
-         s.config.sea.custom = true;
-       },
-       [](const TwinSpec& s) { return s.config.sea.custom ? json(s.config.sea.hs_m) : json(); }},
-      {"/sea/t1_s",
-       [](TwinSpec& s, const json& v) {
-         s.config.sea.t1_s = D(v);
-         s.config.sea.custom = true;
-       },
-       [](const TwinSpec& s) { return s.config.sea.custom ? json(s.config.sea.t1_s) : json(); }},
-      {"/sea/encounter_angle_deg",
-       [](TwinSpec& s, const json& v) { s.config.sea.encounter_angle_rad = DegToRad(D(v)); },
-       [](const TwinSpec& s) { return json(WireDegrees(s.config.sea.encounter_angle_rad)); }},
-      {"/sea/encounter_mode",
-       [](TwinSpec& s, const json& v) {
-         s.config.sea.encounter_mode = v.get<std::string>() == "follows_heading"
-                                           ? core::EncounterMode::kFollowsHeading
-                                           : core::EncounterMode::kFixed;
-       },
-       [](const TwinSpec& s) { return json(ToWire(s.config.sea.encounter_mode)); }},
-      {"/sea/model", [](TwinSpec&, const json&) {},
-       [](const TwinSpec&) { return json("filtered_noise"); }},
-      {"/heading/setpoint_deg",
-       [](TwinSpec& s, const json& v) { s.config.heading_setpoint_rad = DegToRad(D(v)); },
-       [](const TwinSpec& s) { return json(WireDegrees(s.config.heading_setpoint_rad)); }},
-      {"/controller/mode",
-       [](TwinSpec& s, const json& v) {
-         const std::string m = v.get<std::string>();
-         s.config.controller.mode = m == "off"        ? core::ControllerMode::kOff
-                                    : m == "baseline" ? core::ControllerMode::kBaseline
-                                                      : core::ControllerMode::kVsc;
-       },
-       [](const TwinSpec& s) { return json(ToWire(s.config.controller.mode)); }},
-#define SHIPTWIN_GAIN(group, name)                                                 \
-  {                                                                                \
-    "/controller/" #group "/" #name,                                               \
-        [](TwinSpec& s, const json& v) { s.config.controller.group.name = D(v); }, \
-        [](const TwinSpec& s) { return json(s.config.controller.group.name); }     \
-  }
-      SHIPTWIN_GAIN(vsc, lambda_roll_per_s),
-      SHIPTWIN_GAIN(vsc, k_roll_rad_s2),
-      SHIPTWIN_GAIN(vsc, eps_roll_s_per_rad),
-      SHIPTWIN_GAIN(vsc, lambda_yaw_per_s),
-      SHIPTWIN_GAIN(vsc, k_yaw_rad_s2),
-      SHIPTWIN_GAIN(vsc, eps_yaw_s_per_rad),
-      SHIPTWIN_GAIN(baseline, k_psi),
-      SHIPTWIN_GAIN(baseline, k_r_s),
-      SHIPTWIN_GAIN(baseline, k_phi_n_per_rad),
-      SHIPTWIN_GAIN(baseline, k_p_n_s_per_rad),
-#undef SHIPTWIN_GAIN
-#define SHIPTWIN_DEG(ptr, field)                                              \
-  {                                                                           \
-    ptr, [](TwinSpec& s, const json& v) { s.config.field = DegToRad(D(v)); }, \
-        [](const TwinSpec& s) { return json(WireDegrees(s.config.field)); }   \
-  }
-      SHIPTWIN_DEG("/actuators/rudder_max_deg", actuators.rudder_max_rad),
-      SHIPTWIN_DEG("/actuators/rudder_rate_deg_s", actuators.rudder_rate_rad_s),
-      SHIPTWIN_DEG("/actuators/fin_max_deg", actuators.fin_max_rad),
-      SHIPTWIN_DEG("/actuators/fin_rate_deg_s", actuators.fin_rate_rad_s),
-      {"/actuators/time_constant_s",
-       [](TwinSpec& s, const json& v) { s.config.actuators.time_constant_s = D(v); },
-       [](const TwinSpec& s) { return json(s.config.actuators.time_constant_s); }},
-      {"/integrator",
-       [](TwinSpec& s, const json& v) {
-         s.config.integrator = v.get<std::string>() == "cvode" ? core::IntegratorKind::kCvode
-                                                               : core::IntegratorKind::kRk4;
-       },
-       [](const TwinSpec& s) { return json(ToWire(s.config.integrator)); }},
-      {"/control_hz", [](TwinSpec& s, const json& v) { s.config.control_hz = D(v); },
-       [](const TwinSpec& s) { return json(s.config.control_hz); }},
-      {"/telemetry_hz", [](TwinSpec& s, const json& v) { s.config.telemetry_hz = D(v); },
-       [](const TwinSpec& s) { return json(s.config.telemetry_hz); }},
-      {"/time_scale", [](TwinSpec& s, const json& v) { s.config.time_scale = D(v); },
-       [](const TwinSpec& s) { return json(s.config.time_scale); }},
-      {"/seed",
-       [](TwinSpec& s, const json& v) {
-         // Validated: an integer in [0, 2^53 - 1], possibly written as 3.0.
-         s.config.seed =
-             v.is_number_float() ? static_cast<uint64_t>(v.get<double>()) : v.get<uint64_t>();
-         s.seed_given = true;
-       },
-       [](const TwinSpec& s) { return json(s.config.seed); }},
-      {"/metrics_window_s", [](TwinSpec& s, const json& v) { s.config.metrics_window_s = D(v); },
-       [](const TwinSpec& s) { return json(s.config.metrics_window_s); }},
-      {"/initial_state/v_mps",
-       [](TwinSpec& s, const json& v) { s.config.initial_state.v_mps = D(v); },
-       [](const TwinSpec& s) { return json(s.config.initial_state.v_mps); }},
-      SHIPTWIN_DEG("/initial_state/p_deg_s", initial_state.p_rad_s),
-      SHIPTWIN_DEG("/initial_state/r_deg_s", initial_state.r_rad_s),
-      SHIPTWIN_DEG("/initial_state/phi_deg", initial_state.phi_rad),
-      SHIPTWIN_DEG("/initial_state/psi_deg", initial_state.psi_rad),
-#undef SHIPTWIN_DEG
-  };
+  static const std::vector<Binding> bindings = [] {
+    std::vector<Binding> out = {{nullptr, "/id"}, {nullptr, "/name"}};
+    for (const ConfigLeaf& leaf : TwinConfigLeaves()) out.push_back({&leaf, leaf.row->pointer});
+    return out;
+  }();
   return bindings;
 }
 

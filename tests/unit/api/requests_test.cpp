@@ -25,9 +25,10 @@ TEST(Requests, Heading) {
   core::TwinConfig cfg;
   auto r = ParseHeadingBody(J(R"({"setpoint_deg": 10})"), cfg);
   ASSERT_TRUE(r.ok());
-  ASSERT_TRUE(r->heading_setpoint_rad);
-  EXPECT_EQ(*r->heading_setpoint_rad, DegToRad(10));
-  EXPECT_FALSE(r->sea || r->controller || r->speed_mps);
+  ASSERT_TRUE(r->heading);
+  EXPECT_EQ(MergeChange(cfg, *r).heading_setpoint_rad, DegToRad(10));
+  EXPECT_FALSE(r->sea || r->controller || r->speed);
+  ASSERT_EQ(r->values.size(), 1u);
 
   struct Bad {
     const char* body;
@@ -52,13 +53,14 @@ TEST(Requests, SeaStateMergesOntoTheCurrentSea) {
   cfg.sea.encounter_angle_rad = DegToRad(135);
   auto angle_only = ParseSeaBody(J(R"({"encounter_angle_deg": 45})"), cfg);
   ASSERT_TRUE(angle_only.ok());
-  core::SeaConfig merged = MergeSea(cfg.sea, *angle_only->sea);
+  ASSERT_TRUE(angle_only->sea);
+  core::SeaConfig merged = MergeChange(cfg, *angle_only).sea;
   EXPECT_EQ(merged.sea_state, 5);
   EXPECT_EQ(merged.encounter_angle_rad, DegToRad(45));
 
   auto custom = ParseSeaBody(J(R"({"hs_m": 3.5, "t1_s": 9})"), cfg);
   ASSERT_TRUE(custom.ok());
-  merged = MergeSea(cfg.sea, *custom->sea);
+  merged = MergeChange(cfg, *custom).sea;
   EXPECT_TRUE(merged.custom);
   EXPECT_EQ(merged.hs_m, 3.5);
   EXPECT_EQ(merged.encounter_angle_rad, cfg.sea.encounter_angle_rad);
@@ -66,7 +68,7 @@ TEST(Requests, SeaStateMergesOntoTheCurrentSea) {
   // A preset clears a custom sea.
   auto preset = ParseSeaBody(J(R"({"sea_state": 3, "encounter_mode": "follows_heading"})"), cfg);
   ASSERT_TRUE(preset.ok());
-  merged = MergeSea(MergeSea(cfg.sea, *custom->sea), *preset->sea);
+  merged = MergeChange(MergeChange(cfg, *custom), *preset).sea;
   EXPECT_FALSE(merged.custom);
   EXPECT_EQ(merged.sea_state, 3);
   EXPECT_EQ(merged.encounter_mode, core::EncounterMode::kFollowsHeading);
@@ -96,7 +98,8 @@ TEST(Requests, ControllerGainsMergeOntoCurrent) {
   cfg.controller.vsc.k_roll_rad_s2 = 0.5;
   auto r = ParseControllerBody(J(R"({"mode": "vsc", "vsc": {"lambda_roll_per_s": 2}})"), cfg);
   ASSERT_TRUE(r.ok()) << ProblemJson(r.problem());
-  core::ControllerConfig merged = MergeController(cfg.controller, *r->controller);
+  ASSERT_TRUE(r->controller);
+  core::ControllerConfig merged = MergeChange(cfg, *r).controller;
   EXPECT_EQ(merged.mode, core::ControllerMode::kVsc);
   EXPECT_EQ(merged.vsc.lambda_roll_per_s, 2);
   EXPECT_EQ(merged.vsc.k_roll_rad_s2, 0.5);  // kept
@@ -104,7 +107,7 @@ TEST(Requests, ControllerGainsMergeOntoCurrent) {
 
   auto gains = ParseControllerBody(J(R"({"baseline": {"k_phi_n_per_rad": 1e5}})"), cfg);
   ASSERT_TRUE(gains.ok());
-  merged = MergeController(cfg.controller, *gains->controller);
+  merged = MergeChange(cfg, *gains).controller;
   EXPECT_EQ(merged.mode, core::ControllerMode::kOff);
   EXPECT_EQ(merged.baseline.k_phi_n_per_rad, 1e5);
 
@@ -199,7 +202,7 @@ TEST(Requests, Fork) {
   EXPECT_EQ(*f->id, "child");
   EXPECT_EQ(*f->name, "Child");
   ASSERT_TRUE(f->changes.sea);
-  EXPECT_EQ(*f->changes.sea->sea_state, 6);
+  EXPECT_EQ(MergeChange(cfg, f->changes).sea.sea_state, 6);
   auto plain = ParseForkBody(json(nullptr), cfg);
   ASSERT_TRUE(plain.ok());
   EXPECT_TRUE(plain->changes.empty());

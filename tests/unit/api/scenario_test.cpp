@@ -43,7 +43,8 @@ TEST(Scenario, EventsAreSortedStablyWithTicks) {
   EXPECT_TRUE(s->events[2].change.sea);
   EXPECT_EQ(s->events[2].tick, 15000u);
   EXPECT_EQ(s->events[3].tick, 30000u);
-  EXPECT_EQ(*s->events[3].change.heading_setpoint_rad, DegToRad(10));
+  ASSERT_TRUE(s->events[3].change.heading);
+  EXPECT_EQ(MergeChange(s->twin.config, s->events[3].change).heading_setpoint_rad, DegToRad(10));
   EXPECT_FALSE(s->twin.seed_given);
   EXPECT_EQ(s->twin.config.seed, 0u);     // no seed: 0, deterministic
   EXPECT_EQ(s->output_stride_ticks, 5u);  // default: the telemetry period
@@ -100,9 +101,12 @@ TEST(Scenario, ShippedPaperScenariosParse) {
     EXPECT_EQ(s->twin.config.controller.mode, core::ControllerMode::kOff);
     ASSERT_EQ(s->events.size(), 2u);
     EXPECT_EQ(s->events[0].t_s, 300);
-    EXPECT_EQ(*s->events[0].change.controller->mode, core::ControllerMode::kVsc);
+    ASSERT_TRUE(s->events[0].change.controller);
+    EXPECT_EQ(MergeChange(s->twin.config, s->events[0].change).controller.mode,
+              core::ControllerMode::kVsc);
     EXPECT_EQ(s->events[1].t_s, 600);
-    EXPECT_EQ(*s->events[1].change.heading_setpoint_rad, DegToRad(10));
+    ASSERT_TRUE(s->events[1].change.heading);
+    EXPECT_EQ(MergeChange(s->twin.config, s->events[1].change).heading_setpoint_rad, DegToRad(10));
   }
 }
 
