@@ -303,17 +303,19 @@ json ConfigLeaf::Get(const core::TwinConfig& config) const {
     std::memcpy(&v, at, sizeof v);
     return v;
   };
+  auto number = [](double v) { return std::isfinite(v) ? json(v) : json(); };  // wire: null
   switch (kind) {
     case LeafKind::kNumber:
-      return load(double{});
+      return number(load(double{}));
     case LeafKind::kDegrees:
-      return WireDegrees(load(double{}));
+      return number(WireDegrees(load(double{})));
     case LeafKind::kInteger:
       return load(int{});
     case LeafKind::kUnsigned:
       return load(uint64_t{});
     case LeafKind::kEnum:
-      return row->enum_values.at(static_cast<size_t>(load(int{})));
+      return row
+          ->enum_values[std::min(static_cast<size_t>(load(int{})), row->enum_values.size() - 1)];
   }
   return nullptr;
 }

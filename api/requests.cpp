@@ -114,56 +114,52 @@ Result<RuntimeChange> ParseRuntimeChange(const json& body, const core::TwinConfi
   }
 }
 
-Result<RuntimeChange> ParseHeadingBody(const json& body, const core::TwinConfig& current) {
-  (void)current;
+namespace {
+// A PUT body: the rows of one configuration object (`section`), every member optional; `check`
+// adds the body's own rules.
+template <class Check>
+Result<RuntimeChange> ParseSectionBody(const json& body, std::string_view section, const char* what,
+                                       Check check) {
   try {
-    if (!body.is_object()) return WholeBodyTypeError(body, "a heading body");
+    if (!body.is_object()) return WholeBodyTypeError(body, what);
     ProblemCollector problems;
     RuntimeChange change;
-    CollectSection("/heading", body, "", problems, change);
-    if (!body.contains("setpoint_deg")) problems.ValueError("/setpoint_deg", "required");
+    CollectSection(section, body, "", problems, change);
+    check(problems);
     if (!problems.empty()) return problems.Build();
+    change.heading = change.heading || section == "/heading";
+    change.sea = change.sea || section == "/sea";
+    change.controller = change.controller || section == "/controller";
     return change;
   } catch (const std::exception& e) {
-    return MakeProblem(400, std::string("invalid heading body: ") + e.what());
+    return MakeProblem(400, std::string("invalid ") + (what + 2) + ": " + e.what());
   }
 }
+}  // namespace
 
-Result<RuntimeChange> ParseSeaBody(const json& body, const core::TwinConfig& current) {
-  (void)current;
-  try {
-    if (!body.is_object()) return WholeBodyTypeError(body, "a sea-state body");
-    ProblemCollector problems;
-    RuntimeChange change;
-    CollectSection("/sea", body, "", problems, change);
+Result<RuntimeChange> ParseHeadingBody(const json& body, const core::TwinConfig&) {
+  return ParseSectionBody(body, "/heading", "a heading body", [&](ProblemCollector& problems) {
+    if (!body.contains("setpoint_deg")) problems.ValueError("/setpoint_deg", "required");
+  });
+}
+
+Result<RuntimeChange> ParseSeaBody(const json& body, const core::TwinConfig&) {
+  return ParseSectionBody(body, "/sea", "a sea-state body", [&](ProblemCollector& problems) {
     CheckSeaPair(body, "", problems);
     if (body.empty()) {
       problems.ValueError("",
                           "give sea_state, or hs_m and t1_s, and/or encounter_angle_deg, "
                           "encounter_mode");
     }
-    if (!problems.empty()) return problems.Build();
-    change.sea = true;
-    return change;
-  } catch (const std::exception& e) {
-    return MakeProblem(400, std::string("invalid sea-state body: ") + e.what());
-  }
+  });
 }
 
-Result<RuntimeChange> ParseControllerBody(const json& body, const core::TwinConfig& current) {
-  (void)current;
-  try {
-    if (!body.is_object()) return WholeBodyTypeError(body, "a controller body");
-    ProblemCollector problems;
-    RuntimeChange change;
-    CollectSection("/controller", body, "", problems, change);
-    if (body.empty()) problems.ValueError("", "give mode and/or vsc / baseline gains");
-    if (!problems.empty()) return problems.Build();
-    change.controller = true;
-    return change;
-  } catch (const std::exception& e) {
-    return MakeProblem(400, std::string("invalid controller body: ") + e.what());
-  }
+Result<RuntimeChange> ParseControllerBody(const json& body, const core::TwinConfig&) {
+  return ParseSectionBody(body, "/controller", "a controller body",
+                          [&](ProblemCollector& problems) {
+                            if (body.empty())
+                              problems.ValueError("", "give mode and/or vsc / baseline gains");
+                          });
 }
 
 Result<TwinPatch> ParseTwinPatch(const json& body, const core::TwinConfig& current) {

@@ -569,7 +569,7 @@ std::string CheckRecord(const DecodedRecord& rec) {
     return "name or fault reason is not UTF-8";
   }
   // The wire-visible configuration must pass the same validation as a POST body.
-  Result<TwinSpec> wire = ReparseTwinSpec(spec);  // = ParseTwinSpec(TwinConfigJson(spec))
+  Result<TwinSpec> wire = ParseTwinSpec(TwinConfigJson(spec));
   if (!wire.ok()) return "configuration: " + wire.problem().detail;
   if (!SameConfiguration(*wire, spec)) return "configuration does not round-trip";
   // The rest of the configuration is not settable on the wire; it must at least be usable.

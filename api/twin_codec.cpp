@@ -40,15 +40,16 @@ bool IsValidTwinId(std::string_view id) {
 
 namespace {
 
-// A leaf row and where its value lives: the identity (id, name) or a configuration leaf.
+// A leaf row and where its value lives: the identity (id, name) or a configuration leaf. In
+// table order, which is also the depth-first order ValidateObject checks a document in.
 struct Binding {
-  const ConfigLeaf* leaf = nullptr;  // null: /id or /name
-  std::string_view pointer;
+  const FieldSpec* row;
+  const ConfigLeaf* leaf;  // null: /id or /name
   void set(TwinSpec& s, const json& v) const {
     if (leaf != nullptr) {
       leaf->Set(s.config, v);
-      s.seed_given = s.seed_given || pointer == "/seed";
-    } else if (pointer == "/id") {
+      s.seed_given = s.seed_given || row->pointer == "/seed";
+    } else if (row->pointer == "/id") {
       s.id = v.get<std::string>();
       s.id_given = true;
     } else {
@@ -58,15 +59,19 @@ struct Binding {
   }
   json get(const TwinSpec& s) const {
     if (leaf != nullptr) return leaf->Get(s.config);
-    if (pointer == "/id") return s.id.empty() ? json() : json(s.id);
+    if (row->pointer == "/id") return s.id.empty() ? json() : json(s.id);
     return s.name.empty() && s.id.empty() ? json() : json(s.name);
   }
+  bool identity() const { return leaf == nullptr; }
 };
 
 const std::vector<Binding>& Bindings() {
   static const std::vector<Binding> bindings = [] {
-    std::vector<Binding> out = {{nullptr, "/id"}, {nullptr, "/name"}};
-    for (const ConfigLeaf& leaf : TwinConfigLeaves()) out.push_back({&leaf, leaf.row->pointer});
+    std::vector<Binding> out;
+    for (const FieldSpec& row : TwinConfigFields()) {
+      if (row.pointer == "/id" || row.pointer == "/name") out.push_back({&row, nullptr});
+    }
+    for (const ConfigLeaf& leaf : TwinConfigLeaves()) out.push_back({leaf.row, &leaf});
     return out;
   }();
   return bindings;
@@ -74,47 +79,9 @@ const std::vector<Binding>& Bindings() {
 
 const Binding* FindBinding(std::string_view pointer) {
   for (const Binding& b : Bindings()) {
-    if (b.pointer == pointer) return &b;
+    if (b.row->pointer == pointer) return &b;
   }
   return nullptr;
-}
-
-struct BoundRow {
-  const FieldSpec* row;
-  const Binding* binding;
-};
-
-// The rows BuildConfigJson writes (non-object rows with a binding), in table order.
-const std::vector<BoundRow>& ConfigRows() {
-  static const std::vector<BoundRow> rows = [] {
-    std::vector<BoundRow> out;
-    for (const FieldSpec& row : TwinConfigFields()) {
-      if (row.type == FieldType::kObject) continue;
-      if (const Binding* b = FindBinding(row.pointer)) out.push_back({&row, b});
-    }
-    return out;
-  }();
-  return rows;
-}
-
-// The same rows in the order ValidateObject checks a document of them: depth first through the
-// object rows, children in table order.
-const std::vector<BoundRow>& ValidationOrder() {
-  static const std::vector<BoundRow> rows = [] {
-    std::vector<BoundRow> out;
-    std::function<void(std::string_view)> walk = [&](std::string_view object) {
-      for (const FieldSpec* c : ChildFields(TwinConfigFields(), object)) {
-        if (c->type == FieldType::kObject) {
-          walk(c->pointer);  // objects without child rows are not in the document
-        } else if (const Binding* b = FindBinding(c->pointer)) {
-          out.push_back({c, b});
-        }
-      }
-    };
-    walk("");
-    return out;
-  }();
-  return rows;
 }
 
 // Does telemetry_hz divide control_hz (a whole number of ticks per frame)?
@@ -147,36 +114,6 @@ void CheckCrossFields(bool sea_object, bool hs, bool t1, const json* tel, const 
   }
 }
 
-// ConfigRows() with each pointer parsed once.
-struct PointedRow {
-  BoundRow bound;
-  json::json_pointer pointer;
-  bool identity;  // /id or /name
-};
-const std::vector<PointedRow>& PointedConfigRows() {
-  static const std::vector<PointedRow> rows = [] {
-    std::vector<PointedRow> out;
-    for (const BoundRow& r : ConfigRows()) {
-      out.push_back({r, json::json_pointer(std::string(r.row->pointer)),
-                     r.row->pointer == "/id" || r.row->pointer == "/name"});
-    }
-    return out;
-  }();
-  return rows;
-}
-
-// Builds the nested object from the table rows and the bindings, in table order.
-json BuildConfigJson(const TwinSpec& spec, bool with_identity) {
-  json out = json::object();
-  for (const PointedRow& r : PointedConfigRows()) {
-    if (!with_identity && r.identity) continue;
-    json value = r.bound.binding->get(spec);
-    if (value.is_null()) continue;
-    out[r.pointer] = std::move(value);
-  }
-  return out;
-}
-
 // The document's shape for the text writer: one node per object and member, children sorted
 // as the document's std::map sorts its keys.
 struct ConfigNode {
@@ -188,10 +125,10 @@ struct ConfigNode {
 const ConfigNode& ConfigTree() {
   static const ConfigNode root = [] {
     ConfigNode top;
-    for (const PointedRow& r : PointedConfigRows()) {
+    for (const Binding& b : Bindings()) {
       ConfigNode* node = &top;
       std::vector<std::string> tokens;  // the pointers have no ~ escapes (a test parses them)
-      for (std::string_view rest = r.bound.row->pointer; !rest.empty();) {
+      for (std::string_view rest = b.row->pointer; !rest.empty();) {
         rest.remove_prefix(1);
         const size_t slash = rest.find('/');
         tokens.emplace_back(rest.substr(0, slash));
@@ -206,8 +143,8 @@ const ConfigNode& ConfigTree() {
         }
         node = &*it;
       }
-      node->binding = r.bound.binding;
-      node->identity = r.identity;
+      node->binding = &b;
+      node->identity = b.identity();
     }
     std::function<void(ConfigNode&)> sort = [&](ConfigNode& n) {
       std::sort(n.children.begin(), n.children.end(),
@@ -250,23 +187,29 @@ size_t AppendConfigMembers(std::string& out, const ConfigNode& node, const TwinS
   return written;
 }
 
+// The configuration's one writer; the documents are parsed from its text (cold paths only).
+json ConfigDocument(const TwinSpec& spec, bool with_identity) {
+  try {
+    std::string text = "{";
+    AppendConfigMembers(text, ConfigTree(), spec, with_identity);
+    text.push_back('}');
+    return json::parse(text);
+  } catch (...) {
+    return json::object();
+  }
+}
+
 }  // namespace
 
 void AppendTwinConfigJson(std::string& out, const TwinSpec& spec) {
-  const size_t start = out.size();
-  try {
-    out.push_back('{');
-    AppendConfigMembers(out, ConfigTree(), spec, true);
-    out.push_back('}');
-  } catch (...) {
-    out.resize(start);
-    out += TwinConfigJson(spec).dump(-1, ' ', false, json::error_handler_t::replace);
-  }
+  out.push_back('{');
+  AppendConfigMembers(out, ConfigTree(), spec, true);
+  out.push_back('}');
 }
 
 std::vector<std::string_view> TwinConfigBindingPointers() {
   std::vector<std::string_view> out;
-  for (const Binding& b : Bindings()) out.push_back(b.pointer);
+  for (const Binding& b : Bindings()) out.push_back(b.row->pointer);
   return out;
 }
 
@@ -308,61 +251,18 @@ Result<TwinSpec> ParseTwinSpec(const json& body, const ParseOptions& options) {
   }
 }
 
-Result<TwinSpec> ReparseTwinSpec(const TwinSpec& spec) {
-  try {
-    // ParseTwinSpec's walk over the document TwinConfigJson(spec) would build: every member is
-    // a value of a row (no unknown keys, every object present: each has a member that is never
-    // null), checked by the same CheckField in the same order and set by the same binding.
-    ProblemCollector problems;
-    TwinSpec out;
-    bool sea_object = false, hs = false, t1 = false;
-    json tel, ctl;
-    for (const BoundRow& r : ValidationOrder()) {
-      json value = r.binding->get(spec);
-      const std::string_view pointer = r.row->pointer;
-      if (value.is_null()) {
-        if (r.row->required) problems.ValueError(std::string(pointer), "required");
-        continue;
-      }
-      if (pointer.starts_with("/sea/")) sea_object = true;
-      if (pointer == "/sea/hs_m") hs = true;
-      if (pointer == "/sea/t1_s") t1 = true;
-      if (pointer == "/telemetry_hz") tel = value;
-      if (pointer == "/control_hz") ctl = value;
-      if (!CheckField(*r.row, value, std::string(pointer), problems)) continue;
-      r.binding->set(out, value);
-    }
-    CheckCrossFields(sea_object, hs, t1, tel.is_null() ? nullptr : &tel,
-                     ctl.is_null() ? nullptr : &ctl, out, problems);
-    if (!problems.empty()) return problems.Build();
-    return out;
-  } catch (const std::exception& e) {
-    return MakeProblem(400, std::string("invalid configuration: ") + e.what());
-  }
-}
-
 void ResolveDefaults(TwinSpec& spec, const std::string& made_id, uint64_t drawn_seed) {
   if (!spec.id_given && spec.id.empty()) spec.id = made_id;
   if (!spec.name_given) spec.name = spec.id;
   if (!spec.seed_given) spec.config.seed = drawn_seed & kMaxSeed;
 }
 
-json TwinConfigJson(const TwinSpec& spec) {
-  try {
-    return BuildConfigJson(spec, true);
-  } catch (...) {
-    return json::object();
-  }
-}
+json TwinConfigJson(const TwinSpec& spec) { return ConfigDocument(spec, true); }
 
 json ConfigJson(const core::TwinConfig& config) {
   TwinSpec spec;
   spec.config = config;
-  try {
-    return BuildConfigJson(spec, false);
-  } catch (...) {
-    return json::object();
-  }
+  return ConfigDocument(spec, false);
 }
 
 json SeaJson(const core::SeaConfig& sea) {
@@ -383,10 +283,10 @@ bool SameConfiguration(const TwinSpec& a, const TwinSpec& b, bool ignore_seed) {
   // TwinConfigJson(a) == TwinConfigJson(b) member by member: two documents of these rows are
   // equal when every row is absent from both or present in both with equal values.
   try {
-    for (const BoundRow& r : ConfigRows()) {
+    for (const Binding& r : Bindings()) {
       if (ignore_seed && r.row->pointer == "/seed") continue;
       // Not `!=`: nlohmann's != is false for NaN (unordered), its == too, as in the documents.
-      if (!(r.binding->get(a) == r.binding->get(b))) return false;
+      if (!(r.get(a) == r.get(b))) return false;
     }
     return true;
   } catch (...) {

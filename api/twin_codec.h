@@ -39,12 +39,6 @@ struct ParseOptions {
 
 Result<TwinSpec> ParseTwinSpec(const nlohmann::json& body, const ParseOptions& options = {});
 
-// What ParseTwinSpec(TwinConfigJson(spec)) returns — the same TwinSpec or the same problem —
-// without building or walking the document: each wire value is checked by the same table rows in
-// the same order (the snapshot decoder's check that a stored configuration is one the wire
-// accepts; with SameConfiguration(result, spec), that it round-trips).
-Result<TwinSpec> ReparseTwinSpec(const TwinSpec& spec);
-
 // Fills what the server makes: the id (when none was given), the name (= id when none was
 // given) and the seed (when none was given).
 void ResolveDefaults(TwinSpec& spec, const std::string& made_id, uint64_t drawn_seed);
@@ -52,8 +46,7 @@ void ResolveDefaults(TwinSpec& spec, const std::string& made_id, uint64_t drawn_
 // The effective configuration: every field, seed included, degrees on the wire. Parses back to
 // the same TwinSpec (id, name, config).
 nlohmann::json TwinConfigJson(const TwinSpec& spec);
-// TwinConfigJson(spec) as dump(-1, ' ', false, error_handler_t::replace) prints it, written
-// directly (no document): the same bytes.
+// The configuration's one writer (the documents above are parsed from its text).
 void AppendTwinConfigJson(std::string& out, const TwinSpec& spec);
 // Same for a configuration without identity (no id / name members).
 nlohmann::json ConfigJson(const core::TwinConfig& config);

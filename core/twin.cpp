@@ -85,7 +85,7 @@ void Twin::UpdateWaveFilter() {
                          : sea.encounter_angle_rad;
   system_.waves =
       CalibratedWaveFilter({sea.sea_state, sea.custom, sea.hs_m, sea.t1_s}, chi, config_.speed_mps);
-  const double wrapped = WrapPi(chi);
+  const double wrapped = chi > -kPi && chi <= kPi ? chi : WrapPi(chi);  // exact when in range
   system_.waves.encounter_angle_rad = wrapped == -kPi ? kPi : wrapped;
 }
 

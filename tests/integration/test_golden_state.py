@@ -86,7 +86,11 @@ class GoldenState(unittest.TestCase):
                             "metrics", "limits"):
                     self.assertEqual(view[key], rec["view"][key], f"{tid}: {key}")
                 for key in ("state", "sea_effective"):
-                    got, want = dict(view[key]), dict(rec["view"][key])
+                    want = dict(rec["view"][key])
+                    # Every field the release showed, with its value; fields added since are
+                    # checked by the tests of this build.
+                    got = {k: v for k, v in view[key].items() if k in want}
+                    self.assertEqual(set(got), set(want), f"{tid}: {key} lost fields")
                     if follows_heading(rec):
                         for field in WAVE_GAIN_FIELDS[key]:
                             got.pop(field), want.pop(field)
