@@ -13,6 +13,7 @@ set(_api_sources
   scenario.cpp
   routes.cpp
   openapi.cpp
+  sea_states.cpp
   stream_messages.cpp
   telemetry_binary.cpp
   snapshot.cpp

@@ -8,6 +8,7 @@
 #include "api/twin_codec.h"
 #include "api/version.h"
 #include "api/views.h"
+#include "core/waves.h"
 
 namespace shiptwin::api {
 
@@ -377,6 +378,33 @@ json Components() {
                           {"api_version", {{"type", "string"}}},
                           {"schema_version", {{"type", "string"}}},
                           {"build", {{"type", "object"}}}}}};
+  // GET /sea-states: the presets a configuration's sea.sea_state names (api/sea_states.h).
+  schemas["SeaStatePreset"] = {
+      {"type", "object"},
+      {"required", {"sea_state", "hs_m", "t1_s"}},
+      {"properties",
+       {{"sea_state",
+         {{"type", "integer"},
+          {"format", "int64"},
+          {"minimum", 0},
+          {"maximum", core::kMaxSeaState},
+          {"description", "The preset's number, as in TwinConfig sea.sea_state"}}},
+        {"hs_m",
+         {{"type", "number"},
+          {"minimum", 0},
+          {"description", "Significant wave height of the preset (0: calm, no waves). Unit: m."}}},
+        {"t1_s",
+         {{"type", "number"},
+          {"minimum", 0},
+          {"exclusiveMinimum", true},
+          {"description", "Mean wave period T1 of the preset. Unit: s."}}}}}};
+  schemas["SeaStateList"] = {{"type", "object"},
+                             {"required", {"items"}},
+                             {"properties",
+                              {{"items",
+                                {{"type", "array"},
+                                 {"description", "Every preset, from 0 (calm) up, in order"},
+                                 {"items", Ref("SeaStatePreset")}}}}}};
   schemas["Probe"] = {
       {"type", "object"},
       {"properties", {{"status", {{"type", "string"}, {"enum", {"live", "ready"}}}}}}};

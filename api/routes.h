@@ -49,6 +49,7 @@ enum class RouteId {
   kStreamFleet,  // WebSocket upgrade
   kGetOpenApi,
   kGetVersion,
+  kGetSeaStates,
   kLivez,
   kReadyz,
   kPrometheusMetrics,

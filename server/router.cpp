@@ -12,6 +12,7 @@
 #include "api/json_body.h"
 #include "api/openapi.h"
 #include "api/requests.h"
+#include "api/sea_states.h"
 #include "api/stream_messages.h"
 #include "api/twin_codec.h"
 #include "api/units.h"
@@ -277,6 +278,8 @@ HttpResponse Router::Dispatch(const api::Route& route, const std::string& id, co
     }
     case RouteId::kGetVersion:
       return JsonResponse(200, api::VersionJson());
+    case RouteId::kGetSeaStates:
+      return JsonResponse(200, api::SeaStatesJson());
     case RouteId::kLivez:
       return JsonResponse(200, {{"status", "live"}});
     case RouteId::kReadyz: {

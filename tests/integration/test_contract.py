@@ -157,6 +157,8 @@ class ContractTest(unittest.TestCase):
         c("GET", "/readyz", 200)
         c("GET", "/metrics", 200)
         c("GET", "/api/v1/version", 200)
+        presets = c("GET", "/api/v1/sea-states", 200)["items"]
+        self.assertEqual([p["sea_state"] for p in presets], list(range(len(presets))))
         # Create, read, list, change.
         a = c("POST", twins, 201, {"name": "contract", "seed": 3, "telemetry_hz": 10,
                                    "sea": {"sea_state": 5, "encounter_angle_deg": 90}})["id"]

@@ -45,6 +45,7 @@ TEST(Routes, TheContractsRoutesAndNoOthers) {
       {"GET", "/api/v1/twins/{id}/metrics"},
       {"GET", "/api/v1/openapi.json"},
       {"GET", "/api/v1/version"},
+      {"GET", "/api/v1/sea-states"},
       {"GET", "/api/v1/stream"},
       {"GET", "/api/v1/twins/{id}/stream"},
       {"GET", "/livez"},

@@ -17,6 +17,7 @@
 #include "api/routes.h"
 #include "api/twin_codec.h"
 #include "api/views.h"
+#include "core/waves.h"
 #include "server/scheduler.h"
 #include "server/twin_registry.h"
 #include "tests/unit/api/json_oracle.h"
@@ -134,6 +135,8 @@ std::string HandlerMark(api::RouteId id) {
       return "\"openapi\"";
     case RouteId::kGetVersion:
       return "\"api_version\"";
+    case RouteId::kGetSeaStates:
+      return "\"sea_state\":6";  // the last preset (the test's twins are in sea state 2)
     case RouteId::kLivez:
       return "\"live\"";
     case RouteId::kReadyz:
@@ -184,9 +187,9 @@ TEST_F(RouterTest, EveryRouteOfTheTableIsDispatched) {
         << route.path << ": " << res.body.substr(0, 300);
     dispatched.push_back(route.id);
   }
-  // Every row was visited, each once (24 routes today).
+  // Every row was visited, each once (25 routes today).
   ASSERT_EQ(dispatched.size(), api::Routes().size());
-  EXPECT_EQ(dispatched.size(), 24u);
+  EXPECT_EQ(dispatched.size(), 25u);
   for (size_t i = 0; i < dispatched.size(); ++i) {
     EXPECT_EQ(std::count(dispatched.begin(), dispatched.end(), dispatched[i]), 1) << i;
   }
@@ -203,6 +206,26 @@ TEST_F(RouterTest, EveryRouteOfTheTableIsDispatched) {
   for (const auto& e : events["items"]) kinds.push_back(e["kind"]);
   EXPECT_EQ(kinds, (std::vector<std::string>{"setpoint_changed", "sea_changed",
                                              "controller_changed", "paused", "resumed", "reset"}));
+}
+
+// GET /sea-states answers core's presets, every one in order, with the values the wave model
+// uses (clients read them there instead of keeping a copy).
+TEST_F(RouterTest, SeaStatesAreTheWaveModelsPresets) {
+  const HttpResponse r = Call("GET", "/api/v1/sea-states");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(r.content_type, "application/json");
+  const json items = Json(r)["items"];
+  ASSERT_EQ(items.size(), static_cast<size_t>(core::kMaxSeaState + 1)) << r.body;
+  for (int s = 0; s <= core::kMaxSeaState; ++s) {
+    const json& item = items[static_cast<size_t>(s)];
+    EXPECT_EQ(item.size(), 3u) << item;
+    EXPECT_EQ(item["sea_state"], s);
+    EXPECT_EQ(item["hs_m"].get<double>(), core::SeaStatePresetFor(s).hs_m) << s;
+    EXPECT_EQ(item["t1_s"].get<double>(), core::SeaStatePresetFor(s).t1_s) << s;
+  }
+  EXPECT_EQ(items[3]["hs_m"].get<double>(), 0.3);  // the paper's two sea states
+  EXPECT_EQ(items[5]["hs_m"].get<double>(), 2.5);
+  ExpectProblem(Call("POST", "/api/v1/sea-states", "{}"), 405);
 }
 
 TEST_F(RouterTest, RouteLabelsAreTemplates) {
