@@ -1,6 +1,10 @@
 #!/usr/bin/env node
 // End-to-end test of the dashboard (web_static/) in headless Chromium against a real
 // shiptwin-server started here on a free loopback port. Through the UI only, it:
+//   0. checks the forms are the server's: the gain inputs, the custom-twin form, the heading and
+//      sea inputs carry exactly the fields and ranges of the served OpenAPI document's
+//      TwinConfig, the sea-state lists the presets of GET /sea-states, and a gain at its
+//      exclusive minimum is refused on the page;
 //   1. creates a twin from a preset (SS5, 90° beam seas, VSC) at --time-scale (default 20);
 //   2. checks the roll chart holds the server's frames: every (t_s, φ, φ_shadow) point the chart
 //      shows within the server's history equals the server's GET /telemetry frame at that t_s;
@@ -8,6 +12,9 @@
 //      from the server's telemetry, move to the new setpoint, frame for frame equal to the
 //      server's psi_d_deg (the test never lets the page see the value it typed except via
 //      the server);
+//   3b. switches the sea to waves fixed in space (follows_heading) and turns the ship: the wave
+//      arrow stays on the wave direction β the server reports and the read-out's encounter
+//      angle χ is β − ψ for the ψ it shows, all through the turn;
 //   4. once the windowed RSR(φ) of the VSC is established, switches the controller off with
 //      the mode button and sees the windowed RSR read-out fall (checked against the server's
 //      metrics);
@@ -91,7 +98,83 @@ async function getJson(url) {
   if (!r.ok) throw new Error(`GET ${url}: ${r.status}`);
   return r.json();
 }
-const itemsOf = d => (Array.isArray(d) ? d : d.items || d.frames || []);
+const itemsOf = d => d.items;
+const wrap180 = d => { const w = ((d % 360) + 360) % 360; return w > 180 ? w - 360 : w; };
+const wrap360 = d => ((d % 360) + 360) % 360;
+
+// The leaves of an object schema of the served document, {pointer: schema} ($refs followed,
+// objects walked into, arrays left out: a form has no control for them). Written here, not
+// taken from the page, so the test checks the page against the document itself.
+function leaves(doc, schema, prefix = '', out = {}) {
+  const deref = x => { while (x && x.$ref) x = x.$ref.slice(2).split('/').reduce((o, k) => o[k], doc); return x; };
+  for (const [k, v] of Object.entries(deref(schema).properties || {})) {
+    const c = deref(v);
+    if (c.type === 'object' || c.properties) leaves(doc, c, `${prefix}/${k}`, out);
+    else if (c.type !== 'array') out[`${prefix}/${k}`] = c;
+  }
+  return out;
+}
+const bound = v => (Number.isFinite(v) ? String(v) : null);
+
+// Step 0: the page's forms against the document and the presets.
+async function checkFormsAgainstTheDocument(page, api) {
+  const doc = await getJson(`${api}/openapi.json`);
+  const seas = (await getJson(`${api}/sea-states`)).items;
+  const config = leaves(doc, doc.components.schemas.TwinConfig);
+  const controls = await page.evaluate(() => [...document.querySelectorAll('[data-pointer]')].map(el => ({
+    id: el.id, pointer: el.dataset.pointer, tag: el.tagName, type: el.type || null,
+    min: el.getAttribute('min'), max: el.getAttribute('max'), title: el.title,
+    options: el.tagName === 'SELECT' ? [...el.options].map(o => o.value) : null,
+    where: el.closest('#gains') ? 'gains' : el.closest('#custom-fields') ? 'custom' : 'other',
+  })));
+  const problems = [];
+  const expectRange = (c, s) => {
+    if (c.min !== bound(s.minimum) || c.max !== bound(s.maximum)) {
+      problems.push(`${c.id} (${c.pointer}): min ${c.min} max ${c.max}, the document says ${s.minimum} / ${s.maximum}`);
+    }
+  };
+  // the gains: one input per field of every object under /controller, with its range
+  const gainPointers = Object.keys(config).filter(p => /^\/controller\/[^/]+\/[^/]+$/.test(p));
+  const gains = controls.filter(c => c.where === 'gains');
+  if (gains.map(c => c.pointer).sort().join() !== gainPointers.sort().join()) {
+    problems.push(`gain inputs ${gains.map(c => c.pointer)} but the document's controller gains are ${gainPointers}`);
+  }
+  for (const c of gains) expectRange(c, config[c.pointer]);
+  for (const c of gains) if (!c.title.includes(config[c.pointer].description)) problems.push(`${c.id}: title is not the document's description`);
+  // the custom twin form: a control for every field of TwinConfig
+  const custom = controls.filter(c => c.where === 'custom');
+  const want = Object.keys(config).sort(), got = custom.map(c => c.pointer).sort();
+  if (want.join() !== got.join()) problems.push(`custom form fields ${got} but TwinConfig has ${want}`);
+  for (const c of custom) {
+    const s = config[c.pointer];
+    if (c.tag === 'INPUT' && c.type === 'number') expectRange(c, s);
+    if (Array.isArray(s.enum) && c.options.slice(1).join() !== s.enum.join()) problems.push(`${c.id}: options ${c.options}, enum ${s.enum}`);
+  }
+  // the runtime controls
+  for (const [id, pointer] of [['heading-num', '/heading/setpoint_deg'], ['heading-range', '/heading/setpoint_deg'],
+    ['sea-hs', '/sea/hs_m'], ['sea-t1', '/sea/t1_s'], ['enc-num', '/sea/encounter_angle_deg'], ['ts-num', '/time_scale']]) {
+    const c = controls.find(x => x.id === id);
+    if (!c || c.pointer !== pointer) problems.push(`#${id} is not the control of ${pointer}`);
+    else expectRange(c, config[pointer]);
+  }
+  const modes = controls.find(c => c.id === 'enc-mode');
+  if (!modes || modes.options.join() !== config['/sea/encounter_mode'].enum.join()) problems.push(`#enc-mode options ${modes && modes.options}, the document's ${config['/sea/encounter_mode'].enum}`);
+  const buttons = await page.$$eval('#mode-seg button', bs => bs.map(b => b.dataset.mode));
+  if (buttons.join() !== config['/controller/mode'].enum.join()) problems.push(`mode buttons ${buttons}`);
+  // the presets
+  const seaOptions = await page.$$eval('#sea-select option', os => os.map(o => [o.value, o.textContent]));
+  const wantSeas = seas.map(p => String(p.sea_state)).concat(['custom']);
+  if (seaOptions.map(o => o[0]).join() !== wantSeas.join()) problems.push(`#sea-select options ${seaOptions.map(o => o[0])}, the server's presets ${wantSeas}`);
+  for (const p of seas.filter(x => x.hs_m > 0)) {
+    const o = seaOptions.find(x => x[0] === String(p.sea_state));
+    if (!o || !o[1].includes(`Hs ${p.hs_m} m`) || !o[1].includes(`T1 ${p.t1_s} s`)) problems.push(`sea state ${p.sea_state} shown as ${o && o[1]}`);
+  }
+  const ss5 = seas.find(x => x.sea_state === 5);
+  const title = await page.getAttribute('button[data-preset="ss5-90"]', 'title');
+  if (!title.includes(`Hs ${ss5.hs_m} m, T1 ${ss5.t1_s} s`)) problems.push(`preset button title "${title}"`);
+  if (problems.length) throw new Error(`the forms are not the document's:\n  ${problems.join('\n  ')}`);
+  return { doc, config, gains: gains.length, custom: custom.length, seas: seas.length };
+}
 
 async function main() {
   const opt = args();
@@ -125,6 +208,10 @@ async function main() {
     await page.goto(`${base}/`, { waitUntil: 'load', timeout: 15000 });
     await until('the connection badge to say Live', async () => /^Live/.test(await page.textContent('#conn-text')), 10000);
 
+    // 0. the forms are built from the served document and presets
+    const forms = await checkFormsAgainstTheDocument(page, api);
+    log(`forms: ${forms.gains} gain inputs, ${forms.custom} custom-twin fields and ${forms.seas} sea states, each as the server's document and presets say`);
+
     // 1. create a twin from a preset, at the test's time scale
     await page.fill('#new-time-scale', String(opt.timeScale));
     await page.click('button[data-preset="ss5-90"]');
@@ -133,6 +220,25 @@ async function main() {
     if (view.config.time_scale !== opt.timeScale) throw new Error(`twin time_scale ${view.config.time_scale}, expected ${opt.timeScale}`);
     if (view.config.sea.sea_state !== 5 || view.config.sea.encounter_angle_deg !== 90) throw new Error(`preset not applied: ${JSON.stringify(view.config.sea)}`);
     log(`created twin ${id} from preset SS5 90° (time_scale ${view.config.time_scale})`);
+
+    // 0b. a gain at its exclusive minimum (the document's exclusiveMinimum) is refused on the page
+    const strict = Object.entries(forms.config).find(([p, s]) => p.startsWith('/controller/') && s.exclusiveMinimum === true);
+    if (!strict) throw new Error('the document has no controller gain with an exclusive minimum to try');
+    const [strictPointer, strictSchema] = strict;
+    await page.click('#controls details > summary');
+    const strictSel = `#gains input[data-pointer="${strictPointer}"]`;
+    const keep = await page.inputValue(strictSel);
+    const eventsBefore = itemsOf(await getJson(`${api}/twins/${id}/events`)).length;
+    await page.fill(strictSel, String(strictSchema.minimum));
+    await page.click('#gains-apply');
+    const refusal = await until('the page to refuse the gain', async () => {
+      const t = await page.textContent('#controls-msg');
+      return /must be >/.test(t) ? t : null;
+    }, 5000, 100);
+    await page.fill(strictSel, keep);
+    await page.click('#controls details > summary');
+    if (itemsOf(await getJson(`${api}/twins/${id}/events`)).length !== eventsBefore) throw new Error('a refused gain reached the server');
+    log(`gain ${strictPointer} = ${strictSchema.minimum} refused on the page: "${refusal.replace(/\s+/g, ' ').trim()}"`);
 
     // 2. the roll chart receives the server's data
     await until('20 points in the roll chart', async () => (await page.evaluate(() => window.shiptwin.chartData('roll')))[0].length >= 20, 15000);
@@ -201,6 +307,45 @@ async function main() {
       return Math.abs(v - target) < 1e-6 ? v : null;
     }, 10000, 100);
     log(`heading: typed ${target}°; server event setpoint_changed at t=${ev.t_s.toFixed(2)} s, first ψd point moved at t=${firstMoved.toFixed(2)} s (from ${psiD0}° to ${psiDNow}°; seen by the test at t=${tMoved.toFixed(2)} s), reached ${final}°; ${checkedPsiD} points equal to the server's psi_d_deg`);
+
+    // 3b. waves fixed in space, then a turn: the arrow follows the server's wave direction β
+    await page.selectOption('#enc-mode', 'follows_heading');
+    await page.click('#sea-apply');
+    const fh = await until('the twin to report follows_heading and a wave direction', async () => {
+      const v = await getJson(`${api}/twins/${id}`);
+      return v.config.sea.encounter_mode === 'follows_heading' && Number.isFinite(v.sea_effective.wave_direction_deg) ? v : null;
+    }, 10000);
+    const beta = fh.sea_effective.wave_direction_deg, setAngle = fh.config.sea.encounter_angle_deg;
+    const turnTo = target - 45;   // -20° or -70°: the encounter angle stays away from following seas
+    const topView = () => page.evaluate(() => ({
+      transform: document.getElementById('tv-waves').getAttribute('transform'),
+      hidden: document.getElementById('tv-waves').classList.contains('hidden'),
+      text: document.getElementById('tv-values').textContent,
+    }));
+    const psiShown0 = Number(/ψ (-?[0-9.]+)°/.exec((await topView()).text)[1]);
+    await page.fill('#heading-num', String(turnTo));
+    await page.press('#heading-num', 'Enter');
+    const chis = new Set();
+    let last = null, turned = 0;
+    await until('the ship to turn 25° with the arrow on β', async () => {
+      const tv = await topView();
+      const psi = Number(/ψ (-?[0-9.]+)°/.exec(tv.text)[1]);
+      const m = /β (-?[0-9.]+)° \(wave direction\) · χ (-?[0-9.]+)° \(encounter\)/.exec(tv.text);
+      const rot = /^rotate\((-?[0-9.e+-]+)\)$/.exec(tv.transform || '');
+      if (tv.hidden || !m || !rot) throw new Error(`top view without the wave direction: "${tv.text}", transform ${tv.transform}`);
+      if (Math.abs(Number(rot[1]) - wrap360(beta)) > 1e-6) throw new Error(`wave arrow at ${rot[1]}°, the server's wave direction β is ${beta}° (ψ ${psi}°)`);
+      if (Number(m[1]) !== Number(wrap360(beta).toFixed(1))) throw new Error(`read-out β ${m[1]}°, the server's is ${beta}°`);
+      const chi = wrap180(beta - psi);
+      if (Math.abs(wrap180(Number(m[2]) - chi)) > 0.15 + 1e-9) throw new Error(`read-out χ ${m[2]}° at ψ ${psi}°: β − ψ is ${chi.toFixed(2)}°`);
+      chis.add(m[2]);
+      last = { psi, chi: Number(m[2]) };
+      turned = Math.abs(wrap180(psi - psiShown0));
+      return turned >= 25;
+    }, 40000, 150);
+    const oldArrowError = Math.abs(wrap180(last.psi + setAngle - beta));
+    if (oldArrowError < 20) throw new Error(`the turn (${turned.toFixed(1)}°) was too small to tell the arrow from ψ + the set angle`);
+    if (chis.size < 2) throw new Error(`the read-out's χ did not change during the turn (${[...chis]})`);
+    log(`follows_heading: β ${beta.toFixed(1)}°; the ship turned ${turned.toFixed(1)}° towards ${turnTo}°, the arrow stayed on β and χ went through ${chis.size} values to ${last.chi}° (= β − ψ; ψ + the set angle would be ${oldArrowError.toFixed(0)}° off)`);
 
     // 4. controller off: the windowed RSR(φ) falls
     const rsrText = async () => {

@@ -6,18 +6,20 @@ export const API = '/api/v1';
 const KEY_STORAGE = 'shiptwin.apiKey';
 
 export class ApiError extends Error {
+  // problem: the RFC 9457 body (docs/api.md "Conventions": type, title, status, detail,
+  // errors?), or null when the answer was none (network error, a proxy's page).
   constructor(status, problem, fallback) {
-    const p = problem && typeof problem === 'object' ? problem : {};
-    super(p.detail || p.title || fallback || `HTTP ${status}`);
+    const p = problem && typeof problem === 'object' ? problem : null;
+    super(p ? p.detail : fallback);
     this.status = status;
     this.problem = p;
   }
   // A one-paragraph explanation naming every bad field, for a message line in the UI.
   describe() {
     const p = this.problem;
-    const fields = Array.isArray(p.errors) ? p.errors.map(e => `${e.pointer || '?'}: ${e.detail || ''}`) : [];
-    if (fields.length) return `${p.title || `HTTP ${this.status}`}\n${fields.join('\n')}`;
-    return p.title ? `${p.title}${p.detail ? ': ' + p.detail : ''}` : this.message;
+    if (!p) return this.message;
+    if (p.errors && p.errors.length) return `${p.title}\n${p.errors.map(e => `${e.pointer}: ${e.detail}`).join('\n')}`;
+    return `${p.title}: ${p.detail}`;
   }
 }
 
@@ -68,7 +70,7 @@ export async function request(method, path, body, { contentType = 'application/j
 
 const enc = encodeURIComponent;
 export const api = {
-  listTwins: (limit = 500, cursor) => request('GET', `${API}/twins?limit=${limit}${cursor ? '&cursor=' + enc(cursor) : ''}`),
+  listTwins: (limit, cursor) => request('GET', `${API}/twins?limit=${limit}${cursor ? '&cursor=' + enc(cursor) : ''}`),
   getTwin: id => request('GET', `${API}/twins/${enc(id)}`),
   createTwin: (config, id) => request('POST', `${API}/twins`, config, { headers: id ? { 'X-Twin-Id': id } : {} }),
   deleteTwin: id => request('DELETE', `${API}/twins/${enc(id)}`),
@@ -79,18 +81,19 @@ export const api = {
   action: (id, what) => request('POST', `${API}/twins/${enc(id)}/${what}`),   // pause | resume | reset
   fork: (id, changes) => request('POST', `${API}/twins/${enc(id)}/fork`, changes || {}),
   forecast: (id, body) => request('POST', `${API}/twins/${enc(id)}/forecast`, body),
-  telemetry: (id, lastS) => telemetryPages(id, lastS),
+  telemetry: (id, lastS, pageSize) => telemetryPages(id, lastS, pageSize),
   events: id => request('GET', `${API}/twins/${enc(id)}/events`),
   version: () => request('GET', `${API}/version`),
+  openapi: () => request('GET', `${API}/openapi.json`),
+  seaStates: () => request('GET', `${API}/sea-states`),
 };
 
 // The telemetry history of the last `lastS` seconds: the server answers pages of at most `limit`
-// frames and a `next_cursor` to continue after the last one; the pages are joined (at most
-// kMaxTelemetryPages of them, newest frames last).
-const kTelemetryPage = 5000;
+// frames (pageSize: the largest the document allows) and a `next_cursor` to continue after the
+// last one; the pages are joined (at most kMaxTelemetryPages of them, newest frames last).
 const kMaxTelemetryPages = 40;
-async function telemetryPages(id, lastS) {
-  const base = `${API}/twins/${enc(id)}/telemetry?limit=${kTelemetryPage}`;
+async function telemetryPages(id, lastS, pageSize) {
+  const base = `${API}/twins/${enc(id)}/telemetry?limit=${pageSize}`;
   const first = await request('GET', `${base}&last_s=${lastS}`, undefined, { accept: 'application/json' });
   const data = first.data;
   let cursor = data.next_cursor;
@@ -101,15 +104,6 @@ async function telemetryPages(id, lastS) {
   }
   data.next_cursor = cursor;
   return first;
-}
-
-// The items of a list answer ({"items": [...]}) or of a bare array.
-export function itemsOf(data, ...keys) {
-  if (Array.isArray(data)) return data;
-  if (data && typeof data === 'object') {
-    for (const k of ['items', ...keys]) if (Array.isArray(data[k])) return data[k];
-  }
-  return [];
 }
 
 // ws:// or wss:// URL for a stream path; the key travels as ?access_token= (browsers cannot set

@@ -4,21 +4,23 @@
 // effective configuration unless the user is editing them; the charts show the server's answer.
 
 import { api } from './api.js';
-import { $, fillSeaSelect, say, isCustomSea, armed, fmt } from './format.js';
+import { $, fillSeaSelect, say, isCustomSea, armed, fmt, short, MODE_LABELS, ENCOUNTER_MODE_LABELS } from './format.js';
+import { applyNumberField, buildFields, fillEnumSelect, firstInvalid, readFields } from './forms.js';
+import { allowedChoices, checkNumber, getAt, rangeText } from './schema.js';
 
-const VSC_GAINS = [
-  ['lambda_roll_per_s', 'λ roll', '1/s'], ['k_roll_rad_s2', 'k roll', 'rad/s²'], ['eps_roll_s_per_rad', 'ε roll', 's/rad'],
-  ['lambda_yaw_per_s', 'λ yaw', '1/s'], ['k_yaw_rad_s2', 'k yaw', 'rad/s²'], ['eps_yaw_s_per_rad', 'ε yaw', 's/rad'],
-];
-const BASELINE_GAINS = [
-  ['k_psi', 'k ψ (rudder per heading error)', ''], ['k_r_s', 'k r', 's'],
-  ['k_phi_n_per_rad', 'k φ', 'N/rad'], ['k_p_n_s_per_rad', 'k p', 'N·s/rad'],
-];
+// Time scales offered in the list (those the document's time_scale range allows).
+const TIME_SCALE_CHOICES = [0.5, 1, 2, 5, 10, 20, 50, 100];
+
+// x wrapped into [min, min + 360) (an angle field whose range is one turn, e.g. [-180, 180)).
+export function wrapTurn(x, min) {
+  return min + ((((x - min) % 360) + 360) % 360);
+}
 
 export class Controls {
   // app: {watchedId(), fleet, watch}
   constructor(app) {
     this.app = app;
+    this.contract = app.contract;
     this.msg = $('controls-msg');
     this.view = null;
     this.dirty = new Set();
@@ -29,35 +31,65 @@ export class Controls {
   id() { return this.app.watchedId(); }
 
   build() {
+    const k = this.contract;
     // heading: slider + number, sent on release / Enter / Set
-    const range = $('heading-range'), num = $('heading-num');
+    this.headingField = k.config('/heading/setpoint_deg');
+    const range = applyNumberField($('heading-range'), this.headingField), num = applyNumberField($('heading-num'), this.headingField);
     range.addEventListener('input', () => { num.value = range.value; this.dirty.add('heading'); });
     range.addEventListener('change', () => this.sendHeading());
     num.addEventListener('input', () => { this.dirty.add('heading'); const v = Number(num.value); if (Number.isFinite(v)) range.value = String(Math.round(v)); });
     num.addEventListener('keydown', ev => { if (ev.key === 'Enter') { ev.preventDefault(); this.sendHeading(); } });
     $('heading-set').addEventListener('click', () => this.sendHeading());
 
-    // sea
+    // sea: the presets of GET /sea-states, or Hs / T1; the angle and its frame
     const sea = $('sea-select');
-    fillSeaSelect(sea, { custom: true });
+    fillSeaSelect(sea, k.seaStates, { custom: true });
     sea.addEventListener('change', () => { this.dirty.add('sea'); this.showCustomSea(); });
-    for (const id of ['sea-hs', 'sea-t1', 'enc-mode']) $(id).addEventListener('input', () => this.dirty.add('sea'));
-    const er = $('enc-range'), en = $('enc-num');
+    applyNumberField($('sea-hs'), k.config('/sea/hs_m'));
+    applyNumberField($('sea-t1'), k.config('/sea/t1_s'));
+    fillEnumSelect($('enc-mode'), k.config('/sea/encounter_mode'), { labels: ENCOUNTER_MODE_LABELS });
+    for (const id of ['sea-hs', 'sea-t1']) $(id).addEventListener('input', () => this.dirty.add('sea'));
+    $('enc-mode').addEventListener('change', () => this.dirty.add('sea'));
+    const angle = k.config('/sea/encounter_angle_deg');
+    const er = applyNumberField($('enc-range'), angle), en = applyNumberField($('enc-num'), angle);
     er.addEventListener('input', () => { en.value = er.value; this.dirty.add('sea'); });
     en.addEventListener('input', () => { this.dirty.add('sea'); const v = Number(en.value); if (Number.isFinite(v)) er.value = String(Math.round(v)); });
     $('sea-apply').addEventListener('click', () => this.sendSea());
     this.showCustomSea();
 
-    // controller
-    for (const b of $('mode-seg').querySelectorAll('button')) {
-      b.addEventListener('click', () => this.sendController({ mode: b.dataset.mode }));
+    // controller: a button per mode of the document's enum; a gains box per object under
+    // /controller (each with every field the document lists, its range and unit)
+    const seg = $('mode-seg');
+    seg.textContent = '';
+    for (const mode of k.config('/controller/mode').options) {
+      const b = document.createElement('button');
+      b.dataset.mode = mode;
+      b.textContent = MODE_LABELS[mode] || mode;
+      b.addEventListener('click', () => this.sendController({ mode }));
+      seg.append(b);
     }
-    this.buildGains('gains-vsc', 'VSC (sliding mode, docs/model.md §4)', VSC_GAINS, 'vsc');
-    this.buildGains('gains-baseline', 'PD baseline (docs/model.md §7)', BASELINE_GAINS, 'baseline');
+    const box = $('gains');
+    box.textContent = '';
+    this.gainInputs = [];
+    for (const group of k.configFields('/controller').filter(f => f.kind === 'object')) {
+      const div = document.createElement('div');
+      div.className = 'gains';
+      div.id = `gains-${group.name}`;
+      const h = document.createElement('h3');
+      h.textContent = `${MODE_LABELS[group.name] || group.name}${group.summary ? ` — ${group.summary}` : ''}`;
+      div.append(h);
+      this.gainInputs.push(...buildFields(div, group.fields, { idPrefix: 'gain', onInput: () => this.dirty.add('gains') }));
+      box.append(div);
+    }
     $('gains-apply').addEventListener('click', () => this.sendGains());
 
-    // time scale
-    $('ts-select').addEventListener('change', () => { $('ts-num').value = $('ts-select').value; this.sendTimeScale(Number($('ts-select').value)); });
+    // time scale: the list's choices within the document's range, or any number in it
+    this.timeScaleField = k.config('/time_scale');
+    const ts = $('ts-select');
+    ts.textContent = '';
+    for (const v of allowedChoices(this.timeScaleField, TIME_SCALE_CHOICES)) ts.append(new Option(v === 1 ? '1× real time' : `${v}×`, String(v)));
+    applyNumberField($('ts-num'), this.timeScaleField);
+    ts.addEventListener('change', () => { $('ts-num').value = ts.value; this.sendTimeScale(Number(ts.value)); });
     $('ts-num').addEventListener('keydown', ev => { if (ev.key === 'Enter') { ev.preventDefault(); this.sendTimeScale(Number($('ts-num').value)); } });
     $('ts-num').addEventListener('change', () => this.sendTimeScale(Number($('ts-num').value)));
 
@@ -67,28 +99,6 @@ export class Controls {
     $('b-reset').addEventListener('click', ev => { if (armed(ev.currentTarget, 'Reset?')) this.action('reset'); });
     $('b-fork').addEventListener('click', () => this.id() && this.app.fleet.fork(this.id()));
     $('b-delete').addEventListener('click', ev => { if (this.id() && armed(ev.currentTarget, 'Delete?')) this.app.fleet.remove(this.id()); });
-  }
-
-  buildGains(boxId, title, fields, group) {
-    const box = $(boxId);
-    const h = document.createElement('h3');
-    h.textContent = title;
-    box.append(h);
-    for (const [key, label, unit] of fields) {
-      const id = `gain-${group}-${key}`;
-      const l = document.createElement('label');
-      l.htmlFor = id;
-      l.textContent = `${label}${unit ? ` [${unit}]` : ''}`;
-      const input = document.createElement('input');
-      input.type = 'number';
-      input.step = 'any';
-      input.min = '0';
-      input.id = id;
-      input.dataset.group = group;
-      input.dataset.key = key;
-      input.addEventListener('input', () => this.dirty.add('gains'));
-      box.append(l, input);
-    }
   }
 
   showCustomSea() {
@@ -110,26 +120,24 @@ export class Controls {
     const c = view.config;
     const focused = document.activeElement;
     const free = (key, ...ids) => !this.dirty.has(key) && !ids.some(id => $(id) === focused);
-    if (c.heading && free('heading', 'heading-range', 'heading-num')) {
+    if (free('heading', 'heading-range', 'heading-num')) {
       const sp = c.heading.setpoint_deg;
-      if (Number.isFinite(sp)) { $('heading-num').value = String(+sp.toFixed(3)); $('heading-range').value = String(Math.round(sp)); }
+      if (Number.isFinite(sp)) { $('heading-num').value = short(sp); $('heading-range').value = String(Math.round(sp)); }
     }
-    if (c.sea && free('sea', 'sea-select', 'sea-hs', 'sea-t1', 'enc-range', 'enc-num', 'enc-mode')) {
+    if (free('sea', 'sea-select', 'sea-hs', 'sea-t1', 'enc-range', 'enc-num', 'enc-mode')) {
       const s = c.sea;
-      $('sea-select').value = isCustomSea(s) ? 'custom' : String(s.sea_state);
+      $('sea-select').value = isCustomSea(s, this.contract.seaStates) ? 'custom' : String(s.sea_state);
       $('sea-hs').value = Number.isFinite(s.hs_m) ? String(s.hs_m) : '';
       $('sea-t1').value = Number.isFinite(s.t1_s) ? String(s.t1_s) : '';
-      if (Number.isFinite(s.encounter_angle_deg)) { $('enc-num').value = String(+s.encounter_angle_deg.toFixed(2)); $('enc-range').value = String(Math.round(s.encounter_angle_deg)); }
-      if (s.encounter_mode) $('enc-mode').value = s.encounter_mode;
+      if (Number.isFinite(s.encounter_angle_deg)) { $('enc-num').value = short(s.encounter_angle_deg, 2); $('enc-range').value = String(Math.round(s.encounter_angle_deg)); }
+      $('enc-mode').value = s.encounter_mode;
       this.showCustomSea();
     }
-    const ctrl = c.controller || {};
-    for (const b of $('mode-seg').querySelectorAll('button')) b.classList.toggle('on', b.dataset.mode === ctrl.mode);
+    for (const b of $('mode-seg').querySelectorAll('button')) b.classList.toggle('on', b.dataset.mode === c.controller.mode);
     if (free('gains')) {
-      for (const input of document.querySelectorAll('#gains-vsc input, #gains-baseline input')) {
+      for (const input of this.gainInputs) {
         if (input === focused) continue;
-        const g = ctrl[input.dataset.group];
-        const v = g ? g[input.dataset.key] : undefined;
+        const v = getAt(c, input.dataset.pointer);
         input.value = Number.isFinite(v) ? String(v) : '';
       }
     }
@@ -142,17 +150,13 @@ export class Controls {
     if (this.app.forecast) this.app.forecast.sync(view);
   }
 
-  // The browser's own range check of the inputs (min/max/step from the contract) before a
-  // request: a refused request is a console error, and the message here is quicker.
-  invalid(label, ids) {
-    for (const id of ids) {
-      const el = typeof id === 'string' ? $(id) : id;
-      if (!el.disabled && !el.checkValidity()) {
-        say(this.msg, `${label}: ${el.getAttribute('aria-label') || el.id} — ${el.validationMessage}`);
-        return true;
-      }
-    }
-    return false;
+  // The range check of the inputs (the document's ranges) before a request: a refused request
+  // is a console error, and the message here is quicker.
+  invalid(label, controls) {
+    const bad = firstInvalid(controls.map(c => (typeof c === 'string' ? $(c) : c)));
+    if (!bad) return false;
+    say(this.msg, `${label}: ${bad.el.getAttribute('aria-label') || bad.el.dataset.pointer || bad.el.id} — ${bad.message}`);
+    return true;
   }
 
   async run(label, fn, dirtyKey, okText) {
@@ -169,10 +173,14 @@ export class Controls {
   }
 
   sendHeading() {
+    const f = this.headingField;
     const v = Number($('heading-num').value);
-    if (!Number.isFinite(v)) { say(this.msg, 'Heading: enter a number of degrees in [−180, 180).'); return; }
-    // the API takes [-180, 180): wrap what the user typed
-    const sp = ((((v + 180) % 360) + 360) % 360) - 180;
+    if ($('heading-num').value.trim() === '' || !Number.isFinite(v)) { say(this.msg, `Heading: enter a number of degrees in ${rangeText(f)}.`); return; }
+    // a range of one turn ([-180, 180)): wrap what the user typed into it
+    const turn = f.min !== null && f.max !== null && f.max - f.min === 360;
+    const sp = turn ? wrapTurn(v, f.min) : v;
+    const why = checkNumber(f, sp);
+    if (why) { say(this.msg, `Heading: ${why}.`); return; }
     this.run('Heading', id => api.setHeading(id, sp), 'heading', `Setpoint ${fmt(sp, 1, '°')} sent; ψd in the chart is what the server now streams.`);
   }
 
@@ -193,22 +201,20 @@ export class Controls {
   }
 
   sendController(body) {
-    this.run('Controller', id => api.setController(id, body), null, `Controller → ${body.mode}.`);
+    this.run('Controller', id => api.setController(id, body), null, `Controller → ${MODE_LABELS[body.mode] || body.mode}.`);
   }
 
+  // Every gain shown (the twin's values, edited or not), merged onto the current controller.
   sendGains() {
-    if (this.invalid('Gains', [...document.querySelectorAll('#gains-vsc input, #gains-baseline input')])) return;
-    const ctrl = (this.view && this.view.config && this.view.config.controller) || {};
-    const body = { mode: ctrl.mode || 'vsc', vsc: {}, baseline: {} };
-    for (const input of document.querySelectorAll('#gains-vsc input, #gains-baseline input')) {
-      if (input.value.trim() === '') continue;
-      body[input.dataset.group][input.dataset.key] = Number(input.value);
-    }
+    if (this.invalid('Gains', this.gainInputs)) return;
+    const body = readFields(this.gainInputs, { strip: '/controller' });
+    if (!Object.keys(body).length) { say(this.msg, 'Gains: nothing to apply.'); return; }
     this.run('Gains', id => api.setController(id, body), 'gains', 'Gains applied.');
   }
 
   sendTimeScale(v) {
-    if (!Number.isFinite(v) || v <= 0 || v > 100) { say(this.msg, 'Time scale: a number in (0, 100].'); return; }
+    const why = checkNumber(this.timeScaleField, v);
+    if (why) { say(this.msg, `Time scale: ${why} (${rangeText(this.timeScaleField)}).`); return; }
     this.run('Time scale', id => api.patchTwin(id, { time_scale: v }), 'ts', `Time scale ${v}×.`);
   }
 

@@ -2,20 +2,23 @@
 // events), with live RSR, setpoint and status from the multiplexed stream (/api/v1/stream,
 // subscribe at a low rate). Create (presets or custom), delete, pick one to watch (fork: the watched twin's header).
 
-import { api, itemsOf, wsUrl } from './api.js';
+import { api, wsUrl } from './api.js';
 import { ReconnectingSocket } from './socket.js';
-import { $, fmt, seaLabel, modeLabel, setText, fillSeaSelect, say, armed, SEA_PRESETS } from './format.js';
+import { $, fmt, seaLabel, modeLabel, setText, say, armed, presetFor, presetLabel, short } from './format.js';
+import { applyNumberField, buildFields, firstInvalid, readFields } from './forms.js';
+import { checkNumber } from './schema.js';
 
 const FLEET_HZ = 2;
-const LIST_LIMIT = 500;
 const REFRESH_MS = 5000;
-// The paper's cases (Carletti et al. 2010, §4.2): sea states 3 and 5 at 45°, 90°, 135°.
+// The paper's cases (Carletti et al. 2010, §4.2): sea states 3 and 5 at 45°, 90°, 135° (their
+// Hs and T1 are the server's, GET /sea-states).
 const PAPER_CASES = [3, 5].flatMap(ss => [45, 90, 135].map(a => ({ ss, a })));
 
 export class Fleet {
   // app: {watch(id), unwatch(reason), watchedId(), onSocketState(name, st)}
   constructor(app) {
     this.app = app;
+    this.contract = app.contract;
     this.twins = new Map();      // id -> {view, live}
     this.rows = new Map();       // id -> {tr, cells}
     this.subscribed = new Set();
@@ -37,11 +40,11 @@ export class Fleet {
     if (this.refreshing) { this.again = true; return this.refreshing; }
     this.refreshing = (async () => {
       try {
-        const { data } = await api.listTwins(LIST_LIMIT);
-        const items = itemsOf(data);
+        // the largest page the document allows
+        const limit = this.contract.query('/api/v1/twins', 'get', 'limit').max;
+        const { data } = await api.listTwins(limit);
         const seen = new Set();
-        for (const v of items) {
-          if (!v || typeof v.id !== 'string') continue;
+        for (const v of data.items) {
           seen.add(v.id);
           const t = this.twins.get(v.id);
           if (t) t.view = { ...t.view, ...v };
@@ -49,8 +52,8 @@ export class Fleet {
         }
         for (const id of [...this.twins.keys()]) if (!seen.has(id)) this.twins.delete(id);
         const more = $('fleet-more');
-        more.classList.toggle('hidden', !(data && data.next_cursor));
-        more.textContent = data && data.next_cursor ? `Showing the first ${LIST_LIMIT} twins.` : '';
+        more.classList.toggle('hidden', !data.next_cursor);
+        more.textContent = data.next_cursor ? `Showing the first ${limit} twins.` : '';
         this.app.onRestOk();
         this.render();
         this.syncSubscriptions();
@@ -80,15 +83,14 @@ export class Fleet {
       t.live = m;
       this.updateRow(m.twin);
     } else if (m.type === 'event') {
-      const id = m.twin || (m.twin_id ?? null);
-      if (m.kind === 'deleted' && id) {
-        this.twins.delete(id);
-        this.subscribed.delete(id);
+      if (m.kind === 'deleted') {
+        this.twins.delete(m.twin);
+        this.subscribed.delete(m.twin);
         this.render();
       } else {
         this.scheduleRefresh();
       }
-    } else if (m.type === 'hello' && m.twin && m.twin.id) {
+    } else if (m.type === 'hello' && m.twin) {
       const t = this.twins.get(m.twin.id);
       if (t) { t.view = { ...t.view, ...m.twin }; this.updateRow(m.twin.id); }
     }
@@ -101,7 +103,7 @@ export class Fleet {
 
   render() {
     const ids = [...this.twins.keys()].sort((a, b) => {
-      const na = this.twins.get(a).view.name || a, nb = this.twins.get(b).view.name || b;
+      const na = this.twins.get(a).view.name, nb = this.twins.get(b).view.name;
       return na.localeCompare(nb) || a.localeCompare(b);
     });
     for (const [id, row] of this.rows) if (!this.twins.has(id)) { row.tr.remove(); this.rows.delete(id); }
@@ -145,14 +147,14 @@ export class Fleet {
   updateRow(id) {
     const row = this.rows.get(id), t = this.twins.get(id);
     if (!row || !t) return;
-    const v = t.view, c = v.config || {}, live = t.live || {};
-    const sea = c.sea || {};
-    setText(row.cells.name, v.name || id);
-    row.cells.name.title = `${v.name || id} (${id})`;
-    setText(row.cells.sea, `${seaLabel(sea)} ${fmt(sea.encounter_angle_deg, 0, '°')}`);
-    const sp = Number.isFinite(live.psi_d_deg) ? live.psi_d_deg : c.heading ? c.heading.setpoint_deg : null;
+    const v = t.view, c = v.config, live = t.live;
+    setText(row.cells.name, v.name);
+    row.cells.name.title = `${v.name} (${id})`;
+    // χ now (sea_effective): in follows_heading it changes as the ship turns
+    setText(row.cells.sea, `${seaLabel(c.sea, this.contract.seaStates)} ${fmt(v.sea_effective.encounter_angle_deg, 0, '°')}`);
+    const sp = Number.isFinite(live.psi_d_deg) ? live.psi_d_deg : c.heading.setpoint_deg;
     setText(row.cells.sp, fmt(sp, 0, '°'));
-    setText(row.cells.ctrl, modeLabel(c.controller && c.controller.mode));
+    setText(row.cells.ctrl, modeLabel(c.controller.mode));
     setText(row.cells.rsr, fmt(live.rsr_roll_pct, 0, ' %'));
     const status = live.status || v.status || '—';
     setText(row.cells.status, status);
@@ -163,11 +165,11 @@ export class Fleet {
   markWatched() { for (const id of this.rows.keys()) this.updateRow(id); }
 
   // Creates a twin and watches it. body: a twin configuration.
-  async create(body, id) {
+  async create(body) {
     const msg = $('create-msg');
     try {
-      const { data } = await api.createTwin(body, id);
-      say(msg, `Created ${data.name || data.id}.`, true);
+      const { data } = await api.createTwin(body);
+      say(msg, `Created ${data.name}.`, true);
       this.twins.set(data.id, { view: data, live: {} });
       this.render();
       this.syncSubscriptions();
@@ -181,7 +183,7 @@ export class Fleet {
 
   async fork(id) {
     const t = this.twins.get(id);
-    const name = `${(t && t.view.name) || id} fork`.slice(0, 64);
+    const name = `${t ? t.view.name : id} fork`.slice(0, this.contract.field('ForkRequest', '/name').maxLength);
     const msg = $('create-msg');
     try {
       const { data } = await api.fork(id, { name });
@@ -212,55 +214,66 @@ export class Fleet {
 
   buildPresets() {
     const box = $('presets');
-    for (const { ss, a } of PAPER_CASES) {
+    const presets = this.contract.seaStates;
+    const cases = PAPER_CASES.filter(({ ss }) => presetFor(presets, ss));
+    for (const { ss, a } of cases) {
       const b = document.createElement('button');
-      const p = SEA_PRESETS[ss];
+      const p = presetFor(presets, ss);
       b.dataset.preset = `ss${ss}-${a}`;
-      b.title = `Sea state ${ss} (Hs ${p.hs} m, T1 ${p.t1} s), encounter angle ${a}°, VSC`;
+      b.title = `Sea state ${ss} (Hs ${short(p.hs_m)} m, T1 ${short(p.t1_s)} s), encounter angle ${a}°, VSC`;
       const strong = document.createElement('b');
       strong.textContent = `SS${ss} ${a}°`;
       const small = document.createElement('span');
       small.textContent = a === 90 ? 'beam seas' : a < 90 ? 'quartering' : 'bow seas';
       b.append(strong, small);
-      b.addEventListener('click', () => this.create({
-        name: `SS${ss} ${a}°`,
-        sea: { sea_state: ss, encounter_angle_deg: a },
-        controller: { mode: 'vsc' },
-        time_scale: this.timeScale(),
-      }));
+      b.addEventListener('click', () => {
+        const ts = this.timeScale();
+        if (ts === null) return;
+        this.create({ name: `SS${ss} ${a}°`, sea: { sea_state: ss, encounter_angle_deg: a }, controller: { mode: 'vsc' }, time_scale: ts });
+      });
       box.append(b);
     }
+    const hint = $('presets-hint');
+    const used = [...new Set(cases.map(c => c.ss))].map(ss => presetFor(presets, ss));
+    hint.textContent = `The paper's cases: ${used.map(p => `sea state ${p.sea_state} (Hs ${short(p.hs_m)} m)`).join(' or ')}, waves from 45°, 90° (beam) or 135°.`;
+    const ts = this.contract.config('/time_scale');
+    applyNumberField($('new-time-scale'), ts).value = String(ts.default);
   }
 
+  // The time scale for a new twin, or null (and a message) when it is out of the document's range.
   timeScale() {
-    const v = parseFloat($('new-time-scale').value);
-    return Number.isFinite(v) && v > 0 ? v : 1;
+    const field = this.contract.config('/time_scale');
+    const v = Number($('new-time-scale').value);
+    const why = checkNumber(field, v);
+    if (why) { say($('create-msg'), `Time scale: ${why}.`); return null; }
+    return v;
   }
 
+  // The custom form: every field of the document's TwinConfig (objects as collapsed groups),
+  // the sea state as the list of the server's presets. Only the fields filled in are sent.
   buildCustomForm() {
-    const sea = $('c-sea');
-    fillSeaSelect(sea, { custom: true });
-    sea.value = '5';
-    sea.addEventListener('change', () => {
-      const custom = sea.value === 'custom';
-      $('c-hs').disabled = !custom;
-      $('c-t1').disabled = !custom;
-    });
+    const presets = this.contract.seaStates;
+    const special = field => {
+      if (field.pointer !== '/sea/sea_state') return null;
+      const sel = document.createElement('select');
+      sel.append(new Option(`(default${field.default !== undefined ? `: SS${field.default}` : ''})`, ''));
+      for (const p of presets) sel.append(new Option(presetLabel(p), String(p.sea_state)));
+      sel.title = field.description;
+      return sel;
+    };
+    this.customControls = buildFields($('custom-fields'), this.contract.configFields(), { idPrefix: 'c', special });
     $('custom-form').addEventListener('submit', ev => {
       ev.preventDefault();
-      const num = id => { const v = $(id).value.trim(); return v === '' ? undefined : Number(v); };
-      const body = { sea: {}, heading: {}, controller: { mode: $('c-mode').value }, time_scale: this.timeScale() };
-      const name = $('c-name').value.trim();
-      if (name) body.name = name;
-      if (sea.value === 'custom') { body.sea.hs_m = num('c-hs'); body.sea.t1_s = num('c-t1'); }
-      else body.sea.sea_state = Number(sea.value);
-      const angle = num('c-angle'); if (angle !== undefined) body.sea.encounter_angle_deg = angle;
-      const sp = num('c-heading'); if (sp !== undefined) body.heading.setpoint_deg = sp;
-      const speed = num('c-speed'); if (speed !== undefined) body.speed_mps = speed;
-      body.model_variant = $('c-model').value;
-      const seed = num('c-seed'); if (seed !== undefined) body.seed = seed;
-      const id = $('c-id').value.trim();
-      this.create(body, id || undefined);
+      const msg = $('create-msg');
+      const bad = firstInvalid(this.customControls);
+      if (bad) { say(msg, `${bad.el.dataset.pointer}: ${bad.message}`); return; }
+      const body = readFields(this.customControls);
+      if (body.time_scale === undefined) {
+        const ts = this.timeScale();
+        if (ts === null) return;
+        body.time_scale = ts;
+      }
+      this.create(body);
     });
   }
 }

@@ -3,7 +3,13 @@
 // beside the live ones (the live twin is untouched).
 
 import { api } from './api.js';
-import { $, fmt, fmtPct, fmtKn, fillSeaSelect, say, seaLabel } from './format.js';
+import { $, fmt, fmtPct, fmtKn, fillSeaSelect, say, seaLabel, modeLabel, MODE_LABELS } from './format.js';
+import { fillEnumSelect } from './forms.js';
+import { allowedChoices } from './schema.js';
+
+// Horizons offered (those the document's horizon_s range allows); 10 min is preselected.
+const HORIZON_CHOICES_S = [120, 300, 600, 1800];
+const DEFAULT_HORIZON_S = 600;
 
 const ROWS = [
   ['RSR(φ)', m => fmtPct(m.rsr_roll_pct)],
@@ -19,10 +25,16 @@ const ROWS = [
 export class Forecast {
   constructor(app) {
     this.app = app;
+    this.contract = app.contract;
     this.msg = $('fc-msg');
     this.view = null;
     this.lastSeaKey = null;
     this.busy = false;
+    fillEnumSelect($('fc-mode'), this.contract.config('/controller/mode'), { labels: MODE_LABELS, blank: 'as now' });
+    const hz = $('fc-horizon');
+    for (const s of allowedChoices(this.contract.field('ForecastRequest', '/horizon_s'), HORIZON_CHOICES_S)) {
+      hz.append(new Option(`${s / 60} min`, String(s), false, s === DEFAULT_HORIZON_S));
+    }
     $('fc-run').addEventListener('click', () => this.run());
     $('fc-sea').addEventListener('change', () => { this.userPicked = true; });
     this.setEnabled(false);
@@ -36,14 +48,16 @@ export class Forecast {
   sync(view) {
     this.view = view;
     this.setEnabled(!!view);
-    const sea = view && view.config ? view.config.sea : null;
+    const sea = view ? view.config.sea : null;
     const key = sea ? JSON.stringify(sea) : null;
     if (key === this.lastSeaKey) return;
     this.lastSeaKey = key;
     const sel = $('fc-sea');
     const keep = this.userPicked ? sel.value : null;
-    fillSeaSelect(sel, { extra: [['', `as now (${seaLabel(sea)})`]] });
-    const worse = sea && Number.isInteger(sea.sea_state) ? Math.min(6, sea.sea_state + 1) : null;
+    const presets = this.contract.seaStates;
+    fillSeaSelect(sel, presets, { extra: [['', `as now (${seaLabel(sea, presets)})`]] });
+    // the next preset up, or the last one
+    const worse = sea ? (presets.find(p => p.sea_state > sea.sea_state) || presets[presets.length - 1]).sea_state : null;
     sel.value = keep !== null && [...sel.options].some(o => o.value === keep) ? keep : worse !== null ? String(worse) : '';
     $('fc-table').classList.add('hidden');
   }
@@ -65,8 +79,9 @@ export class Forecast {
     const t0 = performance.now();
     try {
       const { data } = await api.forecast(id, body);
-      const predicted = blockOf(data);
-      const live = this.app.watch.view ? blockOf(this.app.watch.view) : null;
+      // the window metrics of the answer and of the live twin (docs/api.md "Forecast", "Twin view")
+      const predicted = data.metrics.window;
+      const live = this.app.watch.view ? this.app.watch.view.metrics.window : null;
       this.render(live, predicted, data, horizon, changes);
       say(this.msg, `Predicted in ${((performance.now() - t0) / 1000).toFixed(1)} s (wall) for ${horizon} s of ship time.`, true);
     } catch (e) {
@@ -89,17 +104,9 @@ export class Forecast {
       }
       body.append(tr);
     }
-    const what = [changes.sea ? `SS${changes.sea.sea_state}` : null, changes.controller ? changes.controller.mode : null].filter(Boolean).join(', ');
-    const at = Number.isFinite(data && data.t_s) ? ` (t = ${fmt(data.t_s, 0)} s)` : '';
+    const what = [changes.sea ? `SS${changes.sea.sea_state}` : null, changes.controller ? modeLabel(changes.controller.mode) : null].filter(Boolean).join(', ');
+    const at = ` (t = ${fmt(data.t_s, 0)} s)`;
     $('fc-col').textContent = `in ${horizon / 60} min${what ? ', ' + what : ''}${at}`;
     $('fc-table').classList.remove('hidden');
   }
-}
-
-// The window metrics block of a twin view / forecast answer ({metrics: {window, since_reset}}).
-function blockOf(d) {
-  if (!d || typeof d !== 'object') return null;
-  const m = d.metrics || d.predicted_metrics || d.predicted || d;
-  if (m.window) return m.window;
-  return m;
 }

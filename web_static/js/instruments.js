@@ -1,6 +1,15 @@
-// The two instruments: a top view (north up: ship heading ψ, setpoint ψd on the rim, wave
-// direction) and a heel indicator seen from astern (controlled φ and the uncontrolled shadow).
+// The two instruments: a top view (north up: ship heading ψ, setpoint ψd on the rim, the waves)
+// and a heel indicator seen from astern (controlled φ and the uncontrolled shadow).
 // Plain SVG in index.html; this module only moves its parts with the transform attribute.
+//
+// The waves are drawn from the twin view's `sea_effective` (docs/api.md "Twin view"), named as
+// the API names them: β = `wave_direction_deg`, where the waves travel to (clockwise from north;
+// in follows_heading, fixed in space) and χ = `encounter_angle_deg`, the encounter angle
+// (0 following, 180 head seas), with χ = β − ψ. With β the arrow points to β and χ is worked out
+// from each frame's ψ, so both follow a turn at once; in fixed mode (β null) the sea turns with
+// the ship and the arrow points to ψ + χ.
+
+import { wrap180, wrap360 } from './format.js';
 
 const SVGNS = 'http://www.w3.org/2000/svg';
 
@@ -11,7 +20,26 @@ function el(name, attrs, parent) {
   return e;
 }
 const f1 = v => (Number.isFinite(v) ? v.toFixed(1) : '—');
-const wrap360 = d => ((d % 360) + 360) % 360;
+
+// Where the wave arrow points and what the read-out says, from a frame's ψ (deg, unwrapped) and
+// the twin view's sea_effective; null when there are no waves to draw (calm, or no ψ yet).
+// {toDeg: bearing the waves travel to, chiDeg: encounter angle now, betaDeg: β or null}.
+export function waveArrow(psiDeg, seaEffective) {
+  const e = seaEffective;
+  if (!e || !(e.hs_m > 0) || !Number.isFinite(psiDeg)) return null;
+  if (Number.isFinite(e.wave_direction_deg)) {
+    const beta = e.wave_direction_deg;
+    return { toDeg: wrap360(beta), chiDeg: wrap180(beta - psiDeg), betaDeg: wrap360(beta) };
+  }
+  if (!Number.isFinite(e.encounter_angle_deg)) return null;
+  return { toDeg: wrap360(psiDeg + e.encounter_angle_deg), chiDeg: wrap180(e.encounter_angle_deg), betaDeg: null };
+}
+
+export function waveText(arrow) {
+  if (!arrow) return 'calm';
+  const chi = `χ ${f1(arrow.chiDeg)}° (encounter)`;
+  return arrow.betaDeg === null ? `${chi}, turning with the ship` : `β ${f1(arrow.betaDeg)}° (wave direction) · ${chi}`;
+}
 
 export class Instruments {
   constructor() {
@@ -25,7 +53,6 @@ export class Instruments {
     this.drawDialTicks(document.getElementById('tv-ticks'));
     this.drawHeelScale(document.getElementById('heel-ticks'));
     this.drawWaves();
-    this.encounterDeg = null;
   }
 
   drawDialTicks(g) {
@@ -61,24 +88,21 @@ export class Instruments {
     this.waves.classList.add('hidden');
   }
 
-  // frame: telemetry (psi_deg, psi_d_deg, phi_deg, phi_shadow_deg); sea: effective sea config.
-  update(frame, sea) {
+  // frame: telemetry (psi_deg, psi_d_deg, phi_deg, phi_shadow_deg); seaEffective: the twin
+  // view's sea_effective.
+  update(frame, seaEffective) {
     if (!frame) return;
     const psi = frame.psi_deg, psiD = frame.psi_d_deg;
     if (Number.isFinite(psi)) this.ship.setAttribute('transform', `rotate(${psi})`);
     if (Number.isFinite(psiD)) this.setpoint.setAttribute('transform', `rotate(${psiD})`);
-    let waveText = 'calm';
-    if (sea && Number.isFinite(sea.encounter_angle_deg) && sea.sea_state !== 0 && Number.isFinite(psi)) {
-      // Encounter angle beta: 0 = following, 180 = head seas; propagation bearing = psi + beta
-      // (docs/physics.md, follows_heading: angle = wave direction - psi).
-      const chi = psi + sea.encounter_angle_deg;
-      this.waves.setAttribute('transform', `rotate(${chi})`);
+    const arrow = waveArrow(psi, seaEffective);
+    if (arrow) {
+      this.waves.setAttribute('transform', `rotate(${arrow.toDeg})`);
       this.waves.classList.remove('hidden');
-      waveText = `to ${wrap360(chi).toFixed(0)}° (β ${f1(sea.encounter_angle_deg)}°)`;
     } else {
       this.waves.classList.add('hidden');
     }
-    this.tvValues.textContent = `ψ ${f1(wrap360(psi))}° · ψd ${f1(psiD)}° · waves ${waveText}`;
+    this.tvValues.textContent = `ψ ${f1(wrap360(psi))}° · ψd ${f1(psiD)}° · waves ${waveText(arrow)}`;
     const phi = frame.phi_deg, sh = frame.phi_shadow_deg;
     if (Number.isFinite(phi)) this.heelShip.setAttribute('transform', `rotate(${phi})`);
     if (Number.isFinite(sh)) this.heelShadow.setAttribute('transform', `rotate(${sh})`);

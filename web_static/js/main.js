@@ -1,6 +1,8 @@
 // shiptwin dashboard: wires the fleet list, the watched twin (charts, instruments, read-outs),
 // the controls, the forecast and the connection badge together. Talks only to the public API
 // (docs/api.md). No framework; charts by uPlot (vendor/, assembled by the web_static target).
+// The forms are built from the server's OpenAPI document and sea-state presets (js/contract.js),
+// read before anything else.
 
 import { api, getKey, setKey, onAuthProblem } from './api.js';
 import { Charts } from './charts.js';
@@ -9,19 +11,32 @@ import { Fleet } from './fleet.js';
 import { Watch } from './watch.js';
 import { Controls } from './controls.js';
 import { Forecast } from './forecast.js';
+import { ContractLoader } from './contract.js';
 import { $, say, setText } from './format.js';
 
 const app = {
   sockets: { fleet: { state: 'idle' }, watch: { state: 'idle' } },
   restDown: null,
+  contract: null,
+  contractWait: null,
   watchedId: () => app.watch.id,
 };
 
-function boot() {
+async function boot() {
   const figures = {};
   for (const n of ['roll', 'yaw', 'rudder', 'fin', 'eta']) figures[n] = $(`chart-${n}`);
   app.charts = new Charts(figures);
   app.instruments = new Instruments();
+  setupKey();
+  setInterval(renderConnection, 500);
+  renderConnection();
+
+  // 1. the contract (the forms need it): retried until the server answers
+  app.contractLoader = new ContractLoader(st => { app.contractWait = { ...st, since: Date.now() }; renderConnection(); });
+  app.contract = await app.contractLoader.load();
+  app.contractWait = null;
+
+  // 2. everything else
   app.watch = new Watch(app, app.charts, app.instruments);
   app.controls = new Controls(app);
   app.forecast = new Forecast(app);
@@ -72,14 +87,9 @@ function boot() {
     });
   }
 
-  setupKey();
-  setInterval(renderConnection, 500);
-  renderConnection();
-
   api.version().then(({ data }) => {
-    if (!data || typeof data !== 'object') return;
-    const build = data.build && typeof data.build === 'object' ? [data.build.type, data.build.compiler && `gcc ${data.build.compiler}`].filter(Boolean).join(', ') : data.build;
-    setText($('version'), [data.version, build, data.schema_version && `schema ${data.schema_version}`].filter(Boolean).join(' · '));
+    const build = `${data.build.type}, gcc ${data.build.compiler}`;
+    setText($('version'), `${data.version} · ${build} · schema ${data.schema_version}`);
   }).catch(() => {});
 
   // First view: the twin named in the URL, else the first twin of the fleet (the demo twin).
@@ -106,7 +116,13 @@ function renderConnection() {
   const f = app.sockets.fleet, w = app.sockets.watch;
   let cls = 'conn-live', msg;
   const waiting = [f, w].find(s => s.state === 'waiting');
-  if (app.restDown && waiting) {
+  const cw = app.contractWait;
+  if (!app.contract) {
+    const down = cw !== null && cw !== undefined && cw.error.status === 0;
+    cls = down ? 'conn-down' : 'conn-connecting';
+    if (!cw) msg = 'Reading the API description…';
+    else msg = `${down ? 'Server unreachable' : `Cannot read the API description (${cw.error.describe ? cw.error.describe() : cw.error.message})`} — retrying in ${retryIn(cw)} (attempt ${cw.attempt})`;
+  } else if (app.restDown && waiting) {
     cls = 'conn-down';
     msg = `Server unreachable — retrying in ${retryIn(waiting)} (attempt ${waiting.attempt})`;
   } else if (waiting) {
@@ -159,6 +175,7 @@ function setupKey() {
 }
 
 function reconnectAll() {
+  if (!app.contract) { app.contractLoader.retryNow(); return; }
   app.fleet.socket.reconnectNow();
   if (app.watch.socket) app.watch.socket.reconnectNow();
   app.fleet.refresh();

@@ -2,11 +2,26 @@
 // (0.5 s, 1 s, 2 s, ... up to 15 s), reporting its state so the page can show it plainly.
 // The owner resumes its own protocol in onOpen (e.g. `resume since_seq`, re-subscribe).
 
-const BASE_DELAY_MS = 500;
-const MAX_DELAY_MS = 15000;
+export const BASE_DELAY_MS = 500;
+export const MAX_DELAY_MS = 15000;
 const PING_EVERY_MS = 20000;
 // A connection that stayed up this long resets the back-off.
-const STABLE_AFTER_MS = 5000;
+export const STABLE_AFTER_MS = 5000;
+
+// Milliseconds to wait before reconnect attempt number `attempt` (0 = the first retry):
+// BASE_DELAY_MS · 2^attempt capped at MAX_DELAY_MS, times a jitter factor in [0.75, 1.25)
+// (random() in [0, 1)), so that many pages dropped together do not come back in step.
+export function backoffDelay(attempt, random = Math.random) {
+  const n = Math.max(0, Math.floor(attempt));
+  const exp = Math.min(MAX_DELAY_MS, BASE_DELAY_MS * 2 ** Math.min(n, 30));
+  return Math.round(exp * (0.75 + random() * 0.5));
+}
+
+// The attempt count to continue from after a connection closed: a connection that stayed open
+// longer than STABLE_AFTER_MS starts the back-off again (openedAtMs 0: it never opened).
+export function attemptsAfterClose(attempt, openedAtMs, nowMs) {
+  return openedAtMs && nowMs - openedAtMs > STABLE_AFTER_MS ? 0 : attempt;
+}
 
 export class ReconnectingSocket {
   // urlFn() -> URL (re-evaluated on every attempt, so a new key is picked up).
@@ -58,7 +73,7 @@ export class ReconnectingSocket {
       clearInterval(this.pingTimer);
       this.ws = null;
       if (this.closedByUs) { this.setState('closed'); return; }
-      if (this.openedAt && Date.now() - this.openedAt > STABLE_AFTER_MS) this.attempt = 0;
+      this.attempt = attemptsAfterClose(this.attempt, this.openedAt, Date.now());
       this.openedAt = 0;
       // 1000 after a `deleted` event: the owner decides (it closes us); otherwise retry.
       this.scheduleRetry(ev.code, ev.reason);
@@ -68,8 +83,7 @@ export class ReconnectingSocket {
   }
 
   scheduleRetry(code, reason) {
-    const exp = Math.min(MAX_DELAY_MS, BASE_DELAY_MS * 2 ** this.attempt);
-    const delay = Math.round(exp * (0.75 + Math.random() * 0.5));
+    const delay = backoffDelay(this.attempt);
     this.attempt += 1;
     this.retryAt = Date.now() + delay;
     this.setState('waiting', { code, reason, retryInMs: delay });

@@ -3,11 +3,11 @@
 // window grows); `resume since_seq` after every reconnect so no frame is lost or doubled; the
 // twin view polled for metrics, status and configuration.
 
-import { api, itemsOf, wsUrl } from './api.js';
+import { api, wsUrl } from './api.js';
 import { ReconnectingSocket } from './socket.js';
 import { TelemetryBuffer } from './series.js';
 import { fmtClock } from './charts.js';
-import { $, fmt, fmtPct, fmtKn, seaLabel, modeLabel, setText } from './format.js';
+import { $, fmt, fmtPct, fmtKn, seaLabel, modeLabel, setText, short } from './format.js';
 
 const POLL_MS = 1000;
 const LIVE_MS = 100;
@@ -15,8 +15,6 @@ const LIVE_MS = 100;
 // server clamps a longer last_s to it.
 let historyS = Infinity;
 const EVENT_LOG_MAX = 40;
-// Fin force per fin and radian of fin angle at 7 m/s (docs/model.md §2.2: 1.5e5 N/s at 23°/s), ∝ U².
-const K_FIN_REF = 1.5e5 / (23 * Math.PI / 180);
 
 export class Watch {
   constructor(app, charts, instruments) {
@@ -102,10 +100,11 @@ export class Watch {
     const askS = Math.min(seconds, historyS);
     if (askS <= this.backfilledS) return;
     try {
-      const { data } = await api.telemetry(this.id, askS);
+      const page = this.app.contract.query('/api/v1/twins/{id}/telemetry', 'get', 'limit').max;
+      const { data } = await api.telemetry(this.id, askS, page);
       if (gen !== this.generation) return;
       if (data && Number.isFinite(data.history_s)) historyS = data.history_s;
-      const frames = itemsOf(data, 'frames', 'telemetry');
+      const frames = data.items;
       this.buffer.merge(frames);
       this.backfilledS = Math.max(this.backfilledS, askS);
       if (frames.length && !this.lastFrame) this.onFrame(frames.reduce((a, b) => (b.seq > a.seq ? b : a)), false);
@@ -147,8 +146,8 @@ export class Watch {
         this.addEvent({ t_s: this.lastFrame ? this.lastFrame.t_s : null, text: `frames ${m.from_seq}–${m.to_seq} are no longer held by the server (gap in the charts)` });
         break;
       case 'error': {
-        const p = m.problem || m;
-        this.app.note(`Stream error: ${p.title || ''} ${p.detail || ''}`.trim());
+        const p = m.problem;
+        this.app.note(`Stream error: ${p.title}${p.detail ? ` — ${p.detail}` : ''}`);
         break;
       }
       default:
@@ -207,8 +206,8 @@ export class Watch {
   }
 
   onEvent(m) {
-    const kind = m.kind || 'event';
-    this.addEvent({ t_s: m.t_s, text: describeEvent(m) });
+    this.addEvent({ t_s: m.t_s, text: describeEvent(m, this.app.contract.seaStates) });
+    const kind = m.kind;
     if (kind === 'deleted') {
       this.app.onWatchLost(this.id, `Twin ${this.id} was deleted.`);
       return;
@@ -251,23 +250,22 @@ export class Watch {
     if (v.status) { this.status = v.status; if (Number.isFinite(v.seq)) this.statusSeq = v.seq; }
     if (v.state && !this.lastFrame) this.lastFrame = { ...v.state };
     this.setHeader(this.view);
-    const c = this.view.config || {};
     this.charts.setLimits(limitsOf(this.view));
     this.app.onViewChanged(this.view);
     this.renderMetrics();
-    if (c.sea) this.renderLive();
+    this.renderLive();
   }
 
   setHeader(v) {
-    setText($('w-name'), v.name || v.id || '—');
+    setText($('w-name'), v.name);
     setText($('w-id'), v.id && v.name && v.name !== v.id ? v.id : '');
     const status = this.status || v.status || '—';
     const badge = $('w-status');
     setText(badge, status);
     badge.className = `badge ${status}`;
-    const c = v.config || {};
-    const sea = c.sea;
-    setText($('w-sea'), sea ? `${seaLabel(sea)} · encounter ${fmt(sea.encounter_angle_deg, 0, '°')} · ${modeLabel(c.controller && c.controller.mode)} · ${Number.isFinite(c.time_scale) ? +c.time_scale.toFixed(2) : '—'}× time · ${fmt(c.speed_mps, 1)} m/s` : '');
+    const c = v.config, eff = v.sea_effective;
+    // χ is the encounter angle now (sea_effective): in follows_heading it changes with ψ
+    setText($('w-sea'), c && eff ? `${seaLabel(c.sea, this.app.contract.seaStates)} · χ ${fmt(eff.encounter_angle_deg, 0, '°')} · ${modeLabel(c.controller.mode)} · ${short(c.time_scale, 2)}× time · ${fmt(c.speed_mps, 1)} m/s` : '');
     const fault = $('w-fault');
     fault.classList.toggle('hidden', !v.fault_reason);
     setText(fault, v.fault_reason ? `Fault: ${v.fault_reason}` : '');
@@ -286,16 +284,15 @@ export class Watch {
     setText(rsr, fmtPct(f.rsr_roll_pct));
     rsr.classList.toggle('low', Number.isFinite(f.rsr_roll_pct) && f.rsr_roll_pct < 30);
     setText($('r-rsr-rate'), fmtPct(f.rsr_roll_rate_pct));
-    const mode = this.view && this.view.config && this.view.config.controller ? this.view.config.controller.mode : null;
+    const mode = this.view && this.view.config ? this.view.config.controller.mode : null;
     setText($('rsr-now'), plainRsr(f.rsr_roll_pct, mode));
 
-    this.instruments.update(f, this.view && this.view.config ? this.view.config.sea : null);
+    this.instruments.update(f, this.view ? this.view.sea_effective : null);
     this.renderRuntime();
   }
 
   renderMetrics() {
-    const m = this.view && this.view.metrics;
-    const w = m ? (m.window || m) : null;
+    const w = this.view && this.view.metrics ? this.view.metrics.window : null;
     if (!w) return;
     setText($('r-rms'), `${fmt(w.rms_roll_deg, 2)}° / ${fmt(w.rms_roll_shadow_deg, 2)}°`);
     setText($('r-max'), `${fmt(w.rudder_max_deg, 1, '°')} · ${fmtKn(w.fin_force_max_n)}`);
@@ -333,23 +330,19 @@ export class Watch {
     try {
       const { data } = await api.events(this.id);
       if (gen !== this.generation) return;
-      const items = itemsOf(data, 'events');
-      for (const ev of items.slice(-12)) this.addEvent({ t_s: ev.t_s, text: describeEvent(ev) });
+      for (const ev of data.items.slice(-12)) this.addEvent({ t_s: ev.t_s, text: describeEvent(ev, this.app.contract.seaStates) });
     } catch { /* the log is a convenience; the stream carries new events */ }
   }
 }
 
+// The limits drawn on the rudder and fin charts: the twin view's effective limits (docs/api.md
+// "Twin view", `limits`; the fin force limit scales with speed on the server).
 function limitsOf(view) {
-  const c = (view && view.config) || {};
-  const a = c.actuators || {};
-  const l = view && view.limits ? view.limits : {};
-  const rudder = Number.isFinite(l.rudder_max_deg) ? l.rudder_max_deg : Number.isFinite(a.rudder_max_deg) ? a.rudder_max_deg : null;
-  let fin = Number.isFinite(l.fin_force_max_n) ? l.fin_force_max_n : null;
-  if (fin === null && Number.isFinite(a.fin_max_deg)) {
-    const u = Number.isFinite(c.speed_mps) ? c.speed_mps : 7;
-    fin = K_FIN_REF * (u / 7) ** 2 * a.fin_max_deg * Math.PI / 180;
-  }
-  return { rudderMaxDeg: rudder, finMaxN: fin };
+  const l = view && view.limits;
+  return {
+    rudderMaxDeg: l && Number.isFinite(l.rudder_max_deg) ? l.rudder_max_deg : null,
+    finMaxN: l && Number.isFinite(l.fin_force_max_n) ? l.fin_force_max_n : null,
+  };
 }
 
 // Real-time factor and tick lateness as the server reports them in the twin view
@@ -371,24 +364,19 @@ function plainRsr(rsr, mode) {
   return `Right now the ship rolls ${(-rsr).toFixed(0)} % more than without control.`;
 }
 
-function describeEvent(ev) {
-  const d = ev.details || ev;
+// One line for an event (docs/api.md: `details` of setpoint_changed {setpoint_deg,
+// previous_deg}, sea_changed {sea, previous}, controller_changed {controller, previous},
+// faulted {reason}).
+function describeEvent(ev, presets) {
+  const d = ev.details;
   switch (ev.kind) {
-    case 'setpoint_changed': {
-      const v = pickNum(d.setpoint_deg, d.psi_d_deg, d.heading && d.heading.setpoint_deg);
-      return `heading setpoint → ${fmt(v, 1, '°')}`;
-    }
+    case 'setpoint_changed': return `heading setpoint → ${fmt(d.setpoint_deg, 1, '°')}`;
     case 'sea_changed': {
-      const s = d.sea || d;
-      return `sea → ${seaLabel(s)}${Number.isFinite(s.encounter_angle_deg) ? `, ${fmt(s.encounter_angle_deg, 0, '°')}` : ''}`;
+      const s = d.sea;
+      return `sea → ${seaLabel(s, presets)}${Number.isFinite(s.encounter_angle_deg) ? `, ${fmt(s.encounter_angle_deg, 0, '°')}` : ''}`;
     }
-    case 'controller_changed': {
-      const c = d.controller || d;
-      return `controller → ${modeLabel(c.mode)}`;
-    }
-    case 'faulted': return `FAULT: ${d.reason || d.fault_reason || ''}`;
-    case 'paused': case 'resumed': case 'reset': case 'deleted': case 'restored': return ev.kind;
-    default: return ev.kind || 'event';
+    case 'controller_changed': return `controller → ${modeLabel(d.controller.mode)}`;
+    case 'faulted': return `FAULT: ${d.reason}`;
+    default: return ev.kind;
   }
 }
-function pickNum(...v) { return v.find(x => Number.isFinite(x)); }

@@ -1,0 +1,204 @@
+// Reading the served OpenAPI 3.0 document (GET /api/v1/openapi.json): the dashboard's forms take
+// their fields, ranges, defaults, units and descriptions from it, so a field the server adds or
+// a range it changes reaches the page without a change here. Pure functions, no DOM (unit-tested
+// under `node --test`, tests/web/unit/schema.test.mjs).
+//
+// What the document says and how it is read:
+// - a component schema `#/components/schemas/<Name>` with `properties` (in the server's order);
+// - numbers: `type` number / integer, `minimum` / `maximum`, and OpenAPI 3.0's boolean
+//   `exclusiveMinimum` / `exclusiveMaximum` (true: the bound itself is not allowed);
+// - `enum` (strings), `default`, `pattern`, `minLength` / `maxLength`;
+// - the unit in the description's sentence "Unit: <unit>." (api/openapi.cpp writes it there).
+
+// The value at a local reference "#/a/b" (JSON Pointer, RFC 6901).
+function lookup(doc, ref) {
+  if (typeof ref !== 'string' || !ref.startsWith('#/')) throw new Error(`unsupported $ref ${ref}`);
+  let node = doc;
+  for (const raw of ref.slice(2).split('/')) {
+    const key = raw.replace(/~1/g, '/').replace(/~0/g, '~');
+    node = node !== null && typeof node === 'object' ? node[key] : undefined;
+    if (node === undefined) throw new Error(`${ref}: not in the document`);
+  }
+  return node;
+}
+
+// A schema with its $ref chain followed.
+export function resolve(doc, schema) {
+  let s = schema;
+  for (let hops = 0; s && typeof s === 'object' && typeof s.$ref === 'string'; hops++) {
+    if (hops > 32) throw new Error(`$ref loop at ${s.$ref}`);
+    s = lookup(doc, s.$ref);
+  }
+  return s;
+}
+
+// The schema of `pointer` ("/controller/vsc") inside component `name` ("TwinConfig").
+export function schemaAt(doc, name, pointer = '') {
+  const schemas = doc && doc.components && doc.components.schemas;
+  if (!schemas || !schemas[name]) throw new Error(`the document has no schema ${name}`);
+  let s = resolve(doc, schemas[name]);
+  let at = name;
+  for (const key of pointer.split('/').slice(1)) {
+    at += `/${key}`;
+    const props = s && s.properties;
+    if (!props || !props[key]) throw new Error(`the document has no ${at}`);
+    s = resolve(doc, props[key]);
+  }
+  return s;
+}
+
+// "Unit: m/s." in a description -> "m/s"; "" when it names none.
+export function unitOf(description) {
+  const m = /(?:^|\s)Unit: (.+?)\.(?=\s|$)/.exec(description || '');
+  return m ? m[1] : '';
+}
+
+// The description without the sentences the document appends to it (unit, range, default,
+// runtime route): the field's own words, for a label's tooltip.
+export function summaryOf(description) {
+  const d = description || '';
+  const cut = d.search(/\s(?:Unit|Range|Default): |\sChangeable while running/);
+  return (cut < 0 ? d : d.slice(0, cut)).trim();
+}
+
+function kindOf(s) {
+  if (Array.isArray(s.enum)) return 'enum';
+  if (s.type === 'object' || s.properties) return 'object';
+  if (['number', 'integer', 'boolean', 'string', 'array'].includes(s.type)) return s.type;
+  return 'unknown';
+}
+
+// One property as a form field:
+// {name, pointer, kind, min, max, minExclusive, maxExclusive, default, unit, description,
+//  summary, options (enum), pattern, minLength, maxLength, nullable, fields (objects)}
+// (bounds absent -> null).
+export function fieldOf(doc, name, schema, pointer = `/${name}`) {
+  const s = resolve(doc, schema) || {};
+  const kind = kindOf(s);
+  const numeric = kind === 'number' || kind === 'integer';
+  const f = {
+    name,
+    pointer,
+    kind,
+    min: numeric && Number.isFinite(s.minimum) ? s.minimum : null,
+    max: numeric && Number.isFinite(s.maximum) ? s.maximum : null,
+    minExclusive: numeric && s.exclusiveMinimum === true,
+    maxExclusive: numeric && s.exclusiveMaximum === true,
+    default: s.default,
+    description: s.description || '',
+    summary: summaryOf(s.description),
+    unit: unitOf(s.description),
+    options: kind === 'enum' ? s.enum.slice() : null,
+    pattern: typeof s.pattern === 'string' ? s.pattern : null,
+    minLength: Number.isInteger(s.minLength) ? s.minLength : null,
+    maxLength: Number.isInteger(s.maxLength) ? s.maxLength : null,
+    nullable: s.nullable === true,
+    fields: null,
+  };
+  if (kind === 'object') f.fields = fieldsOf(doc, s, pointer);
+  return f;
+}
+
+// The properties of an object schema as fields, in the document's order.
+export function fieldsOf(doc, objectSchema, pointer = '') {
+  const s = resolve(doc, objectSchema) || {};
+  return Object.entries(s.properties || {}).map(([k, v]) => fieldOf(doc, k, v, `${pointer}/${k}`));
+}
+
+// The field of `pointer` inside component `name`.
+export function fieldAt(doc, name, pointer) {
+  const key = pointer.split('/').pop();
+  return fieldOf(doc, key, schemaAt(doc, name, pointer), pointer);
+}
+
+// The query parameter `name` of the operation `method` ("get") on `path` ("/api/v1/twins") as a
+// field (its range is the one the server checks, api/routes.cpp).
+export function queryField(doc, path, method, name) {
+  const op = doc.paths && doc.paths[path] && doc.paths[path][method];
+  const p = op && (op.parameters || []).map(x => resolve(doc, x)).find(x => x.in === 'query' && x.name === name);
+  if (!p) throw new Error(`the document has no query parameter ${name} on ${method.toUpperCase()} ${path}`);
+  return { ...fieldOf(doc, name, p.schema, `/query/${name}`), description: p.description || '' };
+}
+
+// Why `value` is not allowed by `field` (a message), or null when it is. Numbers only: the
+// other kinds come from controls (select, checkbox) that cannot hold a wrong value.
+export function checkNumber(field, value) {
+  if (typeof value !== 'number' || !Number.isFinite(value)) return 'a number is needed';
+  if (field.kind === 'integer' && !Number.isInteger(value)) return 'a whole number is needed';
+  if (field.min !== null && (field.minExclusive ? value <= field.min : value < field.min)) {
+    return `must be ${field.minExclusive ? '>' : '≥'} ${field.min}`;
+  }
+  if (field.max !== null && (field.maxExclusive ? value >= field.max : value > field.max)) {
+    return `must be ${field.maxExclusive ? '<' : '≤'} ${field.max}`;
+  }
+  return null;
+}
+
+// Why a string is not allowed by `field` (its pattern, an ECMA-262 regular expression matched
+// against the whole string, and its length in code points), or null.
+export function checkString(field, text) {
+  const n = [...text].length;
+  if (field.minLength !== null && n < field.minLength) return `at least ${field.minLength} characters`;
+  if (field.maxLength !== null && n > field.maxLength) return `at most ${field.maxLength} characters`;
+  if (field.pattern && !new RegExp(`^(?:${field.pattern})$`, 'u').test(text)) return `must match ${field.pattern}`;
+  return null;
+}
+
+// "(0, 14] m", "[−180, 180) deg", "≥ 0", "" — the range as the page shows it.
+export function rangeText(field) {
+  const unit = field.unit ? ` ${field.unit}` : '';
+  if (field.min !== null && field.max !== null) {
+    return `${field.minExclusive ? '(' : '['}${field.min}, ${field.max}${field.maxExclusive ? ')' : ']'}${unit}`;
+  }
+  if (field.min !== null) return `${field.minExclusive ? '>' : '≥'} ${field.min}${unit}`;
+  if (field.max !== null) return `${field.maxExclusive ? '<' : '≤'} ${field.max}${unit}`;
+  return '';
+}
+
+// Attributes of an <input type="number"> for a numeric field. HTML's min/max are inclusive: an
+// exclusive bound is set as the attribute too (the slider and the spinner stop there) and
+// checkNumber refuses the bound itself.
+export function numberInputAttributes(field) {
+  const a = { type: 'number', step: field.kind === 'integer' ? '1' : 'any' };
+  if (field.min !== null) a.min = String(field.min);
+  if (field.max !== null) a.max = String(field.max);
+  if (field.default !== undefined && field.default !== null) a.placeholder = String(field.default);
+  return a;
+}
+
+// A form's text -> the value to send for `field`: undefined when left empty (the server's
+// default applies), else a number / boolean / string by the field's kind.
+export function parseInput(field, text) {
+  const t = String(text ?? '').trim();
+  if (t === '') return undefined;
+  if (field.kind === 'number' || field.kind === 'integer') return Number(t);
+  if (field.kind === 'boolean') return t === 'true';
+  return t;
+}
+
+// Sets `value` at `pointer` ("/sea/hs_m") in `body`, making the objects on the way.
+export function setAt(body, pointer, value) {
+  const keys = pointer.split('/').slice(1);
+  let o = body;
+  for (const k of keys.slice(0, -1)) {
+    if (!o[k] || typeof o[k] !== 'object') o[k] = {};
+    o = o[k];
+  }
+  o[keys[keys.length - 1]] = value;
+  return body;
+}
+
+// The value at `pointer` in `obj`, or undefined.
+export function getAt(obj, pointer) {
+  let o = obj;
+  for (const k of pointer.split('/').slice(1)) {
+    if (o === null || typeof o !== 'object') return undefined;
+    o = o[k];
+  }
+  return o;
+}
+
+// Options of a choice the page offers (time scales, forecast horizons) that the field allows.
+export function allowedChoices(field, values) {
+  return values.filter(v => checkNumber(field, v) === null);
+}
