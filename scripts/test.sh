@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The CI test suite (README Quick start, command 2; .ci/run calls exactly this):
 #   1. installs what is missing (Debian packages, npm packages from package-lock.json),
-#   2. checks formatting (clang-format),
+#   2. checks formatting (clang-format), runs the dashboard's unit tests (node --test, no build),
 #   3. Release build (build/release): every test — unit, integration, probes, e2e, deploy checks,
 #   4. libFuzzer smoke run of every fuzz target (a few seconds each; clang),
 #   5. ASan+UBSan build (build/asan-ubsan): every test again,
@@ -29,6 +29,9 @@ fi
 
 step "format"
 scripts/check-format.sh
+
+step "dashboard unit tests (node --test)"
+node --test tests/web/unit/*.test.mjs
 
 step "release build and tests"
 cmake --preset release >/dev/null
