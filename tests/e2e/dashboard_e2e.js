@@ -316,18 +316,20 @@ async function main() {
       return v.config.sea.encounter_mode === 'follows_heading' && Number.isFinite(v.sea_effective.wave_direction_deg) ? v : null;
     }, 10000);
     const beta = fh.sea_effective.wave_direction_deg, setAngle = fh.config.sea.encounter_angle_deg;
-    const turnTo = target - 45;   // -20° or -70°: the encounter angle stays away from following seas
     const topView = () => page.evaluate(() => ({
       transform: document.getElementById('tv-waves').getAttribute('transform'),
       hidden: document.getElementById('tv-waves').classList.contains('hidden'),
       text: document.getElementById('tv-values').textContent,
     }));
     const psiShown0 = Number(/ψ (-?[0-9.]+)°/.exec((await topView()).text)[1]);
+    // 45° to port of where the ship points now (it may still be turning to the last setpoint):
+    // the encounter angle goes from beam towards bow seas, away from following seas
+    const turnTo = Math.round(wrap180(psiShown0 - 45));
     await page.fill('#heading-num', String(turnTo));
     await page.press('#heading-num', 'Enter');
     const chis = new Set();
     let last = null, turned = 0;
-    await until('the ship to turn 25° with the arrow on β', async () => {
+    await until('the ship to turn 30° with the arrow on β', async () => {
       const tv = await topView();
       const psi = Number(/ψ (-?[0-9.]+)°/.exec(tv.text)[1]);
       const m = /β (-?[0-9.]+)° \(wave direction\) · χ (-?[0-9.]+)° \(encounter\)/.exec(tv.text);
@@ -340,8 +342,11 @@ async function main() {
       chis.add(m[2]);
       last = { psi, chi: Number(m[2]) };
       turned = Math.abs(wrap180(psi - psiShown0));
-      return turned >= 25;
-    }, 40000, 150);
+      return turned >= 30;
+    }, 40000, 150).catch(async e => {
+      const v = await getJson(`${api}/twins/${id}`);
+      throw new Error(`${e.message}: turned ${turned.toFixed(1)}° from ${psiShown0}° (top view "${(await topView()).text}"); the server has setpoint ${v.config.heading.setpoint_deg}°, ψ ${v.state.psi_deg}°, mode ${v.config.controller.mode}; page message "${await page.textContent('#controls-msg')}"`);
+    });
     const oldArrowError = Math.abs(wrap180(last.psi + setAngle - beta));
     if (oldArrowError < 20) throw new Error(`the turn (${turned.toFixed(1)}°) was too small to tell the arrow from ψ + the set angle`);
     if (chis.size < 2) throw new Error(`the read-out's χ did not change during the turn (${[...chis]})`);
