@@ -18,7 +18,10 @@
 //   4. once the windowed RSR(φ) of the VSC is established, switches the controller off with
 //      the mode button and sees the windowed RSR read-out fall (checked against the server's
 //      metrics);
-//   5. saves a screenshot, and fails on any browser console error or page exception.
+//   5. saves a screenshot;
+//   6. creates a twin with the custom form (a field of each configuration object, inside its
+//      range and off its default) and finds the values in its configuration; fails on any browser console
+//      error or page exception.
 // Exit codes: 0 pass, 1 fail, 77 skip (only when no Chromium executable exists).
 //
 // usage: node dashboard_e2e.js --server BIN [--static-dir DIR] [--screenshot PNG] [--time-scale X]
@@ -386,6 +389,29 @@ async function main() {
     fs.mkdirSync(path.dirname(opt.screenshot), { recursive: true });
     await page.screenshot({ path: opt.screenshot, fullPage: true });
     log(`screenshot: ${opt.screenshot}`);
+    // 6. the custom form sends what it was given at the fields' pointers: a numeric field of
+    // each object of TwinConfig that has a bounded one, inside its range and off its default
+    const picks = [];
+    for (const [p, sch] of Object.entries(forms.config)) {
+      const group = p.split('/')[1];
+      if (p.split('/').length === 3 && sch.type === 'number' && Number.isFinite(sch.minimum) && Number.isFinite(sch.maximum) && !picks.some(x => x.group === group)) {
+        const at = f => Number((sch.minimum + f * (sch.maximum - sch.minimum)).toPrecision(3));
+        picks.push({ group, pointer: p, value: at(0.3) === sch.default ? at(0.7) : at(0.3) });
+      }
+    }
+    await page.click('details.custom > summary');
+    await page.evaluate(() => document.querySelectorAll('#custom-fields details').forEach(d => { d.open = true; }));
+    await page.fill('#custom-fields [data-pointer="/id"]', 'e2e-custom');
+    for (const x of picks) await page.fill(`#custom-fields [data-pointer="${x.pointer}"]`, String(x.value));
+    await page.click('#custom-form button[type=submit]');
+    await until('the custom twin to be watched', () => page.evaluate(() => window.shiptwin.watchedId() === 'e2e-custom'), 10000);
+    const made = await getJson(`${api}/twins/e2e-custom`);
+    for (const x of picks) {
+      const got = x.pointer.split('/').slice(1).reduce((o, k) => o[k], made.config);
+      if (got !== x.value) throw new Error(`custom form: ${x.pointer} ${x.value} was sent, the twin has ${got}`);
+    }
+    log(`custom form: created e2e-custom with ${picks.map(x => `${x.pointer} = ${x.value}`).join(', ')}`);
+
     const canvases = await page.evaluate(() => document.querySelectorAll('canvas').length);
     if (canvases < 5) throw new Error(`${canvases} chart canvases, expected 5`);
     if (errors.length) throw new Error(`${errors.length} browser console error(s):\n${errors.join('\n')}`);

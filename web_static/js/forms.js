@@ -124,6 +124,7 @@ export function buildFields(box, fields, { idPrefix, special = () => null, onInp
     }
     const el = special(field, id) || controlFor(field, id);
     if (!el) continue;
+    el.id = id;
     if (!fieldOfControl.has(el)) fieldOfControl.set(el, field);
     el.dataset.pointer = field.pointer;
     const l = document.createElement('label');
