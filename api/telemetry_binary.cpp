@@ -1,5 +1,6 @@
 #include "api/telemetry_binary.h"
 
+#include <algorithm>
 #include <array>
 #include <bit>
 #include <cstdlib>
@@ -54,7 +55,12 @@ StreamProtocolChoice NegotiateStreamProtocol(std::span<const std::string_view> h
 }
 
 std::span<const std::string_view> BinaryTelemetryFieldNames() {
-  return TelemetryNumericFieldNames();
+  static constexpr std::string_view kV1[kBinaryV1FieldCount] = {
+      "t_s",         "phi_deg",       "p_deg_s",        "psi_deg",      "r_deg_s",
+      "v_mps",       "psi_d_deg",     "delta_cmd_deg",  "delta_deg",    "fin_force_cmd_n",
+      "fin_force_n", "fin_angle_deg", "w_rudder_deg",   "w_fin_n",      "s1",
+      "s2",          "eta",           "phi_shadow_deg", "rsr_roll_pct", "rsr_roll_rate_pct"};
+  return kV1;
 }
 
 size_t BinaryFrameSeqOffset(size_t id_bytes) { return (kFixedHeaderBytes + id_bytes + 7) / 8 * 8; }
@@ -78,22 +84,34 @@ uint8_t BinaryStatusCode(core::TwinStatus status) {
 void AppendTelemetryFrameBinary(std::string& out, std::string_view twin_id,
                                 const core::TelemetrySample& sample, int64_t tick_wall_unix_ns) {
   if (twin_id.size() > kBinaryFrameMaxIdBytes) std::abort();  // ids are <= 36 bytes
-  const std::array<double, kTelemetryNumericFieldCount> values = TelemetryNumericValues(sample);
+  // Where each v1 value sits among the sample's numeric fields (a v1 name the sample lost is a
+  // broken invariant: abort).
+  static const std::array<size_t, kBinaryV1FieldCount> index = [] {
+    std::array<size_t, kBinaryV1FieldCount> at{};
+    const auto names = TelemetryNumericFieldNames();
+    for (size_t i = 0; i < at.size(); ++i) {
+      at[i] = static_cast<size_t>(
+          std::find(names.begin(), names.end(), BinaryTelemetryFieldNames()[i]) - names.begin());
+      if (at[i] == names.size()) std::abort();
+    }
+    return at;
+  }();
+  const std::array<double, kTelemetryNumericFieldCount> all = TelemetryNumericValues(sample);
   const size_t begin = out.size();
   const size_t h = BinaryFrameSeqOffset(twin_id.size());
-  out.resize(begin + BinaryFrameSize(twin_id.size(), values.size()), '\0');  // padding = 0
+  out.resize(begin + BinaryFrameSize(twin_id.size(), kBinaryV1FieldCount), '\0');  // padding 0
   char* p = out.data() + begin;
   p[0] = static_cast<char>(kBinaryFrameMagic);
   p[1] = static_cast<char>(kBinaryFrameVersion);
   p[2] = static_cast<char>(kBinaryFrameTypeTelemetry);
   p[3] = static_cast<char>(BinaryStatusCode(sample.status));
-  PutLe(p + 4, values.size(), 2);
+  PutLe(p + 4, kBinaryV1FieldCount, 2);
   p[6] = static_cast<char>(static_cast<uint8_t>(twin_id.size()));
   twin_id.copy(p + kFixedHeaderBytes, twin_id.size());
   PutLe(p + h, sample.seq, 8);
   PutLe(p + h + 8, static_cast<uint64_t>(tick_wall_unix_ns), 8);
-  for (size_t i = 0; i < values.size(); ++i) {
-    PutLe(p + h + 16 + 8 * i, std::bit_cast<uint64_t>(values[i]), 8);
+  for (size_t i = 0; i < kBinaryV1FieldCount; ++i) {
+    PutLe(p + h + 16 + 8 * i, std::bit_cast<uint64_t>(all[index[i]]), 8);
   }
 }
 
@@ -116,6 +134,7 @@ std::optional<BinaryTelemetryFrame> DecodeTelemetryFrameBinary(std::string_view 
   if (frame.status > 2) return Fail(error, "unknown status");
   const size_t n = static_cast<size_t>(GetLe(p + 4, 2));
   const size_t id_bytes = static_cast<uint8_t>(p[6]);
+  if (n != kBinaryV1FieldCount) return Fail(error, "N is not 20");
   if (bytes.size() != BinaryFrameSize(id_bytes, n)) {
     return Fail(error, "length " + std::to_string(bytes.size()) + " is not " +
                            std::to_string(BinaryFrameSize(id_bytes, n)) + " (id length and N)");

@@ -15,12 +15,13 @@
 //                 can view them as a Float64Array without copying)
 //   H      u64    seq
 //   H + 8  i64    tick_wall_unix_ns
-//   H + 16 N x f64  the numeric telemetry fields, in BinaryTelemetryFieldNames() order, in the
-//                 JSON frame's units (degrees in _deg fields); NaN/inf as IEEE values (JSON
+//   H + 16 N x f64  the values of BinaryTelemetryFieldNames(), in that order, in the JSON
+//                 frame's units (degrees in _deg fields); NaN/inf as IEEE values (JSON
 //                 writes null)
 // Total H + 16 + 8 N bytes: 192 for a 7-character id and N = 20 (the JSON frame is ~700).
-// A decoder takes N from the frame: fields may be appended in a later release without a new
-// version; a reordering or a change of meaning takes a new version (and subprotocol token).
+// Version 1 is frozen: its 20 fields are a list of their own, not the telemetry sample's (which
+// may grow); a frame with other fields is a new version and subprotocol token, negotiated the
+// same way.
 #pragma once
 
 #include <cstddef>
@@ -59,8 +60,8 @@ inline constexpr uint8_t kBinaryFrameVersion = 1;
 inline constexpr uint8_t kBinaryFrameTypeTelemetry = 1;
 inline constexpr size_t kBinaryFrameMaxIdBytes = 255;
 
-// The names of the frame's float64 values, in order (api::TelemetryNumericFieldNames(): every
-// JSON telemetry field but twin, seq, status and tick_wall_unix_ns).
+// The names of a version-1 frame's float64 values, in order (JSON telemetry field names).
+inline constexpr size_t kBinaryV1FieldCount = 20;
 std::span<const std::string_view> BinaryTelemetryFieldNames();
 
 // Offset of seq (H above) and the frame's total size for an id of `id_bytes` and N values.
@@ -82,12 +83,12 @@ struct BinaryTelemetryFrame {
   std::string twin;
   uint64_t seq = 0;
   int64_t tick_wall_unix_ns = 0;
-  std::vector<double> values;  // N values, BinaryTelemetryFieldNames() order for the first 20
+  std::vector<double> values;  // BinaryTelemetryFieldNames() order
 };
 
 // Parses one frame; nullopt (with the reason in `error` when given) unless `bytes` is exactly
-// one well-formed version-1 telemetry frame (magic, version, type, status 0-2, zero padding,
-// total length H + 16 + 8 N).
+// one well-formed version-1 telemetry frame (magic, version, type, status 0-2, N = 20, zero
+// padding, total length H + 16 + 8 N).
 std::optional<BinaryTelemetryFrame> DecodeTelemetryFrameBinary(std::string_view bytes,
                                                                std::string* error = nullptr);
 

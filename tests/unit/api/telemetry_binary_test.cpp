@@ -1,11 +1,13 @@
 // The binary telemetry frame (telemetry_binary.h, docs/api.md "Binary telemetry frames"): the
-// bytes at their documented offsets against a buffer built by hand, a round trip bit for bit
+// bytes at their documented offsets against a buffer built by hand, a golden frame (version 1
+// is frozen), a round trip bit for bit
 // (NaN, inf and -0 included), the same numbers as the JSON frame, alignment for every id length,
 // the decoder's refusals, and the subprotocol negotiation.
 #include "api/telemetry_binary.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -49,17 +51,34 @@ std::string DoubleLe(double v) {
   return out;
 }
 
-TEST(TelemetryBinary, ValuesAreTheJsonFramesNumericFieldsInOrder) {
+TEST(TelemetryBinary, ValuesAreTheDocumentedJsonFields) {
   const auto names = BinaryTelemetryFieldNames();
   EXPECT_EQ(std::vector<std::string>(names.begin(), names.end()), kDocumentedValues);
-  // = the JSON frame's fields without twin, seq, status, tick_wall_unix_ns, in the same order.
-  std::vector<std::string> from_json;
-  for (std::string_view n : TelemetryFieldNames()) {
-    if (n != "twin" && n != "seq" && n != "status" && n != "tick_wall_unix_ns") {
-      from_json.emplace_back(n);
-    }
+  // Each is a numeric field of the JSON frame (which may have more).
+  const auto numeric = TelemetryNumericFieldNames();
+  for (std::string_view n : names) {
+    EXPECT_NE(std::find(numeric.begin(), numeric.end(), n), numeric.end()) << n;
   }
-  EXPECT_EQ(from_json, kDocumentedValues);
+}
+
+// Version 1 is frozen: one sample's frame, byte for byte (values computed independently, in
+// Python's IEEE doubles: struct.pack("<BBBBHB", ...) + id + padding + "<Qq" + "<20d").
+TEST(TelemetryBinary, GoldenFrame) {
+  const std::string golden_hex =
+      "530101011400076d792d7368697000002a0000000000000015cd853dfe9c9717"
+      "00000000000029409401837b16eb1640a9670296ab55e23fb949179720117940"
+      "753f6a56df55bdbf000000000000d03f00000000000024409401837b16eb0640"
+      "a9670296ab55024000000000004ccd4000000000006ac8409401837b16eb2640"
+      "753f6a56df55ad3f0000000000c872c0333333333333d33f9a9999999999d9bf"
+      "fca9f1d24d62503f2e41a2dc503031400000000000e056400000000000105640";
+  const std::string frame = TelemetryFrameBinary("my-ship", Sample(), kTickWall);
+  std::string hex;
+  for (char c : frame) {
+    static constexpr char kHex[] = "0123456789abcdef";
+    hex.push_back(kHex[static_cast<uint8_t>(c) >> 4]);
+    hex.push_back(kHex[static_cast<uint8_t>(c) & 0xF]);
+  }
+  EXPECT_EQ(hex, golden_hex);
 }
 
 TEST(TelemetryBinary, BytesSitAtTheDocumentedOffsets) {
@@ -106,10 +125,15 @@ TEST(TelemetryBinary, RoundTripIsBitForBitIncludingNonFiniteValues) {
   EXPECT_EQ(decoded->twin, "b-17");
   EXPECT_EQ(decoded->seq, 0xFEDCBA9876543210ull);
   EXPECT_EQ(decoded->tick_wall_unix_ns, -5);
-  const auto want = TelemetryNumericValues(s);
-  ASSERT_EQ(decoded->values.size(), want.size());
-  for (size_t i = 0; i < want.size(); ++i) {
-    EXPECT_EQ(std::bit_cast<uint64_t>(decoded->values[i]), std::bit_cast<uint64_t>(want[i]))
+  // The value of each v1 name among the sample's numeric fields in wire units.
+  const auto all = TelemetryNumericValues(s);
+  const auto numeric = TelemetryNumericFieldNames();
+  ASSERT_EQ(decoded->values.size(), kBinaryV1FieldCount);
+  for (size_t i = 0; i < kBinaryV1FieldCount; ++i) {
+    const size_t at = static_cast<size_t>(
+        std::find(numeric.begin(), numeric.end(), kDocumentedValues[i]) - numeric.begin());
+    ASSERT_LT(at, numeric.size());
+    EXPECT_EQ(std::bit_cast<uint64_t>(decoded->values[i]), std::bit_cast<uint64_t>(all[at]))
         << kDocumentedValues[i];
   }
   EXPECT_TRUE(std::isnan(decoded->values[1]));  // phi_deg: NaN stays NaN (JSON writes null)
@@ -130,7 +154,7 @@ TEST(TelemetryBinary, EveryIdLengthKeepsTheEightByteFieldsAligned) {
     EXPECT_EQ(h % 8, 0u) << len;
     EXPECT_GE(h, 7 + len) << len;
     EXPECT_LT(h, 7 + len + 8) << len;
-    EXPECT_EQ(frame.size(), h + 16 + 8 * kTelemetryNumericFieldCount) << len;
+    EXPECT_EQ(frame.size(), h + 16 + 8 * kBinaryV1FieldCount) << len;
     EXPECT_EQ(static_cast<uint8_t>(frame[6]), len);
     for (size_t i = 7 + len; i < h; ++i) EXPECT_EQ(frame[i], '\0') << len << " at " << i;
     const auto d = DecodeTelemetryFrameBinary(frame);
@@ -193,14 +217,14 @@ TEST(TelemetryBinary, DecoderRefusesAnythingButOneWellFormedFrame) {
   b = good;
   b[6] = 10;  // id length: H would be 24, the length no longer matches
   EXPECT_TRUE(refused(b));
-  // A frame with more values than this release writes (a later addition) still decodes.
-  std::string longer = good;
-  longer[4] = 21;
-  longer += DoubleLe(1.5);
-  const auto d = DecodeTelemetryFrameBinary(longer);
-  ASSERT_TRUE(d);
-  ASSERT_EQ(d->values.size(), 21u);
-  EXPECT_EQ(d->values[20], 1.5);
+  // Version 1 carries exactly its 20 values: a frame with another N (consistent with its
+  // length) is another version's.
+  for (int n : {0, 19, 21, 40}) {
+    std::string other = good.substr(0, 32);  // header, seq, tick wall
+    other[4] = static_cast<char>(n);
+    for (int i = 0; i < n; ++i) other += DoubleLe(1.5);
+    EXPECT_TRUE(refused(other)) << n;
+  }
 }
 
 TEST(TelemetryBinary, BinaryFrameIsAFractionOfTheJsonFrame) {
