@@ -1,7 +1,5 @@
 #include "api/json_text.h"
 
-#include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdint>
 
@@ -9,141 +7,98 @@ namespace shiptwin::api {
 
 using nlohmann::json;
 
-void AppendJsonNumber(std::string& out, double value) {
-  if (!std::isfinite(value)) {
-    out += "null";
-    return;
-  }
-  // Integral values below 1e15 (most configuration values): the digits and ".0", as nlohmann's
-  // layout prints every integral value with at most 15 digits before the point.
-  if (std::fabs(value) < 1e15 && value == std::trunc(value) &&
-      !(value == 0 && std::signbit(value))) {
-    char buf[24];
-    const auto res = std::to_chars(buf, buf + sizeof buf, static_cast<int64_t>(value));
-    out.append(buf, res.ptr);
-    out += ".0";
-    return;
-  }
-  // The shortest round-trip digits (std::to_chars, scientific: "d.ddde+XX"), laid out as
-  // nlohmann's dtoa_impl::format_buffer lays out grisu2's digits (min_exp -4, max_exp 15).
-  char sci[40];
-  const auto res = std::to_chars(sci, sci + sizeof sci, value, std::chars_format::scientific);
-  const char* p = sci;
-  const char* end = res.ptr;
-  char digits[24];
-  int k = 0;
-  const bool negative = *p == '-';
-  if (negative) ++p;
-  for (; p < end && *p != 'e'; ++p) {
-    if (*p != '.') digits[k++] = *p;
-  }
-  int exp10 = 0;
-  std::from_chars(p + (p[1] == '+' ? 2 : 1), end, exp10);  // "e+XX" / "e-XX"
-  const int n = exp10 + 1;                                 // the decimal point sits after n digits
-  char buf[48];
-  char* o = buf;
-  if (negative) *o++ = '-';
-  if (k <= n && n <= 15) {  // 1234500.0
-    o = std::copy(digits, digits + k, o);
-    o = std::fill_n(o, n - k, '0');
-    *o++ = '.';
-    *o++ = '0';
-  } else if (0 < n && n <= 15) {  // 1234.5
-    o = std::copy(digits, digits + n, o);
-    *o++ = '.';
-    o = std::copy(digits + n, digits + k, o);
-  } else if (-4 < n && n <= 0) {  // 0.0012345
-    *o++ = '0';
-    *o++ = '.';
-    o = std::fill_n(o, -n, '0');
-    o = std::copy(digits, digits + k, o);
-  } else {  // 1.2345e+20, 1e-05
-    *o++ = digits[0];
-    if (k > 1) {
-      *o++ = '.';
-      o = std::copy(digits + 1, digits + k, o);
-    }
-    *o++ = 'e';
-    int e = n - 1;
-    *o++ = e < 0 ? '-' : '+';
-    if (e < 0) e = -e;
-    if (e < 10) *o++ = '0';
-    o = std::to_chars(o, buf + sizeof buf, e).ptr;
-  }
-  out.append(buf, o);
+void AppendShortestDouble(std::string& out, double value) {
+  char buf[32];
+  out.append(buf, std::to_chars(buf, buf + sizeof buf, value).ptr);
 }
 
-void AppendJsonStringDump(std::string& out, std::string_view s) {
-  bool plain = true;
-  for (char ch : s) {
-    const auto c = static_cast<unsigned char>(ch);
-    // Multi-byte UTF-8 (valid or not, which `replace` rewrites): nlohmann's own escaper.
-    if (c >= 0x80) {
-      out += json(std::string(s)).dump(-1, ' ', false, json::error_handler_t::replace);
-      return;
-    }
-    plain = plain && c >= 0x20 && c != '"' && c != '\\';
+void AppendJsonNumber(std::string& out, double value) {
+  if (std::isfinite(value)) {
+    AppendShortestDouble(out, value);
+  } else {
+    out += "null";
   }
-  if (plain) {  // nothing to escape (every key and enum value)
-    out.push_back('"');
-    out.append(s);
-    out.push_back('"');
-    return;
+}
+
+namespace {
+
+// The UTF-8 sequence at s[i] (Unicode table 3-7): its length and valid = true when well formed,
+// else the length of its longest valid prefix (at least 1 byte), which is replaced as one U+FFFD.
+size_t Utf8Sequence(std::string_view s, size_t i, bool& valid) {
+  const auto c = static_cast<unsigned char>(s[i]);
+  valid = false;
+  if (c < 0xC2 || c > 0xF4) return 1;
+  const size_t n = c >= 0xF0 ? 4 : c >= 0xE0 ? 3 : 2;
+  size_t k = 1;
+  for (; k < n && i + k < s.size(); ++k) {
+    const auto b = static_cast<unsigned char>(s[i + k]);
+    const unsigned lo = k > 1 ? 0x80 : c == 0xE0 ? 0xA0 : c == 0xF0 ? 0x90 : 0x80;
+    const unsigned hi = k > 1 ? 0xBF : c == 0xED ? 0x9F : c == 0xF4 ? 0x8F : 0xBF;
+    if (b < lo || b > hi) return k;
   }
+  valid = k == n;
+  return k;
+}
+
+}  // namespace
+
+void AppendJsonString(std::string& out, std::string_view s) {
   static constexpr char kHex[] = "0123456789abcdef";
   out.push_back('"');
-  for (char ch : s) {
-    switch (ch) {
+  for (size_t i = 0; i < s.size();) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    if (c >= 0x80) {
+      bool valid = false;
+      const size_t n = Utf8Sequence(s, i, valid);
+      out.append(valid ? s.substr(i, n) : std::string_view("\xEF\xBF\xBD"));
+      i += n;
+      continue;
+    }
+    ++i;
+    switch (c) {
+      case '"':
+      case '\\':
+        out.push_back('\\');
+        out.push_back(static_cast<char>(c));
+        break;
       case '\b':
         out += "\\b";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      case '\n':
-        out += "\\n";
         break;
       case '\f':
         out += "\\f";
         break;
+      case '\n':
+        out += "\\n";
+        break;
       case '\r':
         out += "\\r";
         break;
-      case '"':
-        out += "\\\"";
+      case '\t':
+        out += "\\t";
         break;
-      case '\\':
-        out += "\\\\";
-        break;
-      default: {
-        const auto c = static_cast<unsigned char>(ch);
+      default:
         if (c < 0x20) {
           out += "\\u00";
           out.push_back(kHex[c >> 4]);
           out.push_back(kHex[c & 0xF]);
         } else {
-          out.push_back(ch);
+          out.push_back(static_cast<char>(c));
         }
-      }
     }
   }
   out.push_back('"');
 }
 
-namespace {
-template <class Int>
-void AppendInteger(std::string& out, Int value) {
-  char buf[24];
-  const auto res = std::to_chars(buf, buf + sizeof buf, value);
-  out.append(buf, res.ptr);
+void AppendJsonMembers(std::string& out, std::span<const JsonMember> members) {
+  for (const JsonMember& m : members) {
+    out.push_back(',');
+    AppendJsonKey(out, m.key);
+    out += m.value_json;
+  }
 }
-}  // namespace
 
 void AppendJsonValue(std::string& out, const json& value) {
   switch (value.type()) {
-    case json::value_t::null:
-      out += "null";
-      return;
     case json::value_t::boolean:
       out += value.get<bool>() ? "true" : "false";
       return;
@@ -151,18 +106,39 @@ void AppendJsonValue(std::string& out, const json& value) {
       AppendJsonNumber(out, value.get<double>());
       return;
     case json::value_t::number_integer:
-      AppendInteger(out, value.get<int64_t>());
+      AppendJsonInteger(out, value.get<int64_t>());
       return;
     case json::value_t::number_unsigned:
-      AppendInteger(out, value.get<uint64_t>());
+      AppendJsonInteger(out, value.get<uint64_t>());
       return;
     case json::value_t::string:
-      AppendJsonStringDump(out, value.get_ref<const std::string&>());
+      AppendJsonString(out, value.get_ref<const std::string&>());
       return;
-    default:
-      out += value.dump(-1, ' ', false, json::error_handler_t::replace);
+    case json::value_t::array:
+    case json::value_t::object: {
+      const bool object = value.is_object();
+      out.push_back(object ? '{' : '[');
+      for (auto it = value.begin(); it != value.end(); ++it) {
+        if (it != value.begin()) out.push_back(',');
+        if (object) {
+          AppendJsonString(out, it.key());
+          out.push_back(':');
+        }
+        AppendJsonValue(out, *it);
+      }
+      out.push_back(object ? '}' : ']');
+      return;
+    }
+    default:  // null, binary, discarded
+      out += "null";
       return;
   }
+}
+
+std::string JsonText(const json& value) {
+  std::string out;
+  AppendJsonValue(out, value);
+  return out;
 }
 
 }  // namespace shiptwin::api

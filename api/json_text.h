@@ -1,13 +1,14 @@
-// JSON text written directly, as nlohmann's dump(-1, ' ', false, error_handler_t::replace)
-// prints the same value (the form every REST body and stream message is sent in): members in the
-// document's order, strings escaped as it escapes them, non-finite doubles as null, and doubles
-// laid out as its formatter lays them out (0.1 -> "0.1", 7.0 -> "7.0", 1e-05 -> "1e-05") but
-// with std::to_chars' shortest round-trip digits, which are ~1.5x faster than its grisu2 and
-// differ from them in ~0.1 % of values (grisu2's are then longer or, of equal length, not the
-// closest; both read back as the same double). For the hot views, which would otherwise build a
-// document only to print it.
+// The one JSON text writer of the wire (docs/api.md "Conventions"): every REST body, stream
+// message, event and problem is written with these. Numbers: std::to_chars' shortest round-trip
+// form ("10", "0.1", "1e-05", "1.5e+20"), "null" when not finite; integers as integers. Strings:
+// UTF-8 as is, '"', '\\' and control characters escaped (\b \f \n \r \t, else \u00XX), each
+// invalid UTF-8 sequence replaced by U+FFFD (as nlohmann's error_handler_t::replace does). A
+// nlohmann document is written through the same functions (AppendJsonValue), members in its
+// (sorted) key order.
 #pragma once
 
+#include <charconv>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -15,25 +16,33 @@
 
 namespace shiptwin::api {
 
-// A member added to a written object: its key and its value as JSON text (e.g. from
-// AppendJsonNumber).
+// A member added to a written object: its key and its value as JSON text.
 struct JsonMember {
   std::string_view key;
   std::string_view value_json;
 };
 
-// json(value).dump(): "null" when not finite.
+// std::to_chars' shortest round-trip form; "nan", "inf", "-inf" when not finite (CSV, Prometheus).
+void AppendShortestDouble(std::string& out, double value);
+// The same, "null" when not finite.
 void AppendJsonNumber(std::string& out, double value);
-// json(s).dump(-1, ' ', false, error_handler_t::replace).
-void AppendJsonStringDump(std::string& out, std::string_view s);
+template <class Int>
+void AppendJsonInteger(std::string& out, Int value) {
+  char buf[24];
+  out.append(buf, std::to_chars(buf, buf + sizeof buf, value).ptr);
+}
+void AppendJsonString(std::string& out, std::string_view s);
 // "key": for one of the code's own member names (plain ASCII, nothing to escape: the caller's
-// promise, which the views' tests check against the documents).
+// promise, which the views' tests check).
 inline void AppendJsonKey(std::string& out, std::string_view key) {
   out.push_back('"');
   out.append(key);
   out.append("\":", 2);
 }
-// value.dump(-1, ' ', false, error_handler_t::replace) for any value (scalars written directly).
+// ,"key":value for each member, in order.
+void AppendJsonMembers(std::string& out, std::span<const JsonMember> members);
+// Any nlohmann value (a binary value is written as null).
 void AppendJsonValue(std::string& out, const nlohmann::json& value);
+std::string JsonText(const nlohmann::json& value);
 
 }  // namespace shiptwin::api

@@ -151,11 +151,9 @@ json TelemetryProps(bool frame) {
             {"description", "Wall-clock time of the tick. Unit: ns since the Unix epoch."}};
       }
     } else {
-      std::string what;
-      if (name == "psi_deg") what = "Heading, unwrapped.";
-      if (name == "rsr_roll_pct" || name == "rsr_roll_rate_pct") what = "Over the metrics window.";
-      if (name == "phi_shadow_deg") what = "Roll of the uncontrolled shadow plant.";
-      props[name] = NumberProp(name, what);
+      for (const WireField& f : TelemetrySampleFields()) {
+        if (f.name == name) props[name] = NumberProp(name, std::string(f.description) + ".");
+      }
     }
   }
   return props;
@@ -255,7 +253,9 @@ json Components() {
         {"next_cursor", {{"type", "string"}, {"nullable", true}}}}}};
 
   json mprops = json::object();
-  for (std::string_view n : MetricNames()) mprops[std::string(n)] = NumberProp(n, "");
+  for (const WireField& f : MetricFields()) {
+    mprops[f.name] = NumberProp(f.name, std::string(f.description) + ".");
+  }
   schemas["MetricsBlock"] = {
       {"type", "object"}, {"required", RequiredAll(mprops)}, {"properties", mprops}};
   schemas["Metrics"] = {

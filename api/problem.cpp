@@ -2,6 +2,8 @@
 
 #include <string>
 
+#include "api/json_text.h"
+
 namespace shiptwin::api {
 
 std::string_view StatusTitle(int status) {
@@ -114,7 +116,7 @@ nlohmann::json ProblemToJson(const Problem& problem) {
 std::string ProblemJson(const Problem& problem) {
   try {
     // Invalid UTF-8 echoed from a request (a bad key) is replaced, never thrown.
-    return ProblemToJson(problem).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+    return JsonText(ProblemToJson(problem));
   } catch (...) {
     return R"({"type":"about:blank","title":"Internal Server Error","status":500,"detail":""})";
   }

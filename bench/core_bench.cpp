@@ -165,26 +165,7 @@ void BM_TelemetryFrameBinary(benchmark::State& state) {
 }
 BENCHMARK(BM_TelemetryFrameBinary);
 
-// Out of line so that callgrind can count one view (--toggle-collect='*DomViewText*').
-[[gnu::noinline]] std::string DomViewText(const api::TwinSpec& spec, const Twin& twin) {
-  return api::TwinViewJson(spec, twin, true).dump();
-}
-
-void BM_TwinViewJson(benchmark::State& state) {
-  const api::TwinSpec spec = BenchSpec();
-  Twin twin(spec.config);
-  for (int i = 0; i < 500; ++i) twin.Step();
-  size_t bytes = 0;
-  for (auto _ : state) {
-    std::string text = DomViewText(spec, twin);
-    bytes = text.size();
-    benchmark::DoNotOptimize(text);
-  }
-  state.counters["bytes"] = static_cast<double>(bytes);
-}
-BENCHMARK(BM_TwinViewJson);
-
-// The same bytes written directly (api::TwinViewText), with the two members the server adds.
+// The twin view as served (api::TwinViewText), with the two members the server adds.
 [[gnu::noinline]] std::string DirectViewText(const api::TwinSpec& spec, const Twin& twin) {
   std::string rtf, lateness;
   api::AppendJsonNumber(rtf, 0.9991);

@@ -37,10 +37,11 @@ class Fnv {
 };
 
 void HashBlock(Fnv& f, const MetricsBlock& b) {
-  for (double v : {b.rms_roll, b.rms_roll_rate, b.rms_roll_shadow, b.rms_roll_rate_shadow,
-                   b.rsr_roll_pct, b.rsr_roll_rate_pct, b.rudder_max, b.rudder_rms, b.fin_force_max,
-                   b.fin_force_rms, b.rudder_rate_limited_pct, b.fin_rate_limited_pct,
-                   b.heading_error_rms, b.eta_max, b.duration_s}) {
+  for (double v :
+       {b.rms_roll_rad, b.rms_roll_rate_rad_s, b.rms_roll_shadow_rad, b.rms_roll_rate_shadow_rad_s,
+        b.rsr_roll_pct, b.rsr_roll_rate_pct, b.rudder_max_rad, b.rudder_rms_rad, b.fin_force_max_n,
+        b.fin_force_rms_n, b.rudder_rate_limited_pct, b.fin_rate_limited_pct,
+        b.heading_error_rms_rad, b.eta_max, b.duration_s}) {
     f.Double(v);
   }
 }

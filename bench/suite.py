@@ -382,7 +382,6 @@ def section_core(args, results):
         "frame_json_bytes": by["BM_TelemetryFrameJson"].get("bytes"),
         "frame_binary_us": round(ns("BM_TelemetryFrameBinary") / 1e3, 3),
         "frame_binary_bytes": by["BM_TelemetryFrameBinary"].get("bytes"),
-        "twin_view_json_us": round(ns("BM_TwinViewJson") / 1e3, 2),
         "twin_view_text_us": round(ns("BM_TwinViewText") / 1e3, 2),
         "parse_twin_body_us": round(ns("BM_ParseTwinBody") / 1e3, 2),
         "snapshot_encode_us": round(ns("BM_SnapshotEncodeRecord") / 1e3, 2),
@@ -769,8 +768,8 @@ def table(results):
             f"10,000 twins {c['tick_rk4_fleet_10000_us']} us (Twin = {c['twin_bytes']:.0f} B)")
         add(f"  telemetry frame JSON {c['frame_json_us']} us ({c['frame_json_bytes']:.0f} B), binary "
             f"{c['frame_binary_us']} us ({c['frame_binary_bytes']:.0f} B); twin view "
-            f"as served (text) {c['twin_view_text_us']} us, as a JSON document + dump "
-            f"{c['twin_view_json_us']} us; POST body parse {c['parse_twin_body_us']} us")
+            f"as served (text) {c['twin_view_text_us']} us; POST body parse "
+            f"{c['parse_twin_body_us']} us")
         add(f"  snapshot record encode {c['snapshot_encode_us']} us ({c['snapshot_record_bytes']:.0f} B), "
             f"decode + restore {c['snapshot_decode_restore_us_per_twin']} us per twin")
     p = results.get("paper")

@@ -8,6 +8,8 @@
 #include <array>
 #include <cstdint>
 
+#include "core/fields.h"
+
 namespace shiptwin::core {
 
 struct MetricsSample {  // one control tick, SI
@@ -27,12 +29,51 @@ struct MetricsAccumulator {
   void Merge(const MetricsAccumulator& o);
 };
 
-struct MetricsBlock {  // SI (rad, rad/s, N, s); api/ converts to the wire's degrees
-  double rms_roll = 0, rms_roll_rate = 0, rms_roll_shadow = 0, rms_roll_rate_shadow = 0;
+struct MetricsBlock {  // SI; api/ converts to the wire's degrees by the unit rule
+  double rms_roll_rad = 0, rms_roll_rate_rad_s = 0, rms_roll_shadow_rad = 0,
+         rms_roll_rate_shadow_rad_s = 0;
   double rsr_roll_pct = 0, rsr_roll_rate_pct = 0;
-  double rudder_max = 0, rudder_rms = 0, fin_force_max = 0, fin_force_rms = 0;
+  double rudder_max_rad = 0, rudder_rms_rad = 0, fin_force_max_n = 0, fin_force_rms_n = 0;
   double rudder_rate_limited_pct = 0, fin_rate_limited_pct = 0;
-  double heading_error_rms = 0, eta_max = 0, duration_s = 0;
+  double heading_error_rms_rad = 0, eta_max = 0, duration_s = 0;
+
+  // The metric names of the contract, in order (core/fields.h; docs/api.md "Twin view").
+  template <class Self, class V>
+  static constexpr void Visit(Self& s, V&& v) {
+    v(s.rms_roll_rad, {.name = "rms_roll_rad", .description = "RMS roll angle", .unit = "rad"});
+    v(s.rms_roll_rate_rad_s,
+      {.name = "rms_roll_rate_rad_s", .description = "RMS roll rate", .unit = "rad/s"});
+    v(s.rms_roll_shadow_rad, {.name = "rms_roll_shadow_rad",
+                              .description = "RMS roll angle of the uncontrolled shadow plant",
+                              .unit = "rad"});
+    v(s.rms_roll_rate_shadow_rad_s, {.name = "rms_roll_rate_shadow_rad_s",
+                                     .description = "RMS roll rate of the shadow plant",
+                                     .unit = "rad/s"});
+    v(s.rsr_roll_pct, {.name = "rsr_roll_pct",
+                       .description = "Roll reduction 100 (1 - RMS roll / shadow RMS roll)",
+                       .unit = "%"});
+    v(s.rsr_roll_rate_pct, {.name = "rsr_roll_rate_pct",
+                            .description = "Roll-rate reduction, the same for the roll rate",
+                            .unit = "%"});
+    v(s.rudder_max_rad,
+      {.name = "rudder_max_rad", .description = "Largest |rudder angle|", .unit = "rad"});
+    v(s.rudder_rms_rad,
+      {.name = "rudder_rms_rad", .description = "RMS rudder angle", .unit = "rad"});
+    v(s.fin_force_max_n,
+      {.name = "fin_force_max_n", .description = "Largest |fin force|", .unit = "N"});
+    v(s.fin_force_rms_n, {.name = "fin_force_rms_n", .description = "RMS fin force", .unit = "N"});
+    v(s.rudder_rate_limited_pct, {.name = "rudder_rate_limited_pct",
+                                  .description = "Time the rudder was rate-limited",
+                                  .unit = "%"});
+    v(s.fin_rate_limited_pct, {.name = "fin_rate_limited_pct",
+                               .description = "Time the fin was rate-limited",
+                               .unit = "%"});
+    v(s.heading_error_rms_rad, {.name = "heading_error_rms_rad",
+                                .description = "RMS heading error psi - psi_d",
+                                .unit = "rad"});
+    v(s.eta_max, {.name = "eta_max", .description = "Largest |eta| (zero dynamics)"});
+    v(s.duration_s, {.name = "duration_s", .description = "Simulated time covered", .unit = "s"});
+  }
 };
 MetricsBlock Summarise(const MetricsAccumulator& acc, double dt_s);
 // 100 (1 - controlled/uncontrolled); 0 when the uncontrolled RMS is zero.

@@ -11,6 +11,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <string_view>
 
 #include "core/closed_loop.h"
 #include "core/controllers.h"
@@ -24,6 +25,7 @@
 namespace shiptwin::core {
 
 enum class TwinStatus { kRunning, kPaused, kFaulted };
+inline constexpr std::string_view kTwinStatusNames[] = {"running", "paused", "faulted"};
 
 // Latest values, SI. The server adds identity and wall-clock fields.
 struct TelemetrySample {
@@ -38,6 +40,44 @@ struct TelemetrySample {
   double phi_shadow_rad = 0;
   double rsr_roll_pct = 0, rsr_roll_rate_pct = 0;  // over the metrics window
   TwinStatus status = TwinStatus::kRunning;
+
+  // The fields in the order of a telemetry frame (core/fields.h; docs/api.md "WebSocket").
+  template <class Self, class V>
+  static constexpr void Visit(Self& s, V&& v) {
+    v(s.seq,
+      {.name = "seq", .description = "Telemetry frame number, +1 per frame at telemetry_hz"});
+    v(s.t_s, {.name = "t_s", .description = "Simulated time since reset", .unit = "s"});
+    v(s.phi_rad, {.name = "phi_rad", .description = "Roll angle phi", .unit = "rad"});
+    v(s.p_rad_s, {.name = "p_rad_s", .description = "Roll rate p", .unit = "rad/s"});
+    v(s.psi_rad, {.name = "psi_rad", .description = "Heading psi, unwrapped", .unit = "rad"});
+    v(s.r_rad_s, {.name = "r_rad_s", .description = "Yaw rate r", .unit = "rad/s"});
+    v(s.v_mps, {.name = "v_mps", .description = "Sway velocity v", .unit = "m/s"});
+    v(s.psi_d_rad, {.name = "psi_d_rad", .description = "Heading setpoint psi_d", .unit = "rad"});
+    v(s.delta_cmd_rad,
+      {.name = "delta_cmd_rad", .description = "Rudder angle commanded", .unit = "rad"});
+    v(s.delta_rad, {.name = "delta_rad", .description = "Rudder angle delta", .unit = "rad"});
+    v(s.fin_force_cmd_n,
+      {.name = "fin_force_cmd_n", .description = "Fin force commanded", .unit = "N"});
+    v(s.fin_force_n, {.name = "fin_force_n", .description = "Fin force", .unit = "N"});
+    v(s.fin_angle_rad,
+      {.name = "fin_angle_rad", .description = "Fin angle (fin force / K_fin(U))", .unit = "rad"});
+    v(s.w_rudder_rad,
+      {.name = "w_rudder_rad", .description = "Wave disturbance, rudder channel", .unit = "rad"});
+    v(s.w_fin_n, {.name = "w_fin_n", .description = "Wave disturbance, fin channel", .unit = "N"});
+    v(s.s1, {.name = "s1", .description = "Roll sliding variable s1 of the VSC law"});
+    v(s.s2, {.name = "s2", .description = "Yaw sliding variable s2 of the VSC law"});
+    v(s.eta, {.name = "eta", .description = "Zero-dynamics variable eta = alpha v + beta p + r"});
+    v(s.phi_shadow_rad, {.name = "phi_shadow_rad",
+                         .description = "Roll of the uncontrolled shadow plant",
+                         .unit = "rad"});
+    v(s.rsr_roll_pct, {.name = "rsr_roll_pct",
+                       .description = "Roll reduction over the metrics window",
+                       .unit = "%"});
+    v(s.rsr_roll_rate_pct, {.name = "rsr_roll_rate_pct",
+                            .description = "Roll-rate reduction over the metrics window",
+                            .unit = "%"});
+    v(s.status, {.name = "status", .description = "Twin status", .enum_names = kTwinStatusNames});
+  }
 };
 
 struct MetricsReport {

@@ -41,21 +41,21 @@ std::string Logger::Format(LogLevel level, std::string_view msg,
   line.reserve(128);
   if (format_ == LogFormat::kJson) {
     line += "{\"ts\":";
-    api::AppendJsonStringDump(line, Rfc3339(unix_ns));
+    api::AppendJsonString(line, Rfc3339(unix_ns));
     line += ",\"level\":";
-    api::AppendJsonStringDump(line, ToString(level));
+    api::AppendJsonString(line, ToString(level));
     line += ",\"msg\":";
-    api::AppendJsonStringDump(line, msg);
+    api::AppendJsonString(line, msg);
     for (const LogField& f : fields) {
       line += ',';
-      api::AppendJsonStringDump(line, f.key);
+      api::AppendJsonString(line, f.key);
       line += ':';
       if (const auto* s = std::get_if<std::string_view>(&f.value)) {
-        api::AppendJsonStringDump(line, *s);
+        api::AppendJsonString(line, *s);
       } else if (const auto* i = std::get_if<int64_t>(&f.value)) {
         line += std::to_string(*i);
       } else {
-        api::AppendDouble(line, std::get<double>(f.value));
+        api::AppendJsonNumber(line, std::get<double>(f.value));
       }
     }
     line += '}';
@@ -73,14 +73,14 @@ std::string Logger::Format(LogLevel level, std::string_view msg,
       line += '=';
       if (const auto* s = std::get_if<std::string_view>(&f.value)) {
         if (NeedsQuotes(*s)) {
-          api::AppendJsonStringDump(line, *s);
+          api::AppendJsonString(line, *s);
         } else {
           line += *s;
         }
       } else if (const auto* i = std::get_if<int64_t>(&f.value)) {
         line += std::to_string(*i);
       } else {
-        api::AppendDouble(line, std::get<double>(f.value));
+        api::AppendJsonNumber(line, std::get<double>(f.value));
       }
     }
   }

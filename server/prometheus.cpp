@@ -135,7 +135,7 @@ void Sample(std::string& out, std::string_view name, std::string_view labels, do
   }
   out += ' ';
   if (std::isfinite(value)) {
-    api::AppendDouble(out, value);
+    api::AppendShortestDouble(out, value);
   } else {
     out += std::isnan(value) ? "NaN" : (value > 0 ? "+Inf" : "-Inf");
   }
@@ -160,7 +160,7 @@ void Histogram(std::string& out, std::string_view name, std::string_view help,
   for (size_t i = 0; i < DurationHistogram::kBoundsS.size(); ++i) {
     cumulative += s.counts[i];
     std::string le = "le=\"";
-    api::AppendDouble(le, DurationHistogram::kBoundsS[i]);
+    api::AppendShortestDouble(le, DurationHistogram::kBoundsS[i]);
     le += '"';
     Sample(out, bucket, le, static_cast<double>(cumulative));
   }

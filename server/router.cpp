@@ -152,7 +152,7 @@ HttpResponse Router::ProblemResponse(const api::Problem& problem) {
     try {
       json j = api::ProblemToJson(bounded);
       j["errors_omitted"] = omitted;
-      r.body = j.dump(-1, ' ', false, json::error_handler_t::replace);
+      r.body = api::JsonText(j);
     } catch (...) {
       r.body = api::ProblemJson(bounded);
     }
@@ -165,7 +165,7 @@ HttpResponse Router::JsonResponse(int status, const json& body) {
   HttpResponse r;
   r.status = status;
   r.content_type = "application/json";
-  r.body = body.dump(-1, ' ', false, json::error_handler_t::replace);
+  r.body = api::JsonText(body);
   r.body += '\n';
   return r;
 }
@@ -373,7 +373,7 @@ HttpResponse Router::ListTwins(const json& query) const {
   }
   body += "],\"next_cursor\":";
   if (page.next_cursor) {
-    api::AppendJsonStringDump(body, *page.next_cursor);
+    api::AppendJsonString(body, *page.next_cursor);
   } else {
     body += "null";
   }
@@ -536,7 +536,7 @@ HttpResponse Router::ForkTwin(const std::string& id, const HttpRequest& request)
   auto created = ctx_.registry.Adopt(std::move(identity), std::move(*copy), RoutingKey(id));
   if (!created) return ProblemResponse(created.problem());
   std::string source;
-  api::AppendJsonStringDump(source, id);
+  api::AppendJsonString(source, id);
   const api::JsonMember forked_from[] = {{"forked_from", source}};
   HttpResponse r = JsonTextResponse(201, TwinViewText(*created->capture, true, forked_from));
   r.headers.emplace_back("Location", TwinLocation(created->id));
@@ -660,13 +660,16 @@ HttpResponse Router::ForecastTwin(const std::string& id, const HttpRequest& requ
       stopped.headers.emplace_back("Retry-After", "1");
       return stopped;
     }
-    json answer = api::ForecastJson(forecast.horizon_s, out.twin, out.trajectory,
-                                    forecast.include_trajectory);
-    answer["twin"] = id;
-    answer["from_t_s"] = from_t_s;
-    answer["from_seq"] = from_seq;
+    std::string twin, from_t, from_s;
+    api::AppendJsonString(twin, id);
+    api::AppendJsonNumber(from_t, from_t_s);
+    api::AppendJsonInteger(from_s, from_seq);
+    const api::JsonMember from[] = {{"twin", twin}, {"from_t_s", from_t}, {"from_seq", from_s}};
+    std::string answer;
+    api::AppendForecastJson(answer, forecast.horizon_s, out.twin, out.trajectory,
+                            forecast.include_trajectory, from);
     metrics->forecasts_total.fetch_add(1);
-    HttpResponse done = JsonResponse(200, answer);
+    HttpResponse done = JsonTextResponse(200, std::move(answer));
     done.hold = in_flight;
     return done;
   };
@@ -720,13 +723,13 @@ HttpResponse Router::Telemetry(const std::string& id, const json& query,
   r.content_type = "application/json";
   r.body.reserve(128 + records.size() * 560);
   r.body = "{\"twin\":";
-  r.body += json(id).dump();
+  api::AppendJsonString(r.body, id);
   r.body += ",\"telemetry_hz\":";
-  api::AppendDouble(r.body, telemetry_hz);
+  api::AppendJsonNumber(r.body, telemetry_hz);
   r.body += ",\"last_s\":";
-  api::AppendDouble(r.body, last_s);
+  api::AppendJsonNumber(r.body, last_s);
   r.body += ",\"history_s\":";
-  api::AppendDouble(r.body, ctx_.history_s);
+  api::AppendJsonNumber(r.body, ctx_.history_s);
   r.body += ",\"items\":[";
   for (size_t i = 0; i < records.size(); ++i) {
     if (i) r.body += ',';
@@ -734,7 +737,7 @@ HttpResponse Router::Telemetry(const std::string& id, const json& query,
   }
   r.body += "],\"next_cursor\":";
   if (next) {
-    api::AppendJsonStringDump(r.body, *next);
+    api::AppendJsonString(r.body, *next);
   } else {
     r.body += "null";
   }
@@ -751,7 +754,9 @@ HttpResponse Router::Events(const std::string& id, const json&) const {
   }
   HttpResponse r;
   r.content_type = "application/json";
-  r.body = "{\"twin\":" + json(id).dump() + ",\"items\":[";
+  r.body = "{\"twin\":";
+  api::AppendJsonString(r.body, id);
+  r.body += ",\"items\":[";
   for (size_t i = 0; i < events.size(); ++i) {
     if (i) r.body += ',';
     r.body += *events[i];
@@ -761,16 +766,17 @@ HttpResponse Router::Events(const std::string& id, const json&) const {
 }
 
 HttpResponse Router::TwinMetrics(const std::string& id) const {
-  json body;
+  std::string body, twin, t_s, window_s;
+  api::AppendJsonString(twin, id);
   if (!ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
-        body = api::MetricsJson(e.twin.Metrics());
-        body["twin"] = id;
-        body["t_s"] = e.twin.state().t_s;
-        body["metrics_window_s"] = e.twin.config().metrics_window_s;
+        api::AppendJsonNumber(t_s, e.twin.state().t_s);
+        api::AppendJsonNumber(window_s, e.twin.config().metrics_window_s);
+        const api::JsonMember at[] = {{"twin", twin}, {"t_s", t_s}, {"metrics_window_s", window_s}};
+        api::AppendMetricsJson(body, e.twin.Metrics(), at);
       })) {
     return ProblemResponse(NoTwin(id));
   }
-  return JsonResponse(200, body);
+  return JsonTextResponse(200, std::move(body));
 }
 
 HttpResponse Router::Static(const HttpRequest&, std::string_view path) const {

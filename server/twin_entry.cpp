@@ -87,10 +87,7 @@ void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& met
 
 void EmitEvent(TwinEntry& entry, api::EventKind kind, const nlohmann::json& details,
                ServerMetrics& metrics) {
-  EmitEventText(entry, kind,
-                details.is_object()
-                    ? details.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)
-                    : std::string("{}"),
+  EmitEventText(entry, kind, details.is_object() ? api::JsonText(details) : std::string("{}"),
                 metrics);
 }
 
@@ -132,11 +129,8 @@ std::string TwinViewText(const ViewCapture& capture, bool include_state,
   return out;
 }
 
-nlohmann::json TwinView(const ViewCapture& capture, bool include_state) {
-  nlohmann::json view = api::TwinViewJson(capture.identity, capture.twin, include_state);
-  view["real_time_factor"] = capture.real_time_factor;
-  view["tick_lateness_max_s"] = capture.tick_lateness_max_s;
-  return view;
+std::string StreamHello(const TwinEntry& entry) {
+  return api::HelloJson(WallNowNs(), TwinViewText(CaptureView(entry), false));
 }
 
 }  // namespace shiptwin::server

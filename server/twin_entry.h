@@ -116,18 +116,15 @@ struct ViewCapture {
 };
 ViewCapture CaptureView(const TwinEntry& entry);
 
-// The twin view (api/views.h) plus the server's measured timing: real_time_factor and
-// tick_lateness_max_s.
-nlohmann::json TwinView(const ViewCapture& capture, bool include_state);
-// The same view as JSON text, written directly (api::AppendTwinViewJson: the bytes the document's
-// dump() prints, without building it), with `extra` members merged in (e.g. forked_from).
+// The twin view (api::AppendTwinViewJson) plus the server's measured timing, real_time_factor
+// and tick_lateness_max_s, then the `extra` members (e.g. forked_from): GET /twins/{id}'s view.
 void AppendTwinView(std::string& out, const ViewCapture& capture, bool include_state,
                     std::span<const api::JsonMember> extra = {});
 std::string TwinViewText(const ViewCapture& capture, bool include_state,
                          std::span<const api::JsonMember> extra = {});
-inline nlohmann::json TwinView(const TwinEntry& entry, bool include_state) {
-  return TwinView(CaptureView(entry), include_state);
-}
+// The stream's hello for the twin: its view as GET answers it, without state. Built under the
+// shard lock and queued there, so it precedes every frame a worker pushes afterwards.
+std::string StreamHello(const TwinEntry& entry);
 
 // Unix time now, ns, and the steady clock, ns.
 int64_t WallNowNs();

@@ -264,12 +264,11 @@ void TwinRegistry::PrepareReplay(TwinEntry& e, Subscription& sub, uint64_t since
   sub.sink->PushReplayMarker(e.uid);
 }
 
-api::Result<nlohmann::json> TwinRegistry::Subscribe(std::string_view id,
-                                                    const std::shared_ptr<StreamSink>& sink,
-                                                    double hz, bool close_on_delete,
-                                                    std::optional<uint64_t> since_seq,
-                                                    Replay* replay) {
-  nlohmann::json hello;
+api::Result<SharedText> TwinRegistry::Subscribe(std::string_view id,
+                                                const std::shared_ptr<StreamSink>& sink, double hz,
+                                                bool close_on_delete,
+                                                std::optional<uint64_t> since_seq, Replay* replay) {
+  SharedText hello;
   bool limited = false;
   const bool found = WithTwin(id, [&](TwinEntry& e, Shard&) {
     auto it = std::find_if(e.subscribers.begin(), e.subscribers.end(),
@@ -285,9 +284,9 @@ api::Result<nlohmann::json> TwinRegistry::Subscribe(std::string_view id,
     } else {
       it->hz = hz;
     }
-    hello = api::HelloJson(e.identity, e.twin, WallNowNs());
+    hello = std::make_shared<const std::string>(StreamHello(e));
     // Queued under the lock, so it precedes every frame a worker pushes afterwards.
-    sink->PushControl(std::make_shared<const std::string>(hello.dump()));
+    sink->PushControl(hello);
     if (since_seq && replay) PrepareReplay(e, *it, *since_seq, *replay);
   });
   if (!found) {
@@ -401,8 +400,7 @@ api::Result<CreateOutcome> TwinRegistry::Restore(const api::TwinSpec& identity, 
         if (!text.is_string()) continue;
         nlohmann::json ev = nlohmann::json::parse(text.get<std::string>(), nullptr, false);
         if (ev.is_discarded() || !ev.is_object()) continue;
-        events.push_back(std::make_shared<const std::string>(
-            ev.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)));
+        events.push_back(std::make_shared<const std::string>(api::JsonText(ev)));
       }
     }
     if (auto it = extras.find("events_emitted"); it != extras.end() && it->is_number_unsigned()) {

@@ -121,10 +121,9 @@ class TwinRegistry {
 
   // Streams. Queues the hello (and, with `since_seq`, a replay marker; the session keeps the
   // replay and sends it where the marker pops) ahead of any frame; returns the hello.
-  api::Result<nlohmann::json> Subscribe(std::string_view id,
-                                        const std::shared_ptr<StreamSink>& sink, double hz,
-                                        bool close_on_delete, std::optional<uint64_t> since_seq,
-                                        Replay* replay);
+  api::Result<SharedText> Subscribe(std::string_view id, const std::shared_ptr<StreamSink>& sink,
+                                    double hz, bool close_on_delete,
+                                    std::optional<uint64_t> since_seq, Replay* replay);
   void Unsubscribe(std::string_view id, const StreamSink* sink);
   bool SetRate(std::string_view id, const StreamSink* sink, double hz);
   // Frames after since_seq still held (and a gap for those no longer held); queued live frames

@@ -45,10 +45,7 @@ constexpr int kMaxDroppedMessages = 500;
 constexpr size_t kMaxSessionReplayRecords = 20000;
 constexpr uint64_t kMaxServerReplayRecords = 500000;
 
-SharedText Text(const json& j) {
-  return std::make_shared<const std::string>(
-      j.dump(-1, ' ', false, json::error_handler_t::replace));
-}
+SharedText Text(std::string text) { return std::make_shared<const std::string>(std::move(text)); }
 
 class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, public Closable {
  public:
@@ -206,7 +203,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
         if (target_.since_seq) Keep(std::move(replay));
       }
     } else {
-      sink_->PushControl(Text(api::FleetHelloJson(WallNowNs())));
+      sink_->PushControl(Text(api::HelloJson(WallNowNs())));
     }
     if (state_.connections.shutting_down()) BeginShutdown();
     DoRead();

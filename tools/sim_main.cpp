@@ -23,7 +23,8 @@ constexpr const char* kUsage =
     "usage:\n"
     "  shiptwin-sim run SCENARIO.json [--csv OUT]\n"
     "      run a scenario (a twin configuration + duration_s, output_interval_s, events);\n"
-    "      write the SI CSV to OUT, print a JSON summary (metrics, final-state hash)\n"
+    "      write the telemetry CSV (the API's) to OUT, print a JSON summary (metrics, final-state "
+    "hash)\n"
     "  shiptwin-sim paper [--seeds N] [--json] [--threads K]\n"
     "      the paper's Tables 1-2 over seeds 1..N (default 20) on K threads (default: cores)\n";
 

@@ -1,6 +1,6 @@
 // `shiptwin-sim run`: runs a scenario (api/scenario.h) through core::Twin, applying each event
-// before the first tick that starts at or after its time, and writes the SI CSV of
-// tools/README.md every output_interval_s (first row at t = 0).
+// before the first tick that starts at or after its time, and writes the telemetry CSV of the
+// API (api::AppendTelemetryCsvRow, tools/README.md) every output_interval_s (first row at t = 0).
 #pragma once
 
 #include <cstdint>
@@ -15,14 +15,6 @@
 #include "core/twin.h"
 
 namespace shiptwin::tools {
-
-// The CSV columns, in order: t_s, v_mps, p_rad_s, r_rad_s, phi_rad, psi_rad, psi_d_rad,
-// delta_rad, delta_cmd_rad, fin_force_n, fin_force_cmd_n, w_rudder_rad, w_fin_n, eta, s1, s2,
-// phi_shadow_rad.
-std::span<const std::string_view> SimCsvColumns();
-std::string SimCsvHeader();
-// One row, numbers in shortest round-trip form (std::to_chars).
-void AppendSimCsvRow(std::string& out, const core::TelemetrySample& s);
 
 struct RunSummary {
   uint64_t ticks = 0;

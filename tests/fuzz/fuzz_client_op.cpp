@@ -53,8 +53,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (!e.pointer.empty() && e.pointer[0] != '/') Fail("pointer is not a JSON Pointer", in);
   }
   // The error message the server would send must be valid JSON, whatever the input was.
-  const std::string text = shiptwin::api::ErrorMessageJson(p).dump(
-      -1, ' ', false, nlohmann::json::error_handler_t::replace);
+  const std::string text = shiptwin::api::ErrorMessageJson(p);
   if (!nlohmann::json::accept(text)) Fail("error message is not JSON", in);
   if (!nlohmann::json::accept(shiptwin::api::ProblemJson(p))) Fail("problem is not JSON", in);
   return 0;

@@ -38,8 +38,7 @@ void Exercise(const shiptwin::api::DecodedRecord& rec) {
   for (int i = 0; i < 3; ++i) twin.Step();
   const std::string frame = shiptwin::api::TelemetryFrameJson(rec.spec.id, twin.Telemetry(), 0);
   if (!nlohmann::json::accept(frame)) Fail("telemetry frame is not JSON for", rec.spec.id);
-  const std::string view = shiptwin::api::TwinViewJson(rec.spec, twin, true)
-                               .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  const std::string view = shiptwin::api::TwinViewText(rec.spec, twin, true);
   if (!nlohmann::json::accept(view)) Fail("twin view is not JSON for", rec.spec.id);
 }
 

@@ -45,6 +45,12 @@ class Stream(unittest.TestCase):
                 self.assertNotIn("state", hello["twin"])
                 self.assertIn("schema_version", hello)
                 self.assertIsInstance(hello["server_time_unix_ns"], int)
+                # The view GET answers (timing included), without state; the config is the same.
+                view = self.s.json("GET", f"/api/v1/twins/{tid}", expect=200)[2]
+                self.assertEqual(set(hello["twin"]), set(view) - {"state"})
+                self.assertIsInstance(hello["twin"]["real_time_factor"], (int, float))
+                self.assertIsInstance(hello["twin"]["tick_lateness_max_s"], (int, float))
+                self.assertEqual(hello["twin"]["config"], view["config"])
                 await ws.send(json.dumps({"op": "set_rate", "hz": 5}))
                 await asyncio.sleep(0.5)  # let frames queued before set_rate pass
                 await collect(ws, 0.01)

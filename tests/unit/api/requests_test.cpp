@@ -270,7 +270,7 @@ TEST(Requests, ForecastWithoutChangesEqualsTheLiveTwinBitForBit) {
   for (int k = 0; k < core::kTwinStates; ++k) {
     EXPECT_EQ(out.twin.state().x[k], live.state().x[k]) << k;
   }
-  EXPECT_EQ(out.twin.Metrics().since_reset.rms_roll, live.Metrics().since_reset.rms_roll);
+  EXPECT_EQ(out.twin.Metrics().since_reset.rms_roll_rad, live.Metrics().since_reset.rms_roll_rad);
   // Trajectory: the start plus one point per telemetry period.
   EXPECT_EQ(out.trajectory.size(), req->horizon_ticks / req->output_stride_ticks + 1);
   EXPECT_EQ(out.trajectory.front().t_s, before.t_s);

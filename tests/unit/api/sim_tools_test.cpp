@@ -7,6 +7,7 @@
 
 #include "api/scenario.h"
 #include "api/units.h"
+#include "api/views.h"
 #include "tools/paper.h"
 #include "tools/sim_run.h"
 
@@ -21,29 +22,23 @@ std::vector<std::string> SplitLine(const std::string& line) {
   return out;
 }
 
-TEST(SimCsv, ColumnsAreTheContracts) {
-  const std::vector<std::string> want = {"t_s",
-                                         "v_mps",
-                                         "p_rad_s",
-                                         "r_rad_s",
-                                         "phi_rad",
-                                         "psi_rad",
-                                         "psi_d_rad",
-                                         "delta_rad",
-                                         "delta_cmd_rad",
-                                         "fin_force_n",
-                                         "fin_force_cmd_n",
-                                         "w_rudder_rad",
-                                         "w_fin_n",
-                                         "eta",
-                                         "s1",
-                                         "s2",
-                                         "phi_shadow_rad"};
-  std::vector<std::string> got(SimCsvColumns().begin(), SimCsvColumns().end());
-  EXPECT_EQ(got, want);
-  std::string header = SimCsvHeader();
-  header.pop_back();
+// The sim writes the server's CSV (one dialect): the API's telemetry columns.
+TEST(SimCsv, ColumnsAreTheApis) {
+  auto sc = api::ParseScenarioText(R"({"duration_s": 0.2})");
+  ASSERT_TRUE(sc.ok());
+  std::ostringstream out;
+  RunScenario(sc.value(), &out);
+  std::stringstream csv(out.str());
+  std::string header, row;
+  std::getline(csv, header);
+  std::getline(csv, row);
+  EXPECT_EQ(header + "\n", api::TelemetryCsvHeader());
+  std::vector<std::string> want(api::TelemetryFieldNames().begin(),
+                                api::TelemetryFieldNames().end());
   EXPECT_EQ(SplitLine(header), want);
+  EXPECT_EQ(SplitLine(row).size(), want.size());
+  EXPECT_EQ(row.rfind("sim,0,0,", 0), 0u) << row;   // twin, seq, t_s
+  EXPECT_TRUE(row.ends_with(",running,0")) << row;  // status, tick_wall_unix_ns (no wall clock)
 }
 
 TEST(SimRun, RowsEventsAndDeterminism) {
@@ -66,15 +61,15 @@ TEST(SimRun, RowsEventsAndDeterminism) {
   std::vector<std::vector<std::string>> rows;
   while (std::getline(csv, line)) rows.push_back(SplitLine(line));
   ASSERT_EQ(rows.size(), 21u);
-  EXPECT_EQ(rows[0][0], "0");
-  EXPECT_EQ(rows[1][0], "0.5");
-  EXPECT_EQ(rows[20][0], "10");
-  // psi_d (column 6) switches at the 2.5 s row, where the event applies before the row.
-  EXPECT_EQ(std::stod(rows[4][6]), 0.0);
-  EXPECT_EQ(std::stod(rows[5][6]), api::DegToRad(10));
-  // The rudder command is zero while the controller is off (until 1.01 s -> tick 51).
-  EXPECT_EQ(std::stod(rows[2][8]), 0.0);
-  EXPECT_NE(std::stod(rows[4][8]), 0.0);
+  EXPECT_EQ(rows[0][2], "0");  // t_s
+  EXPECT_EQ(rows[1][2], "0.5");
+  EXPECT_EQ(rows[20][2], "10");
+  // psi_d_deg (column 8) switches at the 2.5 s row, where the event applies before the row.
+  EXPECT_EQ(std::stod(rows[4][8]), 0.0);
+  EXPECT_EQ(std::stod(rows[5][8]), api::RadToDeg(api::DegToRad(10)));
+  // The rudder command (delta_cmd_deg) is zero while the controller is off (until 1.01 s).
+  EXPECT_EQ(std::stod(rows[2][9]), 0.0);
+  EXPECT_NE(std::stod(rows[4][9]), 0.0);
   // Another seed gives other waves.
   api::Scenario other = sc.value();
   other.twin.config.seed = 5;

@@ -60,7 +60,7 @@ void ExpectSameTwin(const core::Twin& a, const core::Twin& b, const std::string&
   std::mt19937_64 ra = a.state().rng, rb = b.state().rng;
   EXPECT_EQ(ra(), rb()) << what;
   const core::MetricsReport ma = a.Metrics(), mb = b.Metrics();
-  EXPECT_EQ(ma.since_reset.rms_roll, mb.since_reset.rms_roll) << what;
+  EXPECT_EQ(ma.since_reset.rms_roll_rad, mb.since_reset.rms_roll_rad) << what;
   EXPECT_EQ(ma.window.rsr_roll_pct, mb.window.rsr_roll_pct) << what;
 }
 

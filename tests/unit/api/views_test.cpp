@@ -1,5 +1,6 @@
-// Views (views.h): telemetry frames, CSV, metrics, twin view and stream messages carry exactly
-// the contract's names (docs/api.md "WebSocket", "Twin view").
+// Views (views.h): telemetry frames, CSV, metrics, twin view, events, stream messages and
+// forecasts carry exactly the contract's names and values (the documents of view_oracle.h), in
+// the wire's one number and string form (json_text.h, docs/api.md "Conventions").
 #include "api/views.h"
 
 #include <gtest/gtest.h>
@@ -16,6 +17,7 @@
 #include "api/units.h"
 #include "tests/unit/api/json_oracle.h"
 #include "tests/unit/api/telemetry_sample.h"
+#include "tests/unit/api/view_oracle.h"
 
 namespace shiptwin::api {
 namespace {
@@ -64,6 +66,31 @@ TEST(Views, TelemetryFieldNamesAreTheContracts) {
   EXPECT_EQ(names, kContractTelemetry);
 }
 
+// The wire names come from the core lists by the unit rule: rad -> _deg, rad/s -> _deg_s.
+TEST(Views, WireFieldsFollowTheUnitRule) {
+  for (std::span<const WireField> list : {TelemetrySampleFields(), MetricFields()}) {
+    for (const WireField& f : list) {
+      EXPECT_EQ(f.key, ",\"" + f.name + "\":");
+      EXPECT_FALSE(f.name.ends_with("_rad") || f.name.ends_with("_rad_s")) << f.name;
+      if (f.degrees) {
+        EXPECT_TRUE(f.unit == "deg" || f.unit == "deg/s") << f.name;
+        EXPECT_TRUE(f.name.ends_with(f.unit == "deg" ? "_deg" : "_deg_s")) << f.name;
+      } else {
+        EXPECT_TRUE(f.unit != "rad" && f.unit != "rad/s") << f.name;
+      }
+      EXPECT_FALSE(f.description.empty()) << f.name;
+    }
+  }
+  EXPECT_EQ(TelemetrySampleFields()[2].name, "phi_deg");
+  EXPECT_EQ(TelemetrySampleFields()[3].unit, "deg/s");  // p_deg_s
+  EXPECT_EQ(TelemetrySampleFields()[6].unit, "m/s");    // v_mps
+  std::vector<std::string> numeric(TelemetryNumericFieldNames().begin(),
+                                   TelemetryNumericFieldNames().end());
+  std::vector<std::string> want(kContractTelemetry.begin() + 2, kContractTelemetry.end() - 2);
+  EXPECT_EQ(numeric, want);
+  EXPECT_EQ(kTelemetryNumericFieldCount, want.size());
+}
+
 TEST(Views, TelemetryFrameHasExactlyTheFieldsInOrder) {
   const std::string text = TelemetryFrameJson("ship-1", Sample(), 1700000000123456789);
   const json j = json::parse(text);
@@ -91,6 +118,12 @@ TEST(Views, TelemetryFrameHasExactlyTheFieldsInOrder) {
   EXPECT_EQ(j["w_fin_n"].get<double>(), -300.5);
   EXPECT_EQ(j["t_s"].get<double>(), 12.5);
   EXPECT_EQ(j["rsr_roll_rate_pct"].get<double>(), 88.25);
+  EXPECT_TRUE(test_oracle::IsDocumentText(
+      text, test_oracle::TelemetryFrameJson("ship-1", Sample(), 1700000000123456789)));
+  const auto values = TelemetryNumericValues(Sample());
+  for (size_t i = 0; i < values.size(); ++i) {
+    EXPECT_EQ(values[i], test_oracle::kTelemetryNumeric[i].get(Sample()));
+  }
 }
 
 TEST(Views, DoublesAreShortestRoundTrip) {
@@ -101,7 +134,7 @@ TEST(Views, DoublesAreShortestRoundTrip) {
   EXPECT_NE(text.find("\"t_s\":0.30000000000000004,"), std::string::npos) << text;
   EXPECT_EQ(json::parse(text)["v_mps"].get<double>(), 1e-300);
   std::string out;
-  AppendDouble(out, 7.0);
+  AppendJsonNumber(out, 7.0);
   EXPECT_EQ(out, "7");
 }
 
@@ -138,31 +171,51 @@ TEST(Views, CsvColumnsAreTheTelemetryNames) {
 }
 
 TEST(Views, StateOmitsFrameMetadata) {
-  const json st = TelemetryStateJson(Sample());
+  std::string text;
+  AppendTelemetryStateJson(text, Sample());
+  const json st = json::parse(text);
   EXPECT_FALSE(st.contains("type"));
   EXPECT_FALSE(st.contains("twin"));
   EXPECT_FALSE(st.contains("tick_wall_unix_ns"));
   EXPECT_EQ(st.size(), kContractTelemetry.size() - 2);
   EXPECT_EQ(st["phi_deg"].get<double>(), RadToDeg(0.1));
+  EXPECT_TRUE(test_oracle::IsDocumentText(text, test_oracle::TelemetryStateJson(Sample())));
 }
 
 TEST(Views, MetricsBlocks) {
   std::vector<std::string> names(MetricNames().begin(), MetricNames().end());
   EXPECT_EQ(names, kContractMetrics);
   core::MetricsReport rep;
-  rep.since_reset.rms_roll = DegToRad(2);
-  rep.since_reset.fin_force_max = 5e4;
+  rep.since_reset.rms_roll_rad = DegToRad(2);
+  rep.since_reset.rms_roll_rate_rad_s = 0.01;
+  rep.since_reset.heading_error_rms_rad = 0.02;
+  rep.since_reset.fin_force_max_n = 5e4;
   rep.window.rsr_roll_pct = 90;
   rep.window.duration_s = 60;
-  const json m = MetricsJson(rep);
+  rep.window.eta_max = std::numeric_limits<double>::quiet_NaN();
+  std::string text;
+  AppendMetricsJson(text, rep);
+  EXPECT_TRUE(test_oracle::IsDocumentText(text, test_oracle::MetricsJson(rep)));
+  const json m = json::parse(text);
   EXPECT_EQ(Keys(m), (std::vector<std::string>{"since_reset", "window"}));
   std::set<std::string> got;
   for (const auto& k : Keys(m["window"])) got.insert(k);
   EXPECT_EQ(got, std::set<std::string>(kContractMetrics.begin(), kContractMetrics.end()));
   EXPECT_NEAR(m["since_reset"]["rms_roll_deg"].get<double>(), 2.0, 1e-12);
+  EXPECT_EQ(m["since_reset"]["rms_roll_rate_deg_s"].get<double>(), RadToDeg(0.01));
+  EXPECT_EQ(m["since_reset"]["heading_error_rms_deg"].get<double>(), RadToDeg(0.02));
   EXPECT_EQ(m["since_reset"]["fin_force_max_n"], 5e4);
   EXPECT_EQ(m["window"]["rsr_roll_pct"], 90.0);
   EXPECT_EQ(m["window"]["duration_s"], 60.0);
+  EXPECT_TRUE(m["window"]["eta_max"].is_null());
+  EXPECT_NE(text.find("\"duration_s\":60}"), std::string::npos) << text;  // not 60.0
+  const JsonMember extra[] = {{"twin", "\"a\""}, {"t_s", "1.5"}};
+  std::string with;
+  AppendMetricsJson(with, rep, extra);
+  json want = test_oracle::MetricsJson(rep);
+  want["twin"] = "a";
+  want["t_s"] = 1.5;
+  EXPECT_TRUE(test_oracle::IsDocumentText(with, want));
 }
 
 TEST(Views, TwinView) {
@@ -173,9 +226,10 @@ TEST(Views, TwinView) {
   TwinSpec id;
   id.id = "v1";
   id.name = "Viewed";
-  const json v = TwinViewJson(id, twin, true);
-  for (const char* k :
-       {"id", "name", "status", "fault_reason", "t_s", "seq", "config", "state", "metrics"}) {
+  const std::string text = TwinViewText(id, twin, true);
+  const json v = json::parse(text);
+  for (const char* k : {"id", "name", "status", "fault_reason", "t_s", "seq", "config", "state",
+                        "metrics", "limits", "sea_effective"}) {
     EXPECT_TRUE(v.contains(k)) << k;
   }
   EXPECT_EQ(v["id"], "v1");
@@ -191,10 +245,14 @@ TEST(Views, TwinView) {
   EXPECT_EQ(v["limits"]["rudder_max_deg"], 40.0);
   EXPECT_NEAR(v["limits"]["fin_force_max_n"].get<double>(), 1.5e5 / 23.0 * 28.8, 1e-6);
   EXPECT_EQ(v["sea_effective"]["hs_m"], 2.5);
-  EXPECT_FALSE(TwinViewJson(id, twin, false).contains("state"));
+  EXPECT_FALSE(json::parse(TwinViewText(id, twin, false)).contains("state"));
+  // One number form: integral values without ".0" (nlohmann's dump wrote "10.0", "40.0").
+  EXPECT_NE(text.find("\"telemetry_hz\":10,"), std::string::npos) << text;
+  EXPECT_NE(text.find("\"rudder_max_deg\":40,"), std::string::npos) << text;
+  EXPECT_NE(text.find("\"hs_m\":2.5,"), std::string::npos) << text;
 
   twin.Fault("test fault");
-  const json f = TwinViewJson(id, twin, false);
+  const json f = json::parse(TwinViewText(id, twin, false));
   EXPECT_EQ(f["status"], "faulted");
   EXPECT_EQ(f["fault_reason"], "test fault");
 }
@@ -205,16 +263,20 @@ TEST(Views, Events) {
   EXPECT_EQ(kinds, (std::vector<std::string>{"setpoint_changed", "sea_changed",
                                              "controller_changed", "paused", "resumed", "reset",
                                              "faulted", "deleted", "restored"}));
-  const json e = EventJson(EventKind::kSetpointChanged, "a", 3.5, 7, {{"setpoint_deg", 10}});
+  std::string text;
+  AppendEventJson(text, EventKind::kSetpointChanged, "a", 3.5, 7, R"({"setpoint_deg":10})", 2, 9);
+  const json e = json::parse(text);
   EXPECT_EQ(e["type"], "event");
   EXPECT_EQ(e["kind"], "setpoint_changed");
   EXPECT_EQ(e["twin"], "a");
   EXPECT_EQ(e["t_s"], 3.5);
   EXPECT_EQ(e["seq"], 7);
   EXPECT_EQ(e["details"]["setpoint_deg"], 10);
+  EXPECT_EQ(e["event_id"], 2);
+  EXPECT_EQ(e["wall_unix_ns"], 9);
 }
 
-// The event written as text is EventJson's document with event_id and wall_unix_ns set.
+// The event written as text is the oracle's document.
 TEST(Views, EventTextIsTheDocument) {
   const std::vector<json> details = {json::object(),
                                      {{"setpoint_deg", 12.5}, {"previous_deg", -0.1}},
@@ -227,11 +289,10 @@ TEST(Views, EventTextIsTheDocument) {
     for (size_t i = 0; i < details.size(); ++i) {
       const std::string& twin = twins[(static_cast<size_t>(n) + i) % twins.size()];
       const double t_s = times[(static_cast<size_t>(n) + i) % times.size()];
-      json dom = EventJson(kind, twin, t_s, 40 + i, details[i]);
-      dom["event_id"] = 9 + i;
-      dom["wall_unix_ns"] = int64_t{1765000000123456789};
+      const json dom = test_oracle::EventJson(ToWire(kind), twin, t_s, 40 + i, details[i], 9 + i,
+                                              int64_t{1765000000123456789});
       std::string text;
-      AppendEventJson(text, kind, twin, t_s, 40 + i, details[i].dump(), 9 + i,
+      AppendEventJson(text, kind, twin, t_s, 40 + i, JsonText(details[i]), 9 + i,
                       int64_t{1765000000123456789});
       ASSERT_TRUE(test_oracle::IsDocumentText(text, dom)) << ToWire(kind);
       ++n;
@@ -244,72 +305,79 @@ TEST(Views, StreamMessages) {
   core::Twin twin{core::TwinConfig{}};
   TwinSpec id;
   id.id = "h";
-  const json hello = HelloJson(id, twin, 123);
+  const std::string view = TwinViewText(id, twin, false);
+  const json hello = json::parse(HelloJson(123, view));
   EXPECT_EQ(hello["type"], "hello");
   EXPECT_EQ(hello["schema_version"], std::string(kSchemaVersion));
   EXPECT_EQ(hello["server_time_unix_ns"], 123);
+  EXPECT_EQ(hello["twin"], json::parse(view));
   EXPECT_FALSE(hello["twin"].contains("state"));
   EXPECT_EQ(hello["twin"]["name"], "h");
-  EXPECT_EQ(FleetHelloJson(5)["type"], "hello");
-  const json gap = GapJson("h", 3, 9);
-  EXPECT_EQ(gap["type"], "gap");
-  EXPECT_EQ(gap["from_seq"], 3);
-  EXPECT_EQ(gap["to_seq"], 9);
-  const json err = ErrorMessageJson(MakeProblem(404, "no such twin"));
-  EXPECT_EQ(err["type"], "error");
-  EXPECT_EQ(err["problem"]["status"], 404);
-  EXPECT_EQ(PongJson(1)["type"], "pong");
+  const json fleet = json::parse(HelloJson(5));
+  EXPECT_EQ(fleet, json({{"type", "hello"}, {"schema_version", "1"}, {"server_time_unix_ns", 5}}));
+  EXPECT_EQ(json::parse(GapJson("h", 3, 9)),
+            json({{"type", "gap"}, {"twin", "h"}, {"from_seq", 3}, {"to_seq", 9}}));
+  const Problem problem = MakeProblem(404, "no such \"twin\"\n");
+  const std::string err = ErrorMessageJson(problem);
+  EXPECT_TRUE(test_oracle::IsDocumentText(
+      err, json({{"type", "error"}, {"problem", ProblemToJson(problem)}})));
+  EXPECT_EQ(json::parse(PongJson(1)), json({{"type", "pong"}, {"server_time_unix_ns", 1}}));
 }
 
 TEST(Views, ForecastResult) {
-  core::Twin twin{core::TwinConfig{}};
-  std::vector<core::TelemetrySample> traj = {twin.Telemetry(), twin.Telemetry()};
-  const json f = ForecastJson(10, twin, traj, true);
-  EXPECT_EQ(f["horizon_s"], 10.0);
-  EXPECT_EQ(f["trajectory"].size(), 2u);
-  EXPECT_TRUE(f["metrics"].contains("since_reset"));
-  EXPECT_FALSE(ForecastJson(10, twin, traj, false).contains("trajectory"));
+  core::TwinConfig cfg;
+  cfg.sea.encounter_mode = core::EncounterMode::kFollowsHeading;
+  core::Twin twin{cfg};
+  std::vector<core::TelemetrySample> traj = {twin.Telemetry()};
+  for (int i = 0; i < 30; ++i) twin.Step();
+  traj.push_back(twin.Telemetry());
+  for (bool with : {true, false}) {
+    std::string text;
+    AppendForecastJson(text, 10, twin, traj, with);
+    ASSERT_TRUE(test_oracle::IsDocumentText(text, test_oracle::ForecastJson(10, twin, traj, with)));
+    EXPECT_EQ(json::parse(text).contains("trajectory"), with);
+  }
+  const JsonMember from[] = {{"twin", "\"f\""}, {"from_seq", "3"}};
+  std::string text;
+  AppendForecastJson(text, 10, twin, traj, false, from);
+  json want = test_oracle::ForecastJson(10, twin, traj, false);
+  want["twin"] = "f";
+  want["from_seq"] = 3;
+  EXPECT_TRUE(test_oracle::IsDocumentText(text, want));
 }
 
-// AppendJsonNumber prints a double as the document's dump does ("1.0", "1e-05", null), with the
-// shortest round-trip digits (closest of them) where grisu2's differ.
-TEST(Views, JsonNumberIsTheDocumentsDump) {
-  std::mt19937_64 rng(3);
-  std::vector<double> values = {0.0,       -0.0,
-                                1.0,       -1.0,
-                                0.1,       7,
-                                1e-5,      1e-4,
-                                1e15,      1e16,
-                                1e17,      1e21,
-                                1e22,      123456789012345678.0,
-                                5e-324,    1.7976931348623157e308,
-                                NAN,       INFINITY,
-                                -INFINITY, 0.30000000000000004,
-                                2.5,       1.0 / 3,
-                                100,       9007199254740993.0};
-  for (int i = 0; i < 200000; ++i) {
-    const uint64_t bits = rng();
-    values.push_back(i % 2 ? std::bit_cast<double>(bits)
-                           : static_cast<double>(static_cast<int64_t>(bits % 2000001) - 1000000) /
-                                 std::pow(10.0, static_cast<double>(bits % 9)));
-  }
-  size_t shorter = 0;
-  for (double v : values) {
+// The one number form: std::to_chars' shortest round trip ("10", "0.1", "1e-05"), null when not
+// finite; it reads back as the same double.
+TEST(Views, JsonNumberIsShortestRoundTrip) {
+  const std::vector<std::pair<double, std::string>> pinned = {
+      {10.0, "10"},        {0.1, "0.1"},
+      {1e-5, "1e-05"},     {7.0, "7"},
+      {-0.0, "-0"},        {2.5, "2.5"},
+      {1e21, "1e+21"},     {123456789.0, "123456789"},
+      {NAN, "null"},       {INFINITY, "null"},
+      {-INFINITY, "null"}, {0.30000000000000004, "0.30000000000000004"}};
+  for (const auto& [v, want] : pinned) {
     std::string got;
     AppendJsonNumber(got, v);
-    const std::string want = json(v).dump();
-    if (got == want) continue;
-    // grisu2's digits are not always the shortest, nor of the shortest the closest; std::to_chars'
-    // are both. Laid out the same way, the text must read back as the same double and be no
-    // longer.
-    ASSERT_TRUE(std::isfinite(v)) << want;
-    ASSERT_LE(got.size(), want.size()) << got << " vs " << want;
+    EXPECT_EQ(got, want);
+  }
+  std::mt19937_64 rng(3);
+  for (int i = 0; i < 100000; ++i) {
+    const uint64_t bits = rng();
+    const double v = i % 2 ? std::bit_cast<double>(bits)
+                           : static_cast<double>(static_cast<int64_t>(bits % 2000001) - 1000000) /
+                                 std::pow(10.0, static_cast<double>(bits % 9));
+    std::string got;
+    AppendJsonNumber(got, v);
+    if (!std::isfinite(v)) {
+      ASSERT_EQ(got, "null");
+      continue;
+    }
+    char buf[32];
+    ASSERT_EQ(got, std::string(buf, std::to_chars(buf, buf + sizeof buf, v).ptr));
     ASSERT_EQ(std::bit_cast<uint64_t>(json::parse(got).get<double>()), std::bit_cast<uint64_t>(v))
         << got;
-    ASSERT_EQ(got.find('e') == std::string::npos, want.find('e') == std::string::npos) << got;
-    ++shorter;
   }
-  EXPECT_LT(shorter, values.size() / 200) << shorter;  // 232 of these 200,024
 }
 
 TEST(Views, JsonStringIsTheDocumentsDump) {
@@ -328,14 +396,40 @@ TEST(Views, JsonStringIsTheDocumentsDump) {
                                      "\xED\xA0\x80",
                                      "/slash"};
   for (int c = 0; c < 256; ++c) values.emplace_back(1, static_cast<char>(c));
+  // Random byte strings, mostly bytes of UTF-8 sequences (leads, continuations, invalid ones).
+  std::mt19937_64 rng(11);
+  const unsigned char pool[] = {'a',  '"',  '\\', '\n', 0x01, 0x7f, 0x80, 0x8f, 0x90, 0x9f, 0xa0,
+                                0xbf, 0xc0, 0xc2, 0xdf, 0xe0, 0xed, 0xef, 0xf0, 0xf4, 0xf5, 0xff};
+  for (int i = 0; i < 20000; ++i) {
+    std::string v(rng() % 9, ' ');
+    for (char& c : v) c = static_cast<char>(pool[rng() % sizeof pool]);
+    values.push_back(v);
+  }
   for (const std::string& v : values) {
     std::string got;
-    AppendJsonStringDump(got, v);
+    AppendJsonString(got, v);
     ASSERT_EQ(got, json(v).dump(-1, ' ', false, json::error_handler_t::replace)) << v;
   }
 }
 
-// The view written as text is the document with the extra members set (json_oracle.h):
+// A nlohmann document is written in the same forms (numbers, strings), members in key order.
+TEST(Views, JsonValueUsesTheSameWriters) {
+  const json doc = {{"b", {1.0, 0.1, -3, 18446744073709551615ull, nullptr, true, false}},
+                    {"a", {{"s", "caf\xC3\xA9 \"q\" \xff"}, {"n", NAN}, {"e", 1e-5}}},
+                    {"empty", json::object()},
+                    {"list", json::array()}};
+  const std::string text = JsonText(doc);
+  EXPECT_EQ(text,
+            "{\"a\":{\"e\":1e-05,\"n\":null,\"s\":\"caf\xC3\xA9 \\\"q\\\" \xEF\xBF\xBD\"},"
+            "\"b\":[1,0.1,-3,18446744073709551615,null,true,false],\"empty\":{},\"list\":[]}");
+  EXPECT_TRUE(test_oracle::IsDocumentText(text, doc));
+  std::string members = "{\"x\":1";
+  const JsonMember m[] = {{"y", "[2]"}, {"z", "\"3\""}};
+  AppendJsonMembers(members, m);
+  EXPECT_EQ(members, R"({"x":1,"y":[2],"z":"3")");
+}
+
+// The view written as text is the oracle's document with the extra members set:
 // configurations, controller modes, ticks, runtime changes, paused, faulted (also by a
 // non-finite state), names and fault reasons that need escaping or are not UTF-8.
 TEST(Views, TwinViewTextIsTheDocumentsDump) {
@@ -360,8 +454,8 @@ TEST(Views, TwinViewTextIsTheDocumentsDump) {
   const std::vector<std::vector<JsonMember>> extras = {
       {},
       {{"real_time_factor", rtf}, {"tick_lateness_max_s", "1e-05"}},
-      {{"tick_lateness_max_s", "0.0"}, {"real_time_factor", "null"}, {"aaa", "1"}, {"zzz", "[]"}},
-      {{"status", "\"overridden\""}, {"status", "\"last wins\""}, {"config", "{}"}, {"m", "2"}}};
+      {{"tick_lateness_max_s", "0"}, {"real_time_factor", "null"}, {"aaa", "1"}, {"zzz", "[]"}},
+      {{"forked_from", "\"b-2\""}, {"m", "2"}}};
   int n = 0;
   for (size_t b = 0; b < bodies.size(); ++b) {
     Result<TwinSpec> parsed = ParseTwinSpec(json::parse(bodies[b]));
@@ -390,7 +484,7 @@ TEST(Views, TwinViewTextIsTheDocumentsDump) {
       for (int i = 0; i < 3; ++i) twin.Step();
       for (bool include_state : {true, false}) {
         for (const std::vector<JsonMember>& extra : extras) {
-          json dom = TwinViewJson(spec, twin, include_state);
+          json dom = test_oracle::TwinViewJson(spec, twin, include_state);
           for (const JsonMember& m : extra) dom[std::string(m.key)] = json::parse(m.value_json);
           const std::string text = TwinViewText(spec, twin, include_state, extra);
           ASSERT_TRUE(test_oracle::IsDocumentText(text, dom))

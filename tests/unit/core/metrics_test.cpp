@@ -18,7 +18,7 @@ TEST(Metrics, RsrIsOneMinusRmsRatio) {
   t.Configure(0.02, 60.0);
   for (int i = 0; i < 100; ++i) t.Add(Sample(i % 2 ? 0.1 : -0.1, i % 2 ? 1.0 : -1.0));
   const MetricsBlock b = t.SinceReset();
-  EXPECT_NEAR(b.rms_roll, 0.1, 1e-15);
+  EXPECT_NEAR(b.rms_roll_rad, 0.1, 1e-15);
   EXPECT_NEAR(b.rsr_roll_pct, 90.0, 1e-12);
   EXPECT_NEAR(b.rsr_roll_rate_pct, 90.0, 1e-12);
   EXPECT_NEAR(b.fin_rate_limited_pct, 100.0, 1e-12);
@@ -33,9 +33,9 @@ TEST(Metrics, WindowForgetsOldSamples) {
   t.Configure(0.02, 60.0);
   for (int i = 0; i < 6000; ++i) t.Add(Sample(1.0, 1.0));
   for (int i = 0; i < 6000; ++i) t.Add(Sample(0.1, 1.0));
-  EXPECT_NEAR(t.Window().rms_roll, 0.1, 1e-12);
+  EXPECT_NEAR(t.Window().rms_roll_rad, 0.1, 1e-12);
   EXPECT_NEAR(t.Window().duration_s, 60.0, 1.5);
-  EXPECT_NEAR(t.SinceReset().rms_roll, std::sqrt((1.0 + 0.01) / 2), 1e-12);
+  EXPECT_NEAR(t.SinceReset().rms_roll_rad, std::sqrt((1.0 + 0.01) / 2), 1e-12);
   t.Reset();
   EXPECT_EQ(t.SinceReset().duration_s, 0.0);
 }
@@ -52,8 +52,8 @@ TEST(Metrics, ContentsRoundTrip) {
   t.Configure(0.02, 30.0);
   for (int i = 0; i < 4000; ++i) t.Add(Sample(0.01 * (i % 7), 0.1));
   const MetricsTracker copy = MetricsTracker::FromContents(t.contents());
-  EXPECT_EQ(copy.Window().rms_roll, t.Window().rms_roll);
-  EXPECT_EQ(copy.SinceReset().rms_roll, t.SinceReset().rms_roll);
+  EXPECT_EQ(copy.Window().rms_roll_rad, t.Window().rms_roll_rad);
+  EXPECT_EQ(copy.SinceReset().rms_roll_rad, t.SinceReset().rms_roll_rad);
   EXPECT_EQ(copy.contents().current, t.contents().current);
 }
 

@@ -52,7 +52,7 @@ TEST(Twin, SnapshotRestoreContinueIsBitExact) {
     EXPECT_TRUE(BitEqual(live.state().x, restored.state().x));
     EXPECT_TRUE(BitEqual(live.state().x, fork.state().x));
     EXPECT_EQ(live.state().seq, restored.state().seq);
-    EXPECT_EQ(live.Metrics().window.rms_roll, restored.Metrics().window.rms_roll);
+    EXPECT_EQ(live.Metrics().window.rms_roll_rad, restored.Metrics().window.rms_roll_rad);
   }
 }
 

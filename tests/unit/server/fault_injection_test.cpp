@@ -17,12 +17,14 @@
 #include "server/fault_injection.h"
 #include "server/scheduler.h"
 #include "server/twin_registry.h"
+#include "tests/unit/server/twin_view_oracle.h"
 
 namespace shiptwin::server {
 namespace {
 
 using namespace std::chrono_literals;
 using nlohmann::json;
+using test_oracle::TwinView;
 
 bool Sanitized() {
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)

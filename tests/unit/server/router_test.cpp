@@ -20,11 +20,13 @@
 #include "server/scheduler.h"
 #include "server/twin_registry.h"
 #include "tests/unit/api/json_oracle.h"
+#include "tests/unit/server/twin_view_oracle.h"
 
 namespace shiptwin::server {
 namespace {
 
 using nlohmann::json;
+using test_oracle::TwinView;
 namespace fs = std::filesystem;
 
 class RouterTest : public ::testing::Test {
@@ -700,6 +702,34 @@ TEST_F(RouterTest, TwinMetricsHaveBothBlocks) {
   EXPECT_DOUBLE_EQ(m["since_reset"]["duration_s"].get<double>(), 2.0);
 }
 
+// The stream's hello carries GET /twins/{id}'s view (without state), timing included, and is
+// queued before anything else.
+TEST_F(RouterTest, HelloCarriesTheTwinViewOfGet) {
+  const std::string id = Create({{"name", "hello \"you\""}, {"telemetry_hz", 25}});
+  Advance(id, 7);
+  auto sink = std::make_shared<StreamSink>();
+  auto hello = registry_.Subscribe(id, sink, 0, true, std::nullopt, nullptr);
+  ASSERT_TRUE(hello.ok());
+  StreamItem item;
+  ASSERT_TRUE(sink->Pop(item));
+  EXPECT_EQ(item.text, hello.value());
+  const json h = json::parse(*item.text);
+  EXPECT_EQ(h["type"], "hello");
+  json expected;
+  registry_.WithTwin(id, [&](TwinEntry& e, Shard&) { expected = TwinView(e, false); });
+  const size_t at = item.text->find(",\"twin\":{") + 8;
+  ASSERT_TRUE(item.text->ends_with("}}"));
+  EXPECT_TRUE(
+      test_oracle::IsDocumentText(item.text->substr(at, item.text->size() - at - 1), expected))
+      << *item.text;
+  ASSERT_TRUE(h["twin"].contains("real_time_factor"));
+  ASSERT_TRUE(h["twin"].contains("tick_lateness_max_s"));
+  json got = Json(Call("GET", "/api/v1/twins/" + id));
+  got.erase("state");
+  EXPECT_EQ(h["twin"], got);
+  EXPECT_NE(item.text->find("\"telemetry_hz\":25,"), std::string::npos) << *item.text;
+}
+
 TEST_F(RouterTest, DeleteTellsStreamsAndRemovesTheTwin) {
   const std::string id = Create();
   auto per_twin = std::make_shared<StreamSink>();
@@ -824,13 +854,13 @@ TEST_F(RouterTest, QueryParametersAreCheckedAgainstTheRoutesTable) {
       std::string good;
       if (spec.min) {
         std::string v;
-        api::AppendDouble(v, spec.min_exclusive ? *spec.min : *spec.min - 1);
+        api::AppendJsonNumber(v, spec.min_exclusive ? *spec.min : *spec.min - 1);
         bad.push_back(v);
-        api::AppendDouble(good, *spec.min + 1);
+        api::AppendJsonNumber(good, *spec.min + 1);
       }
       if (spec.max) {
         std::string v;
-        api::AppendDouble(v, spec.max_exclusive ? *spec.max : *spec.max + 1);
+        api::AppendJsonNumber(v, spec.max_exclusive ? *spec.max : *spec.max + 1);
         bad.push_back(v);
       }
       if (spec.type == api::FieldType::kEnum) {
