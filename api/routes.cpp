@@ -97,395 +97,176 @@ std::vector<FieldSpec> TelemetryQuery() {
   return {last, format, limit, cursor};
 }
 
+// One row of the route table: what every route has, then what only some have (a JSON body,
+// the answer, the query, the problem statuses, a WebSocket upgrade).
+struct RouteRow {
+  Route r;
+  RouteRow& Body(std::string_view schema, bool required,
+                 std::vector<std::string_view> types = {"application/json"}) {
+    r.request_schema = schema;
+    r.request_body_required = required;
+    r.request_content_types = std::move(types);
+    return *this;
+  }
+  RouteRow& Answer(int status, std::string_view schema, std::string_view type = {}) {
+    r.success_status = status;
+    r.response_schema = schema;
+    r.response_content_type = !type.empty() || schema.empty() ? type : "application/json";
+    return *this;
+  }
+  RouteRow& AlsoAs(std::vector<std::string_view> types) {
+    r.alt_response_content_types = std::move(types);
+    return *this;
+  }
+  RouteRow& Query(std::vector<FieldSpec> query) {
+    r.query = std::move(query);
+    return *this;
+  }
+  RouteRow& Errors(std::vector<int> statuses) {
+    r.error_statuses = std::move(statuses);
+    return *this;
+  }
+  RouteRow& WebSocket() {
+    r.websocket = true;
+    return *this;
+  }
+  RouteRow& AlsoAnswers(std::vector<int> statuses) {
+    r.other_success_statuses = std::move(statuses);
+    return *this;
+  }
+  operator Route() const { return r; }  // NOLINT
+};
+RouteRow R(RouteId id, Method method, std::string_view path, std::string_view operation_id,
+           std::string_view tag, std::string_view summary) {
+  RouteRow row;
+  row.r.id = id;
+  row.r.method = method;
+  row.r.path = path;
+  row.r.operation_id = operation_id;
+  row.r.summary = summary;
+  row.r.tag = tag;
+  return row;
+}
+
 const std::vector<Route>& BuildRoutes() {
   using M = Method;
-  const std::vector<std::string_view> json_body = {"application/json"};
   const std::vector<int> body_errors = {400, 404, 413, 415, 422};
   static const std::vector<Route> routes = {
-      {RouteId::kCreateTwin,
-       M::kPost,
-       "/api/v1/twins",
-       "createTwin",
-       "Create a twin (id from X-Twin-Id or made by the server)",
-       "twins",
-       "TwinConfig",
-       json_body,
-       false,
-       201,
-       "TwinView",
-       "application/json",
-       {},
-       {},
-       {400, 409, 413, 415, 422, 429}},
-      {RouteId::kListTwins,
-       M::kGet,
-       "/api/v1/twins",
-       "listTwins",
-       "List twins (views without state), paged",
-       "twins",
-       "",
-       {},
-       false,
-       200,
-       "TwinList",
-       "application/json",
-       {},
-       ListQuery(),
-       {400, 422}},
-      {RouteId::kGetTwin,
-       M::kGet,
-       "/api/v1/twins/{id}",
-       "getTwin",
-       "Get a twin's view",
-       "twins",
-       "",
-       {},
-       false,
-       200,
-       "TwinView",
-       "application/json",
-       {},
-       {},
-       {404}},
-      {RouteId::kPutTwin,
-       M::kPut,
-       "/api/v1/twins/{id}",
-       "putTwin",
-       "Create a twin with this id (201), or confirm an identical one (200); 409 if it exists "
-       "with another configuration",
-       "twins",
-       "TwinConfig",
-       json_body,
-       true,
-       201,
-       "TwinView",
-       "application/json",
-       {},
-       {},
-       {400, 409, 413, 415, 422, 429},
-       false,
-       {200}},
-      {RouteId::kPatchTwin,
-       M::kPatch,
-       "/api/v1/twins/{id}",
-       "patchTwin",
-       "Merge patch (RFC 7386) over name, speed_mps, time_scale, telemetry_hz",
-       "twins",
-       "TwinPatch",
-       {"application/merge-patch+json", "application/json"},
-       true,
-       200,
-       "TwinView",
-       "application/json",
-       {},
-       {},
-       body_errors},
-      {RouteId::kDeleteTwin,
-       M::kDelete,
-       "/api/v1/twins/{id}",
-       "deleteTwin",
-       "Delete a twin; its streams get a deleted event and close with 1000",
-       "twins",
-       "",
-       {},
-       false,
-       204,
-       "",
-       "",
-       {},
-       {},
-       {404}},
-      {RouteId::kSetHeading,
-       M::kPut,
-       "/api/v1/twins/{id}/heading",
-       "setHeading",
-       "Set the heading setpoint",
-       "control",
-       "HeadingRequest",
-       json_body,
-       true,
-       200,
-       "TwinView",
-       "application/json",
-       {},
-       {},
-       body_errors},
-      {RouteId::kSetSeaState,
-       M::kPut,
-       "/api/v1/twins/{id}/sea-state",
-       "setSeaState",
-       "Change the sea (preset or hs_m + t1_s, encounter angle and mode); merges onto the "
-       "current sea",
-       "control",
-       "SeaStateRequest",
-       json_body,
-       true,
-       200,
-       "TwinView",
-       "application/json",
-       {},
-       {},
-       body_errors},
-      {RouteId::kSetController,
-       M::kPut,
-       "/api/v1/twins/{id}/controller",
-       "setController",
-       "Change controller mode and gains (bumpless: the command slews from the actual position "
-       "at the rate limits)",
-       "control",
-       "ControllerRequest",
-       json_body,
-       true,
-       200,
-       "TwinView",
-       "application/json",
-       {},
-       {},
-       body_errors},
-      {RouteId::kPauseTwin,
-       M::kPost,
-       "/api/v1/twins/{id}/pause",
-       "pauseTwin",
-       "Pause a twin",
-       "control",
-       "",
-       {},
-       false,
-       200,
-       "TwinView",
-       "application/json",
-       {},
-       {},
-       {404, 409}},
-      {RouteId::kResumeTwin,
-       M::kPost,
-       "/api/v1/twins/{id}/resume",
-       "resumeTwin",
-       "Resume a paused twin",
-       "control",
-       "",
-       {},
-       false,
-       200,
-       "TwinView",
-       "application/json",
-       {},
-       {},
-       {404, 409}},
-      {RouteId::kResetTwin,
-       M::kPost,
-       "/api/v1/twins/{id}/reset",
-       "resetTwin",
-       "Reset: t = 0, same seed, metrics and fault cleared (seq keeps counting)",
-       "control",
-       "",
-       {},
-       false,
-       200,
-       "TwinView",
-       "application/json",
-       {},
-       {},
-       {404}},
-      {RouteId::kForkTwin,
-       M::kPost,
-       "/api/v1/twins/{id}/fork",
-       "forkTwin",
-       "Fork: a new twin continuing from this one's exact state, with optional changes",
-       "twins",
-       "ForkRequest",
-       json_body,
-       false,
-       201,
-       "TwinView",
-       "application/json",
-       {},
-       {},
-       {400, 404, 409, 413, 415, 422, 429}},
-      {RouteId::kForecastTwin,
-       M::kPost,
-       "/api/v1/twins/{id}/forecast",
-       "forecastTwin",
-       "Predict metrics (and optionally the trajectory) over a horizon on a copy; with no "
-       "changes it equals the live twin at t + horizon, bit for bit",
-       "twins",
-       "ForecastRequest",
-       json_body,
-       true,
-       200,
-       "ForecastResult",
-       "application/json",
-       {},
-       {},
-       {400, 404, 409, 413, 415, 422, 429, 503}},
-      {RouteId::kGetTelemetry,
-       M::kGet,
-       "/api/v1/twins/{id}/telemetry",
-       "getTelemetry",
-       "Telemetry history from the ring buffer, as JSON frames or CSV",
-       "twins",
-       "",
-       {},
-       false,
-       200,
-       "TelemetryHistory",
-       "application/json",
-       {"text/csv"},
-       TelemetryQuery(),
-       {400, 404, 422}},
-      {RouteId::kGetEvents,
-       M::kGet,
-       "/api/v1/twins/{id}/events",
-       "getEvents",
-       "The twin's event log",
-       "twins",
-       "",
-       {},
-       false,
-       200,
-       "EventList",
-       "application/json",
-       {},
-       {},
-       {404}},
-      {RouteId::kGetTwinMetrics,
-       M::kGet,
-       "/api/v1/twins/{id}/metrics",
-       "getTwinMetrics",
-       "Metrics since reset and over the sliding window",
-       "twins",
-       "",
-       {},
-       false,
-       200,
-       "Metrics",
-       "application/json",
-       {},
-       {},
-       {404}},
-      {RouteId::kStreamTwin,
-       M::kGet,
-       "/api/v1/twins/{id}/stream",
-       "streamTwin",
-       "WebSocket: hello, then telemetry frames and events of one twin",
-       "stream",
-       "",
-       {},
-       false,
-       101,
-       "",
-       "",
-       {},
-       TwinStreamQuery(),
-       {400, 403, 404, 422, 426, 429},
-       true},
-      {RouteId::kStreamFleet,
-       M::kGet,
-       "/api/v1/stream",
-       "streamFleet",
-       "WebSocket: subscribe to many twins ({\"op\":\"subscribe\",\"twins\":[...],\"hz\"})",
-       "stream",
-       "",
-       {},
-       false,
-       101,
-       "",
-       "",
-       {},
-       {StreamHz("Default rate of later subscribes")},
-       {400, 403, 422, 426, 429},
-       true},
-      {RouteId::kGetOpenApi,
-       M::kGet,
-       "/api/v1/openapi.json",
-       "getOpenApi",
-       "This OpenAPI 3 document",
-       "meta",
-       "",
-       {},
-       false,
-       200,
-       "OpenApiDocument",
-       "application/json",
-       {},
-       {},
-       {}},
-      {RouteId::kGetVersion,
-       M::kGet,
-       "/api/v1/version",
-       "getVersion",
-       "Version, build and schema version",
-       "meta",
-       "",
-       {},
-       false,
-       200,
-       "Version",
-       "application/json",
-       {},
-       {},
-       {}},
-      {RouteId::kGetSeaStates,
-       M::kGet,
-       "/api/v1/sea-states",
-       "getSeaStates",
-       "The sea-state presets: significant wave height and mean period of each sea_state",
-       "meta",
-       "",
-       {},
-       false,
-       200,
-       "SeaStateList",
-       "application/json",
-       {},
-       {},
-       {}},
-      {RouteId::kLivez,
-       M::kGet,
-       "/livez",
-       "livez",
-       "Liveness probe",
-       "probes",
-       "",
-       {},
-       false,
-       200,
-       "Probe",
-       "application/json",
-       {},
-       {},
-       {}},
-      {RouteId::kReadyz,
-       M::kGet,
-       "/readyz",
-       "readyz",
-       "Readiness probe: 503 until restore is done, while draining and while snapshots keep "
-       "failing",
-       "probes",
-       "",
-       {},
-       false,
-       200,
-       "Probe",
-       "application/json",
-       {},
-       {},
-       {503}},
-      {RouteId::kPrometheusMetrics,
-       M::kGet,
-       "/metrics",
-       "getPrometheusMetrics",
-       "Prometheus text exposition (no per-twin labels)",
-       "probes",
-       "",
-       {},
-       false,
-       200,
-       "",
-       "text/plain; version=0.0.4",
-       {},
-       {},
-       {}},
+      R(RouteId::kCreateTwin, M::kPost, "/api/v1/twins", "createTwin", "twins",
+        "Create a twin (id from X-Twin-Id or made by the server)")
+          .Body("TwinConfig", false)
+          .Answer(201, "TwinView")
+          .Errors({400, 409, 413, 415, 422, 429}),
+      R(RouteId::kListTwins, M::kGet, "/api/v1/twins", "listTwins", "twins",
+        "List twins (views without state), paged")
+          .Answer(200, "TwinList")
+          .Query(ListQuery())
+          .Errors({400, 422}),
+      R(RouteId::kGetTwin, M::kGet, "/api/v1/twins/{id}", "getTwin", "twins", "Get a twin's view")
+          .Answer(200, "TwinView")
+          .Errors({404}),
+      R(RouteId::kPutTwin, M::kPut, "/api/v1/twins/{id}", "putTwin", "twins",
+        "Create a twin with this id (201), or confirm an identical one (200); 409 if it exists "
+        "with another configuration")
+          .Body("TwinConfig", true)
+          .Answer(201, "TwinView")
+          .Errors({400, 409, 413, 415, 422, 429})
+          .AlsoAnswers({200}),
+      R(RouteId::kPatchTwin, M::kPatch, "/api/v1/twins/{id}", "patchTwin", "twins",
+        "Merge patch (RFC 7386) over name, speed_mps, time_scale, telemetry_hz")
+          .Body("TwinPatch", true, {"application/merge-patch+json", "application/json"})
+          .Answer(200, "TwinView")
+          .Errors(body_errors),
+      R(RouteId::kDeleteTwin, M::kDelete, "/api/v1/twins/{id}", "deleteTwin", "twins",
+        "Delete a twin; its streams get a deleted event and close with 1000")
+          .Answer(204, "")
+          .Errors({404}),
+      R(RouteId::kSetHeading, M::kPut, "/api/v1/twins/{id}/heading", "setHeading", "control",
+        "Set the heading setpoint")
+          .Body("HeadingRequest", true)
+          .Answer(200, "TwinView")
+          .Errors(body_errors),
+      R(RouteId::kSetSeaState, M::kPut, "/api/v1/twins/{id}/sea-state", "setSeaState", "control",
+        "Change the sea (preset or hs_m + t1_s, encounter angle and mode); merges onto the "
+        "current sea")
+          .Body("SeaStateRequest", true)
+          .Answer(200, "TwinView")
+          .Errors(body_errors),
+      R(RouteId::kSetController, M::kPut, "/api/v1/twins/{id}/controller", "setController",
+        "control",
+        "Change controller mode and gains (bumpless: the command slews from the actual position "
+        "at the rate limits)")
+          .Body("ControllerRequest", true)
+          .Answer(200, "TwinView")
+          .Errors(body_errors),
+      R(RouteId::kPauseTwin, M::kPost, "/api/v1/twins/{id}/pause", "pauseTwin", "control",
+        "Pause a twin")
+          .Answer(200, "TwinView")
+          .Errors({404, 409}),
+      R(RouteId::kResumeTwin, M::kPost, "/api/v1/twins/{id}/resume", "resumeTwin", "control",
+        "Resume a paused twin")
+          .Answer(200, "TwinView")
+          .Errors({404, 409}),
+      R(RouteId::kResetTwin, M::kPost, "/api/v1/twins/{id}/reset", "resetTwin", "control",
+        "Reset: t = 0, same seed, metrics and fault cleared (seq keeps counting)")
+          .Answer(200, "TwinView")
+          .Errors({404}),
+      R(RouteId::kForkTwin, M::kPost, "/api/v1/twins/{id}/fork", "forkTwin", "twins",
+        "Fork: a new twin continuing from this one's exact state, with optional changes")
+          .Body("ForkRequest", false)
+          .Answer(201, "TwinView")
+          .Errors({400, 404, 409, 413, 415, 422, 429}),
+      R(RouteId::kForecastTwin, M::kPost, "/api/v1/twins/{id}/forecast", "forecastTwin", "twins",
+        "Predict metrics (and optionally the trajectory) over a horizon on a copy; with no "
+        "changes it equals the live twin at t + horizon, bit for bit")
+          .Body("ForecastRequest", true)
+          .Answer(200, "ForecastResult")
+          .Errors({400, 404, 409, 413, 415, 422, 429, 503}),
+      R(RouteId::kGetTelemetry, M::kGet, "/api/v1/twins/{id}/telemetry", "getTelemetry", "twins",
+        "Telemetry history from the ring buffer, as JSON frames or CSV")
+          .Answer(200, "TelemetryHistory")
+          .AlsoAs({"text/csv"})
+          .Query(TelemetryQuery())
+          .Errors({400, 404, 422}),
+      R(RouteId::kGetEvents, M::kGet, "/api/v1/twins/{id}/events", "getEvents", "twins",
+        "The twin's event log")
+          .Answer(200, "EventList")
+          .Errors({404}),
+      R(RouteId::kGetTwinMetrics, M::kGet, "/api/v1/twins/{id}/metrics", "getTwinMetrics", "twins",
+        "Metrics since reset and over the sliding window")
+          .Answer(200, "Metrics")
+          .Errors({404}),
+      R(RouteId::kStreamTwin, M::kGet, "/api/v1/twins/{id}/stream", "streamTwin", "stream",
+        "WebSocket: hello, then telemetry frames and events of one twin")
+          .Answer(101, "")
+          .Query(TwinStreamQuery())
+          .Errors({400, 403, 404, 422, 426, 429})
+          .WebSocket(),
+      R(RouteId::kStreamFleet, M::kGet, "/api/v1/stream", "streamFleet", "stream",
+        "WebSocket: subscribe to many twins ({\"op\":\"subscribe\",\"twins\":[...],\"hz\"})")
+          .Answer(101, "")
+          .Query({StreamHz("Default rate of later subscribes")})
+          .Errors({400, 403, 422, 426, 429})
+          .WebSocket(),
+      R(RouteId::kGetOpenApi, M::kGet, "/api/v1/openapi.json", "getOpenApi", "meta",
+        "This OpenAPI 3 document")
+          .Answer(200, "OpenApiDocument"),
+      R(RouteId::kGetVersion, M::kGet, "/api/v1/version", "getVersion", "meta",
+        "Version, build and schema version")
+          .Answer(200, "Version"),
+      R(RouteId::kGetSeaStates, M::kGet, "/api/v1/sea-states", "getSeaStates", "meta",
+        "The sea-state presets: significant wave height and mean period of each sea_state")
+          .Answer(200, "SeaStateList"),
+      R(RouteId::kLivez, M::kGet, "/livez", "livez", "probes", "Liveness probe")
+          .Answer(200, "Probe"),
+      R(RouteId::kReadyz, M::kGet, "/readyz", "readyz", "probes",
+        "Readiness probe: 503 until restore is done, while draining and while snapshots keep "
+        "failing")
+          .Answer(200, "Probe")
+          .Errors({503}),
+      R(RouteId::kPrometheusMetrics, M::kGet, "/metrics", "getPrometheusMetrics", "probes",
+        "Prometheus text exposition (no per-twin labels)")
+          .Answer(200, "", "text/plain; version=0.0.4"),
   };
   return routes;
 }

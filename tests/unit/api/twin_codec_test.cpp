@@ -273,7 +273,11 @@ TEST(TwinCodec, WireDegreesRoundTripsAndStaysShort) {
   // Zero prints as 0, never -0.
   EXPECT_FALSE(std::signbit(WireDegrees(0.0)));
   EXPECT_FALSE(std::signbit(WireDegrees(-0.0)));
-  EXPECT_EQ(TwinConfigJson(TwinSpec{})["heading"]["setpoint_deg"].dump(), "0.0");
+  std::string text;
+  TwinSpec minus_zero;
+  minus_zero.config.heading_setpoint_rad = -0.0;
+  AppendTwinConfigJson(text, minus_zero);
+  EXPECT_NE(text.find(R"("heading":{"setpoint_deg":0})"), std::string::npos) << text;
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> deg(-720, 720);
   for (int i = 0; i < 100000; ++i) {
