@@ -17,6 +17,7 @@ set(_api_sources
   telemetry_binary.cpp
   snapshot.cpp
   snapshot_file.cpp
+  snapshot_v1.cpp
   version.cpp)
 add_library(shiptwin_api ${_api_sources})
 target_include_directories(shiptwin_api PUBLIC ${PROJECT_SOURCE_DIR})

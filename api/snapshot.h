@@ -1,26 +1,32 @@
-// Snapshot codec (docs/api.md "Snapshots"): every twin's whole state — identity, the effective
-// core::TwinConfig (vessel parameters and integrator options included), core::TwinState in full
-// (time, tick, seq, the 16-state vector, held command and noise, last control output, bumpless
-// transfer, the mt19937_64 engine, the metrics tracker's accumulators, wave direction, status,
-// fault reason) and the server's extras — in one file, so that core::Twin::FromState() on the
-// decoded record continues with the same future, bit for bit.
+// Snapshot codec (docs/api.md "Snapshots"): every twin's identity, configuration and whole
+// core::TwinState in one file, so that core::Twin::FromState() on a decoded record continues
+// with the same future, bit for bit.
 //
-// File format, schema version 1, all integers little-endian:
+// Framing, integers little-endian:
 //   header (28 bytes): magic "STWSNAP\x1a" (8) | u32 schema version | u32 record count |
 //                      i64 created_unix_ns | u32 CRC-32 of the preceding 24 bytes
-//   records, each:     u32 marker "TWRC" | u32 payload length | u32 CRC-32 of the payload |
-//                      payload
-// Doubles are their raw IEEE-754 bits (8 bytes), so they round-trip exactly; strings are a u32
-// byte length + bytes; the engine is its standard text form (operator<<, exact by [rand.req.eng])
-// stored as its u64 words. CRC-32 is the ISO-HDLC / zlib one (reflected polynomial 0xEDB88320,
-// check value 0xCBF43926 for "123456789").
+//   records, each:     u32 marker "TWRC" | u32 payload length | u32 CRC-32 of the payload | payload
+// CRC-32 is the ISO-HDLC / zlib one (reflected polynomial 0xEDB88320).
+//
+// Schema 2 (written) payload, self-describing JSON:
+//   {"id", "name", "id_given", "name_given", "seed_given",
+//    "config": the wire configuration without id and name (ConfigJson: degrees, every field;
+//              read back by ParseTwinSpec, so a field an older build did not write defaults),
+//    "state": core::TwinState by the names its Visit declares (x by kTwinStateNames, 2-vectors
+//             as arrays, the engine as its EngineStateWords, the metrics tracker as its Contents),
+//    "extras": the server's (an object) or null}
+// Doubles are numbers that parse back to the same bits; NaN and infinities are the strings
+// "inf", "-inf", "nan" (the positive quiet NaN) or "nan:<16 hex digits of the bits>". Vessel
+// coefficients and integrator options are not stored: they are the build's model, chosen by
+// model_variant. Schema 1 (the first release's binary layout) is read by a frozen reader.
 //
 // Decoding never throws and never gives up on the whole file for one bad record: a record whose
 // frame, checksum or content is bad is reported (offset, twin id when readable, reason) and
-// skipped, and the decoder resynchronises on the next record marker whose checksum verifies, so
-// the other twins still load. A decoded record is also checked for what the engine assumes (the
-// configuration passes the wire validation of twin_codec.h; enums, metrics bucket indices and
-// sizes in range), so a well-formed but impossible record is refused rather than restored.
+// skipped, and the decoder resynchronises on the next record marker whose checksum verifies. A
+// record naming a member this build does not know (a newer build's), lacking a state member, or
+// holding what the engine cannot run (the configuration fails the wire validation; enums,
+// metrics indices or sizes out of range) is refused. Another schema version: no twins, one
+// problem.
 #pragma once
 
 #include <cstdint>
@@ -38,29 +44,24 @@
 
 namespace shiptwin::api {
 
-inline constexpr uint32_t kSnapshotSchemaVersion = 1;
+inline constexpr uint32_t kSnapshotSchemaVersion = 2;
 inline constexpr std::string_view kSnapshotMagic{"STWSNAP\x1a", 8};
 inline constexpr uint32_t kSnapshotRecordMarker = 0x43525754;  // "TWRC" little-endian
 inline constexpr size_t kSnapshotHeaderBytes = 28;
 inline constexpr size_t kSnapshotRecordHeaderBytes = 12;
-inline constexpr uint32_t kMaxSnapshotPayloadBytes = 16u << 20;  // one record
-inline constexpr size_t kMaxSnapshotExtrasBytes = 8u << 20;      // the extras' JSON text
+inline constexpr uint32_t kMaxSnapshotPayloadBytes = 16u << 20;
 
 // CRC-32 (ISO-HDLC, as zlib's crc32): Crc32("123456789") == 0xCBF43926.
 uint32_t Crc32(std::string_view bytes, uint32_t crc = 0);
 
 // The engine as the words of its standard text form (operator<<, exact by [rand.req.eng]), and
-// the engine those words describe (what operator>> reads from them; false when they are not a
-// state this build's engine reads and prints back the same). When the engine object is laid out
-// as exactly these words (libstdc++: 312 state words, then the index; checked once at first use)
-// the words are copied, else printed and parsed. Exposed for tests.
+// back (false when they are not a state this build's engine reads and prints back the same);
+// copied when the engine object is exactly these words (libstdc++, checked once).
 std::vector<uint64_t> EngineStateWords(const std::mt19937_64& rng);
 bool EngineFromStateWords(std::span<const uint64_t> words, std::mt19937_64& rng);
 
-// One framed record (marker, length, checksum, payload) of a twin: its identity (id, name and
-// the *_given flags; identity.config is not used), the twin's effective configuration and its
-// whole state. `extras` is what the server keeps besides (a JSON object, e.g. the event counter
-// and the event-log tail); null = none.
+// One framed schema-2 record of a twin: its identity (identity.config is not used), effective
+// configuration and whole state; `extras` is what the server keeps besides (null = none).
 std::string EncodeSnapshotRecord(const TwinSpec& identity, const core::Twin& twin,
                                  const nlohmann::json& extras = nullptr);
 std::string EncodeSnapshotRecord(const TwinSpec& identity, const core::TwinConfig& config,
@@ -82,8 +83,7 @@ struct SnapshotProblem {
   uint64_t offset = 0;
   std::string twin_id;  // "" when it could not be read
   std::string reason;
-  // "record at byte 1234 (twin 'a1'): checksum mismatch"
-  std::string Text() const;
+  std::string Text() const;  // "byte 1234 (twin 'a1'): checksum mismatch ..."
 };
 
 struct SnapshotReadResult {
@@ -95,11 +95,16 @@ struct SnapshotReadResult {
   std::vector<SnapshotProblem> problems;  // every record (or header) that was not used
 };
 
-// Decodes a whole file. Wrong magic or an unknown schema version: no twins, one problem.
+// Decodes a whole file of schema 1 or 2.
 SnapshotReadResult DecodeSnapshot(std::string_view file_bytes);
 
 // One record's payload (without its frame), with the same checks; exposed for tests and the
-// fuzzer (which cannot forge checksums). The problem's detail says what is wrong.
-Result<DecodedRecord> DecodeSnapshotPayload(std::string_view payload);
+// fuzzer (which cannot forge checksums).
+Result<DecodedRecord> DecodeSnapshotPayload(std::string_view payload,
+                                            uint32_t schema_version = kSnapshotSchemaVersion);
+
+// The frozen schema-1 reader (api/snapshot_v1.cpp), before DecodeSnapshotPayload's checks; `id`
+// gets the twin id when it is readable.
+Result<DecodedRecord> ReadSnapshotPayloadV1(std::string_view payload, std::string* id);
 
 }  // namespace shiptwin::api

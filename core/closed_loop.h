@@ -10,6 +10,8 @@
 // Inputs u_c (command) and n (noise) are held over the control tick (zero-order hold).
 #pragma once
 
+#include <string_view>
+
 #include <Eigen/Core>
 
 #include "core/actuators.h"
@@ -27,6 +29,13 @@ inline constexpr int kActFin = 6;
 inline constexpr int kWaveRud = 7;  // z1, z2
 inline constexpr int kWaveFin = 9;  // z1, z2
 inline constexpr int kShadow = 11;  // 5 states
+// The states' names, by index (snapshots store the vector by name). The wave filter states are
+// z1 and z2 of docs/model.md §5 (w_H = K_w z2).
+inline constexpr std::string_view kTwinStateNames[kTwinStates] = {
+    "v_mps",          "p_rad_s",        "r_rad_s",        "phi_rad",
+    "psi_rad",        "delta_rad",      "fin_force_n",    "wave_rudder_z1",
+    "wave_rudder_z2", "wave_fin_z1",    "wave_fin_z2",    "shadow_v_mps",
+    "shadow_p_rad_s", "shadow_r_rad_s", "shadow_phi_rad", "shadow_psi_rad"};
 
 struct ClosedLoopSystem {
   const ShipModel* model = nullptr;

@@ -8,6 +8,8 @@
 #include <array>
 #include <cstdint>
 
+#include "core/fields.h"
+
 namespace shiptwin::core {
 
 struct MetricsSample {  // one control tick, SI
@@ -25,6 +27,23 @@ struct MetricsAccumulator {
   uint64_t rudder_limited = 0, fin_limited = 0, count = 0;
   void Add(const MetricsSample& s);
   void Merge(const MetricsAccumulator& o);
+
+  template <class Self, class V>
+  static void Visit(Self& s, V&& v) {
+    v(s.sum_phi2, {.name = "sum_phi2", .unit = "rad^2"});
+    v(s.sum_p2, {.name = "sum_p2", .unit = "rad^2/s^2"});
+    v(s.sum_phi_shadow2, {.name = "sum_phi_shadow2", .unit = "rad^2"});
+    v(s.sum_p_shadow2, {.name = "sum_p_shadow2", .unit = "rad^2/s^2"});
+    v(s.sum_delta2, {.name = "sum_delta2", .unit = "rad^2"});
+    v(s.sum_fin2, {.name = "sum_fin2", .unit = "N^2"});
+    v(s.sum_heading2, {.name = "sum_heading2", .unit = "rad^2"});
+    v(s.max_delta, {.name = "max_delta", .unit = "rad"});
+    v(s.max_fin, {.name = "max_fin", .unit = "N"});
+    v(s.max_eta, {.name = "max_eta"});
+    v(s.rudder_limited, {.name = "rudder_limited", .description = "ticks"});
+    v(s.fin_limited, {.name = "fin_limited", .description = "ticks"});
+    v(s.count, {.name = "count", .description = "ticks"});
+  }
 };
 
 struct MetricsBlock {  // SI (rad, rad/s, N, s); api/ converts to the wire's degrees
@@ -51,6 +70,22 @@ class MetricsTracker {
     int filled = 0;
     MetricsAccumulator total;
     std::array<MetricsAccumulator, kWindowBuckets> buckets{};
+
+    // The indices a tracker may be built from (FromContents indexes its buckets with them).
+    bool InRange() const {
+      return current >= 0 && current < kWindowBuckets && filled >= 0 &&
+             filled <= kWindowBuckets - 1 && bucket_ticks >= 1 && ticks_in_current < bucket_ticks;
+    }
+    template <class Self, class V>
+    static void Visit(Self& s, V&& v) {
+      v(s.dt, {.name = "dt_s", .unit = "s"});
+      v(s.bucket_ticks, {.name = "bucket_ticks"});
+      v(s.ticks_in_current, {.name = "ticks_in_current"});
+      v(s.current, {.name = "current", .description = "bucket being filled"});
+      v(s.filled, {.name = "filled", .description = "completed buckets held"});
+      v(s.total, {.name = "total", .description = "since the last reset"});
+      v(s.buckets, {.name = "buckets", .description = "the sliding window's ring"});
+    }
   };
 
   MetricsTracker() = default;
@@ -78,8 +113,6 @@ class MetricsTracker {
   MetricsAccumulator total_;
   std::array<MetricsAccumulator, kWindowBuckets> buckets_{};
   MetricsBlock window_;  // Window() over the completed buckets, valid when filled_ > 0
-  // (Its 8 bytes also keep sizeof(TwinState) - sizeof(MetricsTracker) at the value the
-  // snapshot codec's size check in api/snapshot.cpp expects: TwinState is 16-byte aligned.)
   uint64_t window_version_ = 0;
 
   MetricsBlock ComputeWindow() const;

@@ -13,7 +13,7 @@ Twin::Twin(const TwinConfig& config) : config_(config), model_(config.vessel, co
 Twin Twin::FromState(const TwinConfig& config, const TwinState& state) {
   Twin twin(config);
   twin.state_ = state;
-  twin.UpdateWaveFilter();
+  twin.DeriveWaveFilter();  // the filter the state's last tick ran with
   return twin;
 }
 
@@ -79,9 +79,14 @@ void Twin::Rebuild() {
 }
 
 void Twin::UpdateWaveFilter() {
+  state_.wave_filter_psi_rad = state_.x[kPlant + kPsi];
+  DeriveWaveFilter();
+}
+
+void Twin::DeriveWaveFilter() {
   const SeaConfig& sea = config_.sea;
   const double chi = sea.encounter_mode == EncounterMode::kFollowsHeading
-                         ? state_.wave_direction_rad - state_.x[kPlant + kPsi]
+                         ? state_.wave_direction_rad - state_.wave_filter_psi_rad
                          : sea.encounter_angle_rad;
   system_.waves =
       CalibratedWaveFilter({sea.sea_state, sea.custom, sea.hs_m, sea.t1_s}, chi, config_.speed_mps);

@@ -11,6 +11,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <string_view>
 
 #include "core/closed_loop.h"
 #include "core/controllers.h"
@@ -24,6 +25,7 @@
 namespace shiptwin::core {
 
 enum class TwinStatus { kRunning, kPaused, kFaulted };
+inline constexpr std::string_view kTwinStatusNames[] = {"running", "paused", "faulted"};
 
 // Latest values, SI. The server adds identity and wall-clock fields.
 struct TelemetrySample {
@@ -50,9 +52,17 @@ struct MetricsReport {
 struct BumplessState {
   bool active = false;
   Vec2 last_command = Vec2::Zero();
+
+  template <class Self, class V>
+  static void Visit(Self& s, V&& v) {
+    v(s.active, {.name = "active"});
+    v(s.last_command, {.name = "last_command", .description = "[rad, N]"});
+  }
 };
 
-// Everything that changes while a twin runs. Copy it to snapshot, fork or replay.
+// Everything that changes while a twin runs. Copy it to snapshot, fork or replay. Visit names
+// every member (core/fields.h) for the snapshot codec; the engine and the metrics tracker are
+// leaves the codec stores by their own means (the engine's words, the tracker's Contents).
 struct TwinState {
   double t_s = 0.0;
   uint64_t tick = 0;  // control ticks since reset
@@ -65,8 +75,33 @@ struct TwinState {
   std::mt19937_64 rng;
   MetricsTracker metrics;
   double wave_direction_rad = 0;  // absolute wave direction for kFollowsHeading
+  // The heading the wave filter in force was derived from: kFollowsHeading derives it at the
+  // start of every tick, so between ticks this is the heading one tick ago, not x's.
+  double wave_filter_psi_rad = 0;
   TwinStatus status = TwinStatus::kRunning;
   std::string fault_reason;
+
+  template <class Self, class V>
+  static void Visit(Self& s, V&& v) {
+    v(s.t_s, {.name = "t_s", .unit = "s"});
+    v(s.tick, {.name = "tick", .description = "control ticks since reset"});
+    v(s.seq, {.name = "seq", .description = "telemetry frames emitted"});
+    v(s.x, {.name = "x", .description = "the 16 states, named by kTwinStateNames"});
+    v(s.command, {.name = "command", .description = "u_c held over the tick [rad, N]"});
+    v(s.noise, {.name = "noise", .description = "n_k held over the tick"});
+    v.Group({.name = "last_control", .description = "the last tick's law output"}, [&](auto& g) {
+      g(s.last_control.u, {.name = "u", .description = "[rad, N]"});
+      g(s.last_control.s1, {.name = "s1"});
+      g(s.last_control.s2, {.name = "s2"});
+    });
+    v(s.bumpless, {.name = "bumpless"});
+    v(s.rng, {.name = "rng", .description = "mt19937_64, the words of its text form"});
+    v(s.metrics, {.name = "metrics"});
+    v(s.wave_direction_rad, {.name = "wave_direction_rad", .unit = "rad"});
+    v(s.wave_filter_psi_rad, {.name = "wave_filter_psi_rad", .unit = "rad"});
+    v(s.status, {.name = "status", .enum_names = kTwinStatusNames});
+    v(s.fault_reason, {.name = "fault_reason"});
+  }
 };
 
 struct StepResult {
@@ -116,7 +151,10 @@ class Twin {
 
  private:
   void Rebuild();  // model, limits, wave filter from config_ and the current state
+  // The wave filter for the current heading (recorded in wave_filter_psi_rad).
   void UpdateWaveFilter();
+  // The wave filter for the heading wave_filter_psi_rad.
+  void DeriveWaveFilter();
   void InitState();
   void ApplyControl();
 

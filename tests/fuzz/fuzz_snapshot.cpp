@@ -1,8 +1,9 @@
 // libFuzzer target: the snapshot decoder (docs/api.md "Snapshots").
 //
 // Every input is decoded twice: as a whole file (DecodeSnapshot: header, framing, checksums,
-// resynchronisation) and as one record payload (DecodeSnapshotPayload), which the fuzzer can
-// reach without forging CRC-32s. Every record that decodes is then
+// resynchronisation) and as one record payload of each schema (DecodeSnapshotPayload: the
+// schema-2 JSON reader and the frozen schema-1 reader), which the fuzzer can reach without
+// forging CRC-32s. Every record that decodes is then
 //   - re-encoded and decoded again: the second encoding must equal the first byte for byte;
 //   - restored (core::Twin::FromState) and stepped, with its telemetry frame and twin view
 //     written: a record the decoder accepts must be one the engine can run (under UBSan).
@@ -56,7 +57,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   for (const auto& rec : file.twins) Exercise(rec);
 
-  auto payload = shiptwin::api::DecodeSnapshotPayload(in);
-  if (payload.ok()) Exercise(payload.value());
+  for (uint32_t schema : {1u, 2u}) {
+    auto payload = shiptwin::api::DecodeSnapshotPayload(in, schema);
+    if (payload.ok()) Exercise(payload.value());
+  }
   return 0;
 }

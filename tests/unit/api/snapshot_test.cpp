@@ -62,6 +62,15 @@ void ExpectSameTwin(const core::Twin& a, const core::Twin& b, const std::string&
   const core::MetricsReport ma = a.Metrics(), mb = b.Metrics();
   EXPECT_EQ(ma.since_reset.rms_roll, mb.since_reset.rms_roll) << what;
   EXPECT_EQ(ma.window.rsr_roll_pct, mb.window.rsr_roll_pct) << what;
+  // The wave filter in force, and so what the twin shows before its next tick.
+  const core::WaveFilterParams &wa = a.wave_filter(), &wb = b.wave_filter();
+  for (auto m : {&core::WaveFilterParams::omega0_rad_s, &core::WaveFilterParams::kw_rudder,
+                 &core::WaveFilterParams::kw_fin, &core::WaveFilterParams::sigma_fin_n,
+                 &core::WaveFilterParams::encounter_angle_rad}) {
+    EXPECT_EQ(std::bit_cast<uint64_t>(wa.*m), std::bit_cast<uint64_t>(wb.*m)) << what;
+  }
+  EXPECT_EQ(a.Telemetry().w_rudder_rad, b.Telemetry().w_rudder_rad) << what;
+  EXPECT_EQ(a.Telemetry().w_fin_n, b.Telemetry().w_fin_n) << what;
 }
 
 // Snapshot `twin` into a one-record file, decode it and restore it.
@@ -88,6 +97,19 @@ void ExpectContinuesExactly(const TwinSpec& spec, core::Twin twin, int after,
   StepN(twin, after);
   StepN(restored, after);
   ExpectSameTwin(twin, restored, what + " (after " + std::to_string(after) + " ticks)");
+}
+
+// A schema-2 record's payload as JSON, and back as a framed record.
+json RecordJson(const std::string& record) {
+  return json::parse(record.substr(kSnapshotRecordHeaderBytes));
+}
+std::string Frame(const std::string& payload) {
+  std::string out;
+  for (uint32_t v :
+       {kSnapshotRecordMarker, static_cast<uint32_t>(payload.size()), Crc32(payload)}) {
+    for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xFFu));
+  }
+  return out + payload;
 }
 
 TEST(Snapshot, Crc32CheckValue) {
@@ -282,8 +304,6 @@ TEST(Snapshot, CustomSeaAndEveryConfigurationFieldRoundTrip) {
        {"seed", 9007199254740991ull},
        {"initial_state", {{"phi_deg", 12.5}, {"r_deg_s", -0.5}}}});
   core::TwinConfig config = spec.config;
-  config.vessel.k_p = -4.9e5;  // not settable on the wire, still kept
-  config.integrator_options.rk4_max_step_s = 0.005;
   core::Twin twin(config);
   StepN(twin, 333);
   TwinSpec identity = spec;
@@ -293,8 +313,6 @@ TEST(Snapshot, CustomSeaAndEveryConfigurationFieldRoundTrip) {
   const DecodedRecord& rec = read.twins[0];
   EXPECT_EQ(rec.spec.name, "ünïcode name ⛵");
   EXPECT_TRUE(rec.spec.id_given && rec.spec.name_given && rec.spec.seed_given);
-  EXPECT_EQ(rec.spec.config.vessel.k_p, -4.9e5);
-  EXPECT_EQ(rec.spec.config.integrator_options.rk4_max_step_s, 0.005);
   EXPECT_EQ(rec.spec.config.seed, 9007199254740991ull);
   EXPECT_EQ(TwinConfigJson(rec.spec), TwinConfigJson(TwinSpec{spec.id, spec.name, config}));
   EXPECT_EQ(read.created_unix_ns, 7);
@@ -406,12 +424,21 @@ TEST(Snapshot, WrongMagicWrongVersionEmptyFile) {
   ASSERT_EQ(r.problems.size(), 1u);
   EXPECT_NE(r.problems[0].reason.find("magic"), std::string::npos);
 
-  std::string version = file;
-  version[8] = 2;
-  r = DecodeSnapshot(version);
+  // A newer build's file (an older build refuses it whole), and every version but 1 and 2.
+  for (int v : {0, 3, 4, 200}) {
+    std::string version = file;
+    version[8] = static_cast<char>(v);
+    r = DecodeSnapshot(version);
+    EXPECT_TRUE(r.twins.empty());
+    ASSERT_EQ(r.problems.size(), 1u);
+    EXPECT_NE(r.problems[0].reason.find("schema version " + std::to_string(v)), std::string::npos);
+  }
+  // Schema-2 records under a schema-1 header: each one refused and reported, none restored.
+  std::string as_v1 = file;
+  as_v1[8] = 1;
+  r = DecodeSnapshot(as_v1);
   EXPECT_TRUE(r.twins.empty());
-  ASSERT_EQ(r.problems.size(), 1u);
-  EXPECT_NE(r.problems[0].reason.find("schema version 2"), std::string::npos);
+  EXPECT_EQ(r.problems.size(), 4u);  // the header checksum, three records
 
   r = DecodeSnapshot("");
   EXPECT_TRUE(r.twins.empty());
@@ -506,11 +533,13 @@ TEST(Snapshot, ImpossibleRecordsAreRefused) {
       {"bad id", [](TwinSpec& s, core::TwinConfig&, core::TwinState&) { s.id = "Bad/Id"; }},
       {"NaN speed",
        [](TwinSpec&, core::TwinConfig& c, core::TwinState&) { c.speed_mps = std::nan(""); }},
-      {"rk4 step 0", [](TwinSpec&, core::TwinConfig& c,
-                        core::TwinState&) { c.integrator_options.rk4_max_step_s = 0; }},
-      {"vessel inf",
-       [](TwinSpec&, core::TwinConfig& c, core::TwinState&) {
-         c.vessel.iz_kg_m2 = std::numeric_limits<double>::infinity();
+      {"telemetry_hz 7",
+       [](TwinSpec&, core::TwinConfig& c, core::TwinState&) { c.telemetry_hz = 7; }},
+      {"inf t_s", [](TwinSpec&, core::TwinConfig&,
+                     core::TwinState& s) { s.t_s = std::numeric_limits<double>::infinity(); }},
+      {"NaN wave filter heading while running",
+       [](TwinSpec&, core::TwinConfig&, core::TwinState& s) {
+         s.wave_filter_psi_rad = std::nan("");
        }},
       {"NaN state while running",
        [](TwinSpec&, core::TwinConfig&, core::TwinState& s) { s.x[3] = std::nan(""); }},
@@ -551,29 +580,161 @@ TEST(Snapshot, MetricsIndicesOutOfRangeAreRefused) {
   const TwinSpec spec = Spec("idx");
   core::Twin twin(spec.config);
   StepN(twin, 10);
-  const std::string payload = EncodeSnapshotRecord(spec, twin).substr(kSnapshotRecordHeaderBytes);
-  ASSERT_TRUE(DecodeSnapshotPayload(payload).ok());
-  // From the end: extras (4, empty), fault reason (4, empty), status (1), wave direction (8),
-  // 60 buckets (6240) and their count (4), the total (104); then `filled`, before it `current`.
-  const size_t filled_at = payload.size() - (4 + 4 + 1 + 8 + 6240 + 4 + 104) - 4;
-  const size_t current_at = filled_at - 4;
-  {  // The offsets are right: an in-range value lands in the tracker.
-    std::string five = payload;
-    five[filled_at] = 5;
-    five[current_at] = 7;
-    const auto r = DecodeSnapshotPayload(five);
+  const json record = RecordJson(EncodeSnapshotRecord(spec, twin));
+  ASSERT_TRUE(DecodeSnapshotPayload(record.dump()).ok());
+  {  // An in-range value lands in the tracker.
+    json five = record;
+    five["state"]["metrics"]["filled"] = 5;
+    five["state"]["metrics"]["current"] = 7;
+    const auto r = DecodeSnapshotPayload(five.dump());
     ASSERT_TRUE(r.ok()) << r.problem().detail;
     EXPECT_EQ(r->state.metrics.contents().filled, 5);
     EXPECT_EQ(r->state.metrics.contents().current, 7);
   }
-  for (const auto& [at, value] : {std::pair{filled_at, 0x7FFFFFFFu}, std::pair{filled_at, 60u},
-                                  std::pair{current_at, 0xFFFFFFFFu}, std::pair{current_at, 60u}}) {
-    std::string bad = payload;
-    for (int i = 0; i < 4; ++i) bad[at + i] = static_cast<char>((value >> (8 * i)) & 0xFF);
-    const auto r = DecodeSnapshotPayload(bad);
-    ASSERT_FALSE(r.ok()) << at << " " << value;
+  for (const auto& [member, value] : {std::pair<const char*, int64_t>{"filled", 0x7FFFFFFF},
+                                      {"filled", 60},
+                                      {"filled", -1},
+                                      {"current", -1},
+                                      {"current", 60},
+                                      {"current", int64_t{1} << 40},
+                                      {"bucket_ticks", 0},
+                                      {"ticks_in_current", 1000}}) {
+    json bad = record;
+    bad["state"]["metrics"][member] = value;
+    const auto r = DecodeSnapshotPayload(bad.dump());
+    ASSERT_FALSE(r.ok()) << member << " " << value;
     EXPECT_NE(r.problem().detail.find("metrics"), std::string::npos) << r.problem().detail;
   }
+}
+
+// Doubles round-trip by their bits: random patterns (NaNs with payloads, infinities, -0,
+// subnormals included) in a faulted twin's state, which may hold non-finite values.
+TEST(Snapshot, EveryDoubleRoundTripsBitForBitNaNAndInfinitiesIncluded) {
+  const TwinSpec spec = Spec("bits");
+  core::Twin twin(spec.config);
+  StepN(twin, 30);
+  std::mt19937_64 rng(2024);
+  const uint64_t special[] = {0x7ff8000000000000u, 0xfff8000000000000u, 0x7ff0000000000001u,
+                              0x7ff0000000000000u, 0xfff0000000000000u, 0x8000000000000000u,
+                              0x0000000000000001u, 0x000fffffffffffffu, 0x7fefffffffffffffu};
+  for (int iter = 0; iter < 200; ++iter) {
+    core::TwinState st = twin.state();
+    st.status = core::TwinStatus::kFaulted;
+    st.fault_reason = "non-finite state";
+    for (int i = 0; i < core::kTwinStates; ++i) {
+      const uint64_t bits = (iter + i) % 3 == 0 ? special[(iter + i) % std::size(special)] : rng();
+      st.x[i] = std::bit_cast<double>(bits);
+    }
+    st.last_control.s1 = std::bit_cast<double>(rng());
+    const std::string record = EncodeSnapshotRecord(spec, twin.config(), st);
+    const auto r = DecodeSnapshotPayload(record.substr(kSnapshotRecordHeaderBytes));
+    ASSERT_TRUE(r.ok()) << r.problem().detail;
+    for (int i = 0; i < core::kTwinStates; ++i) {
+      ASSERT_EQ(std::bit_cast<uint64_t>(r->state.x[i]), std::bit_cast<uint64_t>(st.x[i])) << i;
+    }
+    ASSERT_EQ(std::bit_cast<uint64_t>(r->state.last_control.s1),
+              std::bit_cast<uint64_t>(st.last_control.s1));
+    ASSERT_EQ(EncodeSnapshotRecord(r->spec, r->spec.config, r->state), record);
+  }
+  // How the non-finite values are written (docs/api.md "Snapshots").
+  core::TwinState st = twin.state();
+  st.status = core::TwinStatus::kFaulted;
+  st.x[0] = std::numeric_limits<double>::quiet_NaN();
+  st.x[1] = -std::numeric_limits<double>::infinity();
+  st.x[2] = std::bit_cast<double>(uint64_t{0xfff8000000000000u});
+  const json x = RecordJson(EncodeSnapshotRecord(spec, twin.config(), st))["state"]["x"];
+  EXPECT_EQ(x["v_mps"], "nan");
+  EXPECT_EQ(x["p_rad_s"], "-inf");
+  EXPECT_EQ(x["r_rad_s"], "nan:fff8000000000000");
+  EXPECT_EQ(x.size(), 16u);
+}
+
+// A record's members by name: a newer build's record (a member this build does not know, in
+// the configuration, the state or the record) is refused and reported with its twin id, the
+// other twins still load; an older build's record without a configuration field gets the
+// field's default; a record without a state member is refused.
+TEST(Snapshot, RecordsOfNewerAndOlderBuilds) {
+  const TwinSpec spec = Spec("newer", {{"time_scale", 3}, {"actuators", {{"rudder_max_deg", 30}}}});
+  core::Twin twin(spec.config);
+  StepN(twin, 40);
+  const json record = RecordJson(EncodeSnapshotRecord(spec, twin));
+  const std::string other = EncodeSnapshotRecord(Spec("other"), core::Twin(Spec("other").config));
+  auto edited = [&](const std::function<void(json&)>& edit) {
+    json j = record;
+    edit(j);
+    return DecodeSnapshot(EncodeSnapshot(std::vector{Frame(j.dump()), other}, 0));
+  };
+  for (const auto& [what, edit] : std::vector<std::pair<std::string, std::function<void(json&)>>>{
+           {"/sea/swell_m", [](json& j) { j["config"]["sea"]["swell_m"] = 1.5; }},
+           {"/rudder_drag", [](json& j) { j["config"]["rudder_drag"] = true; }},
+           {"state/sway_hold", [](json& j) { j["state"]["sway_hold"] = 0; }},
+           {"state/x/surge_mps", [](json& j) { j["state"]["x"]["surge_mps"] = 0.5; }},
+           {"state/metrics/total/sum_r2",
+            [](json& j) { j["state"]["metrics"]["total"]["sum_r2"] = 1; }},
+           {"checksum", [](json& j) { j["checksum"] = "x"; }},
+           {"state/tick: missing", [](json& j) { j["state"].erase("tick"); }},
+           {"state/x/psi_rad: missing", [](json& j) { j["state"]["x"].erase("psi_rad"); }},
+           {"state/last_control/s2: missing",
+            [](json& j) { j["state"]["last_control"].erase("s2"); }},
+           {"state/rng", [](json& j) { j["state"]["rng"].erase(0); }},
+           {"state/metrics/buckets", [](json& j) { j["state"]["metrics"]["buckets"].erase(0); }},
+           {"state/command", [](json& j) { j["state"]["command"].push_back(0.0); }},
+           {"state/status", [](json& j) { j["state"]["status"] = "sleeping"; }},
+           {"seed", [](json& j) { j["config"].erase("seed"); }},
+       }) {
+    const SnapshotReadResult r = edited(edit);
+    EXPECT_EQ(Ids(r), std::vector<std::string>{"other"}) << what;
+    ASSERT_EQ(r.problems.size(), 1u) << what;
+    EXPECT_EQ(r.problems[0].twin_id, "newer") << what;
+    EXPECT_EQ(r.problems[0].offset, kSnapshotHeaderBytes) << what;
+    EXPECT_NE(r.problems[0].reason.find(what), std::string::npos) << r.problems[0].Text();
+  }
+  // Fields an older build did not write take their defaults; the state is the same.
+  const SnapshotReadResult older = edited([](json& j) {
+    j["config"].erase("time_scale");
+    j["config"].erase("actuators");
+  });
+  ASSERT_EQ(Ids(older), (std::vector<std::string>{"newer", "other"}));
+  EXPECT_TRUE(older.problems.empty());
+  const core::TwinConfig& c = older.twins[0].spec.config;
+  EXPECT_EQ(c.time_scale, core::TwinConfig{}.time_scale);
+  EXPECT_EQ(c.actuators.rudder_max_rad, core::ActuatorConfig{}.rudder_max_rad);
+  EXPECT_NE(spec.config.actuators.rudder_max_rad, c.actuators.rudder_max_rad);
+  EXPECT_EQ(c.seed, spec.config.seed);
+  EXPECT_EQ(older.twins[0].state.tick, 40u);
+}
+
+// The golden schema-1 file of the first release (tests/fixtures/state) reads through the frozen
+// reader; re-encoded as schema 2 and read back, every twin is the same, bit for bit.
+TEST(Snapshot, SchemaOneGoldenFileReadsAndRewritesAsSchemaTwo) {
+  std::ifstream in("tests/fixtures/state/twins.snapshot", std::ios::binary);
+  ASSERT_TRUE(in) << "run from the source tree (ctest does)";
+  const std::string file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const SnapshotReadResult v1 = DecodeSnapshot(file);
+  EXPECT_EQ(v1.schema_version, 1u);
+  EXPECT_TRUE(v1.problems.empty()) << (v1.problems.empty() ? "" : v1.problems[0].Text());
+  ASSERT_EQ(v1.twins.size(), 8u);
+  std::vector<std::string> records;
+  for (const DecodedRecord& d : v1.twins) {
+    records.push_back(EncodeSnapshotRecord(d.spec, d.spec.config, d.state, d.extras));
+  }
+  const SnapshotReadResult v2 = DecodeSnapshot(EncodeSnapshot(records, v1.created_unix_ns));
+  ASSERT_EQ(v2.twins.size(), v1.twins.size());
+  EXPECT_TRUE(v2.problems.empty());
+  for (size_t i = 0; i < v1.twins.size(); ++i) {
+    const DecodedRecord &a = v1.twins[i], &b = v2.twins[i];
+    EXPECT_TRUE(SameConfiguration(a.spec, b.spec)) << a.spec.id;
+    EXPECT_EQ(a.extras, b.extras) << a.spec.id;
+    EXPECT_EQ(a.state.wave_filter_psi_rad, a.state.x[core::kPlant + core::kPsi]) << a.spec.id;
+    ExpectSameTwin(a.Restore(), b.Restore(), a.spec.id);
+  }
+  // One damaged byte in the frozen layout loses that twin only, reported with its id.
+  std::string bad = file;
+  bad[v1.twins[1].offset + kSnapshotRecordHeaderBytes + 200] ^= 0x20;
+  const SnapshotReadResult r = DecodeSnapshot(bad);
+  EXPECT_EQ(r.twins.size(), 7u);
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_EQ(r.problems[0].twin_id, v1.twins[1].spec.id);
 }
 
 class SnapshotFileTest : public ::testing::Test {
