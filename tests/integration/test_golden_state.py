@@ -1,8 +1,9 @@
 #!/usr/bin/python3
-"""The current build restores the --state-dir files an earlier release wrote.
+"""The current build restores the --state-dir files earlier builds wrote, of every schema.
 
-tests/fixtures/state/ holds twins.snapshot as written by a released shiptwin-server (see its
-README.md: which commit, how) and expected.json, what that server answered just before it
+tests/fixtures/state/ holds twins.snapshot of schema 1 as written by a released shiptwin-server
+(see its README.md: which commit, how), tests/fixtures/state/schema-2/ the same twins written by
+the first build of schema 2, each with expected.json, what that server answered just before it
 stopped: every twin's view, event log and the answer to a 20 s forecast. This test copies the
 snapshot to a fresh state dir, starts the build under test on it and checks that every twin came
 back with the same configuration, t_s, seq, status, name, fault reason, state and metrics, its
@@ -21,29 +22,29 @@ import unittest
 from harness import Server, main
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-FIXTURE = os.path.join(HERE, "..", "fixtures", "state")
+FIXTURES = os.path.join(HERE, "..", "fixtures", "state")
 
 
 # The view fields that depend on the wave filter's current gains.
 WAVE_GAIN_FIELDS = {"state": ("w_fin_n", "w_rudder_deg"),
-                    "sea_effective": ("omega0_rad_s", "wave_fin_sigma_n")}
+                    "sea_effective": ("omega0_rad_s", "wave_fin_sigma_n", "encounter_angle_deg")}
 
 
 def follows_heading(rec):
     return rec["view"]["config"]["sea"]["encounter_mode"] == "follows_heading"
 
 
-def load_expected():
-    with open(os.path.join(FIXTURE, "expected.json")) as f:
-        return json.load(f)
+class GoldenState:
+    """The checks, for the fixture folder FIXTURE of schema SCHEMA (mixed into each case below)."""
+    FIXTURE = None
+    SCHEMA = None
 
-
-class GoldenState(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.expected = load_expected()
+        with open(os.path.join(cls.FIXTURE, "expected.json")) as f:
+            cls.expected = json.load(f)
         cls.dir = tempfile.mkdtemp(prefix="shiptwin-golden-")
-        shutil.copyfile(os.path.join(FIXTURE, "twins.snapshot"),
+        shutil.copyfile(os.path.join(cls.FIXTURE, "twins.snapshot"),
                         os.path.join(cls.dir, "twins.snapshot"))
         cls.server = Server("--no-demo", "--state-dir", cls.dir, "--history-s", "10")
         # Nothing may move before the checks: every restored twin must be paused or faulted.
@@ -86,25 +87,35 @@ class GoldenState(unittest.TestCase):
                             "metrics", "limits"):
                     self.assertEqual(view[key], rec["view"][key], f"{tid}: {key}")
                 for key in ("state", "sea_effective"):
-                    got, want = dict(view[key]), dict(rec["view"][key])
-                    if follows_heading(rec):
+                    # Members a later build added to the view are not in an older answer.
+                    want = dict(rec["view"][key])
+                    got = {k: v for k, v in view[key].items() if k in want}
+                    self.assertEqual(sorted(got), sorted(want), f"{tid}: {key}")
+                    if follows_heading(rec):  # compared by the next test
                         for field in WAVE_GAIN_FIELDS[key]:
-                            got.pop(field), want.pop(field)
+                            got.pop(field, None), want.pop(field, None)
                     self.assertEqual(got, want, f"{tid}: {key}")
 
-    # A follows_heading twin's wave filter is re-derived every tick from the heading at the start
-    # of the tick; a restored twin re-derives it from the heading at the end of the last tick, so
-    # its view reports slightly different wave gains and wave outputs until its next tick (the
-    # future is unaffected: the forecasts below are equal). Marked as an expected failure until
-    # the restored view shows the values the stopped server showed.
-    @unittest.expectedFailure
+    # A follows_heading twin's wave filter is derived at the start of every tick from the heading
+    # then, so between ticks it belongs to the heading one tick ago. Schema 2 stores that heading
+    # (wave_filter_psi_rad) and the restored twin shows exactly the wave gains and outputs the
+    # stopped server showed. Schema 1 did not store it: its reader takes the heading at the end
+    # of the last tick, so until the next tick those few view fields differ by one tick's turn
+    # (the future is unaffected: the forecasts below are equal to the last bit).
     def test_a_follows_heading_twins_wave_outputs_are_those_it_showed(self):
+        checked = 0
         for tid, rec in self.expected["twins"].items():
             if follows_heading(rec):
                 view = self.get(f"/api/v1/twins/{tid}")
                 for key, fields in WAVE_GAIN_FIELDS.items():
-                    for field in fields:
-                        self.assertEqual(view[key][field], rec["view"][key][field], field)
+                    for field in (f for f in fields if f in rec["view"][key]):
+                        got, want = view[key][field], rec["view"][key][field]
+                        if self.SCHEMA >= 2:
+                            self.assertEqual(got, want, field)
+                        else:
+                            self.assertAlmostEqual(got, want, delta=2e-3 * abs(want), msg=field)
+                checked += 1
+        self.assertGreaterEqual(checked, 1)
 
     def test_the_event_logs_continue_with_a_restored_event(self):
         for tid, rec in self.expected["twins"].items():
@@ -136,9 +147,19 @@ class GoldenState(unittest.TestCase):
                 self.assertEqual(body["from_seq"], rec["view"]["seq"])
                 compared += 1
         self.assertGreaterEqual(compared, 6)
-        print(f"golden state: {len(self.expected['twins'])} twins restored, {compared} forecasts "
+        print(f"golden state, schema {self.SCHEMA}: {len(self.expected['twins'])} twins restored, {compared} forecasts "
               f"equal bit for bit (written by {self.expected['written_by']['commit'][:7]})",
               file=sys.stderr)
+
+
+class GoldenStateSchema1(GoldenState, unittest.TestCase):
+    FIXTURE = FIXTURES
+    SCHEMA = 1
+
+
+class GoldenStateSchema2(GoldenState, unittest.TestCase):
+    FIXTURE = os.path.join(FIXTURES, "schema-2")
+    SCHEMA = 2
 
 
 if __name__ == "__main__":
