@@ -23,9 +23,8 @@ using nlohmann::json;
 
 namespace {
 
-// CRC-32, slicing-by-8: kCrcTables[0] is the bytewise table (the byte's CRC); kCrcTables[k][i]
-// is the CRC of byte i followed by k zero bytes, so eight bytes fold in with eight lookups and
-// the result is the bytewise one's (a unit test compares them). Built at compile time.
+// CRC-32, slicing-by-8: kCrcTables[k][i] is the CRC of byte i followed by k zero bytes, so eight
+// bytes fold in with eight lookups (a unit test compares with the bytewise definition).
 constexpr std::array<std::array<uint32_t, 256>, 8> MakeCrcTables() {
   std::array<std::array<uint32_t, 256>, 8> t{};
   for (uint32_t i = 0; i < 256; ++i) {
@@ -68,10 +67,8 @@ bool StreamEngineFromWords(std::span<const uint64_t> words, std::mt19937_64& rng
   return !is.fail();
 }
 
-// Whether this build's engine object is exactly the words of its text form (libstdc++: the 312
-// state words, then the index), checked once on engines at several positions of their state:
-// then the words are copied instead of printed and parsed through the locale's num_put/num_get
-// (~0.6 M instructions per restored twin). Otherwise the stream path above is used.
+// Whether the engine object is exactly the words of its text form (libstdc++), checked once at
+// several positions: then they are copied, not printed and parsed (~0.6 M instructions a twin).
 bool EngineIsItsTextForm() {
   static const bool same = [] {
     if constexpr (!std::is_trivially_copyable_v<std::mt19937_64>) return false;
@@ -93,7 +90,6 @@ bool EngineIsItsTextForm() {
   return same;
 }
 
-// ---------------------------------------------------------------------------------------------
 // Schema 2: the state by the names its Visit declares.
 constexpr uint64_t kQuietNanBits = 0x7ff8000000000000u;
 
@@ -127,8 +123,6 @@ template <class T>
 inline constexpr bool kIsStdArray = false;
 template <class T, size_t N>
 inline constexpr bool kIsStdArray<std::array<T, N>> = true;
-template <class>
-inline constexpr bool kUnhandled = false;
 
 // Writes the members a Visit declares into an object.
 struct StateWriter {
@@ -178,8 +172,7 @@ struct StateWriter {
   }
 };
 
-// Reads the members a Visit declares from an object: every one must be there, and nothing else
-// (a member this build does not know is a newer build's). The first problem is kept.
+// Reads the members a Visit declares: all of them and nothing else; the first problem is kept.
 struct StateReader {
   const json& in;
   std::string at;  // "state/metrics/"
@@ -254,11 +247,11 @@ struct StateReader {
         if (!Read(j[i], m[i], f, where + "/" + std::to_string(i))) return false;
       }
     } else {
-      static_assert(kUnhandled<T>, "a member type the snapshot codec does not store");
+      static_assert(sizeof(T) == 0, "a member type the snapshot codec does not store");
     }
     return true;
   }
-  // The member `name` of `in`, or null (and the problem) when it is missing.
+  // The member `name` of `in`; null, with the problem, when it is missing.
   const json* Member(std::string_view name) {
     seen.emplace_back(name);
     const auto it = in.find(seen.back());
@@ -319,9 +312,8 @@ Result<DecodedRecord> ReadSnapshotPayloadV2(std::string_view payload) {
   config["name"] = name;
   Result<TwinSpec> spec = ParseTwinSpec(config);
   if (!spec.ok()) return MakeProblem(422, "configuration: " + FirstProblem(spec.problem()));
-  rec.spec.id = spec->id;
-  rec.spec.name = spec->name;
-  rec.spec.config = spec->config;
+  rec.spec = {spec->id,          spec->name,          spec->config,
+              rec.spec.id_given, rec.spec.name_given, rec.spec.seed_given};
   return rec;
 }
 

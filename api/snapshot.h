@@ -2,31 +2,24 @@
 // core::TwinState in one file, so that core::Twin::FromState() on a decoded record continues
 // with the same future, bit for bit.
 //
-// Framing, integers little-endian:
+// Framing (integers little-endian, CRC-32 as zlib's):
 //   header (28 bytes): magic "STWSNAP\x1a" (8) | u32 schema version | u32 record count |
 //                      i64 created_unix_ns | u32 CRC-32 of the preceding 24 bytes
 //   records, each:     u32 marker "TWRC" | u32 payload length | u32 CRC-32 of the payload | payload
-// CRC-32 is the ISO-HDLC / zlib one (reflected polynomial 0xEDB88320).
 //
-// Schema 2 (written) payload, self-describing JSON:
-//   {"id", "name", "id_given", "name_given", "seed_given",
-//    "config": the wire configuration without id and name (ConfigJson: degrees, every field;
-//              read back by ParseTwinSpec, so a field an older build did not write defaults),
-//    "state": core::TwinState by the names its Visit declares (x by kTwinStateNames, 2-vectors
-//             as arrays, the engine as its EngineStateWords, the metrics tracker as its Contents),
-//    "extras": the server's (an object) or null}
-// Doubles are numbers that parse back to the same bits; NaN and infinities are the strings
-// "inf", "-inf", "nan" (the positive quiet NaN) or "nan:<16 hex digits of the bits>". Vessel
-// coefficients and integrator options are not stored: they are the build's model, chosen by
-// model_variant. Schema 1 (the first release's binary layout) is read by a frozen reader.
+// Schema 2 (written): the payload is one JSON object naming every value (docs/api.md
+// "Snapshots"): the identity, the wire configuration (ConfigJson, read back by ParseTwinSpec, so
+// a field an older file lacks takes its default; vessel coefficients and integrator options are
+// the build's model, not stored), core::TwinState by the names its Visit declares, the extras.
+// Doubles parse back to the same bits; NaN and infinities are strings ("nan", "nan:<hex bits>",
+// "inf", "-inf"). Schema 1 (the first release's binary layout) is read by a frozen reader.
 //
-// Decoding never throws and never gives up on the whole file for one bad record: a record whose
-// frame, checksum or content is bad is reported (offset, twin id when readable, reason) and
-// skipped, and the decoder resynchronises on the next record marker whose checksum verifies. A
-// record naming a member this build does not know (a newer build's), lacking a state member, or
-// holding what the engine cannot run (the configuration fails the wire validation; enums,
-// metrics indices or sizes out of range) is refused. Another schema version: no twins, one
-// problem.
+// Decoding never throws nor gives up on a file for one bad record: a record whose frame,
+// checksum or content is bad is reported (offset, twin id when readable, reason) and skipped,
+// and decoding resynchronises on the next marker whose checksum verifies. Refused: a member this
+// build does not know (a newer build's), a missing state member, what the engine cannot run
+// (wire validation of the configuration, enums, metrics indices, sizes). Another schema version:
+// no twins, one problem.
 #pragma once
 
 #include <cstdint>
@@ -73,10 +66,9 @@ std::string EncodeSnapshot(std::span<const std::string> records, int64_t created
 struct DecodedRecord {
   TwinSpec spec;  // id, name, flags and the effective configuration at snapshot time
   core::TwinState state;
-  nlohmann::json extras;  // null when the record had none
-  uint64_t offset = 0;    // of the record's marker in the file
-  // core::Twin::FromState(spec.config, state).
-  core::Twin Restore() const;
+  nlohmann::json extras;       // null when the record had none
+  uint64_t offset = 0;         // of the record's marker in the file
+  core::Twin Restore() const;  // core::Twin::FromState(spec.config, state)
 };
 
 struct SnapshotProblem {

@@ -111,8 +111,7 @@ core::TwinConfig ReadConfig(Reader& r) {
 
 void ReadState(Reader& r, core::TwinState& s) {
   s.t_s = r.F64("t_s");
-  s.tick = r.U64("tick");
-  s.seq = r.U64("seq");
+  for (uint64_t* n : {&s.tick, &s.seq}) *n = r.U64("tick, seq");
   for (int i = 0; i < core::kTwinStates; ++i) s.x[i] = r.F64("state vector");
   ReadDoubles(r,
               {&s.command[0], &s.command[1], &s.noise[0], &s.noise[1], &s.last_control.u[0],
@@ -126,11 +125,9 @@ void ReadState(Reader& r, core::TwinState& s) {
   for (size_t i = 0; i < words.size() && r.ok(); ++i) words[i] = r.U64("rng");
   if (r.ok() && !EngineFromStateWords(words, s.rng)) r.Fail("rng: not this build's engine state");
   core::MetricsTracker::Contents m;
-  m.dt = r.F64("metrics.dt");
-  m.bucket_ticks = r.U64("metrics.bucket_ticks");
-  m.ticks_in_current = r.U64("metrics.ticks_in_current");
-  m.current = r.I32("metrics.current");
-  m.filled = r.I32("metrics.filled");
+  m.dt = r.F64("metrics");
+  for (uint64_t* n : {&m.bucket_ticks, &m.ticks_in_current}) *n = r.U64("metrics");
+  for (int* n : {&m.current, &m.filled}) *n = r.I32("metrics");
   m.total = ReadAccumulator(r);
   if (r.U32("metrics buckets") != m.buckets.size()) r.Fail("metrics: not 60 buckets");
   for (size_t i = 0; i < m.buckets.size() && r.ok(); ++i) m.buckets[i] = ReadAccumulator(r);
@@ -158,9 +155,7 @@ Result<DecodedRecord> ReadSnapshotPayloadV1(std::string_view payload, std::strin
   rec.spec.config = ReadConfig(r);
   if (r.ok()) ReadState(r, rec.state);
   const std::string extras = r.Str("extras", kMaxExtrasBytes);
-  if (r.ok() && r.remaining() != 0) {
-    r.Fail(std::to_string(r.remaining()) + " bytes after the end of the record");
-  }
+  if (r.remaining() != 0) r.Fail(std::to_string(r.remaining()) + " bytes after the record");
   if (!r.ok()) return MakeProblem(422, r.error());
   if (!extras.empty()) {
     Result<nlohmann::json> parsed = ParseJsonBody(
