@@ -4,12 +4,15 @@
 //                         queries as requests (tests/unit/api/hostile_inputs.cpp), path tricks
 //   corpus/client_op/     valid client messages and the table's WebSocket rows
 //   corpus/snapshot/      valid snapshot files (RK4, CVODE, paused, faulted, follows_heading,
-//                         mid-bumpless, extras), damaged ones, and single record payloads
+//                         mid-bumpless, extras), damaged ones, and single record payloads;
+//                         the golden schema-1 file (tests/fixtures/state) and its payloads
 //   <target>.dict         field names, enum values, routes, markers
 // Deterministic: the same source writes the same files.
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <iterator>
 #include <set>
 #include <string>
 #include <vector>
@@ -288,6 +291,18 @@ void SnapshotCorpus(const fs::path& root) {
   for (size_t i = 0; i < records.size(); ++i) {
     d.Write("payload " + std::to_string(i), records[i].substr(api::kSnapshotRecordHeaderBytes));
   }
+  // Schema 1, for the frozen reader: the first release's golden file and its record payloads.
+  std::ifstream in(root / ".." / "fixtures" / "state" / "twins.snapshot", std::ios::binary);
+  const std::string v1((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  d.Write("file schema 1", v1);
+  for (const api::DecodedRecord& rec : api::DecodeSnapshot(v1).twins) {
+    uint32_t len = 0;
+    for (size_t i = 0; i < 4; ++i) {
+      len |= uint32_t{static_cast<uint8_t>(v1[rec.offset + 4 + i])} << (8 * i);
+    }
+    d.Write("payload schema 1 " + rec.spec.id,
+            v1.substr(rec.offset + api::kSnapshotRecordHeaderBytes, len));
+  }
   std::printf("snapshot: %d seeds\n", d.count());
 }
 
@@ -404,6 +419,21 @@ void Dictionaries(const fs::path& root) {
   s << DictEntry(std::string("\x01\x00\x00\x00", 4));
   s << DictEntry(std::string("\x00\x00\x00\x00\x00\x00\xF8\x7F", 8));  // NaN
   s << DictEntry(std::string("\x00\x00\x00\x00\x00\x00\xF0\x7F", 8));  // +inf
+  // Schema 2: every member name of a record, and the strings of the non-finite doubles.
+  core::Twin twin(core::TwinConfig{});
+  api::TwinSpec identity;
+  identity.id = "x";
+  const std::string record = api::EncodeSnapshotRecord(identity, twin);
+  std::set<std::string> names;
+  const std::function<void(const json&)> walk = [&](const json& j) {
+    for (const auto& [key, value] : j.items()) {
+      if (j.is_object()) names.insert("\"" + key + "\":");
+      if (value.is_structured()) walk(value);
+    }
+  };
+  walk(json::parse(record.substr(api::kSnapshotRecordHeaderBytes)));
+  for (const std::string& t : {"\"nan\"", "\"inf\"", "\"-inf\"", "\"nan:"}) names.insert(t);
+  for (const std::string& t : names) s << DictEntry(t);
 }
 
 }  // namespace
