@@ -330,7 +330,7 @@ std::string CheckRecord(const DecodedRecord& rec) {
     return "name or fault reason is not UTF-8";
   }
   // The configuration must pass the same validation as a POST body.
-  Result<TwinSpec> wire = ReparseTwinSpec(spec);  // = ParseTwinSpec(TwinConfigJson(spec))
+  Result<TwinSpec> wire = ParseTwinSpec(TwinConfigJson(spec));
   if (!wire.ok()) return "configuration: " + FirstProblem(wire.problem());
   if (!SameConfiguration(*wire, spec)) return "configuration does not round-trip";
   if (!AllFinite({c.sea.hs_m, c.sea.t1_s})) return "sea: hs_m / t1_s not finite";
