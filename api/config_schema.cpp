@@ -303,12 +303,11 @@ json ConfigLeaf::Get(const core::TwinConfig& config) const {
     std::memcpy(&v, at, sizeof v);
     return v;
   };
-  auto number = [](double v) { return std::isfinite(v) ? json(v) : json(); };  // wire: null
   switch (kind) {
     case LeafKind::kNumber:
-      return number(load(double{}));
+      return load(double{});
     case LeafKind::kDegrees:
-      return number(WireDegrees(load(double{})));
+      return WireDegrees(load(double{}));
     case LeafKind::kInteger:
       return load(int{});
     case LeafKind::kUnsigned:

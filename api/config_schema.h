@@ -56,8 +56,8 @@ struct ConfigLeaf {
   LeafKind kind = LeafKind::kNumber;
   size_t offset = 0;               // of the member in core::TwinConfig
   std::optional<size_t> presence;  // of the bool that says the member is set (hs_m, t1_s)
-  // The member's wire value (degrees where the row says deg; null when not present or not
-  // finite, which the wire cannot carry).
+  // The member's wire value (degrees where the row says deg; null when not present; a
+  // non-finite double stays one, which the writer prints as null).
   nlohmann::json Get(const core::TwinConfig& config) const;
   // Stores a value that passed CheckField(*row) (and sets the presence flag).
   void Set(core::TwinConfig& config, const nlohmann::json& value) const;

@@ -285,8 +285,11 @@ bool SameConfiguration(const TwinSpec& a, const TwinSpec& b, bool ignore_seed) {
   try {
     for (const Binding& r : Bindings()) {
       if (ignore_seed && r.row->pointer == "/seed") continue;
-      // Not `!=`: nlohmann's != is false for NaN (unordered), its == too, as in the documents.
-      if (!(r.get(a) == r.get(b))) return false;
+      // As written: a NaN is null on the wire (and equal to itself there).
+      const json x = r.get(a), y = r.get(b);
+      const bool both_nan = x.is_number_float() && y.is_number_float() &&
+                            std::isnan(x.get<double>()) && std::isnan(y.get<double>());
+      if (!(x == y) && !both_nan) return false;
     }
     return true;
   } catch (...) {

@@ -584,7 +584,7 @@ TEST(TwinCodec, ConfigTextIsTheDocumentsDump) {
     ASSERT_TRUE(got.starts_with("prefix"));
     ASSERT_TRUE(test_oracle::IsDocumentText(got.substr(6), ConfigOracle(spec)));
     if (iter % 11 != 0) {
-      ASSERT_EQ(TwinConfigJson(spec), ConfigOracle(spec));
+      ASSERT_EQ(TwinConfigJson(spec), json::parse(ConfigOracle(spec).dump()));  // NaN: null
     }
   }
 }
