@@ -70,7 +70,8 @@ void Twin::Rebuild() {
   const ActuatorConfig& a = config_.actuators;
   const double k_fin = model_.FinForcePerRad();
   system_.rudder = {a.rudder_max_rad, a.rudder_rate_rad_s, a.time_constant_s};
-  system_.fin = {k_fin * a.fin_max_rad, k_fin * a.fin_rate_rad_s, a.time_constant_s};
+  system_.fin = {k_fin * a.fin_max_rad, k_fin * a.fin_rate_rad_s,
+                 a.fin_time_constant_given ? a.fin_time_constant_s : a.time_constant_s};
   telemetry_stride_ =
       static_cast<uint64_t>(std::max(1.0, std::round(config_.control_hz / config_.telemetry_hz)));
   const double period = control_period_s();

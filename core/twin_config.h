@@ -83,7 +83,9 @@ struct ActuatorConfig {
   double rudder_rate_rad_s = Deg(20);
   double fin_max_rad = Deg(28.8);     // fin force limit = K_fin(U) * fin_max
   double fin_rate_rad_s = Deg(23.0);  // fin force rate limit = K_fin(U) * fin_rate
-  double time_constant_s = 0.1;
+  double time_constant_s = 0.1;       // the rudder's, and the fins' unless fin_time_constant_s
+  bool fin_time_constant_given = false;
+  double fin_time_constant_s = 0.1;  // used only when given
 
   template <class Self, class V>
   static void Visit(Self& s, V&& v) {
@@ -111,11 +113,20 @@ struct ActuatorConfig {
                          .min = 0,
                          .max = Deg(30),
                          .min_open = true});
-    v(s.time_constant_s, {.name = "time_constant_s",
-                          .description = "Servo time constant",
-                          .unit = "s",
-                          .min = 0.01,
-                          .max = 1});
+    v(s.time_constant_s,
+      {.name = "time_constant_s",
+       .description = "Rudder servo time constant (and the fins', unless fin_time_constant_s)",
+       .unit = "s",
+       .min = 0.01,
+       .max = 1});
+    v(s.fin_time_constant_s,
+      {.name = "fin_time_constant_s",
+       .description = "Fin servo time constant",
+       .unit = "s",
+       .min = 0.01,
+       .max = 1,
+       .default_note = "time_constant_s"},
+      s.fin_time_constant_given);
   }
 };
 

@@ -15,6 +15,7 @@
 #include "api/config_schema.h"
 #include "api/json_body.h"
 #include "api/units.h"
+#include "core/twin.h"
 #include "tests/unit/api/json_oracle.h"
 
 namespace shiptwin::api {
@@ -462,6 +463,47 @@ TEST(TwinCodec, ConfigJsonOmitsHsT1ForPresets) {
   EXPECT_EQ(j["actuators"]["fin_max_deg"], 28.8);
   EXPECT_EQ(SeaJson(core::SeaConfig{})["encounter_mode"], "fixed");
   EXPECT_EQ(ControllerJson(core::ControllerConfig{})["vsc"]["k_yaw_rad_s2"], 0.003);
+}
+
+// The fins' servo time constant: absent, the fins follow time_constant_s (as every earlier
+// configuration did); given, it is in the effective configuration and the fins lag by it.
+TEST(TwinCodec, FinTimeConstantIsItsOwnFieldDefaultingToTheRuddersOne) {
+  auto plain = ParseTwinSpec(json::parse(R"({"actuators": {"time_constant_s": 0.3}})"));
+  ASSERT_TRUE(plain.ok());
+  EXPECT_FALSE(plain->config.actuators.fin_time_constant_given);
+  EXPECT_FALSE(TwinConfigJson(*plain)["actuators"].contains("fin_time_constant_s"));
+  auto own = ParseTwinSpec(
+      json::parse(R"({"actuators": {"time_constant_s": 0.3, "fin_time_constant_s": 1}})"));
+  ASSERT_TRUE(own.ok()) << ProblemJson(own.problem());
+  EXPECT_EQ(TwinConfigJson(*own)["actuators"]["fin_time_constant_s"], 1);
+  auto back = ParseTwinSpec(TwinConfigJson(*own));
+  ASSERT_TRUE(back.ok());
+  EXPECT_TRUE(SameConfiguration(*back, *own));
+  for (const char* bad : {R"({"actuators": {"fin_time_constant_s": 0.005}})",
+                          R"({"actuators": {"fin_time_constant_s": 1.5}})"}) {
+    auto e = ParseTwinSpec(json::parse(bad));
+    ASSERT_FALSE(e.ok()) << bad;
+    EXPECT_EQ(e.problem().status, 422);
+    EXPECT_EQ(e.problem().errors.at(0).pointer, "/actuators/fin_time_constant_s");
+  }
+  // A roll-damping fin command from a heeled start: the slower fin servo has moved less after
+  // 0.2 s; given equal to time_constant_s, the twin is the one without it, to the last bit.
+  auto fins_after = [](core::TwinConfig c) {
+    c.sea.sea_state = 0;
+    c.initial_state.phi_rad = DegToRad(10);
+    c.controller.mode = core::ControllerMode::kBaseline;
+    core::Twin twin(c);
+    for (int i = 0; i < 10; ++i) twin.Step();
+    return twin.Telemetry();
+  };
+  const core::TelemetrySample a = fins_after(plain->config), b = fins_after(own->config);
+  EXPECT_GT(std::abs(a.fin_force_n), 1.5 * std::abs(b.fin_force_n));
+  core::TwinConfig same = plain->config;
+  same.actuators.fin_time_constant_given = true;
+  same.actuators.fin_time_constant_s = 0.3;
+  const core::TelemetrySample c = fins_after(same);
+  EXPECT_EQ(c.fin_force_n, a.fin_force_n);
+  EXPECT_EQ(c.phi_rad, a.phi_rad);
 }
 
 TEST(TwinCodec, ValidIds) {
