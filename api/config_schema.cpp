@@ -5,15 +5,13 @@
 #include <cmath>
 #include <cstring>
 #include <deque>
-#include <map>
-#include <mutex>
-#include <optional>
 #include <regex>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
 #include <utility>
 
+#include "api/json_body.h"
 #include "api/units.h"
 #include "core/twin_config.h"
 
@@ -82,7 +80,7 @@ constexpr FieldType kEnumT = FieldType::kEnum;
 constexpr FieldType kObj = FieldType::kObject;
 constexpr FieldType kArr = FieldType::kArray;
 
-constexpr std::string_view kIdPattern = "^[a-z0-9][a-z0-9-]{0,35}$";
+constexpr std::string_view kIdPattern = kTwinIdPattern;
 // Names are free text without control characters (C0 and DEL), which have no place in a display
 // name and would let a name forge lines in logs or terminals.
 constexpr std::string_view kNamePattern = R"(^[^\u0000-\u001f\u007f]*$)";
@@ -460,52 +458,21 @@ bool MatchesNamePattern(std::string_view v) {
   return true;
 }
 
-// Any other pattern: compiled once, on first use, and kept (std::map nodes do not move; matching
-// through a const std::regex from several threads is safe). nullopt = the pattern does not
-// compile, which matches nothing, as before.
-bool MatchesCompiledPattern(std::string_view pattern, std::string_view value) {
-  static std::mutex mutex;
-  static std::map<std::string, std::optional<std::regex>, std::less<>> compiled;
-  const std::optional<std::regex>* re = nullptr;
-  {
-    std::lock_guard<std::mutex> lock(mutex);
-    auto it = compiled.find(pattern);
-    if (it == compiled.end()) {
-      std::optional<std::regex> made;
-      try {
-        made.emplace(std::string(pattern), std::regex::ECMAScript);
-      } catch (const std::exception&) {
-        made.reset();
-      }
-      it = compiled.emplace(std::string(pattern), std::move(made)).first;
-    }
-    re = &it->second;
-  }
-  if (!re->has_value()) return false;
-  try {
-    return std::regex_match(value.begin(), value.end(), **re);
-  } catch (const std::exception&) {
-    return false;
-  }
-}
 }  // namespace
 
 bool MatchesPattern(std::string_view pattern, std::string_view value) {
   // Compared by content, so a pattern equal to the table's (from anywhere) takes the fast path.
   if (pattern == kIdPattern) return MatchesIdPattern(value);
   if (pattern == kNamePattern) return MatchesNamePattern(value);
-  return MatchesCompiledPattern(pattern, value);
-}
-
-namespace {
-size_t CodePoints(const std::string& s) {
-  size_t n = 0;
-  for (char c : s) {
-    if ((static_cast<unsigned char>(c) & 0xC0) != 0x80) ++n;
+  // The tables have no other pattern; one from elsewhere is compiled for the call (one that
+  // does not compile matches nothing).
+  try {
+    return std::regex_match(value.begin(), value.end(),
+                            std::regex(std::string(pattern), std::regex::ECMAScript));
+  } catch (const std::exception&) {
+    return false;
   }
-  return n;
 }
-}  // namespace
 
 std::vector<const FieldSpec*> ChildFields(std::span<const FieldSpec> table,
                                           std::string_view object_pointer) {
@@ -609,7 +576,7 @@ bool CheckField(const FieldSpec& spec, const json& value, const std::string& at,
     case FieldType::kString: {
       if (!value.is_string()) return type_error();
       const std::string& s = value.get_ref<const std::string&>();
-      const size_t n = CodePoints(s);
+      const size_t n = Utf8Length(s);
       if (spec.max && static_cast<double>(n) > *spec.max) {
         problems.ValueError(
             at, "must be at most " + Num(*spec.max) + " characters, got " + std::to_string(n));

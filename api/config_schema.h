@@ -77,6 +77,8 @@ std::span<const FieldSpec> ScenarioEventFields();
 // PATCH /twins/{id} (merge patch) fields.
 std::span<const FieldSpec> PatchFields();
 
+inline constexpr std::string_view kTwinIdPattern = "^[a-z0-9][a-z0-9-]{0,35}$";
+
 // The row of `pointer` in `table`, or nullptr.
 const FieldSpec* FindField(std::span<const FieldSpec> table, std::string_view pointer);
 // Rows one level below `object_pointer` ("" = the top level), in table order.
@@ -109,8 +111,7 @@ void ValidateObject(std::span<const FieldSpec> table, std::string_view object_po
 
 // Whether `value` matches `pattern` (a FieldSpec::pattern, ECMAScript, whole string) exactly as
 // std::regex_match would: the table's id and name patterns by hand-written matchers, any other
-// pattern through a std::regex compiled once. Thread-safe; a pattern that does not compile
-// matches nothing.
+// pattern through std::regex. Thread-safe; a pattern that does not compile matches nothing.
 bool MatchesPattern(std::string_view pattern, std::string_view value);
 
 // "[3, 10] m/s", "(0, 14] m", "one of paper, mss" — the range text used in messages and docs.

@@ -4,6 +4,8 @@
 #include <utility>
 #include <vector>
 
+#include "api/json_text.h"
+
 namespace shiptwin::api {
 
 using nlohmann::json;
@@ -11,37 +13,13 @@ using nlohmann::json;
 namespace {
 // Length of the longest well-formed UTF-8 prefix (RFC 3629 Table 3).
 size_t ValidUtf8Prefix(std::string_view text) {
-  const auto* s = reinterpret_cast<const unsigned char*>(text.data());
-  const size_t n = text.size();
-  size_t i = 0;
-  while (i < n) {
-    const unsigned char c = s[i];
-    if (c < 0x80) {
-      ++i;
-      continue;
-    }
-    size_t len = 0;
-    unsigned char lo = 0x80, hi = 0xBF;  // allowed range of the second byte
-    if (c >= 0xC2 && c <= 0xDF) {
-      len = 2;
-    } else if (c >= 0xE0 && c <= 0xEF) {
-      len = 3;
-      if (c == 0xE0) lo = 0xA0;  // no overlongs
-      if (c == 0xED) hi = 0x9F;  // no UTF-16 surrogates
-    } else if (c >= 0xF0 && c <= 0xF4) {
-      len = 4;
-      if (c == 0xF0) lo = 0x90;  // no overlongs
-      if (c == 0xF4) hi = 0x8F;  // <= U+10FFFF
-    } else {
-      return i;
-    }
-    if (i + len > n || s[i + 1] < lo || s[i + 1] > hi) return i;
-    for (size_t k = 2; k < len; ++k) {
-      if ((s[i + k] & 0xC0) != 0x80) return i;
-    }
-    i += len;
+  for (size_t i = 0; i < text.size();) {
+    bool valid = true;
+    const size_t n = static_cast<unsigned char>(text[i]) < 0x80 ? 1 : Utf8Sequence(text, i, valid);
+    if (!valid) return i;
+    i += n;
   }
-  return n;
+  return text.size();
 }
 }  // namespace
 

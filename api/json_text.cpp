@@ -20,10 +20,6 @@ void AppendJsonNumber(std::string& out, double value) {
   }
 }
 
-namespace {
-
-// The UTF-8 sequence at s[i] (Unicode table 3-7): its length and valid = true when well formed,
-// else the length of its longest valid prefix (at least 1 byte), which is replaced as one U+FFFD.
 size_t Utf8Sequence(std::string_view s, size_t i, bool& valid) {
   const auto c = static_cast<unsigned char>(s[i]);
   valid = false;
@@ -39,8 +35,6 @@ size_t Utf8Sequence(std::string_view s, size_t i, bool& valid) {
   valid = k == n;
   return k;
 }
-
-}  // namespace
 
 void AppendJsonString(std::string& out, std::string_view s) {
   static constexpr char kHex[] = "0123456789abcdef";

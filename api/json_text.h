@@ -45,4 +45,9 @@ void AppendJsonMembers(std::string& out, std::span<const JsonMember> members);
 void AppendJsonValue(std::string& out, const nlohmann::json& value);
 std::string JsonText(const nlohmann::json& value);
 
+// The UTF-8 sequence at s[i] of a byte >= 0x80 (Unicode table 3-7): its length and valid =
+// true when well formed, else the length of its longest valid prefix (at least 1 byte), which
+// the writers replace as one U+FFFD.
+size_t Utf8Sequence(std::string_view s, size_t i, bool& valid);
+
 }  // namespace shiptwin::api

@@ -5,38 +5,15 @@
 #include <functional>
 #include <iterator>
 #include <string>
-#include <utility>
 
 #include "api/config_schema.h"
 #include "api/json_text.h"
-#include "api/units.h"
 
 namespace shiptwin::api {
 
 using nlohmann::json;
 
-namespace {
-template <class E, size_t N>
-const char* NameOf(E e, const std::string_view (&names)[N]) {
-  const auto i = static_cast<size_t>(e);
-  return (i < N ? names[i] : names[0]).data();  // the names are literals: NUL-terminated
-}
-}  // namespace
-const char* ToWire(core::ModelVariant v) { return NameOf(v, core::kModelVariantNames); }
-const char* ToWire(core::IntegratorKind k) { return NameOf(k, core::kIntegratorNames); }
-const char* ToWire(core::ControllerMode m) { return NameOf(m, core::kControllerModeNames); }
-const char* ToWire(core::EncounterMode m) { return NameOf(m, core::kEncounterModeNames); }
-
-bool IsValidTwinId(std::string_view id) {
-  if (id.empty() || id.size() > 36) return false;
-  auto ok = [](char c, bool first) {
-    return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || (!first && c == '-');
-  };
-  for (size_t i = 0; i < id.size(); ++i) {
-    if (!ok(id[i], i == 0)) return false;
-  }
-  return true;
-}
+bool IsValidTwinId(std::string_view id) { return MatchesPattern(kTwinIdPattern, id); }
 
 namespace {
 

@@ -65,10 +65,4 @@ std::vector<std::string_view> TwinConfigBindingPointers();
 // ^[a-z0-9][a-z0-9-]{0,35}$
 bool IsValidTwinId(std::string_view id);
 
-// Wire names of the enums.
-const char* ToWire(core::ModelVariant v);    // "paper" | "mss"
-const char* ToWire(core::IntegratorKind k);  // "rk4" | "cvode"
-const char* ToWire(core::ControllerMode m);  // "vsc" | "baseline" | "off"
-const char* ToWire(core::EncounterMode m);   // "fixed" | "follows_heading"
-
 }  // namespace shiptwin::api
