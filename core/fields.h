@@ -26,8 +26,6 @@
 #include <limits>
 #include <span>
 #include <string_view>
-#include <type_traits>
-#include <utility>
 
 #include "core/types.h"
 
@@ -51,7 +49,6 @@ struct FieldInfo {
   std::span<const std::string_view> enum_names = {};
   // A default that is not the initialiser's value ("drawn by the server"); "" = the initialiser.
   std::string_view default_note = {};
-  bool integer_valued = false;  // a double that must hold a whole number
 };
 
 // Whether T declares its fields (T::Visit(T&, V) compiles for a visitor that takes anything).

@@ -34,9 +34,8 @@ struct SeaConfig {
   template <class Self, class V>
   static void Visit(Self& s, V&& v) {
     v(s.sea_state, {.name = "sea_state",
-                    .description = "Sea-state preset (Hs m, T1 s): 0 calm (no waves), 1: 0.05, "
-                                   "3.5; 2: 0.15, 5.0; 3: 0.3, 6.0; 4: 1.2, 6.8; 5: 2.5, 7.5; "
-                                   "6: 4.0, 8.5",
+                    .description = "Sea-state preset, 0 calm (no waves) to 6; each preset's Hs "
+                                   "and T1: GET /api/v1/sea-states",
                     .min = 0,
                     .max = 6,
                     .runtime = true});
