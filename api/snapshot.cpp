@@ -251,20 +251,20 @@ struct StateReader {
     }
     return true;
   }
-  // The member `name` of `in`; null, with the problem, when it is missing.
-  const json* Member(std::string_view name) {
-    seen.emplace_back(name);
+  // The member `f` of `in`; null when it is missing (a problem unless it was added later).
+  const json* Member(const FieldInfo& f) {
+    seen.emplace_back(f.name);
     const auto it = in.find(seen.back());
-    if (it == in.end()) Fail(at + seen.back(), "missing");
-    return error->empty() ? &*it : nullptr;
+    if (it == in.end() && !f.added_later) Fail(at + seen.back(), "missing");
+    return error->empty() && it != in.end() ? &*it : nullptr;
   }
   template <class T>
   void operator()(T& m, const FieldInfo& f) {
-    if (const json* j = Member(f.name)) Read(*j, m, f, at + seen.back());
+    if (const json* j = Member(f)) Read(*j, m, f, at + seen.back());
   }
   template <class Fn>
   void Group(const FieldInfo& f, Fn&& fn) {
-    const json* j = Member(f.name);
+    const json* j = Member(f);
     if (!j || (!j->is_object() && !Fail(at + seen.back(), "not an object"))) return;
     StateReader sub{*j, at + seen.back() + "/", error};
     fn(sub);
@@ -351,6 +351,13 @@ std::string CheckRecord(const DecodedRecord& rec) {
         !AllFinite(
             {s.last_control.s1, s.last_control.s2, s.wave_direction_rad, s.wave_filter_psi_rad})) {
       return "state is not finite but the twin is not faulted";
+    }
+    // NaN, NaN: a state without a position (restored at the configured start).
+    const core::GeoPosition& pos = s.position;
+    if (!(std::isnan(pos.lat_rad) && std::isnan(pos.lon_rad)) &&
+        !(AllFinite({pos.lat_rad, pos.lon_rad}) && std::abs(pos.lat_rad) <= core::kPi / 2 &&
+          std::abs(pos.lon_rad) <= core::kPi)) {
+      return "position is not a latitude and a longitude";
     }
   }
   return {};

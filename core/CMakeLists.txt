@@ -7,6 +7,7 @@ add_library(shiptwin_core
   zero_dynamics.cpp
   metrics.cpp
   closed_loop.cpp
+  navigation.cpp
   rk4_integrator.cpp
   cvode_integrator.cpp
   twin.cpp)

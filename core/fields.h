@@ -49,6 +49,10 @@ struct FieldInfo {
   std::span<const std::string_view> enum_names = {};
   // A default that is not the initialiser's value ("drawn by the server"); "" = the initialiser.
   std::string_view default_note = {};
+  // State members added after the first schema-2 build: a state file of an older build lacks
+  // them and the reader keeps the initialiser (which the owner then completes, e.g. from the
+  // configuration).
+  bool added_later = false;
 };
 
 // Whether T declares its fields (T::Visit(T&, V) compiles for a visitor that takes anything).

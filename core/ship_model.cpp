@@ -76,9 +76,12 @@ Vec3 ShipModel::DriftAccel(const Vec5& x) const {
 Vec5 ShipModel::Derivative(const Vec5& x, const Vec2& u_total) const {
   const Vec3 acc = DriftAccel(x) + g_ * u_total;
   Vec5 dx;
-  dx << acc[0], acc[1], acc[2], x[kP],
-      params_.variant == ModelVariant::kMss ? x[kR] : x[kR] * std::cos(x[kPhi]);
+  dx << acc[0], acc[1], acc[2], x[kP], HeadingRate(x);
   return dx;
+}
+
+double ShipModel::HeadingRate(const Vec5& x) const {
+  return params_.variant == ModelVariant::kMss ? x[kR] : x[kR] * std::cos(x[kPhi]);
 }
 
 }  // namespace shiptwin::core

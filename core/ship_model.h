@@ -22,6 +22,8 @@ class ShipModel {
 
   // x_dot for plant state x and the total input seen by the hull u_total = x_actuator + w_H.
   Vec5 Derivative(const Vec5& x, const Vec2& u_total) const;
+  // psi_dot, the rate of turn of the heading: r cos(phi) in the paper's kinematics, r in MSS's.
+  double HeadingRate(const Vec5& x) const;
 
   // f(x) of eq. 1 restricted to [v, p, r]: M3^-1 (tau_hyd + tau_coriolis) with u = w = 0.
   Vec3 DriftAccel(const Vec5& x) const;

@@ -13,6 +13,9 @@ Twin::Twin(const TwinConfig& config) : config_(config), model_(config.vessel, co
 Twin Twin::FromState(const TwinConfig& config, const TwinState& state) {
   Twin twin(config);
   twin.state_ = state;
+  if (!std::isfinite(state.position.lat_rad) || !std::isfinite(state.position.lon_rad)) {
+    twin.state_.position = config.position;  // a state file that predates positions
+  }
   twin.DeriveWaveFilter();  // the filter the state's last tick ran with
   return twin;
 }
@@ -105,6 +108,7 @@ void Twin::InitState() {
   state_.rng.seed(config_.seed);
   state_.metrics.Configure(control_period_s(), config_.metrics_window_s);
   state_.wave_direction_rad = config_.sea.encounter_angle_rad + s0.psi_rad;
+  state_.position = config_.position;
   UpdateWaveFilter();
 }
 
@@ -154,6 +158,7 @@ StepResult Twin::Step() {
   system_.command = state_.command;
   system_.noise = state_.noise;
 
+  const Vec2 ground_before = GroundVelocity(config_.speed_mps, x[kV], x[kPsi]);
   IntegrationStatus status;
   if (config_.integrator == IntegratorKind::kCvode) {
     if (!cvode_) {
@@ -173,6 +178,11 @@ StepResult Twin::Step() {
   ++state_.tick;
   state_.t_s = static_cast<double>(state_.tick) * dt;
   const TwinVector& xs = state_.x;
+  // Dead reckoning: the trapezoid of the ground velocity over the tick.
+  const Vec2 moved =
+      0.5 * dt *
+      (ground_before + GroundVelocity(config_.speed_mps, xs[kPlant + kV], xs[kPlant + kPsi]));
+  state_.position = MoveBy(state_.position, moved[0], moved[1]);
   state_.metrics.Add({xs[kPlant + kPhi], xs[kPlant + kP], xs[kShadow + kPhi], xs[kShadow + kP],
                       xs[kActRudder], xs[kActFin],
                       WrapPi(xs[kPlant + kPsi] - config_.heading_setpoint_rad),
@@ -260,6 +270,13 @@ TelemetrySample Twin::Telemetry() const {
   t.phi_shadow_rad = x[kShadow + kPhi];
   t.rsr_roll_pct = window.rsr_roll_pct;
   t.rsr_roll_rate_pct = window.rsr_roll_rate_pct;
+  t.rot_rad_s = model_.HeadingRate(plant);
+  t.u_mps = config_.speed_mps;
+  t.lat_rad = state_.position.lat_rad;
+  t.lon_rad = state_.position.lon_rad;
+  const Vec2 ground = GroundVelocity(config_.speed_mps, plant[kV], plant[kPsi]);
+  t.cog_rad = CourseOverGround(ground);
+  t.sog_mps = SpeedOverGround(ground);
   t.status = state_.status;
   return t;
 }

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <random>
 #include <string>
@@ -17,6 +18,7 @@
 #include "core/controllers.h"
 #include "core/integrator.h"
 #include "core/metrics.h"
+#include "core/navigation.h"
 #include "core/ship_model.h"
 #include "core/twin_config.h"
 #include "core/waves.h"
@@ -39,6 +41,10 @@ struct TelemetrySample {
   double s1 = 0, s2 = 0, eta = 0;
   double phi_shadow_rad = 0;
   double rsr_roll_pct = 0, rsr_roll_rate_pct = 0;  // over the metrics window
+  double rot_rad_s = 0;                            // psi_dot (ShipModel::HeadingRate)
+  double u_mps = 0;                                // forward speed U
+  double lat_rad = 0, lon_rad = 0;                 // dead-reckoned (core/navigation.h)
+  double cog_rad = 0, sog_mps = 0;
   TwinStatus status = TwinStatus::kRunning;
 
   // The fields in the order of a telemetry frame (core/fields.h; docs/api.md "WebSocket").
@@ -76,6 +82,25 @@ struct TelemetrySample {
     v(s.rsr_roll_rate_pct, {.name = "rsr_roll_rate_pct",
                             .description = "Roll-rate reduction over the metrics window",
                             .unit = "%"});
+    v(s.rot_rad_s, {.name = "rot_rad_s",
+                    .description = "Rate of turn psi_dot (r cos(phi) in the paper variant, r in "
+                                   "mss), positive to starboard",
+                    .unit = "rad/s"});
+    v(s.u_mps, {.name = "u_mps",
+                .description = "Forward speed U through the water (speed_mps)",
+                .unit = "m/s"});
+    v(s.lat_rad, {.name = "lat_rad",
+                  .description = "Latitude (WGS84), dead-reckoned, positive north",
+                  .unit = "rad"});
+    v(s.lon_rad, {.name = "lon_rad",
+                  .description = "Longitude (WGS84), dead-reckoned, positive east, [-180, 180)",
+                  .unit = "rad"});
+    v(s.cog_rad, {.name = "cog_rad",
+                  .description = "Course over ground, true, [0, 360) (no current: through the "
+                                 "water, U and v)",
+                  .unit = "rad"});
+    v(s.sog_mps,
+      {.name = "sog_mps", .description = "Speed over ground sqrt(U^2 + v^2)", .unit = "m/s"});
     v(s.status, {.name = "status", .description = "Twin status", .enum_names = kTwinStatusNames});
   }
 };
@@ -118,6 +143,10 @@ struct TwinState {
   double wave_filter_psi_rad = 0;
   TwinStatus status = TwinStatus::kRunning;
   std::string fault_reason;
+  // Dead-reckoned (core/navigation.h). NaN until positioned: Twin sets it from the
+  // configuration at reset, and at restore when the state file predates positions.
+  GeoPosition position = {std::numeric_limits<double>::quiet_NaN(),
+                          std::numeric_limits<double>::quiet_NaN()};
 
   template <class Self, class V>
   static void Visit(Self& s, V&& v) {
@@ -139,6 +168,7 @@ struct TwinState {
     v(s.wave_filter_psi_rad, {.name = "wave_filter_psi_rad", .unit = "rad"});
     v(s.status, {.name = "status", .enum_names = kTwinStatusNames});
     v(s.fault_reason, {.name = "fault_reason"});
+    v(s.position, {.name = "position", .added_later = true});
   }
 };
 

@@ -8,6 +8,7 @@
 
 #include "core/controllers.h"
 #include "core/fields.h"
+#include "core/navigation.h"
 #include "core/types.h"
 #include "core/vessel_params.h"
 
@@ -176,6 +177,8 @@ struct TwinConfig {
   uint64_t seed = 0;
   InitialState initial_state;
   double metrics_window_s = 60.0;  // simulated seconds of the sliding metrics window
+  // Open water in the Tyrrhenian Sea, about 100 km off the Italian coast (40.5 N, 12.5 E).
+  GeoPosition position = {Deg(40.5), Deg(12.5)};
 
   // The wire form's order. Vessel coefficients and integrator options are the build's model
   // (only the variant is chosen), so they are not fields.
@@ -237,6 +240,9 @@ struct TwinConfig {
                            .max = 3600});
     v(s.initial_state,
       {.name = "initial_state", .description = "Initial plant state (after reset too)"});
+    v(s.position, {.name = "position",
+                   .description = "Start position (WGS84), dead-reckoned from there; a reset "
+                                  "starts here again"});
   }
 };
 

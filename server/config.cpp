@@ -68,6 +68,12 @@ const std::vector<Flag>& Flags() {
        [](ServerConfig& c, const std::string&, double v) { c.no_demo = v != 0; },
        [](const ServerConfig& c) { return std::string(c.no_demo ? "true" : "false"); },
        "do not create the demo twin"},
+      {"signalk-self", Kind::kString, 0, 0, false,
+       [](ServerConfig& c, const std::string& s, double) { c.signalk_self = s; },
+       [](const ServerConfig& c) {
+         return c.signalk_self.empty() ? std::string("(the demo twin)") : c.signalk_self;
+       },
+       "twin id that Signal K calls self and NMEA streams by default (the demo twin)"},
       {"state-dir", Kind::kString, 0, 0, false,
        [](ServerConfig& c, const std::string& s, double) { c.state_dir = s; },
        [](const ServerConfig& c) {

@@ -31,7 +31,8 @@ struct ServerConfig {
   int io_threads = 1;
   int64_t max_twins = 10000;
   bool no_demo = false;
-  std::string state_dir;  // "" = off
+  std::string signalk_self;  // twin id Signal K calls `self`; "" = the demo twin ("demo")
+  std::string state_dir;     // "" = off
   double snapshot_interval_s = 10;
   std::string api_key;  // secrets: never printed
   std::string read_key;

@@ -30,6 +30,26 @@ WAVE_GAIN_FIELDS = {"state": ("w_fin_n", "w_rudder_deg"),
                     "sea_effective": ("omega0_rad_s", "wave_fin_sigma_n", "encounter_angle_deg")}
 
 
+# Members later builds added to the configuration (with the value every older twin takes: its
+# default) and to the telemetry state. A restored twin of a file without a position starts at
+# its configured position, so its state's position is that one until it moves.
+LATER_CONFIG = {"position": {"lat_deg": 40.5, "lon_deg": 12.5}}
+LATER_STATE = ("rot_deg_s", "u_mps", "lat_deg", "lon_deg", "cog_deg", "sog_mps")
+
+
+def without_later_members(test, got, want, where):
+    """`got` without the members added after `want` was written, checking what they hold."""
+    got = dict(got)
+    for key in [k for k in got if k not in want]:
+        if where == "config" and key in LATER_CONFIG:
+            test.assertEqual(got.pop(key), LATER_CONFIG[key], f"{where}/{key}")
+        elif where == "state" and key in LATER_STATE:
+            got.pop(key)
+        else:
+            test.fail(f"{where}/{key}: a member no build documents as added later")
+    return got
+
+
 def follows_heading(rec):
     return rec["view"]["config"]["sea"]["encounter_mode"] == "follows_heading"
 
@@ -83,9 +103,16 @@ class GoldenState:
         for tid, rec in self.expected["twins"].items():
             with self.subTest(twin=tid):
                 view = self.get(f"/api/v1/twins/{tid}")
-                for key in ("config", "t_s", "seq", "status", "id", "name", "fault_reason",
-                            "metrics", "limits"):
+                for key in ("t_s", "seq", "status", "id", "name", "fault_reason", "metrics",
+                            "limits"):
                     self.assertEqual(view[key], rec["view"][key], f"{tid}: {key}")
+                want_config = rec["view"]["config"]
+                self.assertEqual(without_later_members(self, view["config"], want_config,
+                                                       "config"), want_config, f"{tid}: config")
+                if "state" in view:
+                    start = view["config"]["position"]
+                    self.assertEqual((view["state"]["lat_deg"], view["state"]["lon_deg"]),
+                                     (start["lat_deg"], start["lon_deg"]), tid)
                 for key in ("state", "sea_effective"):
                     # Members a later build added to the view are not in an older answer.
                     want = dict(rec["view"][key])
@@ -143,6 +170,9 @@ class GoldenState:
                     continue
                 # Shortest round-trip printing: equal text is equal bits, so == on the parsed
                 # numbers is an exact comparison.
+                body["config"] = without_later_members(self, body["config"], want["config"],
+                                                       "config")
+                body["state"] = without_later_members(self, body["state"], want["state"], "state")
                 self.assertEqual(body, want)
                 self.assertEqual(body["from_seq"], rec["view"]["seq"])
                 compared += 1

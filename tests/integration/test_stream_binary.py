@@ -28,6 +28,8 @@ FIELDS = ["t_s", "phi_deg", "p_deg_s", "psi_deg", "r_deg_s", "v_mps", "psi_d_deg
           "delta_cmd_deg", "delta_deg", "fin_force_cmd_n", "fin_force_n", "fin_angle_deg",
           "w_rudder_deg", "w_fin_n", "s1", "s2", "eta", "phi_shadow_deg", "rsr_roll_pct",
           "rsr_roll_rate_pct"]
+# JSON telemetry fields added after shiptwin.bin.v1 was frozen (the binary frame omits them).
+LATER_JSON = ["rot_deg_s", "u_mps", "lat_deg", "lon_deg", "cog_deg", "sog_mps"]
 STATUS = {0: "running", 1: "paused", 2: "faulted"}
 
 
@@ -128,10 +130,12 @@ class BinaryStream(unittest.TestCase):
         self.assertGreaterEqual(len(seqs), 15)
         self.assertEqual(seqs, list(range(seqs[0], seqs[0] + len(seqs))), "seq gap")
         jframes = {m["seq"]: m for m in texts(j, "telemetry")}
-        # The JSON frame's numeric fields are the documented ones, in the same order.
+        # The JSON frame's numeric fields are the binary frame's, in the same order, then the
+        # fields added after the binary layout was frozen.
         any_json = next(iter(jframes.values()))
         self.assertEqual([k for k in any_json if k not in
-                          ("type", "twin", "seq", "status", "tick_wall_unix_ns")], FIELDS)
+                          ("type", "twin", "seq", "status", "tick_wall_unix_ns")],
+                         FIELDS + LATER_JSON)
         common = [f for f in frames if f["seq"] in jframes]
         self.assertGreaterEqual(len(common), 15)
         for f in common:

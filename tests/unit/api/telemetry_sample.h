@@ -31,6 +31,12 @@ inline core::TelemetrySample TelemetrySampleWithEveryField() {
   s.phi_shadow_rad = 0.3;
   s.rsr_roll_pct = 91.5;
   s.rsr_roll_rate_pct = 88.25;
+  s.rot_rad_s = -0.0019;
+  s.u_mps = 7.5;
+  s.lat_rad = api::DegToRad(-33.85);
+  s.lon_rad = api::DegToRad(151.25);
+  s.cog_rad = 6.2;
+  s.sog_mps = 7.25;
   s.status = core::TwinStatus::kPaused;
   return s;
 }

@@ -99,7 +99,7 @@ TEST(TwinCodec, TableDefaultsAreTheEffectiveDefaults) {
     EXPECT_EQ(effective[ptr], want) << f.pointer;
     ++checked;
   }
-  EXPECT_EQ(checked, 33);  // every row with a literal default
+  EXPECT_EQ(checked, 35);  // every row with a literal default
 }
 
 TEST(TwinCodec, ContractDefaultsAndRanges) {
@@ -127,6 +127,8 @@ TEST(TwinCodec, ContractDefaultsAndRanges) {
       {"/time_scale", 0.001, false, 100, false},
       {"/seed", 0, false, 9007199254740991.0, false},
       {"/initial_state/phi_deg", -60, true, 60, true},
+      {"/position/lat_deg", -90, false, 90, false},
+      {"/position/lon_deg", -180, false, 180, true},
   };
   for (const Want& w : wants) {
     const FieldSpec* f = FindField(TwinConfigFields(), w.ptr);
@@ -159,6 +161,9 @@ TEST(TwinCodec, ContractDefaultsAndRanges) {
   EXPECT_EQ(FindField(TwinConfigFields(), "/sea/model")->enum_values,
             (std::vector<std::string_view>{"filtered_noise"}));
   EXPECT_EQ(*FindField(TwinConfigFields(), "/name")->max, 64);
+  // The documented start position: open water in the Tyrrhenian Sea.
+  EXPECT_EQ(FindField(TwinConfigFields(), "/position/lat_deg")->default_json, "40.5");
+  EXPECT_EQ(FindField(TwinConfigFields(), "/position/lon_deg")->default_json, "12.5");
 }
 
 TEST(TwinCodec, BindingsCoverEveryLeafRow) {

@@ -55,6 +55,12 @@ inline constexpr NumericField kTelemetryNumeric[] = {
     {"phi_shadow_deg", [](const TelemetrySample& s) { return api::RadToDeg(s.phi_shadow_rad); }},
     {"rsr_roll_pct", [](const TelemetrySample& s) { return s.rsr_roll_pct; }},
     {"rsr_roll_rate_pct", [](const TelemetrySample& s) { return s.rsr_roll_rate_pct; }},
+    {"rot_deg_s", [](const TelemetrySample& s) { return api::RadToDeg(s.rot_rad_s); }},
+    {"u_mps", [](const TelemetrySample& s) { return s.u_mps; }},
+    {"lat_deg", [](const TelemetrySample& s) { return api::RadToDeg(s.lat_rad); }},
+    {"lon_deg", [](const TelemetrySample& s) { return api::RadToDeg(s.lon_rad); }},
+    {"cog_deg", [](const TelemetrySample& s) { return api::RadToDeg(s.cog_rad); }},
+    {"sog_mps", [](const TelemetrySample& s) { return s.sog_mps; }},
 };
 
 struct MetricField {

@@ -42,6 +42,7 @@ TEST(ServerConfig, DefaultsFollowTheContract) {
   EXPECT_EQ(c.io_threads, 1);
   EXPECT_EQ(c.max_twins, 10000);
   EXPECT_FALSE(c.no_demo);
+  EXPECT_EQ(c.signalk_self, "");
   EXPECT_TRUE(c.state_dir.empty());
   EXPECT_EQ(c.snapshot_interval_s, 10);
   EXPECT_EQ(c.rate_limit_rps, 0);
@@ -65,6 +66,8 @@ TEST(ServerConfig, EveryContractFlagParses) {
                              "--max-twins",
                              "7",
                              "--no-demo",
+                             "--signalk-self",
+                             "bridge-1",
                              "--state-dir",
                              "./state",
                              "--snapshot-interval-s",
@@ -98,6 +101,7 @@ TEST(ServerConfig, EveryContractFlagParses) {
   EXPECT_EQ(c.io_threads, 2);
   EXPECT_EQ(c.max_twins, 7);
   EXPECT_TRUE(c.no_demo);
+  EXPECT_EQ(c.signalk_self, "bridge-1");
   EXPECT_EQ(c.state_dir, "./state");
   EXPECT_EQ(c.snapshot_interval_s, 2.5);
   EXPECT_EQ(c.api_key, "k1-0123456789abcdef");
