@@ -16,6 +16,7 @@ set(_api_sources
   sea_states.cpp
   stream_messages.cpp
   telemetry_binary.cpp
+  nmea.cpp
   snapshot.cpp
   snapshot_file.cpp
   snapshot_v1.cpp
