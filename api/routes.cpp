@@ -6,6 +6,8 @@
 
 #include <string>
 
+#include "api/nmea.h"
+
 namespace shiptwin::api {
 
 const char* ToString(Method method) {
@@ -70,6 +72,18 @@ std::vector<FieldSpec> TwinStreamQuery() {
   since.min = 0;
   since.max = 9007199254740991.0;  // 2^53 - 1: exact as a JSON number
   return {StreamHz("Frame rate for this client (regular strides of the twin's frames)"), since};
+}
+
+std::vector<FieldSpec> NmeaQuery() {
+  FieldSpec hz = Query("hz", FieldType::kNumber,
+                       "Sentence sets per second (every round(telemetry_hz / hz)-th frame of the "
+                       "twin, so at most its telemetry_hz)");
+  hz.unit = "Hz";
+  hz.min = kNmeaMinHz;
+  hz.max = kNmeaMaxHz;
+  hz.default_json = "10";  // kNmeaDefaultHz (a string_view: a literal)
+  static_assert(kNmeaDefaultHz == 10);
+  return {hz};
 }
 
 std::vector<FieldSpec> TelemetryQuery() {
@@ -248,6 +262,12 @@ const std::vector<Route>& BuildRoutes() {
           .Query({StreamHz("Default rate of later subscribes")})
           .Errors({400, 403, 422, 426, 429})
           .WebSocket(),
+      R(RouteId::kNmeaTwin, M::kGet, "/api/v1/twins/{id}/nmea", "streamTwinNmea", "stream",
+        "NMEA 0183 sentences of one twin (RMC, GGA, VTG, HDT, THS, ROT, RSA, XDR roll, VHW), one "
+        "set per period, as a chunked text/plain stream until the twin is deleted")
+          .Answer(200, "", "text/plain; charset=us-ascii")
+          .Query(NmeaQuery())
+          .Errors({400, 404, 422, 429}),
       R(RouteId::kGetOpenApi, M::kGet, "/api/v1/openapi.json", "getOpenApi", "meta",
         "This OpenAPI 3 document")
           .Answer(200, "OpenApiDocument"),

@@ -47,6 +47,7 @@ enum class RouteId {
   kGetTwinMetrics,
   kStreamTwin,   // WebSocket upgrade
   kStreamFleet,  // WebSocket upgrade
+  kNmeaTwin,     // chunked text/plain stream of NMEA 0183 sentences
   kGetOpenApi,
   kGetVersion,
   kGetSeaStates,

@@ -40,7 +40,8 @@ namespace shiptwin::api {
 inline constexpr std::string_view kStreamProtocolBinary = "shiptwin.bin.v1";
 inline constexpr std::string_view kStreamProtocolJson = "shiptwin.json.v1";
 
-enum class StreamFormat : uint8_t { kJson, kBinary };
+// kNmea: NMEA 0183 sentence sets (api/nmea.h), the streams of GET .../nmea and --nmea-port.
+enum class StreamFormat : uint8_t { kJson, kBinary, kNmea };
 
 struct StreamProtocolChoice {
   StreamFormat format = StreamFormat::kJson;

@@ -6,7 +6,8 @@ what=${1:-build}
 pkgs=(build-essential cmake pkg-config libeigen3-dev libsundials-dev libboost-dev nlohmann-json3-dev
       libgtest-dev libgmock-dev libbenchmark-dev clang-format curl)
 if [[ $what == test || $what == all ]]; then
-  pkgs+=(python3 python3-websockets python3-jsonschema python3-yaml chromium clang libclang-rt-14-dev
+  pkgs+=(python3 python3-websockets python3-jsonschema python3-yaml python3-nmea2 chromium clang
+        libclang-rt-14-dev
         libomp-14-dev nginx)
 fi
 missing=()

@@ -10,6 +10,7 @@
 #include <limits>
 #include <sstream>
 
+#include "api/twin_codec.h"
 #include "server/http_policy.h"
 
 namespace shiptwin::server {
@@ -188,6 +189,37 @@ const std::vector<Flag>& Flags() {
        [](ServerConfig& c, const std::string&, double v) { c.shutdown_timeout_s = v; },
        [](const ServerConfig& c) { return Num(c.shutdown_timeout_s); },
        "most seconds from SIGTERM to exit (8)"},
+      {"nmea-port", Kind::kInt, 0, 65535, false,
+       [](ServerConfig& c, const std::string&, double v) { c.nmea_port = static_cast<int>(v); },
+       [](const ServerConfig& c) {
+         return c.nmea_port == 0 ? std::string("0 (off)") : std::to_string(c.nmea_port);
+       },
+       "TCP port streaming --nmea-twin's NMEA 0183 sentences to every client (0 = off; 10110 "
+       "is the convention)"},
+      {"nmea-host", Kind::kString, 0, 0, false,
+       [](ServerConfig& c, const std::string& s, double) { c.nmea_host = s; },
+       [](const ServerConfig& c) {
+         return c.nmea_host.empty() ? std::string("(127.0.0.1 with keys, else --host)")
+                                    : c.nmea_host;
+       },
+       "address --nmea-port binds (default: 127.0.0.1 when --api-key is set, since raw TCP "
+       "carries no key; else --host)"},
+      {"nmea-twin", Kind::kString, 0, 0, false,
+       [](ServerConfig& c, const std::string& s, double) { c.nmea_twin = s; },
+       [](const ServerConfig& c) {
+         return c.nmea_twin.empty() ? std::string("(--signalk-self, else demo)") : c.nmea_twin;
+       },
+       "id of the twin --nmea-port streams (default: --signalk-self, else the demo twin)"},
+      {"nmea-hz", Kind::kNumber, 0.1, 50, false,
+       [](ServerConfig& c, const std::string&, double v) { c.nmea_hz = v; },
+       [](const ServerConfig& c) { return Num(c.nmea_hz); },
+       "sentence sets per second on --nmea-port, at most the twin's telemetry_hz (10)"},
+      {"nmea-max-clients", Kind::kInt, 1, 1e6, false,
+       [](ServerConfig& c, const std::string&, double v) {
+         c.nmea_max_clients = static_cast<int64_t>(v);
+       },
+       [](const ServerConfig& c) { return std::to_string(c.nmea_max_clients); },
+       "most clients of --nmea-port at once; one more is closed at once (64)"},
       {"log-level", Kind::kLogLevel, 0, 0, false,
        [](ServerConfig& c, const std::string&, double v) {
          c.log_level = static_cast<LogLevel>(static_cast<int>(v));
@@ -354,6 +386,9 @@ std::string CheckCrossFlagRules(const ServerConfig& c) {
         CheckHosts("--allowed-hosts", c.allowed_hosts),
         CheckAddresses("--trusted-proxy", c.trusted_proxy)}) {
     if (!err.empty()) return err;
+  }
+  if (!c.nmea_twin.empty() && !api::IsValidTwinId(c.nmea_twin)) {
+    return "--nmea-twin: '" + c.nmea_twin + "' is not a twin id (^[a-z0-9][a-z0-9-]{0,35}$)";
   }
   if (!c.read_key.empty() && c.api_key.empty()) {
     return "--read-key needs --api-key (a read key alone would close reads but leave writes open)";

@@ -52,6 +52,12 @@ struct ServerConfig {
   double history_s = 300;  // telemetry ring length per twin, simulated seconds
   double drain_delay_s = 0;
   double shutdown_timeout_s = 8;
+  // NMEA 0183 over TCP (server/nmea_tcp.h): off unless nmea_port is given.
+  int nmea_port = 0;      // 0 = off; 10110 is the convention
+  std::string nmea_host;  // "" = 127.0.0.1 when keys are set, else --host
+  std::string nmea_twin;  // "" = --signalk-self, else the demo twin "demo"
+  double nmea_hz = 10;    // sentence sets per second per client
+  int64_t nmea_max_clients = 64;
   LogLevel log_level = LogLevel::kInfo;
   LogFormat log_format = LogFormat::kText;
   std::string probe_url;      // --probe URL: fetch and exit (container health checks)

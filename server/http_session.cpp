@@ -18,6 +18,7 @@
 #include "api/json_body.h"
 #include "api/problem.h"
 #include "server/http_policy.h"
+#include "server/nmea_stream.h"
 #include "server/twin_entry.h"
 #include "server/websocket_session.h"
 
@@ -361,6 +362,14 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     }
     request.body = std::move(req.body());
     HttpResponse out = state_.router.Handle(request);
+    if (out.status == 200 && !head_ && out.route == api::RouteFor(api::RouteId::kNmeaTwin).path) {
+      // The NMEA stream takes the connection over (server/nmea_stream.h).
+      state_.metrics.CountRequest(method_, out.route, 200);
+      NmeaStreamOptions options = NmeaHttpOptions(request, version, origin_, request_id_,
+                                                  client_ == peer_ip_ ? peer_ : client_, state_);
+      stream_.expires_never();
+      return StartNmeaStream(stream_.release_socket(), std::move(options), state_);
+    }
     if (out.deferred) {
       auto job = std::move(out.deferred);
       std::string route = out.route;

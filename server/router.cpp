@@ -10,6 +10,7 @@
 #include <memory>
 
 #include "api/json_body.h"
+#include "api/nmea.h"
 #include "api/openapi.h"
 #include "api/requests.h"
 #include "api/sea_states.h"
@@ -72,6 +73,30 @@ bool WantsCsv(const HttpRequest& request, const json& query) {
   if (csv == std::string::npos) return false;
   const auto js = accept.find("application/json");
   return js == std::string::npos || csv < js;
+}
+
+// GET /twins/{id}/nmea when the session does not stream it (HEAD, tests): what the stream would
+// start with. 404 without the twin, 429 at its subscriber limit (the stream is a subscription),
+// else 200 text/plain with an empty body; the HTTP session streams a GET's 200 itself
+// (server/nmea_stream.h).
+HttpResponse NmeaRouteAnswer(TwinRegistry& registry, const std::string& id) {
+  size_t subscribers = 0;
+  const bool exists =
+      registry.WithTwin(id, [&](TwinEntry& e, Shard&) { subscribers = e.subscribers.size(); });
+  if (!exists) return Router::ProblemResponse(NoTwin(id));
+  const int64_t most = registry.options().max_subscribers_per_twin;
+  if (most > 0 && static_cast<int64_t>(subscribers) >= most) {
+    HttpResponse r = Router::ProblemResponse(
+        api::MakeProblem(429, "twin '" + id + "' has " + std::to_string(most) +
+                                  " subscribers, the most allowed (--max-subscribers-per-twin)"));
+    r.headers.emplace_back("Retry-After", "5");
+    return r;
+  }
+  HttpResponse r;
+  r.content_type = std::string(api::kNmeaContentType);
+  r.headers.emplace_back("Cache-Control", "no-cache, no-transform");
+  r.headers.emplace_back("X-Accel-Buffering", "no");
+  return r;
 }
 
 }  // namespace
@@ -270,6 +295,8 @@ HttpResponse Router::Dispatch(const api::Route& route, const std::string& id, co
       r.headers.emplace_back("Upgrade", "websocket");
       return r;
     }
+    case RouteId::kNmeaTwin:
+      return NmeaRouteAnswer(ctx_.registry, id);
     case RouteId::kGetOpenApi: {
       HttpResponse r;
       r.content_type = "application/json";

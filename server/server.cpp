@@ -29,6 +29,7 @@
 #include "server/http_policy.h"
 #include "server/listener.h"
 #include "server/logging.h"
+#include "server/nmea_tcp.h"
 #include "server/prometheus.h"
 #include "server/router.h"
 #include "server/scheduler.h"
@@ -181,8 +182,26 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
     return 1;
   }
 
+  std::shared_ptr<NmeaTcpServer> nmea_tcp;
+  if (config.nmea_port > 0) {
+    nmea_tcp = std::make_shared<NmeaTcpServer>(ioc, state);
+    if (std::string err = nmea_tcp->Open(NmeaTcpHost(config), config.nmea_port); !err.empty()) {
+      log.Error("cannot listen for NMEA", {{"detail", err}});
+      std::cerr << "shiptwin-server: " << err << "\n";
+      return 1;
+    }
+  }
+
   listener->Start();
   out << "listening http://" << listener->host() << ":" << listener->port() << std::endl;
+  if (nmea_tcp) {
+    nmea_tcp->Start();
+    out << "listening nmea tcp://" << nmea_tcp->host() << ":" << nmea_tcp->port() << std::endl;
+    log.Info("listening for NMEA 0183", {{"host", nmea_tcp->host()},
+                                         {"port", nmea_tcp->port()},
+                                         {"twin", NmeaTcpTwin(config)},
+                                         {"hz", config.nmea_hz}});
+  }
   log.Info("listening", {{"host", listener->host()},
                          {"port", listener->port()},
                          {"sim_threads", config.sim_threads},
@@ -260,6 +279,7 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
     drain_timer.async_wait([&](boost::system::error_code) {
       draining.store(true);
       listener->Stop();
+      if (nmea_tcp) nmea_tcp->Stop();
       connections.ShutdownAll();
       poll_closed();
     });

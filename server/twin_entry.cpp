@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "api/nmea.h"
 #include "api/telemetry_binary.h"
 
 namespace shiptwin::server {
@@ -70,16 +71,21 @@ void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& met
   if (entry.subscribers.empty()) return;
   const double telemetry_hz = entry.twin.config().telemetry_hz;
   // At most one serialisation per format, made when the first subscriber wanting it is found.
-  SharedText json_frame, binary_frame;
+  SharedText json_frame, binary_frame, nmea_frame;
   for (const Subscription& s : entry.subscribers) {
     if (sample.seq < s.min_seq) continue;
     if (sample.seq % StreamStride(telemetry_hz, s.hz) != 0) continue;
-    const bool binary = s.sink->format() == api::StreamFormat::kBinary;
-    SharedText& frame = binary ? binary_frame : json_frame;
+    const api::StreamFormat format = s.sink->format();
+    SharedText& frame = format == api::StreamFormat::kBinary ? binary_frame
+                        : format == api::StreamFormat::kNmea ? nmea_frame
+                                                             : json_frame;
     if (!frame) {
       frame = std::make_shared<const std::string>(
-          binary ? api::TelemetryFrameBinary(entry.identity.id, sample, wall_unix_ns)
-                 : api::TelemetryFrameJson(entry.identity.id, sample, wall_unix_ns));
+          format == api::StreamFormat::kBinary
+              ? api::TelemetryFrameBinary(entry.identity.id, sample, wall_unix_ns)
+          : format == api::StreamFormat::kNmea
+              ? api::NmeaSentenceSet(sample, entry.twin.config().vessel.variant, wall_unix_ns)
+              : api::TelemetryFrameJson(entry.identity.id, sample, wall_unix_ns));
     }
     s.sink->PushTelemetry(frame, entry.uid, sample.seq);
   }

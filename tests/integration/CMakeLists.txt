@@ -31,6 +31,9 @@ shiptwin_add_integration(golden_state test_golden_state.py 120)
 # Every answer of a scripted session (REST and stream messages) against the served OpenAPI
 # document, with python3-jsonschema and additionalProperties: false on the response schemas.
 shiptwin_add_integration(contract test_contract.py 180)
+# NMEA 0183 out: the HTTP stream and --nmea-port, every sentence through Debian's python3-nmea2
+# (pynmea2) with its checksum check, signs, rates, refusals, keys, stall, deletion, shutdown.
+shiptwin_add_integration(nmea test_nmea.py 240)
 shiptwin_add_integration(security test_security.py 180)
 shiptwin_add_integration(hostile test_hostile.py 240)
 # Nothing holds the server: tiny time scales, CVODE twins and forecasts weighed by their cost,

@@ -15,6 +15,7 @@ and listed before the test fails, so one run shows every field off the document.
 """
 import asyncio
 import copy
+import http.client
 import json
 import sys
 import time
@@ -213,6 +214,10 @@ class ContractTest(unittest.TestCase):
         c("POST", twin + "/pause", 409, id=faulted)
         c("POST", twin + "/forecast", 409, {"horizon_s": 1}, id=faulted)
         c("GET", "/api/v1/twins/{id}/stream", 426, id=a)
+        c("GET", twin + "/nmea", 422, query="?hz=0", id=a)
+        c("GET", twin + "/nmea", 400, query="?hz=fast", id=a)
+        c("GET", twin + "/nmea", 404, id="nope")
+        self.nmea_answer(a)
         c("DELETE", twin, 204, id=fork)
         c("DELETE", twin, 404, id=fork)
         self.stream_session(a)
@@ -238,6 +243,20 @@ class ContractTest(unittest.TestCase):
         probe.validate("horizon 0", request, {"horizon_s": 0})
         probe.validate("horizon 0.1", request, {"horizon_s": 0.1})
         self.assertEqual([w for w, _ in probe.violations], ["horizon 0"])
+
+    def nmea_answer(self, tid):
+        """The NMEA stream's 200 (it never ends by itself): its head and first sentences."""
+        template = "/api/v1/twins/{id}/nmea"
+        conn = http.client.HTTPConnection("127.0.0.1", self.s.port, timeout=10)
+        try:
+            conn.request("GET", template.format(id=tid) + "?hz=5")
+            r = conn.getresponse()
+            self.assertEqual(r.status, 200)
+            data = r.read(64)
+            self.assertTrue(data.startswith(b"$GPRMC,"), data)
+            self.contract.response("GET", template, r.status, r.getheader("content-type"), data)
+        finally:
+            conn.close()
 
     def stream_session(self, tid):
         per_twin = "/api/v1/twins/{id}/stream"

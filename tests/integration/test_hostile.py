@@ -17,6 +17,7 @@ import asyncio
 import glob
 import json
 import os
+import re
 import sys
 import tempfile
 import unittest
@@ -136,6 +137,9 @@ class Hostile(unittest.TestCase):
             label = os.path.basename(path)
             if target.endswith(b"/stream") or b"/stream?" in target:
                 headers = dict(headers)  # a plain GET of a stream endpoint: 426 or a 4xx
+            if method in (b"GET", b"HEAD") and re.fullmatch(rb"/api/v1/twins/a/nmea(\?hz=[0-9.]+)?",
+                                                           target):
+                continue  # a valid NMEA stream request streams (test_nmea.py reads those)
             r = raw_request(self.s.port, method, target, headers, body)
             self.assertIsNotNone(r, f"{label}: no answer")
             status, h, data, _ = r
@@ -170,6 +174,20 @@ class Hostile(unittest.TestCase):
             (b"GET", b"/api/v1/twins/a/telemetry?last_s=1&last_s=2", {}, b"", 422),
             (b"GET", b"/api/v1/twins/a/telemetry?%", {}, b"", 400),
             (b"GET", b"/api/v1/twins/a/stream", {}, b"", 426),
+            # The NMEA stream's options (docs/api.md "NMEA 0183"): refused before it starts.
+            (b"GET", b"/api/v1/twins/a/nmea?hz=0", {}, b"", 422),
+            (b"GET", b"/api/v1/twins/a/nmea?hz=50.5", {}, b"", 422),
+            (b"GET", b"/api/v1/twins/a/nmea?hz=-1", {}, b"", 422),
+            (b"GET", b"/api/v1/twins/a/nmea?hz=%FF", {}, b"", 400),
+            (b"GET", b"/api/v1/twins/a/nmea?hz=1e999", {}, b"", 400),
+            (b"GET", b"/api/v1/twins/a/nmea?hz=" + b"9" * 5000, {}, b"", 400),
+            (b"GET", b"/api/v1/twins/a/nmea?hz=1&hz=2", {}, b"", 422),
+            (b"GET", b"/api/v1/twins/a/nmea?hz=5&since_seq=0", {}, b"", 422),
+            (b"GET", b"/api/v1/twins/a/nmea?%", {}, b"", 400),
+            (b"GET", b"/api/v1/twins/a/nmea?hz%00=1", {}, b"", 422),
+            (b"GET", b"/api/v1/twins/b/nmea", {}, b"", 404),
+            (b"GET", b"/api/v1/twins/a/nmea/", {}, b"", 404),
+            (b"PUT", b"/api/v1/twins/a/nmea", {"Content-Type": "application/json"}, b"{}", 405),
             (b"DELETE", b"/api/v1/twins/b", {}, b"", 404),
             (b"TRACE", b"/api/v1/twins/a", {}, b"", 405),
             (b"GET", b"/api/v2/twins", {}, b"", 404),

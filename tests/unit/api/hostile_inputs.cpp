@@ -324,6 +324,23 @@ void QueryRows(Table& t) {
   t.Query(stream, "since_seq=" + std::string(30, '9'), 422, "/query/since_seq");
   t.Query(fleet, "since_seq=5", 422, "/query/since_seq");
   t.Query(fleet, "hz=-5", 422, "/query/hz");
+  const RouteId nmea = RouteId::kNmeaTwin;
+  t.Query(nmea, "hz=0", 422, "/query/hz");
+  t.Query(nmea, "hz=0.09", 422, "/query/hz");
+  t.Query(nmea, "hz=50.001", 422, "/query/hz");
+  t.Query(nmea, "hz=100", 422, "/query/hz");
+  t.Query(nmea, "hz=-10", 422, "/query/hz");
+  t.Query(nmea, "hz=1e400", 400, "/query/hz");
+  t.Query(nmea, "hz=nan", 400, "/query/hz");
+  t.Query(nmea, "hz=inf", 400, "/query/hz");
+  t.Query(nmea, "hz=", 400, "/query/hz");
+  t.Query(nmea, "hz=10Hz", 400, "/query/hz");
+  t.Query(nmea, "hz=0x0a", 400, "/query/hz");
+  t.Query(nmea, "hz=" + std::string(400, '9'), 400, "/query/hz");
+  t.Query(nmea, "hz=10&hz=10", 422, "/query/hz");
+  t.Query(nmea, "since_seq=1", 422, "/query/since_seq");
+  t.Query(nmea, "access_token=0123456789abcdef", 422, "/query/access_token");
+  t.Query(nmea, "format=csv", 422, "/query/format");
 }
 
 void ClientOpRows(Table& t) {

@@ -24,7 +24,7 @@ std::string Lower(const char* s) {
 }
 
 TEST(Routes, TheContractsRoutesAndNoOthers) {
-  // docs/api.md "REST" (under /api/v1), the WebSocket routes and the probes.
+  // docs/api.md "REST" (under /api/v1), the WebSocket routes, the NMEA stream and the probes.
   const std::set<std::pair<std::string, std::string>> want = {
       {"POST", "/api/v1/twins"},
       {"PUT", "/api/v1/twins/{id}"},
@@ -48,6 +48,7 @@ TEST(Routes, TheContractsRoutesAndNoOthers) {
       {"GET", "/api/v1/sea-states"},
       {"GET", "/api/v1/stream"},
       {"GET", "/api/v1/twins/{id}/stream"},
+      {"GET", "/api/v1/twins/{id}/nmea"},
       {"GET", "/livez"},
       {"GET", "/readyz"},
       {"GET", "/metrics"}};

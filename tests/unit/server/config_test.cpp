@@ -4,6 +4,8 @@
 
 #include <map>
 
+#include "server/nmea_tcp.h"
+
 #include <gtest/gtest.h>
 
 namespace shiptwin::server {
@@ -250,6 +252,68 @@ TEST(ServerConfig, AllowedHostsAndAnswerBudget) {
     EXPECT_NE(text.find(flag), std::string::npos) << flag;
     EXPECT_NE(UsageText().find(flag), std::string::npos) << flag;
   }
+}
+
+// The NMEA 0183 TCP server's flags: off by default, ranges, the twin id rule, the environment,
+// and where it binds: --nmea-host, else loopback when a key is set (raw TCP carries none), else
+// --host; which twin: --nmea-twin, else --signalk-self, else the demo twin.
+TEST(ServerConfig, NmeaFlags) {
+  const ServerConfig d = Ok({});
+  EXPECT_EQ(d.nmea_port, 0);
+  EXPECT_EQ(d.nmea_host, "");
+  EXPECT_EQ(d.nmea_twin, "");
+  EXPECT_EQ(d.nmea_hz, 10);
+  EXPECT_EQ(d.nmea_max_clients, 64);
+  const ServerConfig c = Ok({"--nmea-port", "10110", "--nmea-host", "::1", "--nmea-twin",
+                             "bridge-1", "--nmea-hz=2.5", "--nmea-max-clients", "3"});
+  EXPECT_EQ(c.nmea_port, 10110);
+  EXPECT_EQ(c.nmea_host, "::1");
+  EXPECT_EQ(c.nmea_twin, "bridge-1");
+  EXPECT_EQ(c.nmea_hz, 2.5);
+  EXPECT_EQ(c.nmea_max_clients, 3);
+  EXPECT_EQ(Ok({}, {{"SHIPTWIN_NMEA_PORT", "10111"}, {"SHIPTWIN_NMEA_TWIN", "env-twin"}}).nmea_port,
+            10111);
+  EXPECT_EQ(Ok({"--nmea-port", "5"}, {{"SHIPTWIN_NMEA_PORT", "10111"}}).nmea_port, 5);
+  EXPECT_EQ(Ok({"--nmea-hz", "0.1"}).nmea_hz, 0.1);
+  EXPECT_EQ(Ok({"--nmea-hz", "50"}).nmea_hz, 50);
+  for (const std::vector<std::string>& bad :
+       std::vector<std::vector<std::string>>{{"--nmea-port", "-1"},
+                                             {"--nmea-port", "65536"},
+                                             {"--nmea-port", "ten"},
+                                             {"--nmea-hz", "0"},
+                                             {"--nmea-hz", "0.09"},
+                                             {"--nmea-hz", "50.5"},
+                                             {"--nmea-hz", "nan"},
+                                             {"--nmea-max-clients", "0"},
+                                             {"--nmea-twin", "Bad Id"},
+                                             {"--nmea-twin", "-leading-dash"},
+                                             {"--nmea-twin", std::string(37, 'a')}}) {
+    EXPECT_NE(Err(bad).find(bad[0]), std::string::npos) << bad[0] << " " << bad[1];
+  }
+  EXPECT_NE(Err({}, {{"SHIPTWIN_NMEA_HZ", "100"}}).find("SHIPTWIN_NMEA_HZ"), std::string::npos);
+
+  EXPECT_EQ(NmeaTcpHost(Ok({})), "127.0.0.1");
+  EXPECT_EQ(NmeaTcpHost(Ok({"--host", "0.0.0.0"})), "0.0.0.0");
+  EXPECT_EQ(NmeaTcpHost(Ok({"--host", "0.0.0.0", "--api-key", "0123456789abcdef"})), "127.0.0.1");
+  EXPECT_EQ(NmeaTcpHost(Ok({"--host", "0.0.0.0", "--api-key", "0123456789abcdef", "--read-key",
+                            "fedcba9876543210"})),
+            "127.0.0.1");
+  EXPECT_EQ(NmeaTcpHost(Ok(
+                {"--host", "0.0.0.0", "--api-key", "0123456789abcdef", "--nmea-host", "10.0.0.5"})),
+            "10.0.0.5");
+  EXPECT_EQ(NmeaTcpTwin(Ok({})), "demo");
+  ServerConfig self = Ok({});
+  self.signalk_self = "own-ship";
+  EXPECT_EQ(NmeaTcpTwin(self), "own-ship");
+  self.nmea_twin = "other";
+  EXPECT_EQ(NmeaTcpTwin(self), "other");
+  const std::string text = EffectiveConfigText(d);
+  for (std::string flag :
+       {"--nmea-port", "--nmea-host", "--nmea-twin", "--nmea-hz", "--nmea-max-clients"}) {
+    EXPECT_NE(text.find(flag), std::string::npos) << flag;
+    EXPECT_NE(UsageText().find(flag), std::string::npos) << flag;
+  }
+  EXPECT_NE(text.find("0 (off)"), std::string::npos);
 }
 
 }  // namespace

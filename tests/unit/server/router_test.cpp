@@ -133,6 +133,8 @@ std::string HandlerMark(api::RouteId id) {
     case RouteId::kStreamTwin:
     case RouteId::kStreamFleet:
       return "WebSocket endpoint";
+    case RouteId::kNmeaTwin:
+      return "";  // the stream's 200 has no body here (the HTTP session streams it)
     case RouteId::kGetOpenApi:
       return "\"openapi\"";
     case RouteId::kGetVersion:
@@ -189,9 +191,9 @@ TEST_F(RouterTest, EveryRouteOfTheTableIsDispatched) {
         << route.path << ": " << res.body.substr(0, 300);
     dispatched.push_back(route.id);
   }
-  // Every row was visited, each once (25 routes today).
+  // Every row was visited, each once (26 routes today).
   ASSERT_EQ(dispatched.size(), api::Routes().size());
-  EXPECT_EQ(dispatched.size(), 25u);
+  EXPECT_EQ(dispatched.size(), 26u);
   for (size_t i = 0; i < dispatched.size(); ++i) {
     EXPECT_EQ(std::count(dispatched.begin(), dispatched.end(), dispatched[i]), 1) << i;
   }
@@ -208,6 +210,32 @@ TEST_F(RouterTest, EveryRouteOfTheTableIsDispatched) {
   for (const auto& e : events["items"]) kinds.push_back(e["kind"]);
   EXPECT_EQ(kinds, (std::vector<std::string>{"setpoint_changed", "sea_changed",
                                              "controller_changed", "paused", "resumed", "reset"}));
+}
+
+// GET /twins/{id}/nmea as the router answers it (the HTTP session streams a GET's 200): the
+// content type and proxy headers of the stream, 404 for an unknown twin, hz checked against
+// the route's range [0.1, 50] (422 outside, 400 not a number), no other parameter.
+TEST_F(RouterTest, NmeaRouteChecksTwinAndRate) {
+  const std::string id = Create({{"name", "nmea"}});
+  const std::string base = "/api/v1/twins/" + id + "/nmea";
+  for (const std::string q : {"", "?hz=0.1", "?hz=10", "?hz=50", "?hz=1e1", "?hz=25.5"}) {
+    const HttpResponse r = Call("GET", base + q);
+    EXPECT_EQ(r.status, 200) << q << ": " << r.body;
+    EXPECT_EQ(r.content_type, "text/plain; charset=us-ascii") << q;
+    EXPECT_EQ(r.route, "/api/v1/twins/{id}/nmea");
+    bool no_buffering = false;
+    for (const auto& [name, value] : r.headers) no_buffering |= name == "X-Accel-Buffering";
+    EXPECT_TRUE(no_buffering) << q;
+  }
+  for (const std::string q : {"?hz=0", "?hz=0.09", "?hz=50.01", "?hz=-1", "?hz=1e9", "?rate=5",
+                              "?hz=10&hz=10", "?access_token=abc"}) {
+    ExpectProblem(Call("GET", base + q), 422);
+  }
+  for (const std::string q : {"?hz=fast", "?hz=", "?hz=nan", "?hz=inf", "?hz=0x10"}) {
+    ExpectProblem(Call("GET", base + q), 400);
+  }
+  ExpectProblem(Call("GET", "/api/v1/twins/nope/nmea"), 404);
+  ExpectProblem(Call("POST", base, "{}"), 405);
 }
 
 // GET /sea-states answers core's presets, every one in order, with the values the wave model
