@@ -27,7 +27,8 @@ class Readme(unittest.TestCase):
         blocks = api_blocks()
         self.assertGreaterEqual(len(blocks), 8)
         joined = "\n".join(blocks)
-        for needle in ("PUT", "/heading", "/sea-state", "format=csv", "-X DELETE", "websockets"):
+        for needle in ("PUT", "/heading", "/sea-state", "format=csv", "-X DELETE", "websockets",
+                       "/nmea"):
             self.assertIn(needle, joined)
         self.assertNotIn("localhost:8080/api", joined)  # every URL goes through $SHIPTWIN
 
@@ -50,6 +51,10 @@ class Readme(unittest.TestCase):
             self.assertIn("hello my-ship running", out)
             frames = [l for l in out.splitlines() if " roll " in l and " heading " in l]
             self.assertEqual(len(frames), 4)
+            nmea = [l for l in out.splitlines() if l.startswith("$")]
+            for talker in ("$GPRMC,", "$GPGGA,", "$GPVTG,", "$HEHDT,", "$HETHS,", "$TIROT,",
+                           "$IIRSA,", "$IIXDR,", "$IIVHW,"):
+                self.assertEqual(sum(l.startswith(talker) for l in nmea), 1, talker)
             # The examples clean up after themselves.
             self.assertEqual(s.request("GET", "/api/v1/twins/my-ship")[0], 404)
             self.assertEqual(s.request("GET", "/api/v1/twins/my-ship-fork")[0], 404)
