@@ -128,16 +128,11 @@ void AppendNmeaBearing(std::string& out, double deg) {
   AppendInt(out, tenths % 10, 1);
 }
 
-double HeadingRateRadS(const core::TelemetrySample& s, core::ModelVariant variant) {
-  return variant == core::ModelVariant::kMss ? s.r_rad_s : s.r_rad_s * std::cos(s.phi_rad);
-}
-
-NmeaValues NmeaValuesOf(const core::TelemetrySample& s, core::ModelVariant variant,
-                        int64_t wall_unix_ns) {
+NmeaValues NmeaValuesOf(const core::TelemetrySample& s, int64_t wall_unix_ns) {
   NmeaValues v;
   v.valid = s.status != core::TwinStatus::kFaulted;
   v.heading_deg = std::isfinite(s.psi_rad) ? Wrap360(s.psi_rad * kDegPerRad) : s.psi_rad;
-  v.rot_deg_min = HeadingRateRadS(s, variant) * kDegPerRad * 60.0;
+  v.rot_deg_min = s.rot_rad_s * kDegPerRad * 60.0;
   v.rudder_deg = -s.delta_rad * kDegPerRad;
   v.roll_deg = s.phi_rad * kDegPerRad;
   v.stw_kn = s.u_mps * kKnotsPerMps;
@@ -261,9 +256,8 @@ std::string NmeaSentenceSet(const NmeaValues& v) {
   return out;
 }
 
-std::string NmeaSentenceSet(const core::TelemetrySample& sample, core::ModelVariant variant,
-                            int64_t wall_unix_ns) {
-  return NmeaSentenceSet(NmeaValuesOf(sample, variant, wall_unix_ns));
+std::string NmeaSentenceSet(const core::TelemetrySample& sample, int64_t wall_unix_ns) {
+  return NmeaSentenceSet(NmeaValuesOf(sample, wall_unix_ns));
 }
 
 }  // namespace shiptwin::api

@@ -22,7 +22,6 @@
 #include <string_view>
 
 #include "core/twin.h"
-#include "core/vessel_params.h"
 
 namespace shiptwin::api {
 
@@ -62,11 +61,8 @@ struct NmeaValues {
 // knots per m/s: 3600 / 1852.
 inline constexpr double kKnotsPerMps = 3600.0 / 1852.0;
 
-// The heading rate psi_dot the sample implies: r cos(phi) with the paper's kinematics, r with
-// MSS's (core/ship_model.h).
-double HeadingRateRadS(const core::TelemetrySample& sample, core::ModelVariant variant);
-NmeaValues NmeaValuesOf(const core::TelemetrySample& sample, core::ModelVariant variant,
-                        int64_t wall_unix_ns);
+// ROT is the sample's rot_rad_s: psi_dot, r cos(phi) with the paper's kinematics, r with MSS's.
+NmeaValues NmeaValuesOf(const core::TelemetrySample& sample, int64_t wall_unix_ns);
 
 // One sentence each (appended, CR LF included).
 void AppendHdt(std::string& out, const NmeaValues& v);
@@ -81,8 +77,7 @@ void AppendVtg(std::string& out, const NmeaValues& v);
 
 // The sentence set of one period, in this order: RMC, GGA, VTG, HDT, THS, ROT, RSA, XDR, VHW.
 std::string NmeaSentenceSet(const NmeaValues& v);
-std::string NmeaSentenceSet(const core::TelemetrySample& sample, core::ModelVariant variant,
-                            int64_t wall_unix_ns);
+std::string NmeaSentenceSet(const core::TelemetrySample& sample, int64_t wall_unix_ns);
 
 // Formatting helpers (exposed for tests): `decimals` fixed digits, never "-0.0", "" when the
 // value is not finite or |value| > max_abs.

@@ -84,7 +84,7 @@ void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& met
           format == api::StreamFormat::kBinary
               ? api::TelemetryFrameBinary(entry.identity.id, sample, wall_unix_ns)
           : format == api::StreamFormat::kNmea
-              ? api::NmeaSentenceSet(sample, entry.twin.config().vessel.variant, wall_unix_ns)
+              ? api::NmeaSentenceSet(sample, wall_unix_ns)
               : api::TelemetryFrameJson(entry.identity.id, sample, wall_unix_ns));
     }
     s.sink->PushTelemetry(frame, entry.uid, sample.seq);

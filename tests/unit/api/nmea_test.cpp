@@ -288,11 +288,12 @@ TEST(Nmea, ValuesBeyondTheirFieldsAreEmptyAndNotValid) {
   EXPECT_EQ(Fields(One(AppendHdt, v))[1], "");
 }
 
-// The values from a sample: units, the heading rate of each model variant, -delta.
+// The values from a sample: units, ROT from psi_dot (rot_rad_s, not r), -delta.
 TEST(Nmea, ValuesFromASample) {
   core::TelemetrySample s;
   s.psi_rad = -0.5 * kRad;  // unwrapped, to port of north
-  s.r_rad_s = 0.01;
+  s.r_rad_s = 0.02;         // r differs from psi_dot when the ship is heeled
+  s.rot_rad_s = 0.01;
   s.phi_rad = 0.5;
   s.delta_rad = 0.1;
   s.u_mps = 7.0;
@@ -300,22 +301,21 @@ TEST(Nmea, ValuesFromASample) {
   s.cog_rad = 2 * kPi + 0.25 * kRad;
   s.lat_rad = 59.5 * kRad;
   s.lon_rad = -10.25 * kRad;
-  const NmeaValues paper = NmeaValuesOf(s, core::ModelVariant::kPaper, kWall);
-  EXPECT_NEAR(paper.heading_deg, 359.5, 1e-9);
-  EXPECT_NEAR(paper.rot_deg_min, 0.01 * std::cos(0.5) / kRad * 60, 1e-9);
-  EXPECT_NEAR(NmeaValuesOf(s, core::ModelVariant::kMss, kWall).rot_deg_min, 0.01 / kRad * 60, 1e-9);
-  EXPECT_NEAR(paper.rudder_deg, -0.1 / kRad, 1e-9);
-  EXPECT_NEAR(paper.roll_deg, 0.5 / kRad, 1e-9);
-  EXPECT_NEAR(paper.stw_kn, 7.0 * 3600 / 1852, 1e-9);
-  EXPECT_NEAR(paper.sog_kn, 7.2 * 3600 / 1852, 1e-9);
-  EXPECT_NEAR(paper.cog_deg, 0.25, 1e-9);
-  EXPECT_NEAR(paper.lat_deg, 59.5, 1e-9);
-  EXPECT_NEAR(paper.lon_deg, -10.25, 1e-9);
-  EXPECT_TRUE(paper.valid);
+  const NmeaValues v = NmeaValuesOf(s, kWall);
+  EXPECT_NEAR(v.heading_deg, 359.5, 1e-9);
+  EXPECT_NEAR(v.rot_deg_min, 0.01 / kRad * 60, 1e-9);
+  EXPECT_NEAR(v.rudder_deg, -0.1 / kRad, 1e-9);
+  EXPECT_NEAR(v.roll_deg, 0.5 / kRad, 1e-9);
+  EXPECT_NEAR(v.stw_kn, 7.0 * 3600 / 1852, 1e-9);
+  EXPECT_NEAR(v.sog_kn, 7.2 * 3600 / 1852, 1e-9);
+  EXPECT_NEAR(v.cog_deg, 0.25, 1e-9);
+  EXPECT_NEAR(v.lat_deg, 59.5, 1e-9);
+  EXPECT_NEAR(v.lon_deg, -10.25, 1e-9);
+  EXPECT_TRUE(v.valid);
   s.status = core::TwinStatus::kFaulted;
-  EXPECT_FALSE(NmeaValuesOf(s, core::ModelVariant::kPaper, kWall).valid);
+  EXPECT_FALSE(NmeaValuesOf(s, kWall).valid);
   s.status = core::TwinStatus::kPaused;
-  EXPECT_TRUE(NmeaValuesOf(s, core::ModelVariant::kPaper, kWall).valid);
+  EXPECT_TRUE(NmeaValuesOf(s, kWall).valid);
 }
 
 double FieldOf(const std::string& set, std::string_view type, size_t index) {
@@ -341,18 +341,22 @@ TEST(Nmea, SignsOfATwinTurningToStarboard) {
     for (int tick = 1; tick <= 5 * 50; ++tick) {
       twin.Step();
       const core::TelemetrySample s = twin.Telemetry();
-      const std::string set = NmeaSentenceSet(s, variant, kWall);
+      const std::string set = NmeaSentenceSet(s, kWall);
       if (tick == 3 * 50) before = set;
       if (tick % 25 != 0 || tick < 50) continue;
       ASSERT_GT(s.r_rad_s, 0) << tick;
       ASSERT_LT(s.delta_rad, 0) << tick;
       EXPECT_GT(FieldOf(set, "ROT", 1), 0) << tick;
+      // ROT is psi_dot in degrees per minute: r cos(phi) with the paper's kinematics, r with MSS's.
+      const double psi_dot =
+          variant == core::ModelVariant::kMss ? s.r_rad_s : s.r_rad_s * std::cos(s.phi_rad);
+      EXPECT_NEAR(FieldOf(set, "ROT", 1), psi_dot / kRad * 60, 0.05 + 1e-9) << tick;
       EXPECT_GT(FieldOf(set, "RSA", 1), 0) << tick;
       const double roll = FieldOf(set, "XDR", 2);
       EXPECT_NEAR(roll, s.phi_rad / kRad, 0.05 + 1e-12) << tick;
     }
     const core::TelemetrySample last = twin.Telemetry();
-    const std::string after = NmeaSentenceSet(last, variant, kWall);
+    const std::string after = NmeaSentenceSet(last, kWall);
     EXPECT_GT(FieldOf(after, "HDT", 1), FieldOf(before, "HDT", 1));
     EXPECT_GT(FieldOf(after, "THS", 1), FieldOf(before, "THS", 1));
     EXPECT_NEAR(FieldOf(after, "HDT", 1), last.psi_rad / kRad, 0.05 + 1e-12);
