@@ -14,6 +14,7 @@ set(_api_sources
   routes.cpp
   openapi.cpp
   sea_states.cpp
+  signalk.cpp
   stream_messages.cpp
   telemetry_binary.cpp
   snapshot.cpp

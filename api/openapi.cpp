@@ -442,6 +442,101 @@ json Components() {
        {Ref("HelloMessage"), Ref("TelemetryFrame"), Ref("Event"), Ref("GapMessage"),
         Ref("ErrorMessage"), Ref("PongMessage")}}};
 
+  // Signal K v1 (docs/api.md "Signal K"): the documents are the specification's; where its data
+  // model is open (vessels by key, the tree below a vessel) the schemas are too.
+  const json any_object = {{"type", "object"}, {"additionalProperties", true}};
+  schemas["SignalKDiscovery"] = {{"type", "object"},
+                                 {"required", {"endpoints", "server"}},
+                                 {"properties",
+                                  {{"endpoints",
+                                    {{"type", "object"},
+                                     {"required", {"v1"}},
+                                     {"properties",
+                                      {{"v1",
+                                        {{"type", "object"},
+                                         {"required", {"version", "signalk-http", "signalk-ws"}},
+                                         {"properties",
+                                          {{"version", {{"type", "string"}}},
+                                           {"signalk-http", {{"type", "string"}}},
+                                           {"signalk-ws", {{"type", "string"}}}}}}}}}}},
+                                   {"server",
+                                    {{"type", "object"},
+                                     {"required", {"id", "version"}},
+                                     {"properties",
+                                      {{"id", {{"type", "string"}, {"enum", {"shiptwin"}}}},
+                                       {"version", {{"type", "string"}}}}}}}}}};
+  schemas["SignalKVessel"] = {
+      {"type", "object"},
+      {"description",
+       "One twin: uuid, name and the leaves of docs/api.md \"Signal K\", each {value, $source, "
+       "timestamp, meta {units, description}}"},
+      {"required", {"uuid", "name"}},
+      {"properties", {{"uuid", {{"type", "string"}}}, {"name", {{"type", "string"}}}}},
+      {"additionalProperties", true}};
+  schemas["SignalKVessels"] = {{"type", "object"},
+                               {"description", "Vessels by key (urn:mrn:signalk:uuid:<uuid>)"},
+                               {"additionalProperties", Ref("SignalKVessel")}};
+  schemas["SignalKSources"] = any_object;
+  schemas["SignalKModel"] = {{"type", "object"},
+                             {"required", {"version", "self", "vessels", "sources"}},
+                             {"properties",
+                              {{"version", {{"type", "string"}}},
+                               {"self", {{"type", "string"}}},
+                               {"vessels", Ref("SignalKVessels")},
+                               {"sources", Ref("SignalKSources")}}}};
+  schemas["SignalKSelf"] = {{"type", "string"},
+                            {"description", "The self vessel's context, vessels.urn:mrn:..."}};
+  schemas["SignalKValue"] = {
+      {"description", "The part of the vessel's tree at the path: a branch, a leaf or a value"}};
+  schemas["SignalKHello"] = {{"type", "object"},
+                             {"required", {"name", "version", "roles"}},
+                             {"properties",
+                              {{"name", {{"type", "string"}}},
+                               {"version", {{"type", "string"}}},
+                               {"timestamp", {{"type", "string"}}},
+                               {"self", {{"type", "string"}}},
+                               {"roles", {{"type", "array"}, {"items", {{"type", "string"}}}}}}}};
+  schemas["SignalKDelta"] = {
+      {"type", "object"},
+      {"required", {"context", "updates"}},
+      {"properties",
+       {{"context", {{"type", "string"}}},
+        {"updates",
+         {{"type", "array"},
+          {"items",
+           {{"type", "object"},
+            {"properties",
+             {{"source", any_object},
+              {"timestamp", {{"type", "string"}}},
+              {"values",
+               {{"type", "array"},
+                {"items",
+                 {{"type", "object"},
+                  {"required", {"path", "value"}},
+                  {"properties", {{"path", {{"type", "string"}}}, {"value", json::object()}}}}}}},
+              {"meta",
+               {{"type", "array"},
+                {"items",
+                 {{"type", "object"},
+                  {"required", {"path", "value"}},
+                  {"properties",
+                   {{"path", {{"type", "string"}}},
+                    {"value",
+                     {{"type", "object"},
+                      {"properties",
+                       {{"units", {{"type", "string"}}},
+                        {"description", {{"type", "string"}}}}}}}}}}}}}}}}}}}}}};
+  schemas["SignalKResponse"] = {{"type", "object"},
+                                {"required", {"state", "statusCode"}},
+                                {"properties",
+                                 {{"requestId", {{"type", "string"}}},
+                                  {"state", {{"type", "string"}, {"enum", {"COMPLETED"}}}},
+                                  {"statusCode", {{"type", "integer"}}},
+                                  {"message", {{"type", "string"}}}}}};
+  schemas["SignalKStreamMessage"] = {
+      {"description", "Signal K stream message: hello, delta, or an answer to a client message"},
+      {"oneOf", {Ref("SignalKHello"), Ref("SignalKDelta"), Ref("SignalKResponse")}}};
+
   json comps = {{"schemas", schemas}};
   comps["securitySchemes"] = {
       {"bearerAuth",
@@ -464,6 +559,22 @@ json ProblemResponse(int status) {
 json Operation(const Route& r) {
   json op = {{"operationId", r.operation_id}, {"summary", r.summary}, {"tags", {r.tag}}};
   json params = json::array();
+  if (r.path.find("{vessel}") != std::string_view::npos) {
+    params.push_back({{"name", "vessel"},
+                      {"in", "path"},
+                      {"required", true},
+                      {"description", "Vessel key (urn:mrn:signalk:uuid:<uuid>) or self"},
+                      {"schema", {{"type", "string"}}}});
+  }
+  if (r.path.find("{path}") != std::string_view::npos) {
+    params.push_back({{"name", "path"},
+                      {"in", "path"},
+                      {"required", true},
+                      {"description",
+                       "One or more segments below the vessel, separated by / (a Signal K path "
+                       "with / for .), e.g. navigation/headingTrue/value"},
+                      {"schema", {{"type", "string"}}}});
+  }
   if (r.path.find("{id}") != std::string_view::npos) {
     params.push_back({{"name", "id"},
                       {"in", "path"},
@@ -488,7 +599,7 @@ json Operation(const Route& r) {
                       {"description", desc},
                       {"schema", schema}});
   }
-  if (r.websocket) {
+  if (r.websocket && r.id != RouteId::kSignalKStream) {
     params.push_back(
         {{"name", "Sec-WebSocket-Protocol"},
          {"in", "header"},
@@ -515,7 +626,12 @@ json Operation(const Route& r) {
       resp["description"] = "Exists with an identical configuration";
     }
     if (status == 204) resp["description"] = "Deleted";
-    if (r.websocket) {
+    if (r.id == RouteId::kSignalKStream) {
+      resp["description"] =
+          "Switching Protocols (WebSocket). Each server message is one SignalKStreamMessage "
+          "(a text message): the hello, then deltas (a meta delta first for each vessel)";
+      resp["content"] = {{"application/json", {{"schema", Ref("SignalKStreamMessage")}}}};
+    } else if (r.websocket) {
       resp["description"] =
           "Switching Protocols (WebSocket). Each server message is one ServerMessage object "
           "(a text message), except that with the subprotocol shiptwin.bin.v1 telemetry frames "
@@ -550,6 +666,17 @@ json Operation(const Route& r) {
     // Anything but the upgrade (a plain GET, a bad Origin, an unknown twin) is a problem.
     responses["default"] = ProblemResponse(0);
     responses["default"]["description"] = "The upgrade was refused";
+  }
+  if (r.id == RouteId::kSignalKStream) {
+    op["description"] =
+        "Client messages (Signal K subscription protocol): {\"context\", \"subscribe\": "
+        "[{\"path\", \"period\"?, \"minPeriod\"?, \"format\"?: \"delta\", \"policy\"?}]}, "
+        "{\"context\", \"unsubscribe\": [{\"path\"}]} and {} (keepalive). Contexts: "
+        "vessels.self, vessels.*, *, vessels.urn:mrn:signalk:uuid:<uuid> (patterns with *). "
+        "Unsupported requests are answered {requestId?, state, statusCode: 405, message}, "
+        "malformed ones statusCode 400. An API key, when required, goes in Authorization: "
+        "Bearer or ?access_token=.";
+  } else if (r.websocket) {
     op["description"] =
         "Client messages, one JSON object each: {\"op\": \"subscribe\", \"twins\": [ids], "
         "\"hz\"?} and {\"op\": \"unsubscribe\", \"twins\": [ids]} (fleet stream), "
@@ -598,7 +725,11 @@ json OpenApiDocument() {
       {{"name", "control"}, {"description", "Runtime changes: heading, sea, controller, pause"}},
       {{"name", "stream"}, {"description", "WebSocket streams of telemetry and events"}},
       {{"name", "meta"}, {"description", "The API's own description and version"}},
-      {{"name", "probes"}, {"description", "Liveness, readiness and Prometheus metrics"}}};
+      {{"name", "probes"}, {"description", "Liveness, readiness and Prometheus metrics"}},
+      {{"name", "signalk"},
+       {"description",
+        "Signal K v1 server interface: discovery, the data model, the delta stream "
+        "(docs/api.md, Signal K)"}}};
   json paths = json::object();
   for (const Route& r : Routes()) {
     paths[std::string(r.path)][MethodKey(r.method)] = Operation(r);

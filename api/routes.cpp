@@ -97,6 +97,28 @@ std::vector<FieldSpec> TelemetryQuery() {
   return {last, format, limit, cursor};
 }
 
+std::vector<FieldSpec> SignalKStreamQuery() {
+  FieldSpec subscribe = Query("subscribe", FieldType::kEnum,
+                              "What the stream starts with: self (the self vessel), all (every "
+                              "twin, including those created later) or none (until a subscribe "
+                              "message)");
+  subscribe.enum_values = {"self", "all", "none"};
+  subscribe.default_json = "\"self\"";
+  FieldSpec cached = Query("sendCachedValues", FieldType::kEnum,
+                           "true or false: accepted; each vessel's values follow its meta delta "
+                           "with the twin's next telemetry frame either way");
+  cached.enum_values = {"true", "false"};
+  cached.default_json = "\"true\"";
+  FieldSpec meta = Query("sendMeta", FieldType::kEnum,
+                         "all: a meta delta precedes each vessel's values (always sent)");
+  meta.enum_values = {"all"};
+  FieldSpec start = Query("startTime", FieldType::kString,
+                          "History playback: not supported (501 Not Implemented)");
+  FieldSpec rate = Query("playbackRate", FieldType::kString,
+                         "History playback: not supported (501 Not Implemented)");
+  return {subscribe, cached, meta, start, rate};
+}
+
 // One row of the route table: what every route has, then what only some have (a JSON body,
 // the answer, the query, the problem statuses, a WebSocket upgrade).
 struct RouteRow {
@@ -267,22 +289,71 @@ const std::vector<Route>& BuildRoutes() {
       R(RouteId::kPrometheusMetrics, M::kGet, "/metrics", "getPrometheusMetrics", "probes",
         "Prometheus text exposition (no per-twin labels)")
           .Answer(200, "", "text/plain; version=0.0.4"),
+      R(RouteId::kSignalKDiscovery, M::kGet, "/signalk", "signalkDiscovery", "signalk",
+        "Signal K discovery: the v1 endpoints (REST and stream URLs for the scheme and host the "
+        "request used) and the server")
+          .Answer(200, "SignalKDiscovery"),
+      R(RouteId::kSignalKModel, M::kGet, "/signalk/v1/api/", "signalkModel", "signalk",
+        "Signal K full model: version, self, every twin of this replica under vessels, sources")
+          .Answer(200, "SignalKModel")
+          .Errors({401, 403}),
+      R(RouteId::kSignalKVessels, M::kGet, "/signalk/v1/api/vessels", "signalkVessels", "signalk",
+        "Signal K vessels: every twin of this replica by its urn:mrn:signalk:uuid key")
+          .Answer(200, "SignalKVessels")
+          .Errors({401, 403}),
+      R(RouteId::kSignalKVessel, M::kGet, "/signalk/v1/api/vessels/{vessel}", "signalkVessel",
+        "signalk", "Signal K vessel: one twin's subtree (key, or self)")
+          .Answer(200, "SignalKVessel")
+          .Errors({401, 403, 404}),
+      R(RouteId::kSignalKVesselPath, M::kGet, "/signalk/v1/api/vessels/{vessel}/{path}",
+        "signalkVesselPath", "signalk",
+        "Signal K data below a vessel, to any depth (navigation/headingTrue, "
+        "navigation/headingTrue/value, ...)")
+          .Answer(200, "SignalKValue")
+          .Errors({401, 403, 404}),
+      R(RouteId::kSignalKSelf, M::kGet, "/signalk/v1/api/self", "signalkSelf", "signalk",
+        "Signal K self: the self vessel's context (vessels.urn:mrn:signalk:uuid:...)")
+          .Answer(200, "SignalKSelf")
+          .Errors({401, 403}),
+      R(RouteId::kSignalKSources, M::kGet, "/signalk/v1/api/sources", "signalkSources", "signalk",
+        "Signal K sources: the one source every value names")
+          .Answer(200, "SignalKSources")
+          .Errors({401, 403}),
+      R(RouteId::kSignalKStream, M::kGet, "/signalk/v1/stream", "signalkStream", "signalk",
+        "WebSocket: Signal K hello, then delta messages; subscribe/unsubscribe messages")
+          .Answer(101, "")
+          .Query(SignalKStreamQuery())
+          .Errors({400, 401, 403, 422, 426, 501})
+          .WebSocket(),
+      R(RouteId::kSignalKLogin, M::kPost, "/signalk/v1/auth/login", "signalkLogin", "signalk",
+        "Signal K login: not implemented (501); send the API key as Authorization: Bearer")
+          .Answer(501, "")
+          .Errors({501}),
   };
   return routes;
 }
 
-// Segment-wise match of `path` against `tmpl`; {id} matches one non-empty segment.
-bool MatchTemplate(std::string_view tmpl, std::string_view path, std::string_view* id) {
+// Segment-wise match of `path` against `tmpl`; a {name} segment matches one non-empty segment,
+// a final {path} the rest (one or more non-empty segments).
+bool MatchTemplate(std::string_view tmpl, std::string_view path, std::string_view* id,
+                   std::string_view* rest) {
   while (true) {
     if (tmpl.empty() || path.empty()) return tmpl.empty() && path.empty();
     if (tmpl[0] != '/' || path[0] != '/') return false;
     tmpl.remove_prefix(1);
     path.remove_prefix(1);
+    if (tmpl == "{path}") {
+      if (path.empty() || path.back() == '/' || path.find("//") != std::string_view::npos) {
+        return false;
+      }
+      *rest = path;
+      return true;
+    }
     const size_t te = tmpl.find('/'), pe = path.find('/');
     const std::string_view tseg = tmpl.substr(0, te), pseg = path.substr(0, pe);
-    if (tseg == "{id}") {
+    if (tseg.size() > 2 && tseg.front() == '{' && tseg.back() == '}') {
       if (pseg.empty()) return false;
-      if (id != nullptr) *id = pseg;
+      *id = pseg;
     } else if (tseg != pseg) {
       return false;
     }
@@ -306,12 +377,13 @@ RouteMatch MatchRoute(Method method, std::string_view path) {
   RouteMatch m;
   m.allowed.reserve(8);
   for (const Route& r : Routes()) {
-    std::string_view id;
-    if (!MatchTemplate(r.path, path, &id)) continue;
+    std::string_view id, rest;
+    if (!MatchTemplate(r.path, path, &id, &rest)) continue;
     m.allowed.push_back(r.method);
     if (r.method == method && m.route == nullptr) {
       m.route = &r;
       m.id = std::string(id);
+      m.rest = std::string(rest);
     }
   }
   if (m.route != nullptr) {

@@ -53,6 +53,16 @@ enum class RouteId {
   kLivez,
   kReadyz,
   kPrometheusMetrics,
+  // Signal K v1 (docs/api.md "Signal K").
+  kSignalKDiscovery,
+  kSignalKModel,
+  kSignalKVessels,
+  kSignalKVessel,
+  kSignalKVesselPath,
+  kSignalKSelf,
+  kSignalKSources,
+  kSignalKStream,  // WebSocket upgrade
+  kSignalKLogin,
 };
 
 struct Route {
@@ -84,10 +94,13 @@ struct RouteMatch {
   enum class Kind { kFound, kMethodNotAllowed, kNotFound };
   Kind kind = Kind::kNotFound;
   const Route* route = nullptr;  // kFound
-  std::string id;                // the {id} path segment, as sent (kFound)
+  std::string id;                // the {id} (or {vessel}) path segment, as sent (kFound)
+  std::string rest;              // what a final {path} matched, as sent (kFound)
   std::vector<Method> allowed;   // kMethodNotAllowed (and kFound): methods of this path
 };
-// `path` without the query string. A trailing slash does not match.
+// `path` without the query string. A trailing slash does not match (a template that ends in one,
+// /signalk/v1/api/, matches only with it). A `{name}` segment matches one non-empty segment (its
+// text is the match's `id`); a final `{path}` matches one or more segments (the match's `rest`).
 RouteMatch MatchRoute(Method method, std::string_view path);
 // "GET, PUT, PATCH, DELETE" for the Allow header.
 std::string AllowHeader(std::span<const Method> methods);

@@ -40,7 +40,9 @@ namespace shiptwin::api {
 inline constexpr std::string_view kStreamProtocolBinary = "shiptwin.bin.v1";
 inline constexpr std::string_view kStreamProtocolJson = "shiptwin.json.v1";
 
-enum class StreamFormat : uint8_t { kJson, kBinary };
+// kSignalK: the Signal K delta (api/signalk.h) of the Signal K stream, which negotiates no
+// subprotocol (server/signalk_session.h).
+enum class StreamFormat : uint8_t { kJson, kBinary, kSignalK };
 
 struct StreamProtocolChoice {
   StreamFormat format = StreamFormat::kJson;

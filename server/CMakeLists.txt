@@ -15,6 +15,8 @@ add_library(shiptwin_server_lib STATIC
   twin_registry.cpp
   static_files.cpp
   router.cpp
+  signalk_rest.cpp
+  signalk_session.cpp
   http_policy.cpp
   snapshotter.cpp
   server_state.cpp

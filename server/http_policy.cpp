@@ -303,7 +303,10 @@ EdgeVerdict HostPolicy::Check(unsigned version, const std::vector<std::string_vi
 
 Access AccessFor(std::string_view method, std::string_view path) {
   if (path == "/livez" || path == "/readyz") return Access::kOpen;
-  const bool api = path == "/api" || StartsWith(path, "/api/");
+  // Signal K: discovery and login are open (a client discovers and logs in before it holds a
+  // key); its data model and stream are reads like /api.
+  if (path == "/signalk" || path == "/signalk/v1/auth/login") return Access::kOpen;
+  const bool api = path == "/api" || StartsWith(path, "/api/") || StartsWith(path, "/signalk/");
   if (!api && path != "/metrics") return Access::kOpen;  // the dashboard's files
   if (method == "GET" || method == "HEAD") return Access::kRead;
   if (method == "OPTIONS") return Access::kOpen;  // preflights carry no credentials

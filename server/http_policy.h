@@ -40,9 +40,10 @@ using HeaderList = std::vector<std::pair<std::string, std::string>>;
 
 // What a request needs: nothing, the read key (when --read-key is set) or the API key.
 enum class Access { kOpen, kRead, kWrite };
-// By method and path: /livez, /readyz and paths outside /api and /metrics (the dashboard) are
-// open; GET under /api/v1 and /metrics is a read; any other method under /api is a write
-// (forecast is a POST: it costs CPU and counts as a write).
+// By method and path: /livez, /readyz, Signal K discovery (/signalk) and login, and paths outside
+// /api, /signalk/ and /metrics (the dashboard) are open; GET under /api/v1, /signalk/ and
+// /metrics is a read; any other method there is a write (forecast is a POST: it costs CPU and
+// counts as a write).
 Access AccessFor(std::string_view method, std::string_view path);
 
 // True when a and b are equal, in time that depends only on the length of `given`.

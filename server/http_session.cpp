@@ -1,5 +1,6 @@
 #include "server/http_session.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <optional>
@@ -18,6 +19,7 @@
 #include "api/json_body.h"
 #include "api/problem.h"
 #include "server/http_policy.h"
+#include "server/signalk_session.h"
 #include "server/twin_entry.h"
 #include "server/websocket_session.h"
 
@@ -227,6 +229,11 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     Send(std::move(r), 11, false);
   }
 
+  bool IsTrustedProxy(std::string_view ip) const {
+    return std::find(state_.trusted_proxies.begin(), state_.trusted_proxies.end(), ip) !=
+           state_.trusted_proxies.end();
+  }
+
   // The checks on the head alone, before the body is read (http_policy.h): the framing
   // (Transfer-Encoding, RFC 9112 §6), the Host count and the Host allow-list (--allowed-hosts;
   // /livez and /readyz are exempt: health checkers address the pod by its IP).
@@ -274,7 +281,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
         return r;
       }
     }
-    const bool api = path == "/api" || StartsWith(path, "/api/");
+    const bool api = path == "/api" || StartsWith(path, "/api/") || StartsWith(path, "/signalk/");
     if (api && !state_.started.load()) {
       HttpResponse r = problem(503, "starting: restoring twins from the snapshot");
       r.headers.emplace_back("Retry-After", "1");
@@ -331,6 +338,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     request.content_type = std::string(req[http::field::content_type]);
     request.accept = std::string(req[http::field::accept]);
     request.twin_id_header = std::string(req["X-Twin-Id"]);
+    request.host = std::string(req[http::field::host]);
+    if (beast::iequals(req["X-Forwarded-Proto"], "https") && IsTrustedProxy(peer_ip_)) {
+      request.scheme = "https";
+    }
     const unsigned version = req.version();
     const bool keep_alive = req.keep_alive();
     origin_ = std::string(req[http::field::origin]);
@@ -347,11 +358,12 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     if (upgrade) {
       auto resolved = state_.router.ResolveStream(request);
       if (auto* target = std::get_if<StreamTarget>(&resolved)) {
-        state_.metrics.CountRequest("GET",
-                                    target->route == api::RouteId::kStreamTwin
-                                        ? "/api/v1/twins/{id}/stream"
-                                        : "/api/v1/stream",
-                                    101);
+        state_.metrics.CountRequest("GET", std::string(api::RouteFor(target->route).path), 101);
+        if (target->route == api::RouteId::kSignalKStream) {
+          StartSignalKSession(std::move(stream_), std::move(req), std::move(*target), state_,
+                              client_ == peer_ip_ ? peer_ : client_, request_id_);
+          return;
+        }
         StartWebSocketSession(std::move(stream_), std::move(req), std::move(*target), state_,
                               client_ == peer_ip_ ? peer_ : client_, request_id_);
         return;

@@ -18,6 +18,7 @@
 #include "api/units.h"
 #include "api/version.h"
 #include "api/views.h"
+#include "server/signalk_rest.h"
 #include "server/snapshotter.h"
 
 namespace shiptwin::server {
@@ -205,7 +206,8 @@ HttpResponse Router::Handle(const HttpRequest& request) const {
     return r;
   }
   if (match.kind == api::RouteMatch::Kind::kNotFound) {
-    const bool api_path = path == "/api" || path.rfind("/api/", 0) == 0;
+    const bool api_path =
+        path == "/api" || path.rfind("/api/", 0) == 0 || path.rfind("/signalk/", 0) == 0;
     if (!api_path) {
       if (method == api::Method::kGet) return Static(request, path);
       HttpResponse r = ProblemResponse(api::MakeProblem(
@@ -223,7 +225,9 @@ HttpResponse Router::Handle(const HttpRequest& request) const {
   } else if (auto checked = ValidateQuery(*match.route, *query); !checked) {
     response = ProblemResponse(checked.problem());
   } else {
-    response = Dispatch(*match.route, match.id, *checked, request);
+    response = IsSignalKRoute(match.route->id)
+                   ? SignalKHandle(ctx_, match.route->id, match.id, match.rest, request)
+                   : Dispatch(*match.route, match.id, *checked, request);
   }
   response.route = std::string(match.route->path);
   return response;
@@ -264,7 +268,8 @@ HttpResponse Router::Dispatch(const api::Route& route, const std::string& id, co
     case RouteId::kGetTwinMetrics:
       return TwinMetrics(id);
     case RouteId::kStreamTwin:
-    case RouteId::kStreamFleet: {
+    case RouteId::kStreamFleet:
+    case RouteId::kSignalKStream: {
       HttpResponse r = ProblemResponse(api::MakeProblem(
           426, "this is a WebSocket endpoint: send an Upgrade: websocket request"));
       r.headers.emplace_back("Upgrade", "websocket");
@@ -298,6 +303,15 @@ HttpResponse Router::Dispatch(const api::Route& route, const std::string& id, co
       r.body = ctx_.metrics.Render(ctx_.registry.Scrape(), ctx_.ready.load(), ctx_.version);
       return r;
     }
+    case RouteId::kSignalKDiscovery:
+    case RouteId::kSignalKModel:
+    case RouteId::kSignalKVessels:
+    case RouteId::kSignalKVessel:
+    case RouteId::kSignalKVesselPath:
+    case RouteId::kSignalKSelf:
+    case RouteId::kSignalKSources:
+    case RouteId::kSignalKLogin:
+      return SignalKHandle(ctx_, route.id, id, {}, request);
   }
   return ProblemResponse(api::MakeProblem(500, "route without a handler"));
 }
@@ -827,6 +841,16 @@ std::variant<StreamTarget, HttpResponse> Router::ResolveStream(const HttpRequest
   t.twin_id = match.id;
   if (checked->contains("hz")) t.hz = (*checked)["hz"].get<double>();
   if (checked->contains("since_seq")) t.since_seq = (*checked)["since_seq"].get<uint64_t>();
+  if (t.route == api::RouteId::kSignalKStream) {
+    if (checked->contains("startTime") || checked->contains("playbackRate")) {
+      return label(ProblemResponse(api::MakeProblem(
+                       501, "history playback (startTime, playbackRate) is not supported")),
+                   match.route->path);
+    }
+    if (checked->contains("subscribe")) {
+      t.signalk_subscribe = (*checked)["subscribe"].get<std::string>();
+    }
+  }
   if (t.route == api::RouteId::kStreamTwin) {
     size_t subscribers = 0;
     bool exists = ctx_.registry.WithTwin(

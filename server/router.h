@@ -32,6 +32,10 @@ struct HttpRequest {
   std::string content_type;
   std::string accept;
   std::string twin_id_header;  // X-Twin-Id
+  // As the client addressed the server (Signal K discovery URLs): the Host header, and the
+  // scheme (https when a trusted proxy says so in X-Forwarded-Proto).
+  std::string host{};
+  std::string scheme = "http";
 };
 
 struct HttpResponse {
@@ -64,6 +68,8 @@ struct RouterContext {
   double max_forecast_cpu_s = 20;
   // True once the server is stopping: running forecasts give up.
   const std::atomic<bool>* stopping = nullptr;
+  // --signalk-self: the twin that is the Signal K self vessel ("" = "demo").
+  std::string signalk_self{};
 };
 
 // A WebSocket upgrade the router accepted: which stream, for which twin, and its options from
@@ -73,6 +79,7 @@ struct StreamTarget {
   std::string twin_id;  // kStreamTwin
   double hz = 0;        // 0 = the twin's telemetry rate
   std::optional<uint64_t> since_seq;
+  std::string signalk_subscribe = "self";  // kSignalKStream: ?subscribe= (self, all, none)
 };
 
 // Query string parameters, percent-decoded, in order.

@@ -129,7 +129,8 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
   const std::string version = VersionText();
   Router router(RouterContext{registry, metrics, static_files, ready, config.history_s,
                               std::max<int64_t>(2, 2 * config.sim_threads), version,
-                              config.forecast_cpu_budget_s, config.max_forecast_cpu_s, &draining});
+                              config.forecast_cpu_budget_s, config.max_forecast_cpu_s, &draining,
+                              config.signalk_self});
   SecurityPolicy security(config);
   RateLimiter rate_limiter(config.rate_limit_rps);
   const std::vector<std::string> trusted_proxies = SplitList(config.trusted_proxy);

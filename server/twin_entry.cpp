@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "api/signalk.h"
 #include "api/telemetry_binary.h"
 
 namespace shiptwin::server {
@@ -70,16 +71,29 @@ void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& met
   if (entry.subscribers.empty()) return;
   const double telemetry_hz = entry.twin.config().telemetry_hz;
   // At most one serialisation per format, made when the first subscriber wanting it is found.
-  SharedText json_frame, binary_frame;
+  SharedText json_frame, binary_frame, signalk_frame;
   for (const Subscription& s : entry.subscribers) {
     if (sample.seq < s.min_seq) continue;
     if (sample.seq % StreamStride(telemetry_hz, s.hz) != 0) continue;
-    const bool binary = s.sink->format() == api::StreamFormat::kBinary;
-    SharedText& frame = binary ? binary_frame : json_frame;
+    const api::StreamFormat format = s.sink->format();
+    SharedText& frame = format == api::StreamFormat::kBinary    ? binary_frame
+                        : format == api::StreamFormat::kSignalK ? signalk_frame
+                                                                : json_frame;
     if (!frame) {
-      frame = std::make_shared<const std::string>(
-          binary ? api::TelemetryFrameBinary(entry.identity.id, sample, wall_unix_ns)
-                 : api::TelemetryFrameJson(entry.identity.id, sample, wall_unix_ns));
+      switch (format) {
+        case api::StreamFormat::kBinary:
+          frame = std::make_shared<const std::string>(
+              api::TelemetryFrameBinary(entry.identity.id, sample, wall_unix_ns));
+          break;
+        case api::StreamFormat::kSignalK:
+          frame = std::make_shared<const std::string>(api::signalk::DeltaJson(
+              {entry.identity.id, entry.identity.name, sample, entry.twin.config(), wall_unix_ns}));
+          break;
+        case api::StreamFormat::kJson:
+          frame = std::make_shared<const std::string>(
+              api::TelemetryFrameJson(entry.identity.id, sample, wall_unix_ns));
+          break;
+      }
     }
     s.sink->PushTelemetry(frame, entry.uid, sample.seq);
   }

@@ -225,6 +225,14 @@ TwinRegistry::Page TwinRegistry::List(const std::string& cursor, size_t limit) {
   return page;
 }
 
+std::vector<std::string> TwinRegistry::Ids() const {
+  std::shared_lock<std::shared_mutex> lock(map_mutex_);
+  std::vector<std::string> ids;
+  ids.reserve(shard_of_.size());
+  for (const auto& [id, shard] : shard_of_) ids.push_back(id);
+  return ids;
+}
+
 bool TwinRegistry::Delete(const std::string& id) {
   std::unique_lock<std::shared_mutex> map_lock(map_mutex_);
   auto it = shard_of_.find(id);

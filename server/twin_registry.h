@@ -137,6 +137,8 @@ class TwinRegistry {
   // start, so restored twins neither burst to catch up nor count skipped ticks).
   void ReanchorAll();
   size_t size() const { return count_.load(); }
+  // Every hosted twin's id, sorted (the Signal K stream's scan for twins created since).
+  std::vector<std::string> Ids() const;
   const RegistryOptions& options() const { return options_; }
 
   uint64_t DrawSeed();

@@ -32,6 +32,8 @@ shiptwin_add_integration(golden_state test_golden_state.py 120)
 # document, with python3-jsonschema and additionalProperties: false on the response schemas.
 shiptwin_add_integration(contract test_contract.py 180)
 shiptwin_add_integration(security test_security.py 180)
+# Signal K v1: discovery, the REST model, the delta stream and its subscription protocol, keys.
+shiptwin_add_integration(signalk test_signalk.py 240)
 shiptwin_add_integration(hostile test_hostile.py 240)
 # Nothing holds the server: tiny time scales, CVODE twins and forecasts weighed by their cost,
 # overloaded twins faulted, forecasts cancelled when their client goes, paged telemetry, fleet

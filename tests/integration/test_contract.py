@@ -215,8 +215,40 @@ class ContractTest(unittest.TestCase):
         c("GET", "/api/v1/twins/{id}/stream", 426, id=a)
         c("DELETE", twin, 204, id=fork)
         c("DELETE", twin, 404, id=fork)
+        # Signal K (docs/api.md "Signal K"): no demo twin here, so self is absent (404).
+        vessel, deep = "/signalk/v1/api/vessels/{vessel}", "/signalk/v1/api/vessels/{vessel}/{path}"
+        c("GET", "/signalk", 200)
+        c("GET", "/signalk/v1/api/", 200)
+        key = next(iter(c("GET", "/signalk/v1/api/vessels", 200)))
+        c("GET", vessel, 200, vessel=key)
+        for path in ("navigation", "navigation/headingTrue", "navigation/position/value",
+                     "shiptwin/fins/force/meta"):
+            c("GET", deep, 200, vessel=key, path=path)
+        c("GET", deep, 404, vessel=key, path="navigation/nothing")
+        c("GET", vessel, 404, vessel="self")
+        c("GET", vessel, 404, vessel="urn:mrn:signalk:uuid:00000000-0000-5000-8000-000000000000")
+        c("GET", "/signalk/v1/api/self", 200)
+        c("GET", "/signalk/v1/api/sources", 200)
+        c("POST", "/signalk/v1/auth/login", 501, {})
+        c("GET", "/signalk/v1/stream", 426)
+        self.signalk_session()
         self.stream_session(a)
         self.report()
+
+    def signalk_session(self):
+        template = "/signalk/v1/stream"
+
+        async def go():
+            async with connect(f"{self.s.ws_base}{template}?subscribe=all") as ws:
+                for _ in range(8):  # hello, meta deltas, deltas
+                    self.contract.stream_message(template, await recv_json(ws))
+                await ws.send("not json")
+                await ws.send(json.dumps({"requestId": "q", "get": {"path": "*"}}))
+                for _ in range(2):
+                    msg, skipped = await recv_until(ws, lambda m: "statusCode" in m)
+                    for m in skipped + [msg]:
+                        self.contract.stream_message(template, m)
+        run(go(), timeout=60)
 
     def test_the_validator_refuses_what_the_document_does_not_say(self):
         view = self.s.json("POST", "/api/v1/twins", {"seed": 12}, expect=201)[2]

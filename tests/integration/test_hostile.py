@@ -7,7 +7,9 @@ paused (so nothing but a request could change it); then
 - server-edge requests the corpus cannot express: content types, announced oversize bodies,
   bad ids, path tricks written on a raw socket (backslashes, encoded slashes and NUL, absolute
   paths, a symlink out of the folder), bad UTF-8 in targets and headers;
-- every WebSocket client message of the corpus (tests/fuzz/corpus/client_op) on a fleet stream.
+- every WebSocket client message of the corpus (tests/fuzz/corpus/client_op) on a fleet stream;
+- hostile Signal K stream options (upgrade queries) and stream messages (subscribe, unsubscribe,
+  requests, malformed text) on /signalk/v1/stream, each answered while the stream stays open.
 
 Every refusal is a 4xx problem+json (never a 5xx) and, after each one, twin `a`'s configuration,
 state, seq, status and event log are what they were. Valid requests in the corpus are allowed to
@@ -235,6 +237,71 @@ class Hostile(unittest.TestCase):
         for st, n in errors.items():
             self.by_status[f"ws {st}"] = n
         self.assertGreater(sum(errors.values()), 15)
+        self.assertEqual(self.fingerprint(), self.baseline)
+
+    def test_signalk_stream_options_and_messages(self):
+        key = "vessels.urn:mrn:signalk:uuid:00000000-0000-5000-8000-000000000000"
+        queries = [("subscribe=bogus", 422), ("subscribe=", 422), ("subscribe=all&subscribe=all", 422),
+                   ("sendCachedValues=maybe", 422), ("sendMeta=none", 422), ("hz=5", 422),
+                   ("subscribe=%ZZ", 400),
+                   # Playback options are valid names: a plain GET is still no upgrade (426);
+                   # the upgrade's 501 is in test_signalk.py.
+                   ("startTime=2020-01-01T00:00:00Z", 426), ("playbackRate=1e308", 426)]
+        for query, expect in queries:
+            r = raw_request(self.s.port, b"GET", b"/signalk/v1/stream?" + query.encode(), {}, b"")
+            self.assertIsNotNone(r, query)
+            status, h, data, _ = r
+            # A plain GET of a good query is 426; a bad query is refused before that.
+            self.assertEqual(status, expect, f"{query}: {data[:200]!r}")
+            self.check(f"signalk ?{query}", status, h, data)
+        messages = [
+            "", "not json", "[]", "7", "null", '"subscribe"', '{"hello": 1}',
+            '{"subscribe": []}', '{"subscribe": {}}', '{"subscribe": ["*"]}', '{"subscribe": [{}]}',
+            '{"subscribe": [{"path": ""}]}', '{"subscribe": [{"path": 1}]}',
+            '{"subscribe": [{"path": "' + "*" * 300 + '"}]}',
+            '{"context": "' + "v" * 300 + '", "subscribe": [{"path": "*"}]}',
+            '{"context": 5, "subscribe": [{"path": "*"}]}',
+            '{"subscribe": [{"path": "*", "period": 0}]}',
+            '{"subscribe": [{"path": "*", "period": -1}]}',
+            '{"subscribe": [{"path": "*", "period": 1e308}]}',
+            '{"subscribe": [{"path": "*", "minPeriod": 3}]}',
+            '{"subscribe": [{"path": "*", "policy": "often"}]}',
+            '{"subscribe": [{"path": "*", "format": "full"}]}',
+            '{"subscribe": [{"path": "*"}], "unsubscribe": [{"path": "*"}]}',
+            '{"requestId": "x", "put": {"path": "steering.rudderAngle", "value": 1}}',
+            '{"context": "vessels.self", "updates": [{"values": [{"path": "a", "value": 1}]}]}',
+            '{"login": {"username": "a", "password": "b"}}',
+            "[" * 100 + "]" * 100,
+            '{"subscribe": [' + ",".join(['{"path": "*"}'] * 100) + "]}",
+            '{"a": 1, "a": 2}',
+        ]
+
+        async def go():
+            answers = {}
+            async with connect(f"{self.s.ws_base}/signalk/v1/stream?subscribe=none") as ws:
+                hello = await recv_json(ws)
+                self.assertEqual(hello["roles"], ["master", "main"])
+                for text in messages:
+                    await ws.send(text)
+                    await ws.send("{}")  # keepalives are never answered
+                    m = await recv_json(ws, 10)
+                    answers[text[:40]] = m.get("statusCode")
+                    await asyncio.sleep(0.06)  # below the message rate limit (20/s)
+                # Still a working stream: an unsubscribe of nothing is no error, and a
+                # subscription to twin a's vessel gets its meta delta.
+                await ws.send(json.dumps({"context": key, "unsubscribe": [{"path": "*"}]}))
+                await ws.send(json.dumps({"context": "vessels.*",
+                                          "subscribe": [{"path": "navigation.headingTrue"}]}))
+                meta = await recv_json(ws, 10)
+            return answers, meta
+
+        answers, meta = run(go(), 120)
+        refused = list(answers.values())
+        self.assertEqual(len(refused), len({m[:40] for m in messages}))
+        self.assertTrue(all(st in (400, 405) for st in refused), answers)
+        self.assertIn("updates", meta)
+        for st in refused:
+            self.by_status[f"signalk ws {st}"] = self.by_status.get(f"signalk ws {st}", 0) + 1
         self.assertEqual(self.fingerprint(), self.baseline)
 
 

@@ -7,6 +7,7 @@
 
 #include "api/json_body.h"
 #include "api/requests.h"
+#include "api/signalk.h"
 #include "api/stream_messages.h"
 #include "api/twin_codec.h"
 
@@ -324,6 +325,62 @@ void QueryRows(Table& t) {
   t.Query(stream, "since_seq=" + std::string(30, '9'), 422, "/query/since_seq");
   t.Query(fleet, "since_seq=5", 422, "/query/since_seq");
   t.Query(fleet, "hz=-5", 422, "/query/hz");
+  const RouteId signalk = RouteId::kSignalKStream;
+  t.Query(signalk, "subscribe=bogus", 422, "/query/subscribe");
+  t.Query(signalk, "subscribe=", 422, "/query/subscribe");
+  t.Query(signalk, "subscribe=ALL", 422, "/query/subscribe");
+  t.Query(signalk, "subscribe=all&subscribe=none", 422, "/query/subscribe");
+  t.Query(signalk, "sendCachedValues=maybe", 422, "/query/sendCachedValues");
+  t.Query(signalk, "sendMeta=none", 422, "/query/sendMeta");
+  t.Query(signalk, "hz=5", 422, "/query/hz");
+  t.Query(signalk, "serverevents=all", 422, "/query/serverevents");
+}
+
+// Signal K stream messages (api/signalk.h ParseClientMessage): answered in the request/response
+// shape with the status below, never by closing the stream.
+void SignalKMessageRows(Table& t) {
+  auto op = [&](std::string name, std::string text, int status) {
+    t.Add("signalk ws: " + name, RouteId::kSignalKStream, Target::kClientOp, std::move(text),
+          status, "");
+  };
+  op("empty", "", 400);
+  op("not JSON", "subscribe me", 400);
+  op("array", "[]", 400);
+  op("number", "7", 400);
+  op("unknown member", R"({"hello":"world"})", 400);
+  op("both", R"({"subscribe":[{"path":"*"}],"unsubscribe":[{"path":"*"}]})", 400);
+  op("subscribe not an array", R"({"subscribe":{"path":"*"}})", 400);
+  op("subscribe empty", R"({"subscribe":[]})", 400);
+  op("subscribe entry not an object", R"({"subscribe":["*"]})", 400);
+  op("no path", R"({"subscribe":[{"period":1000}]})", 400);
+  op("empty path", R"({"subscribe":[{"path":""}]})", 400);
+  op("path not a string", R"({"subscribe":[{"path":["*"]}]})", 400);
+  op("path too long", R"({"subscribe":[{"path":")" + std::string(300, '*') + R"("}]})", 400);
+  op("path control character", R"({"subscribe":[{"path":"nav\u0000"}]})", 400);
+  op("context not a string", R"({"context":{},"subscribe":[{"path":"*"}]})", 400);
+  op("context too long",
+     R"({"context":")" + std::string(300, 'v') + R"(","subscribe":[{"path":"*"}]})", 400);
+  op("period zero", R"({"subscribe":[{"path":"*","period":0}]})", 400);
+  op("period negative", R"({"subscribe":[{"path":"*","period":-1000}]})", 400);
+  op("period huge", R"({"subscribe":[{"path":"*","period":1e300}]})", 400);
+  op("period string", R"({"subscribe":[{"path":"*","period":"1000"}]})", 400);
+  op("minPeriod below 10 ms", R"({"subscribe":[{"path":"*","minPeriod":5}]})", 400);
+  op("policy unknown", R"({"subscribe":[{"path":"*","policy":"often"}]})", 400);
+  op("format unknown", R"({"subscribe":[{"path":"*","format":"csv"}]})", 400);
+  op("format full", R"({"subscribe":[{"path":"*","format":"full"}]})", 405);
+  op("put request", R"({"requestId":"1","put":{"path":"steering.rudderAngle","value":1}})", 405);
+  op("get request", R"({"requestId":"2","get":{"context":"vessels.self","path":"*"}})", 405);
+  op("login request", R"({"requestId":"3","login":{"username":"u","password":"p"}})", 405);
+  op("client delta", R"({"context":"vessels.self","updates":[]})", 405);
+  op("unsubscribe empty", R"({"context":"*","unsubscribe":[]})", 400);
+  op("unsubscribe no path", R"({"context":"*","unsubscribe":[{}]})", 400);
+  op("nesting", std::string(64, '[') + std::string(64, ']'), 400);
+  op("duplicate keys", R"({"subscribe":[{"path":"*"}],"subscribe":[{"path":"*"}]})", 400);
+  op("invalid UTF-8", "{\"subscribe\":[{\"path\":\"\xC0\xAF\"}]}", 400);
+  std::string many = R"({"subscribe":[)";
+  for (int i = 0; i < 100; ++i) many += std::string(i ? "," : "") + R"({"path":"*"})";
+  op("too many paths", many + "]}", 400);
+  op("over 16 KiB", "{\"x\":\"" + std::string(17 * 1024, 'a') + "\"}", 413);
 }
 
 void ClientOpRows(Table& t) {
@@ -374,6 +431,7 @@ std::vector<Input> Build() {
   RuntimeChangeRows(t);
   QueryRows(t);
   ClientOpRows(t);
+  SignalKMessageRows(t);
   return t.Take();
 }
 
@@ -410,6 +468,11 @@ std::optional<Problem> ApiAnswer(const Input& input, const core::TwinConfig& cur
     case Target::kQuery:
       return ProblemOf(ParseRouteQuery(route, SplitQuery(input.text)));
     case Target::kClientOp:
+      if (input.route == RouteId::kSignalKStream) {
+        const signalk::ParsedMessage m = signalk::ParseClientMessage(input.text);
+        if (!m.error) return std::nullopt;
+        return MakeProblem(m.error->status, m.error->message, {{"", m.error->message}});
+      }
       return ProblemOf(ParseClientOp(input.text));
     case Target::kBody:
       break;

@@ -50,7 +50,16 @@ TEST(Routes, TheContractsRoutesAndNoOthers) {
       {"GET", "/api/v1/twins/{id}/stream"},
       {"GET", "/livez"},
       {"GET", "/readyz"},
-      {"GET", "/metrics"}};
+      {"GET", "/metrics"},
+      {"GET", "/signalk"},
+      {"GET", "/signalk/v1/api/"},
+      {"GET", "/signalk/v1/api/vessels"},
+      {"GET", "/signalk/v1/api/vessels/{vessel}"},
+      {"GET", "/signalk/v1/api/vessels/{vessel}/{path}"},
+      {"GET", "/signalk/v1/api/self"},
+      {"GET", "/signalk/v1/api/sources"},
+      {"GET", "/signalk/v1/stream"},
+      {"POST", "/signalk/v1/auth/login"}};
   std::set<std::pair<std::string, std::string>> got;
   std::set<std::string_view> op_ids;
   std::set<int> ids;
@@ -62,7 +71,33 @@ TEST(Routes, TheContractsRoutesAndNoOthers) {
     EXPECT_FALSE(r.summary.empty());
   }
   EXPECT_EQ(got, want);
-  EXPECT_EQ(ids.size(), static_cast<size_t>(RouteId::kPrometheusMetrics) + 1);
+  EXPECT_EQ(ids.size(), static_cast<size_t>(RouteId::kSignalKLogin) + 1);
+}
+
+TEST(Routes, SignalKTemplates) {
+  auto root = MatchRoute(Method::kGet, "/signalk/v1/api/");
+  ASSERT_EQ(root.kind, RouteMatch::Kind::kFound);
+  EXPECT_EQ(root.route->id, RouteId::kSignalKModel);
+  EXPECT_EQ(MatchRoute(Method::kGet, "/signalk/v1/api").kind, RouteMatch::Kind::kNotFound);
+  auto vessel = MatchRoute(Method::kGet, "/signalk/v1/api/vessels/urn:mrn:signalk:uuid:x");
+  ASSERT_EQ(vessel.kind, RouteMatch::Kind::kFound);
+  EXPECT_EQ(vessel.route->id, RouteId::kSignalKVessel);
+  EXPECT_EQ(vessel.id, "urn:mrn:signalk:uuid:x");
+  for (std::string_view rest :
+       {"navigation", "navigation/headingTrue", "navigation/headingTrue/value", "a/b/c/d/e/f"}) {
+    auto deep = MatchRoute(Method::kGet, "/signalk/v1/api/vessels/self/" + std::string(rest));
+    ASSERT_EQ(deep.kind, RouteMatch::Kind::kFound) << rest;
+    EXPECT_EQ(deep.route->id, RouteId::kSignalKVesselPath);
+    EXPECT_EQ(deep.id, "self");
+    EXPECT_EQ(deep.rest, rest);
+  }
+  for (std::string_view bad :
+       {"/signalk/v1/api/vessels/self/", "/signalk/v1/api/vessels//x",
+        "/signalk/v1/api/vessels/self/a//b", "/signalk/v1/api/vessels/self/a/"}) {
+    EXPECT_EQ(MatchRoute(Method::kGet, bad).kind, RouteMatch::Kind::kNotFound) << bad;
+  }
+  EXPECT_EQ(MatchRoute(Method::kGet, "/signalk/v1/auth/login").kind,
+            RouteMatch::Kind::kMethodNotAllowed);
 }
 
 TEST(Routes, Matching) {

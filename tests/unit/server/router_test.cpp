@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 
 #include "api/routes.h"
+#include "api/signalk.h"
 #include "api/twin_codec.h"
 #include "api/views.h"
 #include "core/waves.h"
@@ -145,6 +146,24 @@ std::string HandlerMark(api::RouteId id) {
       return "\"ready\"";
     case RouteId::kPrometheusMetrics:
       return "# TYPE shiptwin_twins gauge";
+    case RouteId::kSignalKDiscovery:
+      return "\"signalk-ws\"";
+    case RouteId::kSignalKModel:
+      return "\"vessels\"";
+    case RouteId::kSignalKVessels:
+      return "\"uuid\"";
+    case RouteId::kSignalKVessel:
+      return "\"navigation\"";
+    case RouteId::kSignalKVesselPath:
+      return "\"units\":\"rad\"";  // navigation/headingTrue's meta
+    case RouteId::kSignalKSelf:
+      return "\"vessels.urn:mrn:signalk:uuid:";
+    case RouteId::kSignalKSources:
+      return "\"simulator\"";
+    case RouteId::kSignalKStream:
+      return "WebSocket endpoint";
+    case RouteId::kSignalKLogin:
+      return "login is not implemented";
   }
   return "no such route";
 }
@@ -161,6 +180,12 @@ TEST_F(RouterTest, EveryRouteOfTheTableIsDispatched) {
     std::string path(route.path);
     const std::string& twin = route.id == api::RouteId::kDeleteTwin ? doomed : id;
     if (auto p = path.find("{id}"); p != std::string::npos) path.replace(p, 4, twin);
+    if (auto p = path.find("{vessel}"); p != std::string::npos) {
+      path.replace(p, 8, api::signalk::VesselUrn(twin));
+    }
+    if (auto p = path.find("{path}"); p != std::string::npos) {
+      path.replace(p, 6, "navigation/headingTrue");
+    }
     std::string body;
     if (route.id == api::RouteId::kForecastTwin) body = R"({"horizon_s":0.1})";
     if (route.id == api::RouteId::kSetHeading) body = R"({"setpoint_deg":1})";
@@ -189,9 +214,9 @@ TEST_F(RouterTest, EveryRouteOfTheTableIsDispatched) {
         << route.path << ": " << res.body.substr(0, 300);
     dispatched.push_back(route.id);
   }
-  // Every row was visited, each once (25 routes today).
+  // Every row was visited, each once (34 routes today).
   ASSERT_EQ(dispatched.size(), api::Routes().size());
-  EXPECT_EQ(dispatched.size(), 25u);
+  EXPECT_EQ(dispatched.size(), 34u);
   for (size_t i = 0; i < dispatched.size(); ++i) {
     EXPECT_EQ(std::count(dispatched.begin(), dispatched.end(), dispatched[i]), 1) << i;
   }

@@ -1,0 +1,661 @@
+#include "server/signalk_session.h"
+
+#include <algorithm>
+#include <chrono>
+#include <deque>
+#include <map>
+#include <optional>
+#include <unordered_map>
+#include <vector>
+
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include "api/json_text.h"
+#include "api/signalk.h"
+#include "server/scheduler.h"
+#include "server/signalk_rest.h"
+#include "server/twin_entry.h"
+#include "server/wake.h"
+
+namespace shiptwin::server {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+namespace net = boost::asio;
+namespace sk = api::signalk;
+using nlohmann::json;
+
+namespace {
+
+constexpr auto kIdleTimeout = std::chrono::seconds(20);
+constexpr auto kCloseGrace = std::chrono::seconds(2);
+constexpr auto kHousekeeping = std::chrono::milliseconds(100);
+constexpr int kScanEvery = 10;  // housekeeping ticks between registry scans (1 s)
+constexpr int kSendBuffer = 128 * 1024;
+constexpr double kMessagesPerSecond = 20;
+constexpr double kMessageBurst = 50;
+constexpr int kMaxDroppedMessages = 500;
+// Subscriptions one connection holds (each subscribe entry is one).
+constexpr size_t kMaxSubscriptions = 256;
+// The session's own queue: a scan waits while it holds this many (meta deltas), and answers
+// beyond kMaxOwnQueued are dropped (a client that sends but does not read).
+constexpr size_t kScanBackpressure = 64;
+constexpr size_t kMaxOwnQueued = 1024;
+constexpr std::string_view kDeletedEventPrefix = R"({"type":"event","kind":"deleted")";
+
+SharedText Text(std::string text) { return std::make_shared<const std::string>(std::move(text)); }
+
+struct Subscription {
+  std::string context;  // pattern
+  std::string path;     // pattern
+  sk::PathMask mask;
+  sk::Policy policy = sk::Policy::kInstant;
+  double period_ms = 1000;
+  double min_period_ms = 0;
+};
+
+// What a connection wants of one twin: its subscriptions that match the twin's context
+// combined (the fastest rate, the union of paths, the shortest resend period).
+struct Plan {
+  bool any = false;
+  double hz = 0;  // 0 = every frame of the twin
+  sk::PathMask mask;
+  double resend_ms = 0;  // 0 = none (instant)
+};
+
+struct Followed {
+  uint64_t uid = 0;
+  double hz = 0;
+  sk::PathMask mask;
+  bool all = true;  // every path: the shared delta goes out as is
+  double resend_ms = 0;
+  SharedText last;  // the last delta sent (resent by ideal/fixed after resend_ms of silence)
+  int64_t last_sent_ns = 0;
+};
+
+bool AllSet(const sk::PathMask& m) {
+  return std::all_of(m.begin(), m.end(), [](bool b) { return b; });
+}
+
+// The shared delta with only the values in `mask`; "" when none is left or it is not a delta.
+std::string FilterDelta(const std::string& text, const sk::PathMask& mask) {
+  json delta = json::parse(text, nullptr, false);
+  if (delta.is_discarded() || !delta.contains("updates")) return {};
+  bool any = false;
+  for (json& update : delta["updates"]) {
+    json kept = json::array();
+    for (json& v : update["values"]) {
+      const auto index = sk::PathIndex(v.value("path", ""));
+      if (index && *index < mask.size() && mask[*index]) kept.push_back(std::move(v));
+    }
+    any = any || !kept.empty();
+    update["values"] = std::move(kept);
+  }
+  return any ? api::JsonText(delta) : std::string();
+}
+
+class SignalKSession : public std::enable_shared_from_this<SignalKSession>, public Closable {
+ public:
+  SignalKSession(beast::tcp_stream&& stream, StreamTarget target, ServerState& state,
+                 std::string peer, std::string request_id)
+      : ws_(std::move(stream)),
+        io_executor_(
+            static_cast<net::io_context&>(net::query(ws_.get_executor(), net::execution::context))
+                .get_executor()),
+        close_timer_(ws_.get_executor()),
+        stall_timer_(ws_.get_executor()),
+        housekeeping_timer_(ws_.get_executor()),
+        state_(state),
+        target_(std::move(target)),
+        peer_(std::move(peer)),
+        request_id_(std::move(request_id)),
+        self_id_(SignalKSelfId(state.config.signalk_self)),
+        sink_(std::make_shared<StreamSink>(&state.metrics.frames_dropped_total,
+                                           api::StreamFormat::kSignalK)) {
+    state_.metrics.websocket_connections.fetch_add(1);
+    state_.metrics.websocket_connections_total.fetch_add(1);
+  }
+
+  ~SignalKSession() override { state_.metrics.websocket_connections.fetch_sub(1); }
+
+  void Run(http::request<http::string_body> request) {
+    sink_->SetWaker([weak = weak_from_this()] {
+      if (auto self = weak.lock()) self->Wake();
+    });
+    tracker_id_ = state_.connections.Add(weak_from_this());
+    beast::error_code ec;
+    beast::get_lowest_layer(ws_).socket().set_option(
+        net::socket_base::send_buffer_size(kSendBuffer), ec);
+    beast::get_lowest_layer(ws_).expires_never();
+    websocket::stream_base::timeout timeouts =
+        websocket::stream_base::timeout::suggested(beast::role_type::server);
+    timeouts.idle_timeout = kIdleTimeout;
+    timeouts.keep_alive_pings = true;
+    ws_.set_option(timeouts);
+    ws_.set_option(websocket::stream_base::decorator(
+        [](websocket::response_type& res) { res.set(http::field::server, "shiptwin-server"); }));
+    ws_.read_message_max(sk::kMaxMessageBytes);
+    ws_.async_accept(request,
+                     beast::bind_front_handler(&SignalKSession::OnAccept, shared_from_this()));
+  }
+
+  void Shutdown() override {
+    net::dispatch(ws_.get_executor(), [self = shared_from_this()] { self->BeginShutdown(); });
+  }
+
+ private:
+  void Wake() {
+    net::post(io_executor_, SlotHandler(&wake_slot_, [self = shared_from_this()] {
+                net::dispatch(self->ws_.get_executor(), [self] { self->DoWrite(); });
+              }));
+  }
+
+  void OnAccept(beast::error_code ec) {
+    if (ec) {
+      state_.log.Debug("signalk handshake failed",
+                       {{"request_id", request_id_}, {"peer", peer_}, {"error", ec.message()}});
+      return Finish();
+    }
+    accepted_ = true;
+    caught_up_ns_ = SteadyNowNs();
+    msg_last_ns_ = caught_up_ns_;
+    ArmStallTimer();
+    ArmHousekeeping();
+    state_.log.Info("signalk stream open", {{"request_id", request_id_},
+                                            {"peer", peer_},
+                                            {"subscribe", target_.signalk_subscribe},
+                                            {"self", self_id_}});
+    PushOwn(Text(sk::HelloJson(self_id_, WallNowNs())));
+    if (target_.signalk_subscribe != "none") {
+      Subscription all;
+      all.context = target_.signalk_subscribe == "all" ? "*" : "vessels.self";
+      all.mask = sk::MaskFor("*");
+      all.policy = sk::Policy::kInstant;
+      subs_.push_back(std::move(all));
+      StartScan();
+    }
+    if (state_.connections.shutting_down()) BeginShutdown();
+    DoRead();
+    DoWrite();
+  }
+
+  // --- subscriptions -> followed twins -----------------------------------------------------
+
+  bool ContextMatches(const std::string& pattern, const std::string& id,
+                      const std::string& context) const {
+    if (pattern == "vessels.self") return id == self_id_;
+    return sk::GlobMatch(pattern, context);
+  }
+
+  const std::string& ContextOf(const std::string& id) {
+    auto it = contexts_.find(id);
+    if (it == contexts_.end()) it = contexts_.emplace(id, sk::VesselContext(id)).first;
+    return it->second;
+  }
+
+  Plan PlanFor(const std::string& id) {
+    Plan plan;
+    const std::string& context = ContextOf(id);
+    bool full_rate = false;
+    for (const Subscription& s : subs_) {
+      if (!ContextMatches(s.context, id, context)) continue;
+      if (!plan.any) plan.mask.assign(s.mask.size(), false);
+      plan.any = true;
+      for (size_t i = 0; i < s.mask.size(); ++i) plan.mask[i] = plan.mask[i] || s.mask[i];
+      // instant and ideal: every change, no faster than minPeriod; fixed: every period.
+      const double rate_ms = s.policy == sk::Policy::kFixed ? s.period_ms : s.min_period_ms;
+      if (rate_ms <= 0) {
+        full_rate = true;
+      } else {
+        plan.hz = std::max(plan.hz, 1000.0 / rate_ms);
+      }
+      if (s.policy != sk::Policy::kInstant) {
+        plan.resend_ms = plan.resend_ms > 0 ? std::min(plan.resend_ms, s.period_ms) : s.period_ms;
+      }
+    }
+    if (full_rate) plan.hz = 0;
+    return plan;
+  }
+
+  // A full reconcile of the registry's twins against the subscriptions, in chunks.
+  void StartScan() {
+    if (scanning_) {
+      rescan_ = true;
+      return;
+    }
+    scanning_ = true;
+    rescan_ = false;
+    scan_ids_ = state_.registry.Ids();
+    scan_index_ = 0;
+    // Twins gone from the registry (a deleted event may still be queued) are forgotten.
+    for (auto it = followed_.begin(); it != followed_.end();) {
+      if (!std::binary_search(scan_ids_.begin(), scan_ids_.end(), it->first)) {
+        by_uid_.erase(it->second.uid);
+        it = followed_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    ContinueScan();
+  }
+
+  void ContinueScan() {
+    if (finished_ || !scanning_) return;
+    scan_waiting_ = false;
+    const size_t end = std::min(scan_ids_.size(), scan_index_ + kTwinsPerLock);
+    for (; scan_index_ < end; ++scan_index_) {
+      if (own_.size() >= kScanBackpressure) {
+        scan_waiting_ = true;  // OnWrite continues once the client has taken them
+        return;
+      }
+      Reconcile(scan_ids_[scan_index_]);
+    }
+    if (scan_index_ < scan_ids_.size()) {
+      net::post(ws_.get_executor(), [self = shared_from_this()] { self->ContinueScan(); });
+      return;
+    }
+    scanning_ = false;
+    scan_ids_.clear();
+    if (rescan_) StartScan();
+  }
+
+  void Reconcile(const std::string& id) {
+    const Plan plan = PlanFor(id);
+    auto it = followed_.find(id);
+    if (!plan.any) {
+      if (it != followed_.end()) {
+        state_.registry.Unsubscribe(id, sink_.get());
+        by_uid_.erase(it->second.uid);
+        followed_.erase(it);
+      }
+      return;
+    }
+    if (it != followed_.end()) {
+      Followed& f = it->second;
+      if (f.hz != plan.hz) {
+        state_.registry.SetRate(id, sink_.get(), plan.hz);
+        f.hz = plan.hz;
+      }
+      sk::PathMask added(plan.mask.size(), false);
+      bool any_added = false;
+      for (size_t i = 0; i < plan.mask.size(); ++i) {
+        added[i] = plan.mask[i] && !(i < f.mask.size() && f.mask[i]);
+        any_added = any_added || added[i];
+      }
+      if (any_added) {
+        if (auto c = CaptureSignalK(state_.registry, id)) {
+          PushOwn(Text(sk::MetaDeltaJson(SignalKInput(*c), added)));
+        }
+      }
+      f.mask = plan.mask;
+      f.all = AllSet(plan.mask);
+      f.resend_ms = plan.resend_ms;
+      return;
+    }
+    auto hello = state_.registry.Subscribe(id, sink_, plan.hz, false, std::nullopt, nullptr);
+    if (!hello) return;  // gone meanwhile, or its subscriber limit: the next scan tries again
+    auto c = CaptureSignalK(state_.registry, id);
+    if (!c) {
+      state_.registry.Unsubscribe(id, sink_.get());
+      return;
+    }
+    // Queued before any of the twin's frames can be written: the own queue goes first.
+    PushOwn(Text(sk::MetaDeltaJson(SignalKInput(*c), plan.mask)));
+    Followed f;
+    f.uid = c->uid;
+    f.hz = plan.hz;
+    f.mask = plan.mask;
+    f.all = AllSet(plan.mask);
+    f.resend_ms = plan.resend_ms;
+    by_uid_[f.uid] = id;
+    followed_.emplace(id, std::move(f));
+    const size_t n = followed_.size();
+    sink_->SetCapacity(StreamSink::kCapacity + 2 * n, StreamSink::kCapacity + 2 * n);
+  }
+
+  void OnDeletedEvent(const std::string& text) {
+    const json event = json::parse(text, nullptr, false);
+    if (event.is_discarded() || !event.contains("twin") || !event["twin"].is_string()) return;
+    const std::string id = event["twin"].get<std::string>();
+    if (auto it = followed_.find(id); it != followed_.end()) {
+      by_uid_.erase(it->second.uid);
+      followed_.erase(it);
+    }
+    contexts_.erase(id);
+  }
+
+  // Every 100 ms: resends for ideal/fixed subscriptions whose twin has been silent (paused) for
+  // their period; every second a scan for twins created since (when anything is subscribed).
+  void ArmHousekeeping() {
+    housekeeping_timer_.expires_after(kHousekeeping);
+    housekeeping_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (ec || self->finished_ || self->closing_ || self->stalled_) return;
+      self->Housekeeping();
+      self->ArmHousekeeping();
+    });
+  }
+
+  void Housekeeping() {
+    const int64_t now = SteadyNowNs();
+    for (auto& [id, f] : followed_) {
+      if (f.resend_ms <= 0 || !f.last || own_.size() >= kScanBackpressure) continue;
+      if (static_cast<double>(now - f.last_sent_ns) >= f.resend_ms * 1e6) {
+        f.last_sent_ns = now;
+        PushOwn(f.last);
+      }
+    }
+    if (++housekeeping_ticks_ % kScanEvery == 0 && !subs_.empty()) StartScan();
+    if (!writing_) DoWrite();
+  }
+
+  // --- client messages -----------------------------------------------------------------------
+
+  bool AllowMessage() {
+    const int64_t now = SteadyNowNs();
+    msg_tokens_ = std::min(kMessageBurst, msg_tokens_ + static_cast<double>(now - msg_last_ns_) *
+                                                            1e-9 * kMessagesPerSecond);
+    msg_last_ns_ = now;
+    if (msg_tokens_ >= 1) {
+      msg_tokens_ -= 1;
+      dropped_messages_ = 0;
+      return true;
+    }
+    ++dropped_messages_;
+    if (now - last_flood_error_ns_ > 1'000'000'000) {
+      last_flood_error_ns_ = now;
+      Answer({429,
+              "more than " + std::to_string(int(kMessagesPerSecond)) +
+                  " messages per second: this one was dropped",
+              {}});
+    }
+    return false;
+  }
+
+  void Answer(const sk::ClientError& error) { PushOwn(Text(sk::ErrorJson(error))); }
+
+  void DoRead() {
+    ws_.async_read(read_buffer_,
+                   beast::bind_front_handler(&SignalKSession::OnRead, shared_from_this()));
+  }
+
+  void OnRead(beast::error_code ec, std::size_t) {
+    if (ec) {
+      if (ec == websocket::error::message_too_big) {
+        state_.log.Debug("signalk message too big", {{"request_id", request_id_}});
+      }
+      return Finish();
+    }
+    const std::string text = beast::buffers_to_string(read_buffer_.data());
+    read_buffer_.consume(read_buffer_.size());
+    if (!AllowMessage()) {
+      if (dropped_messages_ >= kMaxDroppedMessages && !closing_ && !stalled_) {
+        stalled_ = true;
+        close_reason_ = "message flood";
+        state_.log.Info("signalk message flood: closing 1008",
+                        {{"request_id", request_id_}, {"peer", peer_}});
+        sink_->PushClose(websocket::close_code::policy_error, true);
+        ArmCloseTimer();
+      }
+    } else if (!ws_.got_text()) {
+      Answer({400, "client messages are JSON text, not binary", {}});
+    } else {
+      Handle(text);
+    }
+    if (!writing_) DoWrite();
+    if (!finished_) DoRead();
+  }
+
+  void Handle(const std::string& text) {
+    sk::ParsedMessage parsed = sk::ParseClientMessage(text);
+    if (parsed.error) return Answer(*parsed.error);
+    const sk::ClientMessage& msg = *parsed.message;
+    switch (msg.kind) {
+      case sk::ClientMessage::Kind::kKeepalive:
+        return;
+      case sk::ClientMessage::Kind::kSubscribe: {
+        if (subs_.size() + msg.paths.size() > kMaxSubscriptions) {
+          return Answer({400,
+                         "a connection holds at most " + std::to_string(kMaxSubscriptions) +
+                             " subscriptions: unsubscribe first",
+                         {}});
+        }
+        for (const sk::PathSubscription& p : msg.paths) {
+          Subscription s;
+          s.context = msg.context;
+          s.path = p.path;
+          s.mask = sk::MaskFor(p.path);
+          s.policy = p.policy;
+          s.period_ms = p.period_ms.value_or(1000);
+          s.min_period_ms = p.min_period_ms.value_or(0);
+          subs_.push_back(std::move(s));
+        }
+        return StartScan();
+      }
+      case sk::ClientMessage::Kind::kUnsubscribe: {
+        for (const sk::PathSubscription& p : msg.paths) {
+          std::erase_if(subs_, [&](const Subscription& s) {
+            return (msg.context == "*" || s.context == msg.context) &&
+                   (p.path == "*" || s.path == p.path);
+          });
+        }
+        return StartScan();
+      }
+    }
+  }
+
+  // --- writing -------------------------------------------------------------------------------
+
+  void PushOwn(SharedText text) {
+    if (own_.size() >= kMaxOwnQueued) {
+      state_.metrics.frames_dropped_total.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    own_.push_back(std::move(text));
+  }
+
+  void DoWrite() {
+    if (writing_ || finished_ || !accepted_ || closing_) return;
+    SharedText next;
+    while (!next) {
+      if (!own_.empty()) {
+        next = std::move(own_.front());
+        own_.pop_front();
+        break;
+      }
+      StreamItem item;
+      if (!sink_->Pop(item)) {
+        caught_up_ns_ = SteadyNowNs();
+        return;
+      }
+      switch (item.kind) {
+        case StreamItem::Kind::kTelemetry: {
+          auto id = by_uid_.find(item.twin_uid);
+          if (id == by_uid_.end()) break;
+          Followed& f = followed_.at(id->second);
+          if (f.all) {
+            next = std::move(item.text);
+          } else {
+            std::string filtered = FilterDelta(*item.text, f.mask);
+            if (!filtered.empty()) next = Text(std::move(filtered));
+          }
+          if (next) {
+            f.last = next;
+            f.last_sent_ns = SteadyNowNs();
+          }
+          break;
+        }
+        case StreamItem::Kind::kControl:
+          // The twins' hellos and events are shiptwin messages: only `deleted` matters here.
+          if (item.text && item.text->starts_with(kDeletedEventPrefix)) OnDeletedEvent(*item.text);
+          break;
+        case StreamItem::Kind::kClose:
+          return StartClose(item.close_code);
+        case StreamItem::Kind::kReplay:
+        case StreamItem::Kind::kNone:
+          break;
+      }
+    }
+    writing_ = true;
+    in_flight_ = std::move(next);
+    ws_.text(true);
+    ws_.async_write(net::buffer(*in_flight_),
+                    beast::bind_front_handler(&SignalKSession::OnWrite, shared_from_this()));
+  }
+
+  void OnWrite(beast::error_code ec, std::size_t) {
+    writing_ = false;
+    in_flight_.reset();
+    if (ec) return Finish();
+    state_.metrics.frames_sent_total.fetch_add(1, std::memory_order_relaxed);
+    const uint64_t dropped = sink_->dropped();
+    if (dropped == dropped_at_last_write_) caught_up_ns_ = SteadyNowNs();
+    dropped_at_last_write_ = dropped;
+    if (scan_waiting_ && own_.size() < kScanBackpressure / 2) ContinueScan();
+    DoWrite();
+  }
+
+  // --- stall, close, shutdown (as server/websocket_session.cpp) ----------------------------
+
+  void ArmStallTimer() {
+    const double period_s = std::clamp(state_.config.stall_timeout_s / 4, 0.05, 1.0);
+    stall_timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(period_s)));
+    stall_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (ec || self->finished_ || self->closing_) return;
+      const int64_t now = SteadyNowNs();
+      if (!self->writing_ && self->own_.empty() && self->sink_->queued() == 0) {
+        self->caught_up_ns_ = now;
+      }
+      const double behind_s = static_cast<double>(now - self->caught_up_ns_) * 1e-9;
+      if (behind_s > self->state_.config.stall_timeout_s) return self->CloseStalled(behind_s);
+      self->ArmStallTimer();
+    });
+  }
+
+  void CloseStalled(double behind_s) {
+    if (stalled_) return;
+    stalled_ = true;
+    state_.metrics.stream_stall_closes_total.fetch_add(1, std::memory_order_relaxed);
+    state_.log.Info("signalk stream not keeping up: closing 1008", {{"request_id", request_id_},
+                                                                    {"peer", peer_},
+                                                                    {"behind_s", behind_s},
+                                                                    {"dropped", sink_->dropped()}});
+    close_reason_ = "not keeping up: no progress for " +
+                    std::to_string(static_cast<int>(state_.config.stall_timeout_s)) + " s";
+    own_.clear();
+    sink_->PushClose(websocket::close_code::policy_error, true);
+    ArmCloseTimer();
+    if (!writing_) DoWrite();
+  }
+
+  void StartClose(uint16_t code) {
+    closing_ = true;
+    ArmCloseTimer();
+    websocket::close_reason reason(code);
+    if (!close_reason_.empty()) reason.reason = close_reason_;
+    ws_.async_close(reason,
+                    beast::bind_front_handler(&SignalKSession::OnClose, shared_from_this()));
+  }
+
+  void OnClose(beast::error_code) { Finish(); }
+
+  void BeginShutdown() {
+    if (finished_) return;
+    if (!accepted_) {
+      beast::get_lowest_layer(ws_).close();
+      return;
+    }
+    own_.clear();
+    sink_->PushClose(1001, true);
+    ArmCloseTimer();
+    if (!writing_) DoWrite();
+  }
+
+  void ArmCloseTimer() {
+    if (close_timer_armed_) return;
+    close_timer_armed_ = true;
+    close_timer_.expires_after(kCloseGrace);
+    close_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (!ec && !self->finished_) beast::get_lowest_layer(self->ws_).close();
+    });
+  }
+
+  void Finish() {
+    if (finished_) return;
+    finished_ = true;
+    for (const auto& [id, f] : followed_) state_.registry.Unsubscribe(id, sink_.get());
+    followed_.clear();
+    by_uid_.clear();
+    own_.clear();
+    scan_ids_.clear();
+    sink_->Detach();
+    close_timer_.cancel();
+    stall_timer_.cancel();
+    housekeeping_timer_.cancel();
+    state_.connections.Remove(tracker_id_);
+    if (accepted_) {
+      state_.log.Info(
+          "signalk stream closed",
+          {{"request_id", request_id_}, {"peer", peer_}, {"dropped", sink_->dropped()}});
+    }
+  }
+
+  websocket::stream<beast::tcp_stream> ws_;
+  net::io_context::executor_type io_executor_;
+  net::steady_timer close_timer_;
+  net::steady_timer stall_timer_;
+  net::steady_timer housekeeping_timer_;
+  ServerState& state_;
+  StreamTarget target_;
+  std::string peer_;
+  std::string request_id_;
+  std::string self_id_;
+  std::shared_ptr<StreamSink> sink_;
+  WakeSlot wake_slot_;
+  beast::flat_buffer read_buffer_;
+  SharedText in_flight_;
+  std::deque<SharedText> own_;  // hello, meta deltas, answers, resends: written before the sink
+  std::vector<Subscription> subs_;
+  std::map<std::string, Followed> followed_;               // by twin id
+  std::unordered_map<uint64_t, std::string> by_uid_;       // twin uid -> id (the sink's frames)
+  std::unordered_map<std::string, std::string> contexts_;  // twin id -> its context
+  std::vector<std::string> scan_ids_;
+  size_t scan_index_ = 0;
+  bool scanning_ = false;
+  bool rescan_ = false;
+  bool scan_waiting_ = false;  // held back by the own queue (kScanBackpressure)
+  int housekeeping_ticks_ = 0;
+  uint64_t tracker_id_ = 0;
+  bool accepted_ = false;
+  bool writing_ = false;
+  bool closing_ = false;
+  bool finished_ = false;
+  bool close_timer_armed_ = false;
+  bool stalled_ = false;
+  int64_t caught_up_ns_ = 0;
+  uint64_t dropped_at_last_write_ = 0;
+  std::string close_reason_;
+  double msg_tokens_ = kMessageBurst;
+  int64_t msg_last_ns_ = 0;
+  int64_t last_flood_error_ns_ = 0;
+  int dropped_messages_ = 0;
+};
+
+}  // namespace
+
+void StartSignalKSession(beast::tcp_stream&& stream, http::request<http::string_body>&& request,
+                         StreamTarget target, ServerState& state, std::string peer,
+                         std::string request_id) {
+  auto session = std::make_shared<SignalKSession>(std::move(stream), std::move(target), state,
+                                                  std::move(peer), std::move(request_id));
+  session->Run(std::move(request));
+}
+
+}  // namespace shiptwin::server
