@@ -9,14 +9,19 @@ connecting included, deleted ones stopping), the signs of a turn to starboard, a
 read key is enough; discovery and login stay open)."""
 import asyncio
 import json
+import os
 import re
+import sys
 import time
 import unittest
 import uuid
 
 import websockets
 
-from harness import Server, collect, connect, main, recv_json, recv_until, run
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "probe"))
+from harness import Server, collect, connect, main, recv_json, recv_until, run  # noqa: E402
+
+import rawws  # noqa: E402
 
 API = "signalk-api-key-0123456789"
 READ = "signalk-read-key-0123456789"
@@ -373,6 +378,44 @@ class SignalKKeys(unittest.TestCase):
             self.assertEqual(after["context"], ctx)
             st, _, body = s.request("GET", "/signalk/v1/api/vessels/self/name")
             self.assertEqual((st, json.loads(body)), (200, "Bridge"))
+
+
+class SignalKStall(unittest.TestCase):
+    def test_a_stalled_reader_is_closed_with_1008_and_others_go_on(self):
+        stall_s = 3
+        with Server("--no-demo", "--stall-timeout-s", str(stall_s)) as s:
+            for i in range(4):
+                s.create({"seed": i, "telemetry_hz": 50})
+
+            def stall_closes():
+                for line in s.request("GET", "/metrics")[2].decode().splitlines():
+                    if line.startswith("shiptwin_stream_stall_closes_total "):
+                        return float(line.split()[1])
+                raise AssertionError("no stall counter")
+
+            async def go():
+                sock, status, _, rest = rawws.upgrade(s.port, "/signalk/v1/stream?subscribe=all",
+                                                      rcvbuf=4096)
+                self.assertEqual(status, 101)
+                async with connect(f"{s.ws_base}/signalk/v1/stream?subscribe=all") as ws:
+                    await recv_json(ws)
+                    t0 = time.monotonic()
+                    healthy = 0
+                    while stall_closes() < 1 and time.monotonic() - t0 < stall_s + 25:
+                        healthy += len(deltas(await collect(ws, 0.25)))
+                    closed_after = time.monotonic() - t0
+                    healthy_after = len(deltas(await collect(ws, 1.0)))
+                reader = rawws.FrameReader(sock, rest)
+                loop = asyncio.get_running_loop()
+                code = await loop.run_in_executor(None, reader.close_code, 10.0)
+                sock.close()
+                return closed_after, code, healthy, healthy_after
+            closed_after, code, healthy, healthy_after = run(go(), 90)
+            self.assertEqual(stall_closes(), 1)
+            self.assertEqual(code, 1008)
+            self.assertGreater(closed_after, stall_s - 1)
+            self.assertGreater(healthy, 50)
+            self.assertGreater(healthy_after, 50)  # 4 twins x 50 Hz, still flowing
 
 
 if __name__ == "__main__":
