@@ -105,8 +105,8 @@ std::vector<FieldSpec> SignalKStreamQuery() {
   subscribe.enum_values = {"self", "all", "none"};
   subscribe.default_json = "\"self\"";
   FieldSpec cached = Query("sendCachedValues", FieldType::kEnum,
-                           "true or false: accepted; each vessel's values follow its meta delta "
-                           "with the twin's next telemetry frame either way");
+                           "true: each vessel's current values follow its meta delta at once; "
+                           "false: its values start with the twin's next telemetry frame");
   cached.enum_values = {"true", "false"};
   cached.default_json = "\"true\"";
   FieldSpec meta = Query("sendMeta", FieldType::kEnum,

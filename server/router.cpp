@@ -850,6 +850,9 @@ std::variant<StreamTarget, HttpResponse> Router::ResolveStream(const HttpRequest
     if (checked->contains("subscribe")) {
       t.signalk_subscribe = (*checked)["subscribe"].get<std::string>();
     }
+    if (checked->contains("sendCachedValues")) {
+      t.signalk_cached_values = (*checked)["sendCachedValues"].get<std::string>() == "true";
+    }
   }
   if (t.route == api::RouteId::kStreamTwin) {
     size_t subscribers = 0;

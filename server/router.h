@@ -80,6 +80,7 @@ struct StreamTarget {
   double hz = 0;        // 0 = the twin's telemetry rate
   std::optional<uint64_t> since_seq;
   std::string signalk_subscribe = "self";  // kSignalKStream: ?subscribe= (self, all, none)
+  bool signalk_cached_values = true;       // kSignalKStream: ?sendCachedValues=
 };
 
 // Query string parameters, percent-decoded, in order.

@@ -289,9 +289,10 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
         added[i] = plan.mask[i] && !(i < f.mask.size() && f.mask[i]);
         any_added = any_added || added[i];
       }
-      if (any_added) {
+      if (any_added || plan.mask != f.mask) {
         if (auto c = CaptureSignalK(state_.registry, id)) {
-          PushOwn(Text(sk::MetaDeltaJson(SignalKInput(*c), added)));
+          if (any_added) PushOwn(Text(sk::MetaDeltaJson(SignalKInput(*c), added)));
+          f.last = LastValues(*c, plan.mask);
         }
       }
       f.mask = plan.mask;
@@ -306,9 +307,14 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
       state_.registry.Unsubscribe(id, sink_.get());
       return;
     }
-    // Queued before any of the twin's frames can be written: the own queue goes first.
+    // Queued before any of the twin's frames can be written: the own queue goes first. Then
+    // the values it has now (sendCachedValues, default true); they are also what ideal and
+    // fixed resend while the twin is silent.
     PushOwn(Text(sk::MetaDeltaJson(SignalKInput(*c), plan.mask)));
     Followed f;
+    f.last = LastValues(*c, plan.mask);
+    f.last_sent_ns = SteadyNowNs();
+    if (target_.signalk_cached_values && f.last) PushOwn(f.last);
     f.uid = c->uid;
     f.hz = plan.hz;
     f.mask = plan.mask;
@@ -318,6 +324,11 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
     followed_.emplace(id, std::move(f));
     const size_t n = followed_.size();
     sink_->SetCapacity(StreamSink::kCapacity + 2 * n, StreamSink::kCapacity + 2 * n);
+  }
+
+  static SharedText LastValues(const SignalKCapture& c, const sk::PathMask& mask) {
+    std::string delta = sk::DeltaJson(SignalKInput(c), mask);
+    return delta.empty() ? nullptr : Text(std::move(delta));
   }
 
   void OnDeletedEvent(const std::string& text) {

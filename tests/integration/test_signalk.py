@@ -283,6 +283,40 @@ class SignalK(unittest.TestCase):
         self.assertGreaterEqual(len(got), 6)
         self.s.request("DELETE", f"/api/v1/twins/{tid}")
 
+    def test_a_paused_twin_is_resent_by_fixed_and_ideal_not_instant(self):
+        tid = self.s.create({"name": "paused", "telemetry_hz": 10})["id"]
+        self.s.json("POST", f"/api/v1/twins/{tid}/pause", expect=200)
+
+        async def count(policy):
+            async with self.ws("?subscribe=none") as ws:
+                await recv_json(ws)
+                await ws.send(json.dumps({"context": context(tid), "subscribe": [
+                    {"path": "navigation.headingTrue", "policy": policy, "period": 300}]}))
+                await collect(ws, 0.5)
+                return deltas(await collect(ws, 2.4))
+        async def cached(flag):
+            async with self.ws(f"?subscribe=none&sendCachedValues={flag}") as ws:
+                await recv_json(ws)
+                await ws.send(json.dumps({"context": context(tid), "subscribe": [
+                    {"path": "*", "policy": "instant"}]}))
+                return [d for d in deltas(await collect(ws, 1.5)) if is_values(d)]
+        try:
+            fixed, ideal, instant = (run(count(p)) for p in ("fixed", "ideal", "instant"))
+            with_cache, without = run(cached("true")), run(cached("false"))
+        finally:
+            self.s.request("DELETE", f"/api/v1/twins/{tid}")
+        # The last values every 300 ms while nothing changes (about 8 in 2.4 s), the same
+        # values each time; instant sends only changes, and a paused twin has none.
+        for got in (fixed, ideal):
+            self.assertGreaterEqual(len(got), 4)
+            self.assertLessEqual(len(got), 12)
+            self.assertEqual(len({json.dumps(d, sort_keys=True) for d in got}), 1)
+        self.assertEqual(instant, [])
+        # sendCachedValues: the values the paused twin has, once, after the meta delta.
+        self.assertEqual(len(with_cache), 1)
+        self.assertIn("navigation.position", values_of(with_cache[0]))
+        self.assertEqual(without, [])
+
     def test_stream_options(self):
         def status(query):
             async def go():
