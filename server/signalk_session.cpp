@@ -234,15 +234,20 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
     rescan_ = false;
     scan_ids_ = state_.registry.Ids();
     scan_index_ = 0;
-    // Twins gone from the registry (a deleted event may still be queued) are forgotten.
+    // Twins gone from the registry (a deleted event may still be queued) are forgotten, and so
+    // are their cached contexts (the cache holds at most the twins alive at the last scan).
+    auto gone = [&](const std::string& id) {
+      return !std::binary_search(scan_ids_.begin(), scan_ids_.end(), id);
+    };
     for (auto it = followed_.begin(); it != followed_.end();) {
-      if (!std::binary_search(scan_ids_.begin(), scan_ids_.end(), it->first)) {
+      if (gone(it->first)) {
         by_uid_.erase(it->second.uid);
         it = followed_.erase(it);
       } else {
         ++it;
       }
     }
+    std::erase_if(contexts_, [&](const auto& entry) { return gone(entry.first); });
     ContinueScan();
   }
 
