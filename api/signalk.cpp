@@ -34,13 +34,6 @@ double WrapPi(double a) {
   return std::isfinite(w) ? w - std::numbers::pi : w;
 }
 
-// The rate of change of heading: psi_dot = r cos(phi) in the paper's kinematics, r in MSS's
-// (core/ship_model.h).
-double HeadingRate(const core::TelemetrySample& s, const core::TwinConfig& c) {
-  return c.vessel.variant == core::ModelVariant::kPaper ? s.r_rad_s * std::cos(s.phi_rad)
-                                                        : s.r_rad_s;
-}
-
 double SignificantWaveHeight(const core::SeaConfig& sea) {
   return sea.custom ? sea.hs_m : core::SeaStatePresetFor(sea.sea_state).hs_m;
 }
@@ -79,7 +72,7 @@ const std::vector<Row>& Table() {
       {{"navigation.rateOfTurn", "rad/s",
         "Rate of turn, +ve is change to starboard: the model's psi_dot (r cos(phi) in the "
         "paper's kinematics, r in MSS's)"},
-       [](const VesselInput& in) { return Number(HeadingRate(in.sample, in.config)); }},
+       [](const VesselInput& in) { return Number(in.sample.rot_rad_s); }},
       {{"navigation.attitude", "rad",
         "Attitude: roll = phi (+ve is list to starboard), yaw = psi wrapped to [-pi, pi) (+ve "
         "to starboard of north); pitch is not sent (the model has no pitch)"},

@@ -126,7 +126,7 @@ TEST(SignalKDelta, CarriesEveryPathOfTheTableWithItsValue) {
   EXPECT_NEAR(value("navigation.attitude")["yaw"].get<double>(), 7.0 - two_pi, 1e-12);
   EXPECT_FALSE(value("navigation.attitude").contains("pitch"));
   EXPECT_DOUBLE_EQ(value("navigation.attitude")["roll"].get<double>(), 0.1);
-  EXPECT_DOUBLE_EQ(value("navigation.rateOfTurn").get<double>(), -0.002 * std::cos(0.1));
+  EXPECT_DOUBLE_EQ(value("navigation.rateOfTurn").get<double>(), s.rot_rad_s);  // core's psi_dot
   EXPECT_DOUBLE_EQ(value("steering.rudderAngle").get<double>(), -0.04);
   EXPECT_DOUBLE_EQ(value("steering.rudderAngleTarget").get<double>(), -0.05);
   EXPECT_NEAR(value("steering.autopilot.target.headingTrue").get<double>(), DegToRad(10), 1e-15);
@@ -134,10 +134,10 @@ TEST(SignalKDelta, CarriesEveryPathOfTheTableWithItsValue) {
   EXPECT_DOUBLE_EQ(value("shiptwin.fins.force").get<double>(), 1.25e4);
   EXPECT_EQ(value("shiptwin.status"), "paused");
   EXPECT_DOUBLE_EQ(value("shiptwin.sea.significantWaveHeight").get<double>(), 0.0);
-  // MSS kinematics: psi_dot = r.
-  core::TwinConfig mss = c;
-  mss.vessel.variant = core::ModelVariant::kMss;
-  EXPECT_DOUBLE_EQ(PathValue(*PathIndex("navigation.rateOfTurn"), {"demo", "", s, mss, 0}), -0.002);
+  EXPECT_DOUBLE_EQ(value("navigation.speedThroughWater").get<double>(), s.u_mps);
+  EXPECT_DOUBLE_EQ(value("navigation.speedOverGround").get<double>(), s.sog_mps);
+  EXPECT_NEAR(value("navigation.position")["latitude"].get<double>(), -33.85, 1e-12);
+  EXPECT_NEAR(value("navigation.courseOverGroundTrue").get<double>(), s.cog_rad, 1e-15);
 }
 
 TEST(SignalKDelta, HeadingWrapsIntoZeroTwoPiForAnyUnwrappedHeading) {
@@ -370,7 +370,9 @@ TEST(SignalKSigns, TurnToStarboardExportsStarboardSigns) {
       const double rot = PathValue(*PathIndex("navigation.rateOfTurn"), in).get<double>();
       EXPECT_DOUBLE_EQ(rudder, -s.delta_rad);
       EXPECT_DOUBLE_EQ(target, -s.delta_cmd_rad);
-      // psi_dot and r have one sign (cos(phi) > 0 at any roll the model survives).
+      // rateOfTurn is the model's psi_dot: r cos(phi) in the paper's kinematics (the default),
+      // of r's sign (cos(phi) > 0 at any roll the model survives).
+      EXPECT_NEAR(rot, s.r_rad_s * std::cos(s.phi_rad), 1e-12) << i;
       EXPECT_TRUE(rot == 0 || (rot > 0) == (s.r_rad_s > 0)) << i;
       rudder_starboard = rudder_starboard || rudder > 0.01;
       turning_starboard = turning_starboard || rot > 1e-3;
