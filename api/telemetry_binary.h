@@ -40,8 +40,10 @@ namespace shiptwin::api {
 inline constexpr std::string_view kStreamProtocolBinary = "shiptwin.bin.v1";
 inline constexpr std::string_view kStreamProtocolJson = "shiptwin.json.v1";
 
-// kNmea: NMEA 0183 sentence sets (api/nmea.h), the streams of GET .../nmea and --nmea-port.
-enum class StreamFormat : uint8_t { kJson, kBinary, kNmea };
+// kSignalK: the Signal K delta (api/signalk.h) of the Signal K stream, which negotiates no
+// subprotocol (server/signalk_session.h); kNmea: NMEA 0183 sentence sets (api/nmea.h), the
+// streams of GET .../nmea and --nmea-port.
+enum class StreamFormat : uint8_t { kJson, kBinary, kSignalK, kNmea };
 
 struct StreamProtocolChoice {
   StreamFormat format = StreamFormat::kJson;

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "api/nmea.h"
+#include "api/signalk.h"
 #include "api/telemetry_binary.h"
 
 namespace shiptwin::server {
@@ -71,21 +72,33 @@ void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& met
   if (entry.subscribers.empty()) return;
   const double telemetry_hz = entry.twin.config().telemetry_hz;
   // At most one serialisation per format, made when the first subscriber wanting it is found.
-  SharedText json_frame, binary_frame, nmea_frame;
+  SharedText json_frame, binary_frame, signalk_frame, nmea_frame;
   for (const Subscription& s : entry.subscribers) {
     if (sample.seq < s.min_seq) continue;
     if (sample.seq % StreamStride(telemetry_hz, s.hz) != 0) continue;
     const api::StreamFormat format = s.sink->format();
-    SharedText& frame = format == api::StreamFormat::kBinary ? binary_frame
-                        : format == api::StreamFormat::kNmea ? nmea_frame
-                                                             : json_frame;
+    SharedText& frame = format == api::StreamFormat::kBinary    ? binary_frame
+                        : format == api::StreamFormat::kSignalK ? signalk_frame
+                        : format == api::StreamFormat::kNmea    ? nmea_frame
+                                                                : json_frame;
     if (!frame) {
-      frame = std::make_shared<const std::string>(
-          format == api::StreamFormat::kBinary
-              ? api::TelemetryFrameBinary(entry.identity.id, sample, wall_unix_ns)
-          : format == api::StreamFormat::kNmea
-              ? api::NmeaSentenceSet(sample, wall_unix_ns)
-              : api::TelemetryFrameJson(entry.identity.id, sample, wall_unix_ns));
+      switch (format) {
+        case api::StreamFormat::kBinary:
+          frame = std::make_shared<const std::string>(
+              api::TelemetryFrameBinary(entry.identity.id, sample, wall_unix_ns));
+          break;
+        case api::StreamFormat::kSignalK:
+          frame = std::make_shared<const std::string>(api::signalk::DeltaJson(
+              {entry.identity.id, entry.identity.name, sample, entry.twin.config(), wall_unix_ns}));
+          break;
+        case api::StreamFormat::kNmea:
+          frame = std::make_shared<const std::string>(api::NmeaSentenceSet(sample, wall_unix_ns));
+          break;
+        case api::StreamFormat::kJson:
+          frame = std::make_shared<const std::string>(
+              api::TelemetryFrameJson(entry.identity.id, sample, wall_unix_ns));
+          break;
+      }
     }
     s.sink->PushTelemetry(frame, entry.uid, sample.seq);
   }
