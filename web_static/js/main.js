@@ -11,6 +11,7 @@ import { Fleet } from './fleet.js';
 import { Watch } from './watch.js';
 import { Controls } from './controls.js';
 import { Forecast } from './forecast.js';
+import { ConnectPanel } from './interop.js';
 import { ContractLoader } from './contract.js';
 import { $, say, setText } from './format.js';
 
@@ -40,6 +41,7 @@ async function boot() {
   app.watch = new Watch(app, app.charts, app.instruments);
   app.controls = new Controls(app);
   app.forecast = new Forecast(app);
+  app.connect = new ConnectPanel(app.contract);
 
   app.onSocketState = (name, st) => { app.sockets[name] = { ...st, since: Date.now() }; renderConnection(); };
   app.onRestOk = () => { if (app.restDown) { app.restDown = null; renderConnection(); } };
@@ -54,6 +56,7 @@ async function boot() {
     if (!id || app.watch.id === id) return;
     history.replaceState(null, '', `#twin=${encodeURIComponent(id)}`);
     app.watch.start(id);
+    app.connect.setTwin(id);
     app.fleet.markWatched();
   };
   app.unwatch = reason => {
@@ -62,6 +65,7 @@ async function boot() {
     app.instruments.clear();
     app.controls.sync(null);
     app.forecast.sync(null);
+    app.connect.setTwin(null);
     setText($('w-name'), 'No twin selected');
     setText($('w-status'), '—');
     $('w-status').className = 'badge';

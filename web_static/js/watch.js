@@ -288,6 +288,7 @@ export class Watch {
     setText($('rsr-now'), plainRsr(f.rsr_roll_pct, mode));
 
     this.instruments.update(f, this.view ? this.view.sea_effective : null);
+    if (this.app.connect) this.app.connect.update(f);
     this.renderRuntime();
   }
 
