@@ -49,6 +49,7 @@ installs it there).
 import json
 import math
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -67,9 +68,11 @@ TWIN = "demo"
 OTHER = "interop-second"
 TURN_DEG = 40.0
 # NMEA sentence resolution, half a unit of the last decimal shiptwin writes (docs/api.md, NMEA
-# 0183): heading, rudder 0.1 deg; rate of turn 0.1 deg/min; latitude/longitude 0.0001 minute.
+# 0183): heading, course, rudder 0.1 deg; rate of turn 0.1 deg/min; latitude/longitude 0.0001
+# minute; speeds 0.01 knot.
 NMEA_HALF_UNIT = {"heading": math.radians(0.05) + 1e-9, "rot": math.radians(0.05) / 60 + 1e-9,
-                  "rudder": math.radians(0.05) + 1e-9, "pos_deg": 0.00005 / 60 + 1e-9}
+                  "rudder": math.radians(0.05) + 1e-9, "pos_deg": 0.00005 / 60 + 1e-9,
+                  "speed_mps": 0.005 * 1852 / 3600 + 1e-9}
 # signalk-server stamps HDT/ROT/RSA when it parses them: allow this much wall time between the
 # frame's tick and that stamp (sentence interval + TCP + signalk-server's pipeline on a loaded
 # 2-core machine) on top of one telemetry period.
@@ -185,6 +188,7 @@ class SignalKServer:
                 self.proc.wait(5)
         self.log.close()
         self.sock.close()
+        shutil.rmtree(self.dir, ignore_errors=True)
 
 
 def provider(pid, data_type, **sub):
@@ -207,6 +211,7 @@ class SignalKServerInterop(unittest.TestCase):
         cls.nmea_port = free_port()
         cls.st = Server("--nmea-port", str(cls.nmea_port))
         cls.sk = None
+        cls.snapshots = []
         try:
             cls._start()
         except BaseException:
@@ -221,6 +226,9 @@ class SignalKServerInterop(unittest.TestCase):
         view = st.json("GET", f"/api/v1/twins/{TWIN}", expect=200)[2]
         cls.telemetry_hz = float(view["config"]["telemetry_hz"])
         cls.period_s = 1.0 / cls.telemetry_hz
+        # The rate of turn both interfaces export is the heading rate psi_dot: r cos(phi) with
+        # the paper's kinematics, r with MSS's (docs/physics.md).
+        cls.paper_kinematics = view["config"]["model_variant"] == "paper"
         status, ctype, self_ctx = http_json(st.base + "/signalk/v1/api/self")
         assert status == 200 and "application/json" in ctype, (status, ctype)
         cls.self_ctx = self_ctx
@@ -270,11 +278,20 @@ class SignalKServerInterop(unittest.TestCase):
         deadline = time.monotonic() + 60
         while True:
             state = st.json("GET", f"/api/v1/twins/{TWIN}", expect=200)[2]["state"]
-            if state["r_deg_s"] > 0.2 and state["delta_deg"] < -1.0:
+            if state["r_deg_s"] > 0.5 and state["delta_deg"] < -2.0:
                 break
             if time.monotonic() > deadline:
                 raise AssertionError(f"the twin does not turn to starboard: {state}")
             time.sleep(0.2)
+        # Well into the turn (the values signalk-server holds are at most a second or two old):
+        # ROUNDS reads of signalk-server's self tree, each followed by shiptwin's history.
+        time.sleep(1.0)
+        cls.snapshots = []
+        for _ in range(ROUNDS):
+            tree = cls.sk.api("vessels/self")
+            body = st.json("GET", f"/api/v1/twins/{TWIN}/telemetry?last_s=60", expect=200)[2]
+            cls.snapshots.append((tree, [(f["tick_wall_unix_ns"] / 1e9, f) for f in body["items"]]))
+            time.sleep(0.3)
 
     @classmethod
     def _stop(cls):
@@ -310,12 +327,11 @@ class SignalKServerInterop(unittest.TestCase):
         return best
 
     def rounds(self):
-        """ROUNDS consistent reads: signalk-server's self tree, then shiptwin's history."""
-        for _ in range(ROUNDS):
-            tree = self.sk.api("vessels/self")
-            frames = self.frames()
+        """The reads taken during the turn: signalk-server's self tree, then shiptwin's history."""
+        self.assertEqual(len(self.snapshots), ROUNDS)
+        for tree, frames in self.snapshots:
+            self.assertTrue(frames, "no telemetry history")
             yield tree, frames
-            time.sleep(0.5)
 
     def values(self, tree, path, prefix):
         found = {s: v for s, v in by_source(leaf_at(tree, path)).items() if s.startswith(prefix)}
@@ -326,6 +342,10 @@ class SignalKServerInterop(unittest.TestCase):
             self.assertGreater(ts, self.turn_wall_s, f"{path} from {src} is older than the turn: {v}")
         return found
 
+    def psi_dot(self, f):
+        r = math.radians(f["r_deg_s"])
+        return r * math.cos(math.radians(f["phi_deg"])) if self.paper_kinematics else r
+
     # ---- the checks
 
     def test_signal_k_path_values_units_signs_and_timing(self):
@@ -333,10 +353,11 @@ class SignalKServerInterop(unittest.TestCase):
         rad = math.radians
         checks = [
             ("navigation.headingTrue", lambda f: rad(f["psi_deg"] % 360.0), 1e-6, True),
-            ("navigation.rateOfTurn", lambda f: rad(f["r_deg_s"]), 1e-6, False),
+            ("navigation.rateOfTurn", self.psi_dot, 1e-6, False),
             ("steering.rudderAngle", lambda f: -rad(f["delta_deg"]), 1e-6, False),
             ("navigation.courseOverGroundTrue", lambda f: rad(f["cog_deg"]), 1e-6, True),
             ("navigation.speedOverGround", lambda f: f["sog_mps"], 1e-6, False),
+            ("navigation.speedThroughWater", lambda f: f["u_mps"], 1e-6, False),
         ]
         rolls = []
         for tree, frames in self.rounds():
@@ -370,8 +391,14 @@ class SignalKServerInterop(unittest.TestCase):
         checks = [
             ("navigation.headingTrue", lambda f: rad(f["psi_deg"] % 360.0),
              NMEA_HALF_UNIT["heading"], True),
-            ("navigation.rateOfTurn", lambda f: rad(f["r_deg_s"]), NMEA_HALF_UNIT["rot"], False),
+            ("navigation.rateOfTurn", self.psi_dot, NMEA_HALF_UNIT["rot"], False),
             ("steering.rudderAngle", lambda f: -rad(f["delta_deg"]), NMEA_HALF_UNIT["rudder"],
+             False),
+            ("navigation.courseOverGroundTrue", lambda f: rad(f["cog_deg"]),
+             NMEA_HALF_UNIT["heading"], True),
+            ("navigation.speedOverGround", lambda f: f["sog_mps"], NMEA_HALF_UNIT["speed_mps"],
+             False),
+            ("navigation.speedThroughWater", lambda f: f["u_mps"], NMEA_HALF_UNIT["speed_mps"],
              False),
         ]
         for tree, frames in self.rounds():
