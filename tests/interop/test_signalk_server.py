@@ -19,7 +19,7 @@ providers of its settings.json (@signalk/streams 6.0 "providers/simple"):
   `?subscribe=all`, every twin a vessel `vessels.urn:mrn:signalk:uuid:<twin UUID>` of its own.
 
 So signalk-server's self carries the demo twin twice, once per path; its REST API answers a
-value with `values` keyed by source (`shiptwin-sk.127.0.0.1:<port>`, `shiptwin-nmea.<talker>`),
+value with `values` keyed by source (`shiptwin-sk.XX`, `shiptwin-nmea.<talker>`),
 and the test reads each path's value per source.
 
 After a course change to starboard (`PUT /heading`, 40° to starboard), the test reads
@@ -255,7 +255,9 @@ class SignalKServerInterop(unittest.TestCase):
                 provider("shiptwin-all", "SignalK", type="ws", host="127.0.0.1", port=st.port),
             ]}
         cls.sk = SignalKServer(config, defaults={"vessels": {"self": {"name": "bridge"}}})
-        cls.sk_source = f"shiptwin-sk.127.0.0.1:{st.port}"
+        # signalk-server names a Signal K provider's values by the delta's `source` object, its
+        # label replaced by the provider id: "shiptwin-sk.XX" (XX: no talker).
+        cls.sk_source = "shiptwin-sk.XX"
         # Both feeds of self arrive (bounded): a heading from each provider.
         deadline = time.monotonic() + 90
         while True:
@@ -410,12 +412,15 @@ class SignalKServerInterop(unittest.TestCase):
                     if path in ("navigation.rateOfTurn", "steering.rudderAngle"):
                         self.assertGreater(v["value"], 0, f"{path} after a turn to starboard: {v}")
             for src, v in self.values(tree, "navigation.position", "shiptwin-nmea.").items():
-                ts = iso_to_unix(v["timestamp"])  # RMC/GGA: the sentence's own UTC time
+                # RMC and GGA (one source, talker GP) stamp the position with the sentence's
+                # own UTC time; signalk-server's GGA hook drops its fraction of a second, so the
+                # frame may be up to 1 s after that stamp.
+                ts = iso_to_unix(v["timestamp"])
                 tol = NMEA_HALF_UNIT["pos_deg"]
                 self.check(f"latitude ({src})", v["value"]["latitude"], ts, frames,
-                           lambda f: f["lat_deg"], tol, before, T)
+                           lambda f: f["lat_deg"], tol, before, T + 1.0)
                 self.check(f"longitude ({src})", v["value"]["longitude"], ts, frames,
-                           lambda f: f["lon_deg"], tol, before, T)
+                           lambda f: f["lon_deg"], tol, before, T + 1.0)
 
     def test_roll_reaches_signalk_server_over_signal_k_not_nmea(self):
         # shiptwin writes THS and XDR roll on the TCP port ...
