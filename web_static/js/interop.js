@@ -200,8 +200,8 @@ export class ConnectPanel {
   // The derived vessel key when the server has that vessel, else null.
   async confirmedKey(id) {
     if (this.keys.has(id)) return this.keys.get(id);
-    const key = vesselKey(id);
-    const answer = await request('GET', `/signalk/v1/api/vessels/${encodeURIComponent(key)}/uuid`).then(r => r.data, () => null);
+    const key = vesselKey(id);   // letters, digits, ':' and '-': nothing to escape in a path
+    const answer = await request('GET', `/signalk/v1/api/vessels/${key}/uuid`).then(r => r.data, () => null);
     const known = answer === key ? key : null;
     if (known) this.keys.set(id, known);
     return known;
