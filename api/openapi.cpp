@@ -378,6 +378,26 @@ json Components() {
                           {"api_version", {{"type", "string"}}},
                           {"schema_version", {{"type", "string"}}},
                           {"build", {{"type", "object"}}}}}};
+  // GET /nmea: the NMEA 0183 sources (docs/api.md "NMEA 0183").
+  schemas["NmeaInfo"] = {
+      {"type", "object"},
+      {"required", {"tcp", "default_hz", "min_hz", "max_hz"}},
+      {"additionalProperties", false},
+      {"properties",
+       {{"tcp",
+         {{"type", "object"},
+          {"nullable", true},
+          {"required", {"host", "port", "twin", "hz"}},
+          {"additionalProperties", false},
+          {"properties",
+           {{"host", {{"type", "string"}, {"description", "The address the port binds"}}},
+            {"port", {{"type", "integer"}, {"minimum", 1}, {"maximum", 65535}}},
+            {"twin", {{"type", "string"}, {"description", "The twin it streams"}}},
+            {"hz", {{"type", "number"}, {"description", "Sentence sets per second"}}}}},
+          {"description", "The --nmea-port TCP source; null when the server has none"}}},
+        {"default_hz", {{"type", "number"}, {"description", "GET /twins/{id}/nmea without hz"}}},
+        {"min_hz", {{"type", "number"}}},
+        {"max_hz", {{"type", "number"}}}}}};
   // GET /sea-states: the presets a configuration's sea.sea_state names (api/sea_states.h).
   schemas["SeaStatePreset"] = {
       {"type", "object"},

@@ -290,6 +290,10 @@ const std::vector<Route>& BuildRoutes() {
           .Answer(200, "", "text/plain; charset=us-ascii")
           .Query(NmeaQuery())
           .Errors({400, 404, 422, 429}),
+      R(RouteId::kNmeaInfo, M::kGet, "/api/v1/nmea", "getNmeaInfo", "meta",
+        "How this server serves NMEA 0183: the --nmea-port TCP source (address, port, twin, "
+        "rate) or null, and the HTTP stream's rates")
+          .Answer(200, "NmeaInfo"),
       R(RouteId::kGetOpenApi, M::kGet, "/api/v1/openapi.json", "getOpenApi", "meta",
         "This OpenAPI 3 document")
           .Answer(200, "OpenApiDocument"),

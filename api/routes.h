@@ -48,6 +48,7 @@ enum class RouteId {
   kStreamTwin,   // WebSocket upgrade
   kStreamFleet,  // WebSocket upgrade
   kNmeaTwin,     // chunked text/plain stream of NMEA 0183 sentences
+  kNmeaInfo,     // how this server serves NMEA 0183 (the TCP port, the rates)
   kGetOpenApi,
   kGetVersion,
   kGetSeaStates,

@@ -312,6 +312,19 @@ HttpResponse Router::Dispatch(const api::Route& route, const std::string& id, co
       return JsonResponse(200, api::VersionJson());
     case RouteId::kGetSeaStates:
       return JsonResponse(200, api::SeaStatesJson());
+    case RouteId::kNmeaInfo: {
+      nlohmann::json tcp = nullptr;
+      if (ctx_.nmea_tcp_port > 0) {
+        tcp = {{"host", ctx_.nmea_tcp_host},
+               {"port", ctx_.nmea_tcp_port},
+               {"twin", ctx_.nmea_tcp_twin},
+               {"hz", ctx_.nmea_tcp_hz}};
+      }
+      return JsonResponse(200, {{"tcp", tcp},
+                                {"default_hz", api::kNmeaDefaultHz},
+                                {"min_hz", api::kNmeaMinHz},
+                                {"max_hz", api::kNmeaMaxHz}});
+    }
     case RouteId::kLivez:
       return JsonResponse(200, {{"status", "live"}});
     case RouteId::kReadyz: {

@@ -70,6 +70,11 @@ struct RouterContext {
   const std::atomic<bool>* stopping = nullptr;
   // --signalk-self: the twin that is the Signal K self vessel ("" = "demo").
   std::string signalk_self{};
+  // --nmea-port's TCP source for GET /api/v1/nmea (port 0 = none).
+  std::string nmea_tcp_host{};
+  int nmea_tcp_port = 0;
+  std::string nmea_tcp_twin{};
+  double nmea_tcp_hz = 0;
 };
 
 // A WebSocket upgrade the router accepted: which stream, for which twin, and its options from

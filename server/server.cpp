@@ -131,7 +131,9 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
   Router router(RouterContext{registry, metrics, static_files, ready, config.history_s,
                               std::max<int64_t>(2, 2 * config.sim_threads), version,
                               config.forecast_cpu_budget_s, config.max_forecast_cpu_s, &draining,
-                              config.signalk_self});
+                              config.signalk_self,
+                              config.nmea_port > 0 ? NmeaTcpHost(config) : std::string(),
+                              config.nmea_port, NmeaTcpTwin(config), config.nmea_hz});
   SecurityPolicy security(config);
   RateLimiter rate_limiter(config.rate_limit_rps);
   const std::vector<std::string> trusted_proxies = SplitList(config.trusted_proxy);

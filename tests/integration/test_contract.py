@@ -158,6 +158,7 @@ class ContractTest(unittest.TestCase):
         c("GET", "/readyz", 200)
         c("GET", "/metrics", 200)
         c("GET", "/api/v1/version", 200)
+        self.assertIsNone(c("GET", "/api/v1/nmea", 200)["tcp"])  # no --nmea-port here
         presets = c("GET", "/api/v1/sea-states", 200)["items"]
         self.assertEqual([p["sea_state"] for p in presets], list(range(len(presets))))
         # Create, read, list, change.

@@ -487,6 +487,11 @@ class NmeaTcpTest(unittest.TestCase):
         port = free_port()
         with Server("--nmea-port", str(port), "--nmea-max-clients", "2") as s:
             self.assertIn(f"listening nmea tcp://127.0.0.1:{port}", s.stdout_lines)
+            # GET /api/v1/nmea says where the port is and what it streams.
+            info = s.json("GET", "/api/v1/nmea", expect=200)[2]
+            self.assertEqual(info["tcp"], {"host": "127.0.0.1", "port": port, "twin": "demo",
+                                           "hz": 10})
+            self.assertEqual((info["default_hz"], info["min_hz"], info["max_hz"]), (10, 0.1, 50))
             a = socket.create_connection(("127.0.0.1", port), timeout=10)
             b = socket.create_connection(("127.0.0.1", port), timeout=10)
             try:
@@ -528,6 +533,8 @@ class NmeaTcpTest(unittest.TestCase):
             c = socket.create_connection(("127.0.0.1", port), timeout=10)
             self.assertTrue(wait_closed(c, 5.0))
             c.close()
+            self.assertEqual(s.json("GET", "/api/v1/nmea", expect=200)[2]["tcp"],
+                             {"host": "127.0.0.1", "port": port, "twin": "bench", "hz": 5})
             s.json("PUT", "/api/v1/twins/bench", {"seed": 2}, expect=201)
             c = socket.create_connection(("127.0.0.1", port), timeout=10)
             try:

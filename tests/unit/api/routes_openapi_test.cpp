@@ -57,6 +57,7 @@ TEST(Routes, TheContractsRoutesAndNoOthers) {
       {"GET", "/signalk/v1/api/vessels"},
       {"GET", "/signalk/v1/api/vessels/{vessel}"},
       {"GET", "/signalk/v1/api/vessels/{vessel}/{path}"},
+      {"GET", "/api/v1/nmea"},
       {"GET", "/signalk/v1/api/self"},
       {"GET", "/signalk/v1/api/sources"},
       {"GET", "/signalk/v1/stream"},

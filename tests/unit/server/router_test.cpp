@@ -136,6 +136,8 @@ std::string HandlerMark(api::RouteId id) {
       return "WebSocket endpoint";
     case RouteId::kNmeaTwin:
       return "";  // the stream's 200 has no body here (the HTTP session streams it)
+    case RouteId::kNmeaInfo:
+      return "\"tcp\":null";  // the test's router has no --nmea-port
     case RouteId::kGetOpenApi:
       return "\"openapi\"";
     case RouteId::kGetVersion:
@@ -216,9 +218,9 @@ TEST_F(RouterTest, EveryRouteOfTheTableIsDispatched) {
         << route.path << ": " << res.body.substr(0, 300);
     dispatched.push_back(route.id);
   }
-  // Every row was visited, each once (35 routes today).
+  // Every row was visited, each once (36 routes today).
   ASSERT_EQ(dispatched.size(), api::Routes().size());
-  EXPECT_EQ(dispatched.size(), 35u);
+  EXPECT_EQ(dispatched.size(), 36u);
   for (size_t i = 0; i < dispatched.size(); ++i) {
     EXPECT_EQ(std::count(dispatched.begin(), dispatched.end(), dispatched[i]), 1) << i;
   }
