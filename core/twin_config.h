@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <string_view>
 
 #include "core/controllers.h"
@@ -153,6 +154,101 @@ struct InitialState {
   }
 };
 
+// Where a twin's motion comes from: its own waves (simulated) or a ship's measurements
+// (measured: core/estimator.h; docs/estimator.md).
+enum class TwinSource { kSimulated, kMeasured };
+inline constexpr std::string_view kTwinSourceNames[] = {"simulated", "measured"};
+
+// A measured twin's sensors: the noise of each channel (1 sigma, white), the outlier gate and
+// the timing rules. Only a measured twin has them.
+struct SensorConfig {
+  double phi_sigma_rad = Deg(0.05);
+  double p_sigma_rad_s = Deg(0.05);
+  double r_sigma_rad_s = Deg(0.05);
+  double psi_sigma_rad = Deg(0.1);
+  double delta_sigma_rad = Deg(0.1);
+  double fin_angle_sigma_rad = Deg(0.1);
+  double fin_force_sigma_n = 2000.0;
+  double speed_sigma_mps = 0.05;
+  // A channel whose innovation exceeds gate_sigma of its predicted standard deviation is an
+  // outlier: left out of the update and counted.
+  double gate_sigma = 5.0;
+  // No measurement for this long (on the server's clock) makes the tracking status `stale`.
+  double stale_after_s = 2.0;
+  // NMEA 0183 lines carry no sample time: each is stamped with its arrival time minus this.
+  double nmea_latency_s = 0.0;
+
+  template <class Self, class V>
+  static void Visit(Self& s, V&& v) {
+    auto sigma = [&](auto& member, std::string_view name, std::string_view description,
+                     std::string_view unit, double max) {
+      v(member, {.name = name,
+                 .description = description,
+                 .unit = unit,
+                 .min = 0,
+                 .max = max,
+                 .min_open = true,
+                 .runtime = true});
+    };
+    sigma(s.phi_sigma_rad, "phi_sigma_rad", "Roll angle sensor noise (1 sigma)", "rad", Deg(10));
+    sigma(s.p_sigma_rad_s, "p_sigma_rad_s", "Roll rate gyro noise (1 sigma)", "rad/s", Deg(10));
+    sigma(s.r_sigma_rad_s, "r_sigma_rad_s", "Yaw rate gyro noise (1 sigma)", "rad/s", Deg(10));
+    sigma(s.psi_sigma_rad, "psi_sigma_rad", "Heading sensor noise (1 sigma)", "rad", Deg(10));
+    sigma(s.delta_sigma_rad, "delta_sigma_rad", "Rudder angle sensor noise (1 sigma)", "rad",
+          Deg(10));
+    sigma(s.fin_angle_sigma_rad, "fin_angle_sigma_rad", "Fin angle sensor noise (1 sigma)", "rad",
+          Deg(10));
+    sigma(s.fin_force_sigma_n, "fin_force_sigma_n", "Fin force sensor noise (1 sigma)", "N", 1e6);
+    sigma(s.speed_sigma_mps, "speed_sigma_mps", "Speed log noise (1 sigma)", "m/s", 5);
+    v(s.gate_sigma, {.name = "gate_sigma",
+                     .description = "Outlier gate: a channel whose innovation exceeds this many "
+                                    "predicted standard deviations is left out and counted",
+                     .min = 2,
+                     .max = 100,
+                     .runtime = true});
+    v(s.stale_after_s, {.name = "stale_after_s",
+                        .description = "No measurement for this long (server clock) makes the "
+                                       "tracking status stale",
+                        .unit = "s",
+                        .min = 0.1,
+                        .max = 3600,
+                        .runtime = true});
+    v(s.nmea_latency_s, {.name = "nmea_latency_s",
+                         .description = "NMEA 0183 lines are stamped with their arrival time "
+                                        "minus this latency",
+                         .unit = "s",
+                         .min = 0,
+                         .max = 10,
+                         .runtime = true});
+  }
+};
+
+// Model mismatch for experiments: factors on hydrodynamic coefficients of a simulated twin's
+// plant. The controller (and a measured twin's estimator) keeps the nominal model, as a real
+// controller does not know the true ship. docs/physics.md "Model mismatch" lists the
+// coefficients each factor multiplies.
+struct VesselScale {
+  double roll_damping = 1.0;       // K_p, K_|p|p, K_up
+  double roll_restoring = 1.0;     // GM (rho g GM V) and K_phiphiphi
+  double roll_inertia = 1.0;       // I_x
+  double fin_effectiveness = 1.0;  // fin lift slope
+  double rudder_lift = 1.0;        // rudder dCL/dalpha
+  double yaw_damping = 1.0;        // N_ur, N_|r|r
+
+  template <class Self, class V>
+  static void Visit(Self& s, V&& v) {
+    auto factor = [&](auto& member, std::string_view name, std::string_view description) {
+      v(member, {.name = name, .description = description, .min = 0.5, .max = 2.0});
+    };
+    factor(s.roll_damping, "roll_damping", "Factor on the roll damping K_p, K_|p|p, K_up");
+    factor(s.roll_restoring, "roll_restoring", "Factor on the roll restoring GM, K_phiphiphi");
+    factor(s.roll_inertia, "roll_inertia", "Factor on the roll inertia I_x");
+    factor(s.fin_effectiveness, "fin_effectiveness", "Factor on the fins' lift slope");
+    factor(s.rudder_lift, "rudder_lift", "Factor on the rudder's lift slope dCL/dalpha");
+    factor(s.yaw_damping, "yaw_damping", "Factor on the yaw damping N_ur, N_|r|r");
+  }
+};
+
 enum class IntegratorKind { kRk4, kCvode };
 inline constexpr std::string_view kIntegratorNames[] = {"rk4", "cvode"};
 
@@ -179,6 +275,11 @@ struct TwinConfig {
   double metrics_window_s = 60.0;  // simulated seconds of the sliding metrics window
   // Open water in the Tyrrhenian Sea, about 100 km off the Italian coast (40.5 N, 12.5 E).
   GeoPosition position = {Deg(40.5), Deg(12.5)};
+  TwinSource source = TwinSource::kSimulated;
+  SensorConfig sensors;      // measured twins only
+  // Measured twins only: the id of a twin on this server to follow ("": fed by the API).
+  std::string feed_from;
+  VesselScale vessel_scale;  // simulated twins only: the plant's mismatch factors
 
   // The wire form's order. Vessel coefficients and integrator options are the build's model
   // (only the variant is chosen), so they are not fields.
@@ -243,6 +344,21 @@ struct TwinConfig {
     v(s.position, {.name = "position",
                    .description = "Start position (WGS84), dead-reckoned from there; a reset "
                                   "starts here again"});
+    v(s.source, {.name = "source",
+                 .description = "simulated: the twin makes its own waves; measured: it follows "
+                                "a ship's measurements (POST .../measurements) with an estimator",
+                 .enum_names = kTwinSourceNames});
+    v(s.sensors, {.name = "sensors",
+                  .description = "A measured twin's sensor noise, outlier gate and timing "
+                                 "(measured twins only)",
+                  .runtime = true});
+    v.Group({.name = "vessel", .description = "The plant's hull (simulated twins only)"},
+            [&](auto& g) {
+              g(s.vessel_scale, {.name = "scale",
+                                 .description = "Model mismatch: factors on the plant's "
+                                                "hydrodynamic coefficients; the controller "
+                                                "keeps the nominal model"});
+            });
   }
 };
 
