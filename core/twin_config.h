@@ -276,7 +276,7 @@ struct TwinConfig {
   // Open water in the Tyrrhenian Sea, about 100 km off the Italian coast (40.5 N, 12.5 E).
   GeoPosition position = {Deg(40.5), Deg(12.5)};
   TwinSource source = TwinSource::kSimulated;
-  SensorConfig sensors;      // measured twins only
+  SensorConfig sensors;  // measured twins only
   // Measured twins only: the id of a twin on this server to follow ("": fed by the API).
   std::string feed_from;
   VesselScale vessel_scale;  // simulated twins only: the plant's mismatch factors
