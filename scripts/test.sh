@@ -6,6 +6,9 @@
 #   4. libFuzzer smoke run of every fuzz target (a few seconds each; clang),
 #   5. ASan+UBSan build (build/asan-ubsan): every test again,
 #   6. TSan build (build/tsan): the server's unit, integration and probe tests (label `server`).
+# ctest runs two tests at a time (the test presets' `execution.jobs`); the tests that load the
+# machine or measure timing (stream, fleet_load, slow_client, no_freeze, e2e) are RUN_SERIAL. The
+# sanitizer builds leave out the benchmarks (SHIPTWIN_BUILD_BENCH=OFF in their presets).
 # `scripts/test.sh --quick` stops after step 3 (for a fast local loop); `--no-sanitizers` after 4.
 #
 # `scripts/test.sh --interop` runs only the interoperability test against a real third-party
