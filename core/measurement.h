@@ -5,7 +5,8 @@
 // rate, r and psi clockwise seen from above (psi from north, unwrapped or not: the estimator
 // unwraps it against its own estimate), delta positive as the model's rudder input (the NMEA
 // and Signal K rudder angle is -delta), fin angle and fin force positive as the model's fin
-// input (roll moment to port). The wire forms (degrees, NMEA, CSV, Signal K) are read in api/.
+// input (a positive fin force rolls the ship to starboard). The wire forms (degrees, NMEA, CSV,
+// Signal K) are read in api/.
 #pragma once
 
 #include <limits>
