@@ -10,7 +10,9 @@ add_library(shiptwin_core
   navigation.cpp
   rk4_integrator.cpp
   cvode_integrator.cpp
-  twin.cpp)
+  twin.cpp
+  estimator.cpp
+  linear_kf.cpp)
 target_include_directories(shiptwin_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shiptwin_core
   PUBLIC Eigen3::Eigen shiptwin_flags

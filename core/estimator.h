@@ -27,6 +27,7 @@
 #include "core/measurement.h"
 #include "core/ship_model.h"
 #include "core/twin_config.h"
+#include "core/ukf.h"
 #include "core/waves.h"
 
 namespace shiptwin::core {
@@ -42,6 +43,32 @@ enum class TrackingStatus { kNone, kConverging, kTracking, kDegraded, kStale };
 inline constexpr std::string_view kTrackingStatusNames[] = {"none", "converging", "tracking",
                                                             "degraded", "stale"};
 
+// The filter's tuning (docs/estimator.md "Tuning"). The defaults are the documented ones.
+struct EstimatorTuning {
+  // Spectral densities [unit^2 / s] of a small white noise on the rate of each plant and
+  // actuator state, for robustness against what the nominal model leaves out (a model
+  // mismatch, a servo command that changes between samples). The wave filters' own noise
+  // (intensity 1 on z2 of each channel) is always there; set these to zero for the wave
+  // model's noise alone.
+  double q_v = 1e-6;      // (m/s^2)^2 s
+  double q_p = 1e-8;      // (rad/s^2)^2 s
+  double q_r = 1e-9;      // (rad/s^2)^2 s
+  double q_phi = 1e-10;   // (rad/s)^2 s
+  double q_psi = 1e-9;    // (rad/s)^2 s
+  double q_delta = 1e-6;  // (rad/s)^2 s
+  double q_fin = 1e6;     // (N/s)^2 s
+  SigmaParams sigma;      // alpha = 1, beta = 2, kappa = 0
+  // converging -> tracking/degraded: at least this many updates since the (re)initialisation
+  // and the roll block settled (standard deviations of phi and p below these).
+  int converge_updates = 50;
+  double converge_sd_phi_rad = 0.5 * kDegToRad;
+  double converge_sd_p_rad_s = 1.0 * kDegToRad;
+  double nis_memory = 50;          // updates of memory of the EWMA nis_inside and gate_fraction
+  double tracking_enter = 0.8;     // nis_inside at or above: tracking
+  double tracking_leave = 0.7;     // nis_inside below: degraded (hysteresis)
+  double gate_fraction_max = 0.1;  // a larger EWMA fraction of gated channels: degraded
+};
+
 // Everything constant between configuration changes (speed, sea, sensors).
 struct EstimatorModel {
   const ShipModel* model = nullptr;  // the nominal model at the measured (or configured) speed
@@ -50,11 +77,24 @@ struct EstimatorModel {
   WaveFilterParams waves;  // the assumed sea: process noise and filter dynamics
   SensorConfig sensors;
   double max_step_s = 0.02;  // RK4 sub-steps of the prediction
+  EstimatorTuning tuning;
 };
 
 // Why one item of a measurement was not applied (each reason is counted by the server).
 enum class MeasureReject { kNone, kOutOfOrder, kDuplicate };
 inline constexpr std::string_view kMeasureRejectNames[] = {"none", "out_of_order", "duplicate"};
+
+// Derived from the model, not part of the filter's state (a snapshot need not store it): the
+// discrete process noise of the last few prediction steps, keyed by everything it depends on.
+struct EstimatorCache {
+  struct Entry {
+    double key[10] = {};
+    EstMatrix Qd = EstMatrix::Zero();
+    bool valid = false;
+  };
+  Entry entries[3];
+  int next = 0;
+};
 
 // The filter's state: copy it to snapshot or fork. Times are the twin's (ship time minus the
 // origin set by the first item).
@@ -70,9 +110,13 @@ struct EstimatorState {
   // band of its dof; drives converging/tracking/degraded.
   double nis_inside = 1.0;
   TrackingStatus status = TrackingStatus::kConverging;
-  uint64_t updates = 0;  // measurements applied
-  uint64_t gated = 0;    // channels left out by the gate
-  uint64_t resets = 0;   // re-initialisations after a gap too long to predict across
+  uint64_t updates = 0;     // measurements applied
+  uint64_t gated = 0;       // channels left out by the gate
+  uint64_t resets = 0;      // re-initialisations after a gap too long to predict across
+  uint64_t since_init = 0;  // measurements applied since the last (re)initialisation
+  // Exponentially weighted fraction of recent channels the gate left out.
+  double gate_fraction = 0.0;
+  EstimatorCache cache;  // not visited: recomputed when absent
 
   template <class Self, class V>
   static void Visit(Self& s, V&& v) {
@@ -88,6 +132,8 @@ struct EstimatorState {
     v(s.updates, {.name = "updates"});
     v(s.gated, {.name = "gated"});
     v(s.resets, {.name = "resets"});
+    v(s.since_init, {.name = "since_init"});
+    v(s.gate_fraction, {.name = "gate_fraction"});
   }
 };
 
@@ -109,12 +155,44 @@ EstimatorState InitEstimator(const EstimatorModel& m, const Measurement& first, 
 void PredictEstimator(const EstimatorModel& m, EstimatorState& state, double t_s,
                       const Vec2& command);
 
-// Predicts to t_s, then updates with the channels present in `meas` (sequentially gated), and
-// updates NIS and the tracking status. A gap longer than kMaxPredictGapS re-initialises from
-// this measurement. t_s must be > state.t_s (the owner rejects out-of-order items).
+// Predicts to t_s with `command` held over the interval since the last update (a measured twin
+// passes the advice it computed after that update), then updates with the channels present in
+// `meas` (sequentially gated), and updates NIS and the tracking status. A gap longer than
+// kMaxPredictGapS re-initialises from this measurement. t_s must be >= state.t_s (the owner
+// rejects out-of-order items; t_s == state.t_s, after a PredictEstimator to the sample time,
+// updates without predicting).
 UpdateReport UpdateEstimator(const EstimatorModel& m, EstimatorState& state,
                              const Measurement& meas, double t_s, const Vec2& command);
 inline constexpr double kMaxPredictGapS = 30.0;
+
+// The nominal model's derivative of the 11 states: plant f(x) + g (x_a + w_H), the servo
+// model toward the held command, the wave filters without their noise.
+EstVector EstimatorDerivative(const EstimatorModel& m, const EstVector& x, const Vec2& command);
+// Its Jacobian by central differences (the linear filter of core/linear_kf.h uses the same).
+EstMatrix EstimatorJacobian(const EstimatorModel& m, const EstVector& x, const Vec2& command);
+// The continuous process-noise density Qc: 1 on z2 of each wave channel, plus the tuning's
+// robustness densities when `robustness`.
+EstMatrix EstimatorProcessNoise(const EstimatorModel& m, bool robustness = true);
+
+// One measured channel as a linear row: z = scale * x[state] + v, v ~ N(0, sigma^2).
+struct MeasurementChannel {
+  int state = 0;
+  double scale = 1.0;
+  double sigma = 0.0;
+  double value = 0.0;
+  bool angle = false;  // innovation wrapped to (-pi, pi]
+  const char* name = "";
+};
+// The channels present in `meas` (speed is not a state and is left out), in update order:
+// phi, p, r, psi, delta, fin angle or fin force. Returns how many were written (at most 7).
+int MeasurementChannels(const EstimatorModel& m, const Measurement& meas,
+                        MeasurementChannel (&out)[7]);
+
+// The two-sided 95 % chi-square band [lo, hi] of a NIS with `dof` degrees of freedom (1-7).
+struct ChiSquareBand {
+  double lo = 0, hi = 0;
+};
+ChiSquareBand NisBand95(int dof);
 
 // Standard deviations sqrt(diag(P)).
 EstVector EstimatorStdDev(const EstimatorState& state);
