@@ -50,14 +50,14 @@ struct EstimatorTuning {
   // mismatch, a servo command that changes between samples). The wave filters' own noise
   // (intensity 1 on z2 of each channel) is always there; set these to zero for the wave
   // model's noise alone.
-  double q_v = 1e-6;      // (m/s^2)^2 s
-  double q_p = 1e-8;      // (rad/s^2)^2 s
-  double q_r = 1e-9;      // (rad/s^2)^2 s
-  double q_phi = 1e-10;   // (rad/s)^2 s
-  double q_psi = 1e-9;    // (rad/s)^2 s
-  double q_delta = 1e-6;  // (rad/s)^2 s
-  double q_fin = 1e6;     // (N/s)^2 s
-  SigmaParams sigma;      // alpha = 1, beta = 2, kappa = 0
+  double q_v = 1e-8;        // (m/s^2)^2 s
+  double q_p = 1e-8;        // (rad/s^2)^2 s
+  double q_r = 1e-9;        // (rad/s^2)^2 s
+  double q_phi = 1e-10;     // (rad/s)^2 s
+  double q_psi = 1e-9;      // (rad/s)^2 s
+  double q_delta = 1.5e-3;  // (rad/s)^2 s
+  double q_fin = 1.5e9;     // (N/s)^2 s
+  SigmaParams sigma;        // alpha = 1, beta = 2, kappa = 0
   // converging -> tracking/degraded: at least this many updates since the (re)initialisation
   // and the roll block settled (standard deviations of phi and p below these).
   int converge_updates = 50;

@@ -48,10 +48,14 @@ inline Measurement Measure(const TwinVector& x, double t_s, const Channels& c,
 
 struct TrackingRun {
   double duration_s = 660;
-  double skip_s = 60;             // errors are accumulated after this
-  int ticks_per_sample = 5;       // 50 Hz twin, 10 Hz samples
-  bool noise = true;              // sensor noise on the measurements
-  bool predict_each_tick = true;  // predict with the truth's command at every control tick
+  double skip_s = 60;        // errors are accumulated after this
+  int ticks_per_sample = 5;  // 50 Hz twin, 10 Hz samples
+  bool noise = true;         // sensor noise on the measurements
+  // true: predict with the truth's command at every control tick (the command known);
+  // false: predict only inside the 10 Hz updates, with `advise` of the previous estimate held
+  // (a measured twin's way), or without `advise` the truth's command at the previous sample.
+  bool predict_each_tick = true;
+  std::function<Vec2(const EstimatorState&)> advise;
   uint64_t sensor_seed = 1;
   // Called after every update with the truth, the estimate and the update's report.
   std::function<void(const Twin&, const EstimatorState&, const UpdateReport&)> observe;
@@ -74,6 +78,7 @@ inline TrackingErrors RunTracking(Twin& truth, const EstimatorModel& m, const Ch
   double sum[kEstStates] = {};
   const double dt = truth.control_period_s();
   const int ticks = static_cast<int>(std::lround(run.duration_s / dt));
+  Vec2 held = Vec2::Zero();
   for (int k = 1; k <= ticks; ++k) {
     truth.Step();
     const double t = truth.state().t_s;
@@ -82,7 +87,9 @@ inline TrackingErrors RunTracking(Twin& truth, const EstimatorModel& m, const Ch
     if (k % run.ticks_per_sample != 0) continue;
     const Measurement meas =
         Measure(truth.state().x, t, channels, m.sensors, run.noise ? &rng : nullptr);
-    const UpdateReport report = UpdateEstimator(m, est, meas, t, cmd);
+    const UpdateReport report =
+        UpdateEstimator(m, est, meas, t, run.predict_each_tick ? cmd : held);
+    held = run.advise ? run.advise(est) : cmd;
     if (run.observe) run.observe(truth, est, report);
     if (t <= run.skip_s) continue;
     for (int i = 0; i < kEstStates; ++i) {
