@@ -10,8 +10,8 @@ Vec2 ClosedLoopSystem::WaveOutput(const TwinVector& x) const {
 
 TwinVector ClosedLoopSystem::Derivative(const TwinVector& x) const {
   TwinVector dx;
-  const Vec2 w = WaveOutput(x);
-  const Vec2 actuators(x[kActRudder], x[kActFin]);
+  const Vec2 w = WaveOutput(x).cwiseProduct(wave_gain);
+  const Vec2 actuators = Vec2(x[kActRudder], x[kActFin]).cwiseProduct(actuator_gain);
   dx.segment<5>(kPlant) = model->Derivative(x.segment<5>(kPlant), actuators + w);
   dx[kActRudder] = ActuatorRate(command[kRudder], x[kActRudder], rudder);
   dx[kActFin] = ActuatorRate(command[kFin], x[kActFin], fin);

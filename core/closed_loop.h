@@ -44,6 +44,15 @@ struct ClosedLoopSystem {
   WaveFilterParams waves;
   Vec2 command = Vec2::Zero();  // held u_c
   Vec2 noise = Vec2::Zero();    // held n_k (already divided by sqrt(dt))
+  // Model mismatch (docs/physics.md "Model mismatch"): `model` is the plant's hull, the hull
+  // feels the actuator positions times actuator_gain and the wave input times wave_gain. A
+  // plant whose rudder lift or fin lift slope differs from the controller's model takes the
+  // same rudder angle (gain 1) but a fin force of K_fin,plant / K_fin,nominal times the
+  // nominal force the fin angle was set for; the waves' rudder-channel input, an equivalent
+  // nominal rudder angle, is gamma_nominal / gamma_plant of a plant rudder angle. Ones: the
+  // nominal model.
+  Vec2 actuator_gain = Vec2::Ones();
+  Vec2 wave_gain = Vec2::Ones();
 
   TwinVector Derivative(const TwinVector& x) const;
   // Wave filter outputs w_H = [K_w,rud z2_rud, K_w,fin z2_fin].

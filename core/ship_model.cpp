@@ -3,7 +3,29 @@
 #include <Eigen/LU>
 #include <cmath>
 
+#include "core/twin_config.h"
+
 namespace shiptwin::core {
+
+VesselParams ScaledVesselParams(const VesselParams& params, const VesselScale& scale) {
+  VesselParams p = params;
+  p.k_p *= scale.roll_damping;
+  p.k_pp *= scale.roll_damping;
+  p.k_up *= scale.roll_damping;
+  p.gm_m *= scale.roll_restoring;
+  p.k_phiphiphi *= scale.roll_restoring;
+  p.ix_kg_m2 *= scale.roll_inertia;
+  p.fin_lift_slope_n_per_rad_ref *= scale.fin_effectiveness;
+  p.rudder_dcl_dalpha_per_rad *= scale.rudder_lift;
+  p.n_ur *= scale.yaw_damping;
+  p.n_rr *= scale.yaw_damping;
+  return p;
+}
+
+bool IsNominalScale(const VesselScale& scale) {
+  return scale.roll_damping == 1.0 && scale.roll_restoring == 1.0 && scale.roll_inertia == 1.0 &&
+         scale.fin_effectiveness == 1.0 && scale.rudder_lift == 1.0 && scale.yaw_damping == 1.0;
+}
 
 ShipModel::ShipModel(const VesselParams& params, double speed_mps)
     : params_(params), speed_(speed_mps) {

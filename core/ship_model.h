@@ -13,6 +13,16 @@
 
 namespace shiptwin::core {
 
+struct VesselScale;  // core/twin_config.h
+
+// The vessel with its hydrodynamic coefficients multiplied by the mismatch factors: roll damping
+// (k_p, k_pp, k_up), roll restoring (gm_m, k_phiphiphi), roll inertia (ix_kg_m2), fin
+// effectiveness (fin_lift_slope_n_per_rad_ref), rudder lift (rudder_dcl_dalpha_per_rad), yaw
+// damping (n_ur, n_rr). docs/physics.md "Model mismatch". Factors of 1 return `params` exactly.
+VesselParams ScaledVesselParams(const VesselParams& params, const VesselScale& scale);
+// Whether every factor is exactly 1 (the plant is the nominal model).
+bool IsNominalScale(const VesselScale& scale);
+
 class ShipModel {
  public:
   ShipModel(const VesselParams& params, double speed_mps);

@@ -23,12 +23,13 @@ Twin Twin::FromState(const TwinConfig& config, const TwinState& state) {
 Twin::Twin(const Twin& other)
     : config_(other.config_),
       model_(other.model_),
+      plant_model_(other.plant_model_),
       zero_dynamics_(other.zero_dynamics_),
       system_(other.system_),
       telemetry_stride_(other.telemetry_stride_),
       rk4_steps_(other.rk4_steps_),
       state_(other.state_) {
-  system_.model = &model_;
+  system_.model = plant_model_ ? &*plant_model_ : &model_;
 }
 
 Twin& Twin::operator=(const Twin& other) {
@@ -42,21 +43,23 @@ Twin& Twin::operator=(const Twin& other) {
 Twin::Twin(Twin&& other) noexcept
     : config_(std::move(other.config_)),
       model_(std::move(other.model_)),
+      plant_model_(std::move(other.plant_model_)),
       zero_dynamics_(other.zero_dynamics_),
       system_(other.system_),
       telemetry_stride_(other.telemetry_stride_),
       rk4_steps_(other.rk4_steps_),
       state_(std::move(other.state_)),
       cvode_(std::move(other.cvode_)) {
-  system_.model = &model_;
+  system_.model = plant_model_ ? &*plant_model_ : &model_;
 }
 
 Twin& Twin::operator=(Twin&& other) noexcept {
   config_ = std::move(other.config_);
   model_ = std::move(other.model_);
+  plant_model_ = std::move(other.plant_model_);
   zero_dynamics_ = other.zero_dynamics_;
   system_ = other.system_;
-  system_.model = &model_;
+  system_.model = plant_model_ ? &*plant_model_ : &model_;
   telemetry_stride_ = other.telemetry_stride_;
   rk4_steps_ = other.rk4_steps_;
   state_ = std::move(other.state_);
@@ -69,7 +72,20 @@ Twin::~Twin() = default;
 void Twin::Rebuild() {
   model_ = ShipModel(config_.vessel, config_.speed_mps);
   zero_dynamics_ = ComputeZeroDynamics(model_);
-  system_.model = &model_;
+  // Model mismatch: a simulated twin's plant (and shadow) integrate the scaled hull; the
+  // controller, zero dynamics, actuator limits and wave calibration keep the nominal model.
+  if (config_.source == TwinSource::kSimulated && !IsNominalScale(config_.vessel_scale)) {
+    plant_model_.emplace(ScaledVesselParams(config_.vessel, config_.vessel_scale),
+                         config_.speed_mps);
+    system_.model = &*plant_model_;
+    system_.actuator_gain = Vec2(1.0, plant_model_->FinForcePerRad() / model_.FinForcePerRad());
+    system_.wave_gain = Vec2(model_.RudderLiftPerRad() / plant_model_->RudderLiftPerRad(), 1.0);
+  } else {
+    plant_model_.reset();
+    system_.model = &model_;
+    system_.actuator_gain = Vec2::Ones();
+    system_.wave_gain = Vec2::Ones();
+  }
   const ActuatorConfig& a = config_.actuators;
   const double k_fin = model_.FinForcePerRad();
   system_.rudder = {a.rudder_max_rad, a.rudder_rate_rad_s, a.time_constant_s};

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <string_view>
@@ -207,7 +208,10 @@ class Twin {
 
   const TwinConfig& config() const { return config_; }
   const TwinState& state() const { return state_; }
+  // The controller's (nominal) model; plant_model() is the hull the twin integrates, the
+  // nominal one unless config.vessel_scale sets a mismatch.
   const ShipModel& model() const { return model_; }
+  const ShipModel& plant_model() const { return *system_.model; }
   const ZeroDynamics& zero_dynamics() const { return zero_dynamics_; }
   const WaveFilterParams& wave_filter() const { return system_.waves; }
   double control_period_s() const { return 1.0 / config_.control_hz; }
@@ -228,6 +232,7 @@ class Twin {
 
   TwinConfig config_;
   ShipModel model_;
+  std::optional<ShipModel> plant_model_;  // the scaled hull (model mismatch), when not nominal
   ZeroDynamics zero_dynamics_;
   ClosedLoopSystem system_;
   uint64_t telemetry_stride_ = 5;

@@ -165,3 +165,122 @@ TEST(Twin, SpeedChangeRescalesActuatorAuthority) {
 
 }  // namespace
 }  // namespace shiptwin::core
+
+namespace shiptwin::core {
+namespace {
+
+VesselScale OneFactor(int which, double f) {
+  VesselScale s;
+  double* members[] = {&s.roll_damping,      &s.roll_restoring, &s.roll_inertia,
+                       &s.fin_effectiveness, &s.rudder_lift,    &s.yaw_damping};
+  *members[which] = f;
+  return s;
+}
+
+bool SameParams(const VesselParams& a, const VesselParams& b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;
+}
+
+// Factors of 1 are the nominal model itself: the same parameters byte for byte, no second
+// model, the same trajectory bit for bit.
+TEST(TwinScale, OnesAreTheNominalModel) {
+  const VesselParams nominal;
+  EXPECT_TRUE(SameParams(ScaledVesselParams(nominal, VesselScale{}), nominal));
+  TwinConfig cfg = PaperConfig(3);
+  cfg.controller.mode = ControllerMode::kVsc;
+  Twin plain(cfg);
+  cfg.vessel_scale = VesselScale{};
+  Twin ones(cfg);
+  EXPECT_EQ(&ones.plant_model(), &ones.model());
+  for (int i = 0; i < 2000; ++i) {
+    plain.Step();
+    ones.Step();
+  }
+  EXPECT_TRUE(BitEqual(plain.state().x, ones.state().x));
+}
+
+// Each factor, below and above 1, multiplies exactly its documented coefficients and nothing
+// else; the plant integrates the scaled hull while the controller keeps the nominal model.
+TEST(TwinScale, EachFactorChangesThePlantNotTheController) {
+  const VesselParams n;
+  for (int which = 0; which < 6; ++which) {
+    for (double f : {0.8, 1.2, 0.5, 2.0}) {
+      SCOPED_TRACE(::testing::Message() << "factor " << which << " = " << f);
+      const VesselScale scale = OneFactor(which, f);
+      const VesselParams p = ScaledVesselParams(n, scale);
+      VesselParams want = n;
+      switch (which) {
+        case 0:
+          want.k_p *= f, want.k_pp *= f, want.k_up *= f;
+          break;
+        case 1:
+          want.gm_m *= f, want.k_phiphiphi *= f;
+          break;
+        case 2:
+          want.ix_kg_m2 *= f;
+          break;
+        case 3:
+          want.fin_lift_slope_n_per_rad_ref *= f;
+          break;
+        case 4:
+          want.rudder_dcl_dalpha_per_rad *= f;
+          break;
+        default:
+          want.n_ur *= f, want.n_rr *= f;
+      }
+      EXPECT_TRUE(SameParams(p, want));
+
+      TwinConfig cfg = PaperConfig(5);
+      cfg.controller.mode = ControllerMode::kVsc;
+      cfg.initial_state.phi_rad = 5 * kDegToRad;
+      cfg.initial_state.r_rad_s = 0.02;
+      Twin nominal(cfg);
+      cfg.vessel_scale = scale;
+      Twin scaled(cfg);
+      EXPECT_NE(&scaled.plant_model(), &scaled.model());
+      EXPECT_TRUE(SameParams(scaled.model().params(), n));
+      EXPECT_TRUE(SameParams(scaled.plant_model().params(), want));
+      EXPECT_EQ(scaled.zero_dynamics().alpha, nominal.zero_dynamics().alpha);
+      // The first command is the nominal law on the same initial state.
+      nominal.Step();
+      scaled.Step();
+      EXPECT_EQ(scaled.state().command, nominal.state().command);
+      for (int i = 0; i < 500; ++i) {
+        nominal.Step();
+        scaled.Step();
+      }
+      EXPECT_FALSE(BitEqual(scaled.state().x, nominal.state().x));
+      // A copy keeps the scaled plant.
+      Twin copy = scaled;
+      EXPECT_TRUE(SameParams(copy.plant_model().params(), want));
+      copy.Step();
+      scaled.Step();
+      EXPECT_TRUE(BitEqual(copy.state().x, scaled.state().x));
+    }
+  }
+}
+
+// Rudder lift and fin effectiveness change what the actuators do to the hull, not the sea: with
+// the controller off the plant and the shadow follow the nominal waves (to rounding).
+TEST(TwinScale, ActuatorFactorsDoNotChangeTheWaves) {
+  for (int which : {3, 4}) {
+    for (double f : {0.8, 1.25}) {
+      TwinConfig cfg = PaperConfig(9);
+      cfg.controller.mode = ControllerMode::kOff;
+      Twin nominal(cfg);
+      cfg.vessel_scale = OneFactor(which, f);
+      Twin scaled(cfg);
+      for (int i = 0; i < 3000; ++i) {
+        nominal.Step();
+        scaled.Step();
+      }
+      const double phi = nominal.state().x[kShadow + kPhi];
+      EXPECT_NEAR(scaled.state().x[kShadow + kPhi], phi, 1e-9 + 1e-9 * std::abs(phi));
+      EXPECT_NEAR(scaled.state().x[kPlant + kPhi], nominal.state().x[kPlant + kPhi],
+                  1e-9 + 1e-9 * std::abs(phi));
+    }
+  }
+}
+
+}  // namespace
+}  // namespace shiptwin::core
