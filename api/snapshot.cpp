@@ -143,6 +143,20 @@ struct StateWriter {
       return o;
     } else if constexpr (std::is_same_v<T, core::Vec2>) {
       return json::array({DoubleJson(m[0]), DoubleJson(m[1])});
+    } else if constexpr (std::is_same_v<T, core::EstVector> || std::is_same_v<T, core::EstMatrix>) {
+      // A vector by index, a matrix row by row (row-major).
+      json a = json::array();
+      for (Eigen::Index r = 0; r < m.rows(); ++r) {
+        for (Eigen::Index c = 0; c < m.cols(); ++c) a.push_back(DoubleJson(m(r, c)));
+      }
+      return a;
+    } else if constexpr (std::is_same_v<T, core::Measurement>) {
+      // An absent channel (NaN) is null.
+      json o = json::object();
+      core::Measurement::Visit(m, [&o](const double& d, const FieldInfo& fi) {
+        o[std::string(fi.name)] = std::isnan(d) ? json(nullptr) : DoubleJson(d);
+      });
+      return o;
     } else if constexpr (std::is_same_v<T, std::mt19937_64>) {
       return EngineStateWords(m);
     } else if constexpr (std::is_same_v<T, core::MetricsTracker>) {
@@ -214,6 +228,30 @@ struct StateReader {
     } else if constexpr (std::is_same_v<T, core::Vec2>) {
       if (!j.is_array() || j.size() != 2) return Fail(where, "not an array of 2 numbers");
       return Read(j[0], m[0], f, where + "/0") && Read(j[1], m[1], f, where + "/1");
+    } else if constexpr (std::is_same_v<T, core::EstVector> || std::is_same_v<T, core::EstMatrix>) {
+      const size_t n = static_cast<size_t>(m.rows() * m.cols());
+      if (!j.is_array() || j.size() != n) {
+        return Fail(where, "not an array of " + std::to_string(n) + " numbers");
+      }
+      for (Eigen::Index r = 0; r < m.rows(); ++r) {
+        for (Eigen::Index c = 0; c < m.cols(); ++c) {
+          const size_t i = static_cast<size_t>(r * m.cols() + c);
+          if (!Read(j[i], m(r, c), f, where + "/" + std::to_string(i))) return false;
+        }
+      }
+    } else if constexpr (std::is_same_v<T, core::Measurement>) {
+      if (!j.is_object()) return Fail(where, "not an object");
+      StateReader sub{j, where + "/", error};
+      core::Measurement::Visit(m, [&](double& d, const FieldInfo& fi) {
+        if (const json* e = sub.Member(fi)) {
+          if (e->is_null()) {
+            d = core::kAbsent;
+          } else {
+            sub.Read(*e, d, fi, where + "/" + std::string(fi.name));
+          }
+        }
+      });
+      return sub.Finish();
     } else if constexpr (std::is_same_v<T, core::TwinVector>) {
       if (!j.is_object()) return Fail(where, "not an object");
       StateReader x{j, where + "/", error};
@@ -358,6 +396,16 @@ std::string CheckRecord(const DecodedRecord& rec) {
         !(AllFinite({pos.lat_rad, pos.lon_rad}) && std::abs(pos.lat_rad) <= core::kPi / 2 &&
           std::abs(pos.lon_rad) <= core::kPi)) {
       return "position is not a latitude and a longitude";
+    }
+    // A measured twin's estimator and times (NaN times: before its first item).
+    const core::EstimatorState& e = s.estimator;
+    if (!s.advice.allFinite() || !e.x.allFinite() || !e.P.allFinite() || !e.command.allFinite() ||
+        !AllFinite({e.t_s, e.nis, e.nis_inside}) || e.nis_dof < 0) {
+      return "estimator state is not finite but the twin is not faulted";
+    }
+    if (std::isnan(s.time_origin_s) != std::isnan(s.last_ship_t_s) || std::isinf(s.time_origin_s) ||
+        std::isinf(s.last_ship_t_s)) {
+      return "time_origin_s and last_ship_t_s are not both ship times or both null";
     }
   }
   return {};

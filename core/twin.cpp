@@ -130,7 +130,7 @@ void Twin::InitState() {
 
 StepResult Twin::Step() {
   StepResult result;
-  if (state_.status != TwinStatus::kRunning) return result;
+  if (state_.status != TwinStatus::kRunning || measured()) return result;
   result.advanced = true;
   const double dt = control_period_s();
   const Vec5 x = state_.x.segment<5>(kPlant);
@@ -208,6 +208,207 @@ StepResult Twin::Step() {
     result.telemetry_due = true;
   }
   return result;
+}
+
+EstimatorModel Twin::estimator_model() const {
+  return {.model = &model_,
+          .rudder = system_.rudder,
+          .fin = system_.fin,
+          .waves = system_.waves,
+          .sensors = config_.sensors,
+          .max_step_s = config_.integrator_options.rk4_max_step_s};
+}
+
+namespace {
+
+// Control ticks or telemetry periods completed by time t (the small allowance keeps t = k
+// periods, computed as a sum of ship-time differences, in period k).
+int64_t Periods(double t_s, double hz) { return static_cast<int64_t>(std::floor(t_s * hz + 1e-9)); }
+
+// The latest value of each channel: `into` keeps what `m` does not measure.
+void KeepLatest(Measurement& into, const Measurement& m) {
+  const auto keep = [](double& to, double from) {
+    if (!std::isnan(from)) to = from;
+  };
+  keep(into.t_s, m.t_s);
+  keep(into.phi_rad, m.phi_rad);
+  keep(into.p_rad_s, m.p_rad_s);
+  keep(into.r_rad_s, m.r_rad_s);
+  keep(into.psi_rad, m.psi_rad);
+  keep(into.delta_rad, m.delta_rad);
+  keep(into.fin_angle_rad, m.fin_angle_rad);
+  keep(into.fin_force_n, m.fin_force_n);
+  keep(into.speed_mps, m.speed_mps);
+}
+
+}  // namespace
+
+MeasureResult Twin::Measure(const Measurement& m) {
+  MeasureResult result;
+  if (!measured() || state_.status != TwinStatus::kRunning || !std::isfinite(m.t_s)) {
+    return result;
+  }
+  // Ordering on the ship's clock, and on the twin's (two ship times can round to one twin time).
+  if (!std::isnan(state_.last_ship_t_s)) {
+    const double t_twin = m.t_s - state_.time_origin_s;
+    if (m.t_s < state_.last_ship_t_s) {
+      result.reject = MeasureReject::kOutOfOrder;
+      return result;
+    }
+    if (m.t_s == state_.last_ship_t_s || t_twin <= state_.estimator.t_s) {
+      result.reject = MeasureReject::kDuplicate;
+      return result;
+    }
+  }
+  result.applied = true;
+  const bool first = std::isnan(state_.time_origin_s);
+  if (first) state_.time_origin_s = m.t_s;
+  const double t = m.t_s - state_.time_origin_s;
+  const double t_prev = first ? t : state_.t_s;
+  const double dt = t - t_prev;
+
+  // The nominal model at the measured speed.
+  bool rebuilt = false;
+  if (std::isfinite(m.speed_mps)) {
+    const double u = std::clamp(m.speed_mps, kMeasuredSpeedMinMps, kMeasuredSpeedMaxMps);
+    if (std::abs(u - config_.speed_mps) > kSpeedRebuildMps) {
+      config_.speed_mps = u;
+      Rebuild();
+      rebuilt = true;
+    }
+  }
+  if (first || rebuilt || config_.sea.encounter_mode == EncounterMode::kFollowsHeading) {
+    if (first && std::isfinite(m.psi_rad)) state_.x[kPlant + kPsi] = m.psi_rad;
+    if (first) state_.wave_direction_rad = config_.sea.encounter_angle_rad + state_.x[kPsi];
+    UpdateWaveFilter();
+  }
+  const EstimatorModel em = estimator_model();
+  const TwinVector before = state_.x;
+  const Vec2 held = state_.advice;
+  // An applied item ends staleness; the update derives the status again.
+  if (state_.estimator.status == TrackingStatus::kStale) {
+    state_.estimator.status = TrackingStatus::kConverging;
+  }
+  if (!state_.estimator.initialised) {
+    state_.estimator = InitEstimator(em, m, t);
+    result.report.reinitialised = true;
+  } else {
+    result.report = UpdateEstimator(em, state_.estimator, m, t, held);
+  }
+  KeepLatest(state_.last, m);
+  state_.last_ship_t_s = m.t_s;
+  state_.t_s = t;
+  const EstVector& est = state_.estimator.x;
+  if (!est.allFinite()) {
+    Fault("non-finite estimate");
+    return result;
+  }
+
+  // The shadow: the uncontrolled hull over the same interval, driven by the wave input the
+  // filter predicted (its wave states from the previous estimate, no noise). Across a gap too
+  // long to predict it restarts from the plant.
+  TwinVector next = before;
+  if (dt > 0 && dt <= kMaxPredictGapS && !result.report.reinitialised) {
+    ClosedLoopSystem sys = system_;
+    sys.command = held;
+    sys.noise = Vec2::Zero();
+    const int steps = std::max(
+        1, static_cast<int>(std::ceil(dt / config_.integrator_options.rk4_max_step_s - 1e-9)));
+    const IntegrationStatus status = IntegrateRk4(sys, next, dt, steps);
+    if (!status.ok) {
+      Fault(status.error);
+      return result;
+    }
+  } else {
+    next.segment<5>(kShadow) = est.segment<5>(kPlant);
+  }
+  next.head<kEstStates>() = est;
+  state_.x = next;
+
+  // Dead reckoning from the estimate: the trapezoid of the ground velocity over the interval.
+  if (dt > 0) {
+    const Vec2 moved =
+        0.5 * dt *
+        (GroundVelocity(config_.speed_mps, before[kPlant + kV], before[kPlant + kPsi]) +
+         GroundVelocity(config_.speed_mps, next[kPlant + kV], next[kPlant + kPsi]));
+    state_.position = MoveBy(state_.position, moved[0], moved[1]);
+  }
+
+  // The controller as an advisor: what it would command from the estimate.
+  const Vec5 plant = next.segment<5>(kPlant);
+  const ControlOutput out =
+      ComputeControl(model_, config_.controller, plant, config_.heading_setpoint_rad);
+  if (!out.u.allFinite()) {
+    Fault("non-finite controller output");
+    return result;
+  }
+  state_.advice = Vec2(std::clamp(out.u[kRudder], -system_.rudder.max, system_.rudder.max),
+                       std::clamp(out.u[kFin], -system_.fin.max, system_.fin.max));
+  state_.command = state_.advice;
+  state_.last_control = out;
+  state_.noise = Vec2::Zero();
+
+  // The metrics as a simulated twin's: one sample per control tick the interval completed (at
+  // most one window's worth across a gap), from the estimate.
+  const double hz = config_.control_hz;
+  const int64_t ticks_now = Periods(t, hz);
+  const int64_t window_ticks = Periods(config_.metrics_window_s, hz) + 1;
+  const int64_t samples =
+      std::min(ticks_now - (first ? ticks_now : Periods(t_prev, hz)), window_ticks);
+  const bool rudder_limited =
+      ActuatorRateLimited(state_.advice[kRudder], next[kActRudder], system_.rudder);
+  const bool fin_limited = ActuatorRateLimited(state_.advice[kFin], next[kActFin], system_.fin);
+  for (int64_t i = 0; i < samples; ++i) {
+    state_.metrics.Add({next[kPlant + kPhi], next[kPlant + kP], next[kShadow + kPhi],
+                        next[kShadow + kP], next[kActRudder], next[kActFin],
+                        WrapPi(next[kPlant + kPsi] - config_.heading_setpoint_rad),
+                        zero_dynamics_.Eta(plant), rudder_limited, fin_limited});
+  }
+  state_.tick = static_cast<uint64_t>(std::max<int64_t>(0, ticks_now));
+
+  if (first || Periods(t, config_.telemetry_hz) > Periods(t_prev, config_.telemetry_hz)) {
+    ++state_.seq;
+    result.telemetry_due = true;
+  }
+  return result;
+}
+
+void Twin::SetStale(bool stale) {
+  if (!measured()) return;
+  if (stale) {
+    state_.estimator.status = TrackingStatus::kStale;
+  } else if (state_.estimator.status == TrackingStatus::kStale) {
+    state_.estimator.status = TrackingStatus::kConverging;
+  }
+}
+
+void Twin::SetSensors(const SensorConfig& sensors) { config_.sensors = sensors; }
+
+Twin Twin::ForkSimulated(uint64_t seed) const {
+  TwinConfig cfg = config_;
+  cfg.source = TwinSource::kSimulated;
+  cfg.sensors = SensorConfig{};
+  cfg.feed_from.clear();
+  cfg.seed = seed;
+  Twin fork(cfg);
+  TwinState& s = fork.state_;
+  s.x.head<kEstStates>() = state_.x.head<kEstStates>();
+  s.x.segment<5>(kShadow) = s.x.segment<5>(kPlant);
+  s.t_s = state_.t_s;
+  s.tick = static_cast<uint64_t>(std::max<int64_t>(0, Periods(state_.t_s, cfg.control_hz)));
+  s.seq = state_.seq;
+  s.position = state_.position;
+  s.metrics = state_.metrics;
+  s.command = state_.advice;
+  s.last_control = state_.last_control;
+  // The fork's controller takes over from where the ship's actuators are.
+  s.bumpless.active = true;
+  s.bumpless.last_command = Vec2(s.x[kActRudder], s.x[kActFin]);
+  s.wave_direction_rad = state_.wave_direction_rad;
+  s.status = state_.status == TwinStatus::kPaused ? TwinStatus::kPaused : TwinStatus::kRunning;
+  if (state_.status == TwinStatus::kFaulted) fork.Fault(state_.fault_reason);
+  fork.UpdateWaveFilter();
+  return fork;
 }
 
 void Twin::SetHeadingSetpoint(double psi_d_rad) { config_.heading_setpoint_rad = psi_d_rad; }
@@ -293,6 +494,22 @@ TelemetrySample Twin::Telemetry() const {
   const Vec2 ground = GroundVelocity(config_.speed_mps, plant[kV], plant[kPsi]);
   t.cog_rad = CourseOverGround(ground);
   t.sog_mps = SpeedOverGround(ground);
+  if (measured()) {
+    const EstimatorState& e = state_.estimator;
+    const EstVector sd = EstimatorStdDev(e);
+    t.nis = e.nis;
+    t.nis_dof = e.nis_dof;
+    t.tracking = e.status;
+    t.sd_v_mps = sd[kPlant + kV];
+    t.sd_p_rad_s = sd[kPlant + kP];
+    t.sd_r_rad_s = sd[kPlant + kR];
+    t.sd_phi_rad = sd[kPlant + kPhi];
+    t.sd_psi_rad = sd[kPlant + kPsi];
+    t.phi_meas_rad = state_.last.phi_rad;
+    t.psi_meas_rad = state_.last.psi_rad;
+  }
+  t.advised_delta_rad = measured() ? state_.advice[kRudder] : state_.command[kRudder];
+  t.advised_fin_force_n = measured() ? state_.advice[kFin] : state_.command[kFin];
   t.status = state_.status;
   return t;
 }

@@ -17,7 +17,9 @@
 
 #include "core/closed_loop.h"
 #include "core/controllers.h"
+#include "core/estimator.h"
 #include "core/integrator.h"
+#include "core/measurement.h"
 #include "core/metrics.h"
 #include "core/navigation.h"
 #include "core/ship_model.h"
@@ -46,6 +48,16 @@ struct TelemetrySample {
   double u_mps = 0;                                // forward speed U
   double lat_rad = 0, lon_rad = 0;                 // dead-reckoned (core/navigation.h)
   double cog_rad = 0, sog_mps = 0;
+  // A measured twin's estimator (core/estimator.h): the last update's NIS, the estimate's
+  // standard deviations, the latest measured roll and heading (NaN: never measured, and on a
+  // simulated twin) and the controller's advice. A simulated twin: tracking none, zeros, NaN
+  // measurements, advice = the command.
+  double nis = 0;
+  double sd_v_mps = 0, sd_p_rad_s = 0, sd_r_rad_s = 0, sd_phi_rad = 0, sd_psi_rad = 0;
+  double phi_meas_rad = kAbsent, psi_meas_rad = kAbsent;
+  double advised_delta_rad = 0, advised_fin_force_n = 0;
+  int nis_dof = 0;
+  TrackingStatus tracking = TrackingStatus::kNone;
   TwinStatus status = TwinStatus::kRunning;
 
   // The fields in the order of a telemetry frame (core/fields.h; docs/api.md "WebSocket").
@@ -102,6 +114,44 @@ struct TelemetrySample {
                   .unit = "rad"});
     v(s.sog_mps,
       {.name = "sog_mps", .description = "Speed over ground sqrt(U^2 + v^2)", .unit = "m/s"});
+    v(s.nis, {.name = "nis",
+              .description = "Normalised innovation squared of the estimator's last update "
+                             "(measured twins; 0 on a simulated twin)"});
+    v(s.sd_v_mps, {.name = "sd_v_mps",
+                   .description = "Standard deviation of the sway estimate",
+                   .unit = "m/s"});
+    v(s.sd_p_rad_s, {.name = "sd_p_rad_s",
+                     .description = "Standard deviation of the roll-rate estimate",
+                     .unit = "rad/s"});
+    v(s.sd_r_rad_s, {.name = "sd_r_rad_s",
+                     .description = "Standard deviation of the yaw-rate estimate",
+                     .unit = "rad/s"});
+    v(s.sd_phi_rad, {.name = "sd_phi_rad",
+                     .description = "Standard deviation of the roll estimate",
+                     .unit = "rad"});
+    v(s.sd_psi_rad, {.name = "sd_psi_rad",
+                     .description = "Standard deviation of the heading estimate",
+                     .unit = "rad"});
+    v(s.phi_meas_rad, {.name = "phi_meas_rad",
+                       .description = "Latest measured roll (null: never measured, simulated)",
+                       .unit = "rad"});
+    v(s.psi_meas_rad, {.name = "psi_meas_rad",
+                       .description = "Latest measured heading (null: never measured, simulated)",
+                       .unit = "rad"});
+    v(s.advised_delta_rad, {.name = "advised_delta_rad",
+                            .description = "Rudder angle the controller advises (a simulated "
+                                           "twin: its command)",
+                            .unit = "rad"});
+    v(s.advised_fin_force_n, {.name = "advised_fin_force_n",
+                              .description = "Fin force the controller advises (a simulated "
+                                             "twin: its command)",
+                              .unit = "N"});
+    v(s.nis_dof,
+      {.name = "nis_dof", .description = "Degrees of freedom of nis (channels in the update)"});
+    v(s.tracking, {.name = "tracking",
+                   .description = "Estimator status: none (simulated), converging, tracking, "
+                                  "degraded, stale",
+                   .enum_names = kTrackingStatusNames});
     v(s.status, {.name = "status", .description = "Twin status", .enum_names = kTwinStatusNames});
   }
 };
@@ -148,6 +198,14 @@ struct TwinState {
   // configuration at reset, and at restore when the state file predates positions.
   GeoPosition position = {std::numeric_limits<double>::quiet_NaN(),
                           std::numeric_limits<double>::quiet_NaN()};
+  // A measured twin (config.source = measured): the estimator's state, whose 11 states x[0..10]
+  // mirror; the ship time of t_s = 0 and of the last applied item (NaN before the first); the
+  // latest value of each measured channel; the controller's advice held as the servo command.
+  EstimatorState estimator;
+  double time_origin_s = kAbsent;
+  double last_ship_t_s = kAbsent;
+  Measurement last;
+  Vec2 advice = Vec2::Zero();
 
   template <class Self, class V>
   static void Visit(Self& s, V&& v) {
@@ -170,6 +228,19 @@ struct TwinState {
     v(s.status, {.name = "status", .enum_names = kTwinStatusNames});
     v(s.fault_reason, {.name = "fault_reason"});
     v(s.position, {.name = "position", .added_later = true});
+    v(s.estimator, {.name = "estimator", .added_later = true});
+    v(s.time_origin_s, {.name = "time_origin_s",
+                        .description = "ship time of t_s = 0 (NaN before the first item)",
+                        .unit = "s",
+                        .added_later = true});
+    v(s.last_ship_t_s, {.name = "last_ship_t_s",
+                        .description = "ship time of the last applied item",
+                        .unit = "s",
+                        .added_later = true});
+    v(s.last, {.name = "last",
+               .description = "the latest value of each measured channel",
+               .added_later = true});
+    v(s.advice, {.name = "advice", .description = "[rad, N]", .added_later = true});
   }
 };
 
@@ -178,6 +249,21 @@ struct StepResult {
   bool telemetry_due = false;  // a telemetry frame (new seq) is due at the new time
   bool faulted = false;        // the twin faulted during this tick
 };
+
+// What Twin::Measure did with one item. `applied`: the item entered the estimator (false when
+// rejected, and when the twin is not a running measured twin).
+struct MeasureResult {
+  MeasureReject reject = MeasureReject::kNone;
+  UpdateReport report;
+  bool telemetry_due = false;  // a telemetry frame (new seq) is due at the new time
+  bool applied = false;
+};
+
+// A measured twin's nominal model follows the measured speed, clamped to the model's range, and
+// is rebuilt when it moves by more than kSpeedRebuildMps.
+inline constexpr double kMeasuredSpeedMinMps = 3.0;
+inline constexpr double kMeasuredSpeedMaxMps = 10.0;
+inline constexpr double kSpeedRebuildMps = 0.05;
 
 class Twin {
  public:
@@ -191,7 +277,29 @@ class Twin {
   Twin& operator=(Twin&&) noexcept;
   ~Twin();
 
+  // One control tick of a simulated twin. A measured twin does not advance on the clock:
+  // {advanced = false, telemetry_due = false}.
   StepResult Step();
+
+  // A measured twin (config.source = measured; docs/physics.md "Measured twins").
+  bool measured() const { return config_.source == TwinSource::kMeasured; }
+  // Applies one item (m.t_s is the ship's time; the first applied item sets the origin). An
+  // item not later than the last applied one is rejected (equal: duplicate, earlier:
+  // out_of_order) and changes nothing. Only a running measured twin applies items.
+  MeasureResult Measure(const Measurement& m);
+  // Set by the owner from its clock when no item arrived for sensors.stale_after_s; the next
+  // applied item (or SetStale(false)) clears it.
+  void SetStale(bool stale);
+  void SetSensors(const SensorConfig& sensors);  // runtime change of config.sensors
+  // A simulated twin continuing from the estimate: source simulated, no sensors or feed,
+  // x[0..10] = the estimate, the shadow = the plant, t_s / seq / position / metrics continue,
+  // the wave noise from `seed`; the controller takes over bumplessly from the actuators.
+  Twin ForkSimulated(uint64_t seed) const;
+  // Ship time of t_s = 0 (NaN before the first item, and on a simulated twin).
+  double time_origin_s() const { return state_.time_origin_s; }
+  // The estimator's model for the twin's current configuration (nominal model, limits, the
+  // configured sea's wave filter, sensors); it points into this twin.
+  EstimatorModel estimator_model() const;
 
   // Events, applied between ticks. Each updates the effective configuration.
   void SetHeadingSetpoint(double psi_d_rad);
