@@ -211,19 +211,24 @@ StepResult Twin::Step() {
 }
 
 EstimatorModel Twin::estimator_model() const {
-  return {.model = &model_,
-          .rudder = system_.rudder,
-          .fin = system_.fin,
-          .waves = system_.waves,
-          .sensors = config_.sensors,
-          .max_step_s = config_.integrator_options.rk4_max_step_s};
+  EstimatorModel m;
+  m.model = &model_;
+  m.rudder = system_.rudder;
+  m.fin = system_.fin;
+  m.waves = system_.waves;
+  m.sensors = config_.sensors;
+  m.max_step_s = config_.integrator_options.rk4_max_step_s;
+  return m;
 }
 
 namespace {
 
-// Control ticks or telemetry periods completed by time t (the small allowance keeps t = k
-// periods, computed as a sum of ship-time differences, in period k).
-int64_t Periods(double t_s, double hz) { return static_cast<int64_t>(std::floor(t_s * hz + 1e-9)); }
+// Control ticks or telemetry periods completed by time t. A twin time is a difference of ship
+// times, exact to a few units in the last place of the ship time: the allowance `tol_s` keeps
+// t = k periods in period k.
+int64_t Periods(double t_s, double hz, double tol_s) {
+  return static_cast<int64_t>(std::floor((t_s + tol_s) * hz));
+}
 
 // The latest value of each channel: `into` keeps what `m` does not measure.
 void KeepLatest(Measurement& into, const Measurement& m) {
@@ -266,6 +271,7 @@ MeasureResult Twin::Measure(const Measurement& m) {
   const double t = m.t_s - state_.time_origin_s;
   const double t_prev = first ? t : state_.t_s;
   const double dt = t - t_prev;
+  const double tol = 1e-9 + 1e-15 * std::abs(state_.time_origin_s);
 
   // The nominal model at the measured speed.
   bool rebuilt = false;
@@ -351,10 +357,10 @@ MeasureResult Twin::Measure(const Measurement& m) {
   // The metrics as a simulated twin's: one sample per control tick the interval completed (at
   // most one window's worth across a gap), from the estimate.
   const double hz = config_.control_hz;
-  const int64_t ticks_now = Periods(t, hz);
-  const int64_t window_ticks = Periods(config_.metrics_window_s, hz) + 1;
+  const int64_t ticks_now = Periods(t, hz, tol);
+  const int64_t window_ticks = Periods(config_.metrics_window_s, hz, 0) + 1;
   const int64_t samples =
-      std::min(ticks_now - (first ? ticks_now : Periods(t_prev, hz)), window_ticks);
+      std::min(ticks_now - (first ? ticks_now : Periods(t_prev, hz, tol)), window_ticks);
   const bool rudder_limited =
       ActuatorRateLimited(state_.advice[kRudder], next[kActRudder], system_.rudder);
   const bool fin_limited = ActuatorRateLimited(state_.advice[kFin], next[kActFin], system_.fin);
@@ -366,7 +372,7 @@ MeasureResult Twin::Measure(const Measurement& m) {
   }
   state_.tick = static_cast<uint64_t>(std::max<int64_t>(0, ticks_now));
 
-  if (first || Periods(t, config_.telemetry_hz) > Periods(t_prev, config_.telemetry_hz)) {
+  if (first || Periods(t, config_.telemetry_hz, tol) > Periods(t_prev, config_.telemetry_hz, tol)) {
     ++state_.seq;
     result.telemetry_due = true;
   }
@@ -395,7 +401,7 @@ Twin Twin::ForkSimulated(uint64_t seed) const {
   s.x.head<kEstStates>() = state_.x.head<kEstStates>();
   s.x.segment<5>(kShadow) = s.x.segment<5>(kPlant);
   s.t_s = state_.t_s;
-  s.tick = static_cast<uint64_t>(std::max<int64_t>(0, Periods(state_.t_s, cfg.control_hz)));
+  s.tick = static_cast<uint64_t>(std::max<int64_t>(0, Periods(state_.t_s, cfg.control_hz, 1e-9)));
   s.seq = state_.seq;
   s.position = state_.position;
   s.metrics = state_.metrics;

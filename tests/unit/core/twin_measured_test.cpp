@@ -203,8 +203,7 @@ TEST(TwinMeasured, TheAdviceIsTheControllerOnTheEstimate) {
       // The mirror: x[0..10] is the estimate.
       ASSERT_TRUE(twin.state().x.head<kEstStates>() == twin.state().estimator.x);
     }
-    if (mode == ControllerMode::kOff) EXPECT_TRUE(twin.state().advice.isZero());
-    if (mode != ControllerMode::kOff) EXPECT_FALSE(twin.state().advice.isZero());
+    EXPECT_EQ(twin.state().advice.isZero(), mode == ControllerMode::kOff);
   }
 }
 
