@@ -106,7 +106,8 @@ void UpdateStatus(const EstimatorModel& m, EstimatorState& s) {
     s.status = TrackingStatus::kConverging;
     return;
   }
-  const bool gates_ok = s.gate_fraction <= t.gate_fraction_max;
+  const bool gates_ok = s.gate_fraction <= t.gate_fraction_max &&
+                        s.innovation_mean.cwiseAbs().maxCoeff() <= t.innovation_mean_max;
   if (s.status == TrackingStatus::kTracking) {
     s.status = gates_ok && s.nis_inside >= t.tracking_leave ? TrackingStatus::kTracking
                                                             : TrackingStatus::kDegraded;
@@ -292,6 +293,8 @@ UpdateReport UpdateEstimator(const EstimatorModel& m, EstimatorState& state,
     }
     nis += ScalarUpdate<kEstStates>(state.x, state.P, h, R, y);
     ++used;
+    const double b = 1.0 / std::max(m.tuning.innovation_memory, 1.0);
+    state.innovation_mean[c.state] += b * (y / std::sqrt(S) - state.innovation_mean[c.state]);
   }
   state.x[kIdxDelta] = std::clamp(state.x[kIdxDelta], -m.rudder.max, m.rudder.max);
   state.x[kIdxFin] = std::clamp(state.x[kIdxFin], -m.fin.max, m.fin.max);

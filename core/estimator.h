@@ -67,6 +67,12 @@ struct EstimatorTuning {
   double tracking_enter = 0.8;     // nis_inside at or above: tracking
   double tracking_leave = 0.7;     // nis_inside below: degraded (hysteresis)
   double gate_fraction_max = 0.1;  // a larger EWMA fraction of gated channels: degraded
+  // The innovations' mean: an EWMA of each channel's normalised innovation y / sqrt(S) with
+  // this memory (updates); a consistent filter keeps it near 0 (its standard deviation is
+  // about sqrt(1 / (2 memory - 1)) = 0.07 for white innovations), a sensor bias the model
+  // cannot explain drives it away: beyond innovation_mean_max, degraded.
+  double innovation_memory = 100;
+  double innovation_mean_max = 0.5;
 };
 
 // Everything constant between configuration changes (speed, sea, sensors).
@@ -116,6 +122,9 @@ struct EstimatorState {
   uint64_t since_init = 0;  // measurements applied since the last (re)initialisation
   // Exponentially weighted fraction of recent channels the gate left out.
   double gate_fraction = 0.0;
+  // EWMA of the normalised innovation y / sqrt(S) of the channel measuring each state (the
+  // fin angle and fin force channels share x6).
+  EstVector innovation_mean = EstVector::Zero();
   EstimatorCache cache;  // not visited: recomputed when absent
 
   template <class Self, class V>
@@ -134,6 +143,8 @@ struct EstimatorState {
     v(s.resets, {.name = "resets"});
     v(s.since_init, {.name = "since_init"});
     v(s.gate_fraction, {.name = "gate_fraction"});
+    v(s.innovation_mean, {.name = "innovation_mean",
+                          .description = "EWMA of the normalised innovation, by state measured"});
   }
 };
 

@@ -47,8 +47,8 @@ SquareMatrix<N> MeasurementUpdateCovariance(SquareMatrix<N> P,
   return P;
 }
 
-// Riccati iteration from P- = Qd until the largest change of an entry is below
-// tol times the largest entry (or max_iterations).
+// Riccati iteration from P- = Qd until the largest change of an entry (i, j) is below tol
+// sqrt(P_ii P_jj) (or max_iterations).
 template <int N>
 SteadyState<N> SteadyStateKalman(const SquareMatrix<N>& Phi, const SquareMatrix<N>& Qd,
                                  std::span<const ScalarChannel<N>> channels, double tol = 1e-12,
@@ -59,10 +59,13 @@ SteadyState<N> SteadyStateKalman(const SquareMatrix<N>& Phi, const SquareMatrix<
     s.posterior = MeasurementUpdateCovariance<N>(s.prior, channels);
     SquareMatrix<N> next = Phi * s.posterior * Phi.transpose() + Qd;
     Symmetrise<N>(next);
-    const double change = (next - s.prior).cwiseAbs().maxCoeff();
-    const double size = next.cwiseAbs().maxCoeff();
+    // The change of each entry relative to its row's and column's standard deviations, so
+    // states of very different units (radians, newtons) all converge.
+    const ColumnVector<N> d = next.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+    const double change =
+        (d.asDiagonal() * (next - s.prior) * d.asDiagonal()).cwiseAbs().maxCoeff();
     s.prior = next;
-    if (change <= tol * size) {
+    if (change <= tol) {
       s.converged = true;
       break;
     }
