@@ -135,5 +135,66 @@ TEST(TrackingAccuracy, AdvisedCommandBetweenSamples) {
   }
 }
 
+// Model mismatch: the truth's plant has roll damping, roll restoring and roll inertia scaled by
+// 0.8 or 1.2 in every sign pattern (TwinConfig.vessel_scale), the estimator keeps the nominal
+// model and its default tuning. The roll error stays within 2 x the nominal linear floor, and
+// the status is never `tracking` while the consistency measures say otherwise (nis_inside
+// below the leave threshold, the gate removing too much, or an innovation mean off).
+TEST(TrackingAccuracy, MismatchSetKeepsRollAndAnHonestStatus) {
+  std::printf("%-22s %9s %9s %6s | %8s %8s %8s\n", "damp/rest/inertia", "phi rms", "phi kf",
+              "ratio", "nis in", "tracking", "final");
+  for (int ss : {3, 5}) {
+    for (int pattern = 0; pattern < 8; ++pattern) {
+      TwinConfig config;
+      config.sea.sea_state = ss;
+      config.sea.encounter_angle_rad = Deg(90);
+      config.seed = 500 + pattern;
+      config.vessel_scale.roll_damping = pattern & 1 ? 1.2 : 0.8;
+      config.vessel_scale.roll_restoring = pattern & 2 ? 1.2 : 0.8;
+      config.vessel_scale.roll_inertia = pattern & 4 ? 1.2 : 0.8;
+      Twin truth(config);
+      // The plant is the scaled hull, the estimator's model the nominal one.
+      const VesselParams& plant = truth.plant_model().params();
+      const VesselParams& nominal = truth.model().params();
+      ASSERT_NE(plant.ix_kg_m2, nominal.ix_kg_m2);
+      ASSERT_NE(plant.gm_m, nominal.gm_m);
+      ASSERT_NE(plant.k_p, nominal.k_p);
+      const EstimatorModel m = EstimatorModelFor(truth, SensorConfig{});
+      ASSERT_EQ(m.model, &truth.model());
+      const Channels channels;
+      const SteadyState<kEstStates> kf = EstimatorSteadyState(m, ChannelMarks(channels), 0.1);
+      TrackingRun run;
+      run.duration_s = 360;
+      run.sensor_seed = 77 + pattern;
+      int dishonest = 0, tracking = 0, updates = 0;
+      TrackingStatus final_status = TrackingStatus::kNone;
+      run.observe = [&](const Twin&, const EstimatorState& est, const UpdateReport&) {
+        const bool inconsistent =
+            est.nis_inside < m.tuning.tracking_leave ||
+            est.gate_fraction > m.tuning.gate_fraction_max ||
+            est.innovation_mean.cwiseAbs().maxCoeff() > m.tuning.innovation_mean_max;
+        if (est.status == TrackingStatus::kTracking) {
+          ++tracking;
+          dishonest += inconsistent;
+        }
+        ++updates;
+        final_status = est.status;
+      };
+      const auto e = RunTracking(truth, m, channels, run);
+      const double sd_phi = std::sqrt(kf.posterior(kPhi, kPhi));
+      char name[48];
+      std::snprintf(name, sizeof name, "SS%d %.1f/%.1f/%.1f", ss, config.vessel_scale.roll_damping,
+                    config.vessel_scale.roll_restoring, config.vessel_scale.roll_inertia);
+      std::printf("%-22s %9.4f %9.4f %6.2f | %8.3f %8.3f %8s\n", name, e.rms[kPhi] * kRadToDeg,
+                  sd_phi * kRadToDeg, e.rms[kPhi] / sd_phi,
+                  static_cast<double>(e.nis_inside) / e.nis_count,
+                  static_cast<double>(tracking) / updates,
+                  kTrackingStatusNames[static_cast<int>(final_status)].data());
+      EXPECT_LE(e.rms[kPhi], 2.0 * sd_phi) << name;
+      EXPECT_EQ(dishonest, 0) << name;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace shiptwin::core
