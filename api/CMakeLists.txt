@@ -18,6 +18,7 @@ set(_api_sources
   stream_messages.cpp
   telemetry_binary.cpp
   nmea.cpp
+  measurements.cpp
   snapshot.cpp
   snapshot_file.cpp
   snapshot_v1.cpp
