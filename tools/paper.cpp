@@ -54,8 +54,9 @@ double SampleStd(std::span<const double> v) {
   return std::sqrt(s / static_cast<double>(v.size() - 1));
 }
 
-core::TwinConfig PaperConfig(const PaperCase& c, uint64_t seed) {
+core::TwinConfig PaperConfig(const PaperCase& c, uint64_t seed, const core::VesselScale& scale) {
   core::TwinConfig cfg;
+  cfg.vessel_scale = scale;
   cfg.speed_mps = 7.0;
   cfg.sea.sea_state = c.sea_state;
   cfg.sea.encounter_angle_rad = api::DegToRad(c.encounter_angle_deg);
@@ -66,11 +67,11 @@ core::TwinConfig PaperConfig(const PaperCase& c, uint64_t seed) {
   return cfg;
 }
 
-PaperRun RunPaperCase(const PaperCase& c, uint64_t seed) {
+PaperRun RunPaperCase(const PaperCase& c, uint64_t seed, const core::VesselScale& scale) {
   const auto wall0 = std::chrono::steady_clock::now();
   PaperRun run;
   run.seed = seed;
-  core::Twin twin(PaperConfig(c, seed));
+  core::Twin twin(PaperConfig(c, seed, scale));
   const double hz = twin.config().control_hz;
   const uint64_t on_tick = static_cast<uint64_t>(std::llround(kControlOnS * hz));
   const uint64_t step_tick = static_cast<uint64_t>(std::llround(kHeadingStepS * hz));
@@ -207,7 +208,7 @@ PaperSummary Summarise(const PaperCase& c, std::vector<PaperRun> runs) {
   return s;
 }
 
-std::vector<PaperSummary> RunPaper(int seeds, int threads) {
+std::vector<PaperSummary> RunPaper(int seeds, int threads, const core::VesselScale& scale) {
   const auto cases = PaperCases();
   const size_t n_seeds = static_cast<size_t>(std::max(1, seeds));
   const size_t total = cases.size() * n_seeds;
@@ -215,7 +216,7 @@ std::vector<PaperSummary> RunPaper(int seeds, int threads) {
   std::atomic<size_t> next{0};
   auto worker = [&] {
     for (size_t i = next.fetch_add(1); i < total; i = next.fetch_add(1)) {
-      results[i] = RunPaperCase(cases[i / n_seeds], i % n_seeds + 1);
+      results[i] = RunPaperCase(cases[i / n_seeds], i % n_seeds + 1, scale);
     }
   };
   const int n_threads = std::clamp(threads, 1, static_cast<int>(total));
@@ -339,6 +340,112 @@ std::string PaperTable(const std::vector<PaperSummary>& cases, double wall_s) {
                 2 * cases.size(), got / k, ref / k, (got - ref) / k, wall_s);
   o << line;
   o << "maxima: over seeds; p99, rate-limited time, shadow RMS, t9, overshoot: mean over seeds\n";
+  return o.str();
+}
+
+std::vector<MismatchSet> MismatchSets() {
+  std::vector<MismatchSet> sets = {{"nominal", {}}};
+  auto pct = [](double f) { return f > 1 ? std::string("+20%") : std::string("-20%"); };
+  for (int pattern = 0; pattern < 8; ++pattern) {
+    core::VesselScale s;
+    s.roll_damping = pattern & 1 ? 1.2 : 0.8;
+    s.roll_restoring = pattern & 2 ? 1.2 : 0.8;
+    s.roll_inertia = pattern & 4 ? 1.2 : 0.8;
+    sets.push_back({"damping " + pct(s.roll_damping) + " restoring " + pct(s.roll_restoring) +
+                        " inertia " + pct(s.roll_inertia),
+                    s});
+  }
+  for (const auto& [name, member] :
+       {std::pair{"fin effectiveness", &core::VesselScale::fin_effectiveness},
+        {"rudder lift", &core::VesselScale::rudder_lift},
+        {"yaw damping", &core::VesselScale::yaw_damping}}) {
+    for (double f : {0.8, 1.2}) {
+      core::VesselScale s;
+      s.*member = f;
+      sets.push_back({std::string(name) + " " + pct(f), s});
+    }
+  }
+  return sets;
+}
+
+std::vector<MismatchRow> RunMismatch(int seeds, int threads) {
+  std::vector<MismatchRow> rows;
+  for (const MismatchSet& set : MismatchSets()) {
+    rows.push_back({set, RunPaper(seeds, threads, set.scale)});
+  }
+  return rows;
+}
+
+namespace {
+double MeanOf(const std::vector<PaperSummary>& cases, double PaperSummary::*member) {
+  double sum = 0;
+  for (const PaperSummary& c : cases) sum += c.*member;
+  return cases.empty() ? 0.0 : sum / static_cast<double>(cases.size());
+}
+}  // namespace
+
+nlohmann::json MismatchJson(const std::vector<MismatchRow>& rows, double wall_s) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const MismatchRow& row : rows) {
+    const core::VesselScale& s = row.set.scale;
+    nlohmann::json cases = nlohmann::json::array();
+    bool faulted = false;
+    for (const PaperSummary& c : row.cases) {
+      faulted = faulted || c.aggregate.faulted;
+      cases.push_back({{"sea_state", c.c.sea_state},
+                       {"encounter_angle_deg", c.c.encounter_angle_deg},
+                       {"rsr_roll", c.rsr_roll},
+                       {"rsr_roll_std", c.rsr_roll_std},
+                       {"rsr_roll_rate", c.rsr_roll_rate},
+                       {"rsr_roll_rate_std", c.rsr_roll_rate_std},
+                       {"shadow_rms_roll_deg", c.aggregate.shadow_rms_roll_deg},
+                       {"faulted", c.aggregate.faulted}});
+    }
+    out.push_back({{"label", row.set.label},
+                   {"scale",
+                    {{"roll_damping", s.roll_damping},
+                     {"roll_restoring", s.roll_restoring},
+                     {"roll_inertia", s.roll_inertia},
+                     {"fin_effectiveness", s.fin_effectiveness},
+                     {"rudder_lift", s.rudder_lift},
+                     {"yaw_damping", s.yaw_damping}}},
+                   {"seeds", row.cases.empty() ? 0 : row.cases.front().per_seed.size()},
+                   {"mean_rsr_roll", MeanOf(row.cases, &PaperSummary::rsr_roll)},
+                   {"mean_rsr_roll_rate", MeanOf(row.cases, &PaperSummary::rsr_roll_rate)},
+                   {"faulted", faulted},
+                   {"cases", cases}});
+  }
+  return {{"mismatch", out}, {"wall_s", wall_s}};
+}
+
+std::string MismatchTable(const std::vector<MismatchRow>& rows, double wall_s) {
+  std::ostringstream o;
+  char line[512];
+  const size_t seeds =
+      rows.empty() || rows.front().cases.empty() ? 0 : rows.front().cases.front().per_seed.size();
+  std::snprintf(line, sizeof line,
+                "VSC under model mismatch: the plant's coefficients scaled, the controller on the "
+                "nominal model; RSR(phi) %% over 300-1000 s, mean of seeds 1..%zu\n\n",
+                seeds);
+  o << line;
+  o << "plant                                        SS3/45  SS3/90  SS3/135 SS5/45  SS5/90  "
+       "SS5/135  mean RSR(phi)  mean RSR(phi_dot)\n";
+  for (const MismatchRow& row : rows) {
+    std::snprintf(line, sizeof line, "%-44s", row.set.label.c_str());
+    o << line;
+    bool faulted = false;
+    for (const PaperSummary& c : row.cases) {
+      std::snprintf(line, sizeof line, " %6.2f ", c.rsr_roll);
+      o << line;
+      faulted = faulted || c.aggregate.faulted;
+    }
+    std::snprintf(line, sizeof line, "  %6.2f         %6.2f%s\n",
+                  MeanOf(row.cases, &PaperSummary::rsr_roll),
+                  MeanOf(row.cases, &PaperSummary::rsr_roll_rate), faulted ? "  FAULTED" : "");
+    o << line;
+  }
+  std::snprintf(line, sizeof line, "\nwall %.1f s\n", wall_s);
+  o << line;
   return o.str();
 }
 

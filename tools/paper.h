@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -40,9 +41,11 @@ struct PaperRun {
   double wall_s = 0;
 };
 
-// The twin configuration of a case and seed (controller off; events applied by RunPaperCase).
-core::TwinConfig PaperConfig(const PaperCase& c, uint64_t seed);
-PaperRun RunPaperCase(const PaperCase& c, uint64_t seed);
+// The twin configuration of a case and seed (controller off; events applied by RunPaperCase),
+// with the plant's mismatch factors `scale` (the controller keeps the nominal model).
+core::TwinConfig PaperConfig(const PaperCase& c, uint64_t seed,
+                             const core::VesselScale& scale = {});
+PaperRun RunPaperCase(const PaperCase& c, uint64_t seed, const core::VesselScale& scale = {});
 
 // Per case over seeds: RSR mean and sample standard deviation; maxima (rudder_max, fin maxima,
 // eta_max) are the maxima over seeds; the other figures are means over seeds.
@@ -55,7 +58,24 @@ struct PaperSummary {
 PaperSummary Summarise(const PaperCase& c, std::vector<PaperRun> runs);
 
 // Runs every case x seed on `threads` std::threads (results do not depend on the count).
-std::vector<PaperSummary> RunPaper(int seeds, int threads);
+std::vector<PaperSummary> RunPaper(int seeds, int threads, const core::VesselScale& scale = {});
+
+// The robustness study (`paper --mismatch`, docs/physics.md "Model mismatch"): the paper's
+// cases with the plant off the controller's model — the nominal model, every sign pattern of
+// roll damping, roll restoring and roll inertia at +-20 %, then fin effectiveness, rudder lift
+// and yaw damping at +-20 % one at a time.
+struct MismatchSet {
+  std::string label;  // "nominal", "damping -20% restoring +20% inertia -20%", ...
+  core::VesselScale scale;
+};
+std::vector<MismatchSet> MismatchSets();
+struct MismatchRow {
+  MismatchSet set;
+  std::vector<PaperSummary> cases;
+};
+std::vector<MismatchRow> RunMismatch(int seeds, int threads);
+nlohmann::json MismatchJson(const std::vector<MismatchRow>& rows, double wall_s);
+std::string MismatchTable(const std::vector<MismatchRow>& rows, double wall_s);
 
 nlohmann::json PaperJson(const std::vector<PaperSummary>& cases, double wall_s);
 std::string PaperTable(const std::vector<PaperSummary>& cases, double wall_s);

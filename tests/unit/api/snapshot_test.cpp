@@ -20,6 +20,7 @@
 
 #include "api/snapshot_file.h"
 #include "api/twin_codec.h"
+#include "tests/unit/core/measured_feed.h"
 
 namespace shiptwin::api {
 namespace {
@@ -370,9 +371,11 @@ TEST(Snapshot, ACorruptByteInRecordTwoLosesOnlyThatTwin) {
     ASSERT_EQ(r.problems.size(), 1u)
         << "byte " << rel << ": " << (r.problems.size() > 1 ? r.problems[1].Text() : "");
     EXPECT_EQ(r.problems[0].offset, off[1]) << r.problems[0].Text();
-    // The id is named when the damage left it readable.
-    if (rel != 0 && rel != kSnapshotRecordHeaderBytes + 5) {
-      EXPECT_EQ(r.problems[0].twin_id, "bravo") << r.problems[0].Text();
+    // The id is named when the damage left it readable: not in a damaged marker or id, nor
+    // when a damaged length announces less than the id's prefix {"id":"bravo".
+    const size_t announced = (len2 - kSnapshotRecordHeaderBytes) ^ 0x5A00u;
+    if (rel != 0 && rel != kSnapshotRecordHeaderBytes + 5 && (rel != 5 || announced >= 13)) {
+      EXPECT_EQ(r.problems[0].twin_id, "bravo") << "byte " << rel << ": " << r.problems[0].Text();
     }
     // The twins that loaded are usable.
     for (const DecodedRecord& d : r.twins) {
@@ -782,6 +785,145 @@ TEST_F(SnapshotFileTest, WriteReadReplaceAndKeepAside) {
   const SnapshotWriteResult bad = WriteSnapshotFile((dir_ / "no" / "such" / "x").string(), file);
   EXPECT_FALSE(bad.ok);
   EXPECT_NE(bad.error.find("open"), std::string::npos) << bad.error;
+}
+
+// A measured twin: the ship a feed samples, and a twin that has taken `items` of it.
+core::TwinConfig ShipConfig() {
+  core::TwinConfig cfg;
+  cfg.seed = 17;
+  cfg.sea.sea_state = 5;
+  cfg.sea.encounter_angle_rad = core::Deg(135);
+  cfg.controller.mode = core::ControllerMode::kVsc;
+  return cfg;
+}
+
+void ExpectSameEstimator(const core::TwinState& a, const core::TwinState& b,
+                         const std::string& what) {
+  const core::EstimatorState &ea = a.estimator, &eb = b.estimator;
+  for (int i = 0; i < core::kEstStates; ++i) {
+    EXPECT_EQ(std::bit_cast<uint64_t>(ea.x[i]), std::bit_cast<uint64_t>(eb.x[i])) << what;
+    for (int k = 0; k < core::kEstStates; ++k) {
+      EXPECT_EQ(std::bit_cast<uint64_t>(ea.P(i, k)), std::bit_cast<uint64_t>(eb.P(i, k)))
+          << what << " P(" << i << "," << k << ")";
+    }
+  }
+  EXPECT_EQ(ea.status, eb.status) << what;
+  EXPECT_EQ(ea.updates, eb.updates) << what;
+  EXPECT_EQ(ea.nis_dof, eb.nis_dof) << what;
+  EXPECT_EQ(std::bit_cast<uint64_t>(a.time_origin_s), std::bit_cast<uint64_t>(b.time_origin_s))
+      << what;
+  EXPECT_EQ(std::bit_cast<uint64_t>(a.last_ship_t_s), std::bit_cast<uint64_t>(b.last_ship_t_s))
+      << what;
+  EXPECT_TRUE(a.advice == b.advice) << what;
+}
+
+// A measured twin survives snapshot and restore bit for bit (before its first item, and after
+// many), and the restored twin takes the next items exactly as the original does.
+TEST(Snapshot, MeasuredTwinRestoresAndContinuesBitForBit) {
+  const TwinSpec spec = Spec("ship", {{"source", "measured"}});
+  ASSERT_EQ(spec.config.source, core::TwinSource::kMeasured);
+  for (int items : {0, 1, 60, 400}) {
+    const std::string what = std::to_string(items) + " items";
+    core::Twin twin(spec.config);
+    core::testing::ShipFeed feed(ShipConfig(), 10, 99);
+    for (int i = 0; i < items; ++i) ASSERT_TRUE(twin.Measure(feed.Next()).applied);
+    core::Twin restored = RoundTrip(spec, twin);
+    ExpectSameTwin(twin, restored, what + " (at restore)");
+    ExpectSameEstimator(twin.state(), restored.state(), what + " (at restore)");
+    for (int i = 0; i < 100; ++i) {
+      const core::Measurement m = feed.Next();
+      const core::MeasureResult a = twin.Measure(m), b = restored.Measure(m);
+      ASSERT_EQ(a.telemetry_due, b.telemetry_due);
+      ASSERT_EQ(std::bit_cast<uint64_t>(a.report.nis), std::bit_cast<uint64_t>(b.report.nis));
+    }
+    ExpectSameTwin(twin, restored, what + " (after 100 items)");
+    ExpectSameEstimator(twin.state(), restored.state(), what + " (after 100 items)");
+  }
+  // The record: absent channels are null (read back as NaN), the covariance row-major.
+  core::Twin twin(spec.config);
+  core::testing::ShipFeed feed(ShipConfig(), 10, 98);
+  for (int i = 0; i < 20; ++i) twin.Measure(feed.Next());
+  const json st = RecordJson(EncodeSnapshotRecord(spec, twin))["state"];
+  EXPECT_TRUE(st["last"]["p_rad_s"].is_null());
+  EXPECT_TRUE(st["last"]["fin_angle_rad"].is_null());
+  EXPECT_EQ(st["last"]["phi_rad"], twin.state().last.phi_rad);
+  EXPECT_EQ(st["last"].size(), 9u);
+  ASSERT_EQ(st["estimator"]["P"].size(), 121u);
+  EXPECT_EQ(st["estimator"]["P"][1], twin.state().estimator.P(0, 1));
+  EXPECT_EQ(st["estimator"]["P"][11], twin.state().estimator.P(1, 0));
+  EXPECT_EQ(st["estimator"]["x"].size(), 11u);
+  EXPECT_EQ(st["time_origin_s"], twin.time_origin_s());
+  EXPECT_NEAR(twin.time_origin_s(), 1000.1, 1e-9);
+  const core::Twin restored = RoundTrip(spec, twin);
+  EXPECT_TRUE(std::isnan(restored.state().last.p_rad_s));
+  EXPECT_EQ(restored.state().last.phi_rad, twin.state().last.phi_rad);
+}
+
+// A state file of a build without measured twins (no estimator, origin, last item or advice)
+// restores: a simulated twin continues exactly, a measured one starts from its defaults.
+TEST(Snapshot, StateFilesWithoutTheEstimatorMembersRestore) {
+  const TwinSpec sim = Spec("sim");
+  core::Twin twin(sim.config);
+  StepN(twin, 50);
+  json j = RecordJson(EncodeSnapshotRecord(sim, twin));
+  for (const char* member : {"estimator", "time_origin_s", "last_ship_t_s", "last", "advice"}) {
+    ASSERT_TRUE(j["state"].contains(member)) << member;
+    j["state"].erase(member);
+  }
+  const SnapshotReadResult r = DecodeSnapshot(EncodeSnapshot(std::vector{Frame(j.dump())}, 0));
+  ASSERT_TRUE(r.problems.empty()) << r.problems[0].Text();
+  ASSERT_EQ(r.twins.size(), 1u);
+  core::Twin restored = r.twins[0].Restore();
+  ExpectSameTwin(twin, restored, "without the estimator members");
+  StepN(twin, 50);
+  StepN(restored, 50);
+  ExpectSameTwin(twin, restored, "without the estimator members, 50 ticks on");
+  EXPECT_FALSE(restored.state().estimator.initialised);
+  EXPECT_TRUE(std::isnan(restored.state().time_origin_s));
+  // Each member alone may be missing too.
+  const json full = RecordJson(EncodeSnapshotRecord(sim, twin));
+  for (const char* member : {"estimator", "time_origin_s", "last_ship_t_s", "last", "advice"}) {
+    json k = full;
+    k["state"].erase(member);
+    const SnapshotReadResult one = DecodeSnapshot(EncodeSnapshot(std::vector{Frame(k.dump())}, 0));
+    EXPECT_TRUE(one.problems.empty()) << member;
+    EXPECT_EQ(one.twins.size(), 1u) << member;
+  }
+}
+
+// The new members are read strictly: wrong sizes, unknown or missing channels, a non-finite
+// estimate on a live twin, and an origin without a last item time are refused.
+TEST(Snapshot, BadEstimatorMembersAreRefused) {
+  const TwinSpec spec = Spec("est", {{"source", "measured"}});
+  core::Twin twin(spec.config);
+  core::testing::ShipFeed feed(ShipConfig(), 10, 97);
+  for (int i = 0; i < 30; ++i) twin.Measure(feed.Next());
+  const json record = RecordJson(EncodeSnapshotRecord(spec, twin));
+  for (const auto& [what, edit] : std::vector<std::pair<std::string, std::function<void(json&)>>>{
+           {"state/estimator/P", [](json& j) { j["state"]["estimator"]["P"].erase(0); }},
+           {"state/estimator/x", [](json& j) { j["state"]["estimator"]["x"].push_back(0.0); }},
+           {"state/estimator/x/3", [](json& j) { j["state"]["estimator"]["x"][3] = "zero"; }},
+           {"state/estimator/nis_dof", [](json& j) { j["state"]["estimator"]["nis_dof"] = 0.5; }},
+           {"state/estimator/status",
+            [](json& j) { j["state"]["estimator"]["status"] = "asleep"; }},
+           {"state/estimator/nis: missing", [](json& j) { j["state"]["estimator"].erase("nis"); }},
+           {"state/last/heave_m", [](json& j) { j["state"]["last"]["heave_m"] = 0.1; }},
+           {"state/last/phi_rad: missing", [](json& j) { j["state"]["last"].erase("phi_rad"); }},
+           {"state/last/psi_rad", [](json& j) { j["state"]["last"]["psi_rad"] = "north"; }},
+           {"state/advice", [](json& j) { j["state"]["advice"] = json::array({0.0}); }},
+           {"estimator state is not finite",
+            [](json& j) { j["state"]["estimator"]["P"][12] = "nan"; }},
+           {"time_origin_s and last_ship_t_s",
+            [](json& j) { j["state"]["last_ship_t_s"] = "nan"; }},
+       }) {
+    json j = record;
+    edit(j);
+    const SnapshotReadResult r = DecodeSnapshot(EncodeSnapshot(std::vector{Frame(j.dump())}, 0));
+    EXPECT_TRUE(r.twins.empty()) << what;
+    ASSERT_EQ(r.problems.size(), 1u) << what;
+    EXPECT_EQ(r.problems[0].twin_id, "est") << what;
+    EXPECT_NE(r.problems[0].reason.find(what), std::string::npos) << r.problems[0].Text();
+  }
 }
 
 }  // namespace
