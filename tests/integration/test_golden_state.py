@@ -34,7 +34,11 @@ WAVE_GAIN_FIELDS = {"state": ("w_fin_n", "w_rudder_deg"),
 # default) and to the telemetry state. A restored twin of a file without a position starts at
 # its configured position, so its state's position is that one until it moves.
 LATER_CONFIG = {"position": {"lat_deg": 40.5, "lon_deg": 12.5}}
-LATER_STATE = ("rot_deg_s", "u_mps", "lat_deg", "lon_deg", "cog_deg", "sog_mps")
+LATER_STATE = ("rot_deg_s", "u_mps", "lat_deg", "lon_deg", "cog_deg", "sog_mps",
+               # measured twins' estimator (a simulated twin: none, zeros, null, its command)
+               "nis", "sd_v_mps", "sd_p_deg_s", "sd_r_deg_s", "sd_phi_deg", "sd_psi_deg",
+               "phi_meas_deg", "psi_meas_deg", "advised_delta_deg", "advised_fin_force_n",
+               "nis_dof", "tracking")
 
 
 def without_later_members(test, got, want, where):
