@@ -1,23 +1,23 @@
 #!/usr/bin/env bash
 # libFuzzer runs of the fuzz targets in tests/fuzz (tests/fuzz/README.md): configures build-fuzz with clang
 # (only core/, api/ and the router's part of server/ are compiled, instrumented with
-# -fsanitize=fuzzer,address,undefined), builds the three targets, runs each for SECONDS from its
+# -fsanitize=fuzzer,address,undefined), builds the four targets, runs each for SECONDS from its
 # committed seed corpus (tests/fuzz/corpus/<target>, read-only; new inputs go to
 # build-fuzz/corpus/<target>; inputs that once crashed, kept in tests/fuzz/regressions/<target>,
 # run first too) and prints executions and crashes per target.
 #
 #   scripts/fuzz.sh [SECONDS]   seconds per target; default 600 (the documented long run,
-#                               30 minutes in all); the CI test command runs `scripts/fuzz.sh 5`.
+#                               40 minutes in all); the CI test command runs `scripts/fuzz.sh 5`.
 # Exit status 1 when any target found a crash, leak, timeout or out-of-memory input; the input is
 # kept in build-fuzz/artifacts/<target>/<run>/ (reproduce: build-fuzz/fuzz_<target> <file>).
 # Environment: SHIPTWIN_FUZZ_BUILD (build dir, default build-fuzz), SHIPTWIN_FUZZ_TARGETS
-# (default "http_request client_op snapshot").
+# (default "http_request client_op snapshot measurements").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-600}
 [[ $secs =~ ^[0-9]+$ && $secs -gt 0 ]] || { echo "usage: scripts/fuzz.sh [SECONDS > 0]" >&2; exit 2; }
 build=${SHIPTWIN_FUZZ_BUILD:-build-fuzz}
-targets=${SHIPTWIN_FUZZ_TARGETS:-http_request client_op snapshot}
+targets=${SHIPTWIN_FUZZ_TARGETS:-http_request client_op snapshot measurements}
 
 if ! command -v clang++ >/dev/null; then
   echo "fuzz.sh: clang++ not found (Debian: apt-get install clang libclang-rt-14-dev libomp-14-dev)" >&2
@@ -30,7 +30,7 @@ fi
 CC=clang CXX=clang++ cmake -S tests/fuzz -B "$build" >/dev/null
 cmake --build "$build" -j2 --target $(printf 'fuzz_%s ' $targets) >/dev/null
 
-declare -A max_len=([http_request]=80000 [client_op]=20000 [snapshot]=131072)
+declare -A max_len=([http_request]=80000 [client_op]=20000 [snapshot]=131072 [measurements]=20000)
 status=0
 printf '%-14s %12s %10s %8s  %s\n' target executions exec/s crashes "new corpus"
 for t in $targets; do

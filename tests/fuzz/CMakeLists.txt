@@ -7,6 +7,8 @@
 #   fuzz_client_op     WebSocket client messages -> api::ParseClientOp
 #   fuzz_snapshot      snapshot files and single record payloads -> api::DecodeSnapshot /
 #                      DecodeSnapshotPayload -> restore, step, re-encode
+#   fuzz_measurements  measurement bodies -> the JSON, stream-op items, Signal K, CSV and NMEA
+#                      parsers of api/measurements.h -> checks on items and rejections
 # Seed corpora: corpus/<target>/ (written by make_corpus, from tests/unit/api's hostile table).
 #
 # Two ways in:
@@ -72,7 +74,7 @@ target_link_libraries(shiptwin_fuzz_support
   PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunlinsoldense_shared
           SUNDIALS::sunmatrixdense_shared)
 
-foreach(target fuzz_http_request fuzz_client_op fuzz_snapshot)
+foreach(target fuzz_http_request fuzz_client_op fuzz_snapshot fuzz_measurements)
   add_executable(${target} ${target}.cpp)
   target_link_libraries(${target} PRIVATE shiptwin_fuzz_support)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer)

@@ -3,6 +3,9 @@
 //   corpus/http_request/  valid requests for every route, the hostile table's bodies and
 //                         queries as requests (tests/unit/api/hostile_inputs.cpp), path tricks
 //   corpus/client_op/     valid client messages and the table's WebSocket rows
+//   corpus/measurements/  measurement bodies (JSON, CSV, NMEA 0183, Signal K deltas): valid
+//                         ones, what api/nmea.cpp and api/signalk.cpp send, and the hostile
+//                         table's measurement rows
 //   corpus/snapshot/      valid snapshot files (RK4, CVODE, paused, faulted, follows_heading,
 //                         mid-bumpless, extras), damaged ones, and single record payloads;
 //                         the golden schema-1 file (tests/fixtures/state) and its payloads
@@ -20,7 +23,10 @@
 #include <nlohmann/json.hpp>
 
 #include "api/config_schema.h"
+#include "api/measurements.h"
+#include "api/nmea.h"
 #include "api/routes.h"
+#include "api/signalk.h"
 #include "api/snapshot.h"
 #include "api/twin_codec.h"
 #include "tests/unit/api/hostile_inputs.h"
@@ -220,6 +226,38 @@ void ClientOpCorpus(const fs::path& root) {
   std::printf("client_op: %d seeds\n", d.count());
 }
 
+void MeasurementsCorpus(const fs::path& root) {
+  Dir d(root / "corpus" / "measurements");
+  for (const auto& [type, body] : api::hostile::MeasurementNeighbours()) {
+    if (body.size() <= kMaxSeedBytes) d.Write("ok " + type + " " + body.substr(0, 40), body);
+  }
+  core::TelemetrySample s;
+  s.phi_rad = 0.05;
+  s.psi_rad = 7.0;
+  s.rot_rad_s = -0.01;
+  s.delta_rad = 0.1;
+  s.u_mps = 7.5;
+  s.p_rad_s = 0.02;
+  s.fin_force_n = 1.5e4;
+  s.fin_angle_rad = 0.1;
+  s.lat_rad = 0.9;
+  s.lon_rad = -0.02;
+  d.Write("ok nmea sentence set", api::NmeaSentenceSet(s, 1'797'496'800'000'000'000));
+  const core::TwinConfig config;
+  d.Write("ok signalk delta",
+          api::signalk::DeltaJson({"demo", "Demo", s, config, 1'797'496'800'250'000'000}));
+  d.Write("ok measure op", R"({"op": "measure", "items": [{"t_s": 1, "phi_deg": 2}]})");
+  bool large = false;
+  for (const api::hostile::MeasurementInput& in : api::hostile::MeasurementInputs()) {
+    if (in.text.size() > kMaxSeedBytes) {
+      if (large) continue;  // one large row is enough
+      large = true;
+    }
+    d.Write(in.name, in.text);
+  }
+  std::printf("measurements: %d seeds\n", d.count());
+}
+
 api::TwinSpec Spec(const std::string& id, const json& body) {
   json b = body;
   b["id"] = id;
@@ -407,6 +445,49 @@ void Dictionaries(const fs::path& root) {
   o << "# libFuzzer dictionary for fuzz_client_op (written by make_corpus)\n";
   for (const std::string& t : ops) o << DictEntry(t);
 
+  std::set<std::string> measurements = {"\"items\"",
+                                        "{",
+                                        "}",
+                                        "[",
+                                        "]",
+                                        ",",
+                                        "\r\n",
+                                        "\n",
+                                        "nan",
+                                        "inf",
+                                        "1e400",
+                                        "-0",
+                                        "\"updates\"",
+                                        "\"values\"",
+                                        "\"path\"",
+                                        "\"value\"",
+                                        "\"timestamp\"",
+                                        "\"context\"",
+                                        "\"roll\"",
+                                        "2026-12-17T08:40:00.250Z",
+                                        "$",
+                                        "!",
+                                        "*",
+                                        ",A",
+                                        ",V",
+                                        ",T",
+                                        ",D,ROLL",
+                                        ",N",
+                                        ",K"};
+  for (const api::MeasurementField& f : api::MeasurementFields()) {
+    measurements.insert("\"" + f.name + "\"");
+    measurements.insert(f.name);
+  }
+  for (const api::SignalKMeasurementPath& p : api::SignalKMeasurementPaths()) {
+    measurements.insert("\"" + std::string(p.path) + "\"");
+  }
+  for (const char* type : {"HEHDT", "HETHS", "TIROT", "IIRSA", "IIXDR", "IIVHW", "GPRMC"}) {
+    measurements.insert(std::string("$") + type + ",");
+  }
+  std::ofstream m(root / "measurements.dict");
+  m << "# libFuzzer dictionary for fuzz_measurements (written by make_corpus)\n";
+  for (const std::string& t : measurements) m << DictEntry(t);
+
   std::ofstream s(root / "snapshot.dict");
   s << "# libFuzzer dictionary for fuzz_snapshot (written by make_corpus)\n";
   s << DictEntry(api::kSnapshotMagic);
@@ -446,6 +527,7 @@ int main(int argc, char** argv) {
   const fs::path root = argv[1];
   HttpCorpus(root);
   ClientOpCorpus(root);
+  MeasurementsCorpus(root);
   SnapshotCorpus(root);
   Dictionaries(root);
   return 0;

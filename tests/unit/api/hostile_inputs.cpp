@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api/json_body.h"
+#include "api/nmea.h"
 #include "api/requests.h"
 #include "api/signalk.h"
 #include "api/stream_messages.h"
@@ -441,6 +442,176 @@ void ClientOpRows(Table& t) {
   t.Op("lone surrogate", R"({"op": "\udc00"})", 400, "/op");
 }
 
+// ---------------------------------------------------------------- measurement bodies
+
+// "$" + between + "*HH" + CR LF.
+std::string NmeaLine(std::string_view between, char start = '$') {
+  static constexpr char kHex[] = "0123456789ABCDEF";
+  const uint8_t sum = NmeaChecksum(between);
+  return start + std::string(between) + "*" + kHex[sum >> 4] + kHex[sum & 15] + "\r\n";
+}
+
+std::string JsonItems(size_t n) {
+  std::string s = R"({"items":[)";
+  for (size_t i = 0; i < n; ++i) {
+    s += (i ? ",{\"t_s\":" : "{\"t_s\":") + std::to_string(i) + ",\"phi_deg\":1}";
+  }
+  return s + "]}";
+}
+
+std::string CsvRows(size_t n) {
+  std::string s = "t_s,phi_deg\n";
+  for (size_t i = 0; i < n; ++i) s += std::to_string(i) + ",1\n";
+  return s;
+}
+
+class MeasurementTable {
+ public:
+  void Add(std::string_view type, std::string name, std::string text, int status,
+           std::string pointer, std::string reason = "") {
+    const std::string form = type == kMeasurementJson  ? "json"
+                             : type == kMeasurementCsv ? "csv"
+                                                       : "nmea";
+    rows_.push_back({"measurements " + form + ": " + name, std::string(type), std::move(text),
+                     status, std::move(pointer), std::move(reason)});
+  }
+  std::vector<MeasurementInput> Take() { return std::move(rows_); }
+
+ private:
+  std::vector<MeasurementInput> rows_;
+};
+
+std::vector<MeasurementInput> BuildMeasurementRows() {
+  MeasurementTable t;
+  const auto j = [&](std::string name, std::string text, int status, std::string pointer,
+                     std::string reason = "") {
+    t.Add(kMeasurementJson, std::move(name), std::move(text), status, std::move(pointer),
+          std::move(reason));
+  };
+  // JSON, whole body.
+  j("empty body", "", 400, "");
+  j("not JSON", "t_s,phi_deg\n1,2\n", 400, "");
+  j("unterminated", R"({"items": [{"t_s": 1)", 400, "/items/0");
+  j("top-level array", R"([{"t_s": 1, "phi_deg": 1}])", 400, "");
+  j("top-level string", R"("items")", 400, "");
+  j("no items", "{}", 422, "/items");
+  j("items misspelt", R"({"item": []})", 422, "/item");
+  j("extra member", R"({"items": [], "twin": "a"})", 422, "/twin");
+  j("items object", R"({"items": {"t_s": 1}})", 400, "/items");
+  j("items null", R"({"items": null})", 400, "/items");
+  j("items number", R"({"items": 3})", 400, "/items");
+  j("NaN literal", R"({"items": [{"t_s": 1, "phi_deg": NaN}]})", 400, "/items/0/phi_deg");
+  j("Infinity literal", R"({"items": [{"t_s": Infinity}]})", 400, "/items/0/t_s");
+  j("number beyond double", R"({"items": [{"t_s": 1, "phi_deg": -1e400}]})", 422,
+    "/items/0/phi_deg");
+  j("duplicate key", R"({"items": [{"t_s": 1, "t_s": 2, "phi_deg": 1}]})", 400, "/items/0/t_s");
+  j("invalid UTF-8", "{\"items\": [{\"t_s\": 1, \"ph\xC0\xAF\": 1}]}", 400, "");
+  j("10001 items", JsonItems(kMaxMeasurementItems + 1), 413, "/items");
+  j("over 1 MiB", "{\"items\": [" + std::string(kMaxMeasurementBodyBytes, ' ') + "]}", 413, "");
+  // JSON, one item rejected.
+  const auto item = [&](std::string name, std::string bad, std::string pointer,
+                        std::string reason) {
+    j(std::move(name), R"({"items": [{"t_s": 1, "phi_deg": 1}, )" + bad + "]}", 202,
+      std::move(pointer), std::move(reason));
+  };
+  item("item number", "7", "/items/1", "not_an_object");
+  item("item array", R"([2, 1])", "/items/1", "not_an_object");
+  item("item without t_s", R"({"phi_deg": 2})", "/items/1/t_s", "missing_time");
+  item("unknown field", R"({"t_s": 2, "roll_deg": 2})", "/items/1/roll_deg", "unknown_field");
+  item("SI name", R"({"t_s": 2, "phi_rad": 0.1})", "/items/1/phi_rad", "unknown_field");
+  item("t_s string", R"({"t_s": "2", "phi_deg": 2})", "/items/1/t_s", "bad_type");
+  item("phi bool", R"({"t_s": 2, "phi_deg": false})", "/items/1/phi_deg", "bad_type");
+  item("t_s negative", R"({"t_s": -1, "phi_deg": 2})", "/items/1/t_s", "out_of_range");
+  item("phi 61", R"({"t_s": 2, "phi_deg": 61})", "/items/1/phi_deg", "out_of_range");
+  item("r 31", R"({"t_s": 2, "r_deg_s": 31})", "/items/1/r_deg_s", "out_of_range");
+  item("rudder -46", R"({"t_s": 2, "delta_deg": -46})", "/items/1/delta_deg", "out_of_range");
+  item("speed 16", R"({"t_s": 2, "speed_mps": 16})", "/items/1/speed_mps", "out_of_range");
+  item("fin angle and force", R"({"t_s": 2, "fin_angle_deg": 1, "fin_force_n": 1})",
+       "/items/1/fin_force_n", "conflict");
+  item("time only", R"({"t_s": 2})", "/items/1", "no_channel");
+
+  const auto c = [&](std::string name, std::string text, int status, std::string pointer,
+                     std::string reason = "") {
+    t.Add(kMeasurementCsv, std::move(name), std::move(text), status, std::move(pointer),
+          std::move(reason));
+  };
+  // CSV, whole body.
+  c("empty body", "", 400, "");
+  c("blank lines", "\r\n\n", 400, "");
+  c("no t_s column", "phi_deg,psi_deg\n1,2\n", 422, "/header");
+  c("unknown column", "t_s,roll_deg\n1,2\n", 422, "/header/1");
+  c("SI column name", "t_s,psi_rad\n1,2\n", 422, "/header/1");
+  c("repeated column", "t_s,phi_deg,phi_deg\n1,2,3\n", 422, "/header/2");
+  c("empty column name", "t_s,,phi_deg\n1,,2\n", 422, "/header/1");
+  c("quoted header", "\"t_s\",phi_deg\n1,2\n", 422, "/header/0");
+  c("JSON as CSV", R"({"items": [{"t_s": 1, "phi_deg": 1}]})", 422, "/header");
+  c("10001 rows", CsvRows(kMaxMeasurementItems + 1), 413, "");
+  c("over 1 MiB", "t_s,phi_deg\n" + std::string(kMaxMeasurementBodyBytes, '\n'), 413, "");
+  // CSV, one row rejected.
+  const auto row = [&](std::string name, std::string bad, std::string pointer, std::string reason) {
+    c(std::move(name), "t_s,phi_deg,fin_angle_deg,fin_force_n\n0,1,,\n" + bad + "\n", 202,
+      std::move(pointer), std::move(reason));
+  };
+  row("not a number", "1,abc,,", "/1/phi_deg", "malformed");
+  row("hex number", "1,0x1,,", "/1/phi_deg", "malformed");
+  row("quoted cell", "1,\"2\",,", "/1/phi_deg", "malformed");
+  row("nan", "1,nan,,", "/1/phi_deg", "non_finite");
+  row("inf", "1,,,inf", "/1/fin_force_n", "non_finite");
+  row("beyond double", "1e999,1,,", "/1/t_s", "non_finite");
+  row("phi 60.5", "1,60.5,,", "/1/phi_deg", "out_of_range");
+  row("fin angle 40", "1,,40,", "/1/fin_angle_deg", "out_of_range");
+  row("no t_s", ",1,,", "/1/t_s", "missing_time");
+  row("short row", "1,1", "/1", "column_count");
+  row("long row", "1,1,,,5", "/1", "column_count");
+  row("fin angle and force", "1,,1,1", "/1/fin_force_n", "conflict");
+  row("time only", "1,,,", "/1", "no_channel");
+
+  const auto n = [&](std::string name, std::string text, int status, std::string pointer,
+                     std::string reason = "") {
+    t.Add(kMeasurementNmea, std::move(name), std::move(text), status, std::move(pointer),
+          std::move(reason));
+  };
+  // NMEA, whole body.
+  n("empty body", "", 400, "");
+  n("blank lines", "\r\n\r\n", 400, "");
+  n("over 1 MiB", std::string(kMaxMeasurementBodyBytes + 1, '$'), 413, "");
+  // NMEA, one line rejected (line 0 is a good roll).
+  const std::string roll = NmeaLine("IIXDR,A,1.5,D,ROLL");
+  const auto line = [&](std::string name, std::string bad, std::string pointer,
+                        std::string reason) {
+    n(std::move(name), roll + bad, 202, std::move(pointer), std::move(reason));
+  };
+  std::string hdt = NmeaLine("HEHDT,12.0,T");
+  line("bad checksum", hdt.substr(0, hdt.size() - 4) + "00\r\n", "/1", "bad_checksum");
+  line("no checksum", "$HEHDT,12.0,T\r\n", "/1", "missing_checksum");
+  line("one hex digit", "$HEHDT,12.0,T*2\r\n", "/1", "malformed");
+  line("83 characters", NmeaLine("GPTXT," + std::string(71, 'x')), "/1", "line_too_long");
+  line("4 KiB line", "$" + std::string(4096, 'A') + "\r\n", "/1", "line_too_long");
+  line("no start", hdt.substr(1), "/1", "malformed");
+  line("control byte", NmeaLine("HEHDT,12.0\x01,T"), "/1", "malformed");
+  line("non-ASCII", NmeaLine("HEHDT,12.0\xC2\xB0,T"), "/1", "malformed");
+  line("short address", NmeaLine("HE,12.0,T"), "/1", "malformed");
+  line("unknown sentence", NmeaLine("GPXYZ,1,2"), "/1", "unknown_sentence");
+  line("proprietary", NmeaLine("PGRMZ,246,f,3"), "/1", "unknown_sentence");
+  line("HDT empty heading", NmeaLine("HEHDT,,T"), "/1/1", "malformed");
+  line("HDT not a number", NmeaLine("HEHDT,1e2,T"), "/1/1", "malformed");
+  line("HDT heading 721", NmeaLine("HEHDT,721.0,T"), "/1/1", "out_of_range");
+  line("HDT too few fields", NmeaLine("HEHDT,12.0"), "/1", "malformed");
+  line("THS mode V", NmeaLine("HETHS,12.0,V"), "/1/2", "invalid_status");
+  line("ROT status V", NmeaLine("TIROT,12.0,V"), "/1/2", "invalid_status");
+  line("ROT 1801 deg/min", NmeaLine("TIROT,1801.0,A"), "/1/1", "out_of_range");
+  line("RSA status V", NmeaLine("IIRSA,5.0,V,,V"), "/1/2", "invalid_status");
+  line("RSA 46", NmeaLine("IIRSA,46.0,A,,V"), "/1/1", "out_of_range");
+  line("XDR roll twice", NmeaLine("IIXDR,A,2.0,D,ROLL"), "/1/2", "duplicate_channel");
+  line("XDR roll unit", NmeaLine("IIXDR,A,2.0,R,ROLL"), "/1/1", "malformed");
+  line("XDR odd fields", NmeaLine("IIXDR,A,2.0,D"), "/1", "malformed");
+  line("VHW no speed", NmeaLine("IIVHW,,T,,M,,N,,K"), "/1/5", "malformed");
+  line("VHW 31 knots", NmeaLine("IIVHW,,T,,M,31.00,N,,K"), "/1/5", "out_of_range");
+  line("HDT twice", hdt + NmeaLine("HEHDT,13.0,T"), "/2/1", "duplicate_channel");
+  line("THS disagrees", hdt + NmeaLine("HETHS,12.5,A"), "/2/1", "duplicate_channel");
+  return t.Take();
+}
+
 std::vector<Input> Build() {
   Table t;
   GenericBodyRows(t);
@@ -524,6 +695,37 @@ std::optional<Problem> ApiAnswer(const Input& input, const core::TwinConfig& cur
     default:
       return std::nullopt;
   }
+}
+
+std::vector<MeasurementInput> MeasurementInputs() {
+  static const std::vector<MeasurementInput> rows = BuildMeasurementRows();
+  return rows;
+}
+
+std::vector<std::pair<std::string, std::string>> MeasurementNeighbours() {
+  const std::string json_type(kMeasurementJson), csv(kMeasurementCsv), nmea(kMeasurementNmea);
+  return {
+      {json_type, R"({"items": []})"},
+      {json_type, R"({"items": [{"t_s": 0, "phi_deg": -60, "p_deg_s": 90, "r_deg_s": -30,
+                     "psi_deg": 720, "delta_deg": 45, "fin_angle_deg": -35, "speed_mps": 15},
+                    {"t_s": 1e10, "psi_deg": -360, "fin_force_n": 1e7, "speed_mps": 0}]})"},
+      {json_type, JsonItems(kMaxMeasurementItems)},
+      {csv, "t_s,phi_deg\n"},
+      {csv, "speed_mps,t_s,phi_deg\r\n7,1,\r\n,2,-3.5\r\n"},
+      {csv, CsvRows(kMaxMeasurementItems)},
+      {nmea, NmeaLine("HEHDT,12.0,T") + NmeaLine("HETHS,12.0,S") + NmeaLine("TIROT,-3.0,A") +
+                 NmeaLine("IIRSA,2.0,A,,V") + NmeaLine("IIXDR,A,-1.5,D,ROLL") +
+                 NmeaLine("IIVHW,,T,,M,14.50,N,26.85,K")},
+      {nmea, NmeaLine("GPRMC,120000.00,A,5000.0000,N,00100.0000,W,7.50,90.0,171226,,,S")},
+      {nmea, NmeaLine("GPTXT," + std::string(70, 'x'))},  // 82 characters with CR LF
+  };
+}
+
+Result<ParsedMeasurements> MeasurementApiAnswer(std::string_view content_type,
+                                                std::string_view text, double stamp_t_s) {
+  if (content_type == kMeasurementCsv) return ParseMeasurementsCsv(text);
+  if (content_type == kMeasurementNmea) return ParseMeasurementsNmea(text, stamp_t_s);
+  return ParseMeasurementsJson(text);
 }
 
 std::string PathFor(RouteId route, const std::string& id) {

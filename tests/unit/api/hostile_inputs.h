@@ -11,8 +11,11 @@
 
 #include <optional>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
+#include "api/measurements.h"
 #include "api/problem.h"
 #include "api/routes.h"
 #include "core/twin_config.h"
@@ -42,5 +45,27 @@ std::optional<Problem> ApiAnswer(const Input& input, const core::TwinConfig& cur
 
 // The request path of `route` for twin `id` ("/api/v1/twins/a/heading").
 std::string PathFor(RouteId route, const std::string& id);
+
+// Measurement bodies (POST /api/v1/twins/{id}/measurements of a measured twin, docs/api.md
+// "Measurements"), by content type. A whole-body failure has its 4xx status and a pointer the
+// problem's `errors` must name; a body that is taken with rejections has status 202 and the
+// pointer and reason of a rejection the answer must list (and the twin must not take that item).
+struct MeasurementInput {
+  std::string name;          // unique, short
+  std::string content_type;  // kMeasurementJson, kMeasurementCsv or kMeasurementNmea
+  std::string text;
+  int status;           // 400 / 413 / 422, or 202
+  std::string pointer;  // errors[] (4xx) or rejected[] (202) must name it
+  std::string reason;   // 202: the rejection's reason
+};
+inline constexpr std::string_view kMeasurementJson = "application/json";
+inline constexpr std::string_view kMeasurementCsv = "text/csv";
+inline constexpr std::string_view kMeasurementNmea = "text/plain";
+std::vector<MeasurementInput> MeasurementInputs();
+// Valid bodies of each form next to the rows (accepted with no rejection): {content type, body}.
+std::vector<std::pair<std::string, std::string>> MeasurementNeighbours();
+// api/'s answer to a measurement body, as the server parses it (NMEA stamped `stamp_t_s`).
+Result<ParsedMeasurements> MeasurementApiAnswer(std::string_view content_type,
+                                                std::string_view text, double stamp_t_s);
 
 }  // namespace shiptwin::api::hostile

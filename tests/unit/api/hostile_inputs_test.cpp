@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <iostream>
 #include <map>
 #include <set>
 #include <string>
@@ -99,6 +100,60 @@ TEST(HostileInputs, NeighboursAreAccepted) {
     Input in{"ok", o.route, o.target, o.text, 0, ""};
     const std::optional<Problem> answer = ApiAnswer(in, current);
     EXPECT_FALSE(answer.has_value()) << o.text << ": " << (answer ? ProblemJson(*answer) : "");
+  }
+}
+
+// Measurement bodies: whole-body failures get their problem, bodies with a bad item / row /
+// line are taken (202) with that item rejected for the row's reason at the row's pointer.
+TEST(HostileInputs, MeasurementBodies) {
+  std::map<int, int> by_status;
+  std::set<std::string> names, reasons;
+  for (const MeasurementInput& in : MeasurementInputs()) {
+    EXPECT_TRUE(names.insert(in.name).second) << "duplicate row name " << in.name;
+    const Result<ParsedMeasurements> r = MeasurementApiAnswer(in.content_type, in.text, 100);
+    ++by_status[in.status];
+    if (in.status == 202) {
+      ASSERT_TRUE(r.ok()) << in.name << ": " << Short(ProblemJson(r.problem()));
+      const auto& rejected = r.value().rejected;
+      ASSERT_EQ(rejected.size(), 1u) << in.name;
+      EXPECT_EQ(rejected[0].pointer, in.pointer) << in.name << ": " << rejected[0].detail;
+      EXPECT_EQ(rejected[0].reason, in.reason) << in.name << ": " << rejected[0].detail;
+      reasons.insert(in.reason);
+      // The good item / row / line next to it is taken; the bad one is not.
+      ASSERT_EQ(r.value().items.size(), 1u) << in.name;
+      EXPECT_NE(r.value().items[0].pointer, in.pointer) << in.name;
+      continue;
+    }
+    ASSERT_FALSE(r.ok()) << in.name << ": accepted";
+    EXPECT_EQ(r.problem().status, in.status) << in.name << ": " << Short(ProblemJson(r.problem()));
+    EXPECT_TRUE(NamesPointer(r.problem(), in.pointer))
+        << in.name << ": should name '" << Short(in.pointer) << "'; got "
+        << Short(ProblemJson(r.problem()));
+    const json doc = json::parse(ProblemJson(r.problem()));
+    EXPECT_EQ(doc["status"], in.status) << in.name;
+  }
+  // Every reason a body can carry is a row (non_finite only in CSV text, the rest in each form
+  // where it applies).
+  for (std::string_view reason : MeasurementRejectReasonNames()) {
+    if (reason == "bad_timestamp") continue;  // Signal K only: a stream message, not a body
+    EXPECT_TRUE(reasons.count(std::string(reason))) << "no row for " << reason;
+  }
+  EXPECT_GT(by_status[202], 50);
+  EXPECT_GT(by_status[400], 10);
+  EXPECT_GE(by_status[413], 5);
+  EXPECT_GT(by_status[422], 10);
+  std::cout << "measurement rows: " << MeasurementInputs().size();
+  for (const auto& [status, n] : by_status) std::cout << ", " << n << " x " << status;
+  std::cout << "\n";
+}
+
+TEST(HostileInputs, MeasurementNeighboursAreAccepted) {
+  for (const auto& [type, body] : MeasurementNeighbours()) {
+    const Result<ParsedMeasurements> r = MeasurementApiAnswer(type, body, 100);
+    ASSERT_TRUE(r.ok()) << Short(body) << ": " << ProblemJson(r.problem());
+    EXPECT_TRUE(r.value().rejected.empty())
+        << Short(body) << ": " << r.value().rejected.front().pointer << " "
+        << r.value().rejected.front().detail;
   }
 }
 
