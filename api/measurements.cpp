@@ -56,6 +56,10 @@ std::vector<MeasurementField> BuildFields() {
 
 const MeasurementField& TimeField() { return MeasurementFields().front(); }
 
+// A problem lists at most 20 fields (docs/api.md "Conventions"): collecting stops there, so a
+// header of a million commas costs no more than one of twenty.
+constexpr size_t kMaxHeaderErrors = 20;
+
 bool InRange(const core::FieldInfo& f, double si) {
   if (f.min_open ? !(si > f.min) : !(si >= f.min)) return false;
   if (f.max_open ? !(si < f.max) : !(si <= f.max)) return false;
@@ -588,6 +592,7 @@ Result<ParsedMeasurements> ParseMeasurementsJson(std::string_view body) {
   }
   ProblemCollector problems;
   for (const auto& [key, value] : doc.items()) {
+    if (problems.errors().size() >= kMaxHeaderErrors) break;
     if (key != "items") {
       problems.ValueError(JsonPointerAppend("", key), "unknown member " + Quote(key));
     }
@@ -615,7 +620,7 @@ Result<ParsedMeasurements> ParseMeasurementsCsv(std::string_view body) {
     if (!header) {
       header = true;
       ProblemCollector p;
-      for (size_t k = 0; k < cells.size(); ++k) {
+      for (size_t k = 0; k < cells.size() && p.errors().size() < kMaxHeaderErrors; ++k) {
         const std::string_view name = Trim(cells[k]);
         const MeasurementField* f = FindMeasurementField(name);
         const std::string pointer = JsonPointerAppend("/header", k);
@@ -689,10 +694,18 @@ Result<ParsedMeasurements> ParseMeasurementsNmea(std::string_view body, double s
   }
   ParsedMeasurements out;
   NmeaReader reader(out, stamp_t_s);
+  bool too_many = false;
   ForEachLine(body, [&](size_t line, std::string_view text) {
+    if (line >= kMaxNmeaLines) {
+      too_many = true;
+      return false;
+    }
     reader.Line(line, text);
     return true;
   });
+  if (too_many) {
+    return MakeProblem(413, "at most " + std::to_string(kMaxNmeaLines) + " lines per NMEA body");
+  }
   reader.Finish();
   return out;
 }

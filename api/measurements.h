@@ -37,7 +37,8 @@ namespace shiptwin::api {
 // Limits of one body (and of one stream message's items).
 inline constexpr size_t kMaxMeasurementItems = 10'000;       // JSON items, CSV rows -> 413
 inline constexpr size_t kMaxMeasurementBodyBytes = 1 << 20;  // JSON, CSV, NMEA bodies -> 413
-inline constexpr size_t kMaxNmeaLineChars = 82;      // '$' or '!' to LF inclusive (NMEA 0183)
+inline constexpr size_t kMaxNmeaLineChars = 82;  // '$' or '!' to LF inclusive (NMEA 0183)
+inline constexpr size_t kMaxNmeaLines = 10'000;  // lines of one NMEA body, blank ones too -> 413
 inline constexpr size_t kMaxSignalKUpdates = 1'000;  // updates of one delta -> 413
 inline constexpr size_t kMaxSignalKValues = 10'000;  // values of one delta, all updates
 

@@ -546,6 +546,7 @@ std::vector<MeasurementInput> BuildMeasurementRows() {
   c("quoted header", "\"t_s\",phi_deg\n1,2\n", 422, "/header/0");
   c("JSON as CSV", R"({"items": [{"t_s": 1, "phi_deg": 1}]})", 422, "/header");
   c("10001 rows", CsvRows(kMaxMeasurementItems + 1), 413, "");
+  c("a million commas", "t_s" + std::string(kMaxMeasurementBodyBytes - 3, ','), 422, "/header/1");
   c("over 1 MiB", "t_s,phi_deg\n" + std::string(kMaxMeasurementBodyBytes, '\n'), 413, "");
   // CSV, one row rejected.
   const auto row = [&](std::string name, std::string bad, std::string pointer, std::string reason) {
@@ -575,6 +576,9 @@ std::vector<MeasurementInput> BuildMeasurementRows() {
   n("empty body", "", 400, "");
   n("blank lines", "\r\n\r\n", 400, "");
   n("over 1 MiB", std::string(kMaxMeasurementBodyBytes + 1, '$'), 413, "");
+  std::string lines;
+  for (size_t i = 0; i <= kMaxNmeaLines; ++i) lines += i % 2 ? "\n" : "x\n";
+  n("10001 lines", lines, 413, "");
   // NMEA, one line rejected (line 0 is a good roll).
   const std::string roll = NmeaLine("IIXDR,A,1.5,D,ROLL");
   const auto line = [&](std::string name, std::string bad, std::string pointer,

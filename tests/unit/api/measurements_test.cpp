@@ -352,6 +352,11 @@ TEST(MeasurementsCsv, HeaderProblemsAreTheWholeBody) {
   ExpectProblem(ParseMeasurementsCsv("$HEHDT,1.0,T*2C\r\n"), 422, "/header", "NMEA as CSV");
   ExpectProblem(ParseMeasurementsCsv(std::string(kMaxMeasurementBodyBytes + 1, '1')), 413, "",
                 "bytes");
+  // A header of many bad columns is one problem listing the first 20.
+  const Result<ParsedMeasurements> wide =
+      ParseMeasurementsCsv("t_s" + std::string(kMaxMeasurementBodyBytes / 2, ','));
+  ExpectProblem(wide, 422, "/header/1", "half a million empty columns");
+  EXPECT_EQ(wide.problem().errors.size(), 20u);
 }
 
 TEST(MeasurementsCsv, RowLimit) {
@@ -570,6 +575,12 @@ TEST(MeasurementsNmea, WholeBodyAndStamp) {
   ExpectProblem(ParseMeasurementsNmea("\r\n\r\n", 1), 400, "", "blank");
   ExpectProblem(ParseMeasurementsNmea(std::string(kMaxMeasurementBodyBytes + 1, '$'), 1), 413, "",
                 "bytes");
+  std::string lines;
+  for (size_t i = 0; i < kMaxNmeaLines; ++i) lines += i % 2 ? "\n" : "x\n";
+  const ParsedMeasurements at_limit = Nmea(lines);
+  EXPECT_EQ(at_limit.rejected.size(), kMaxNmeaLines / 2);  // one per bad line, blank ones skipped
+  ExpectProblem(ParseMeasurementsNmea(lines + "\n", 1), 413, "", "one line over");
+  ExpectProblem(ParseMeasurementsNmea(lines + lines, 1), 413, "", "twice the lines");
   for (double stamp : {-1.0, 2e10, std::nan("")}) {
     const ParsedMeasurements p = Nmea(Sentence("HEHDT,1.0,T"), stamp);
     ExpectOneRejection(p, "out_of_range", "", 0, std::to_string(stamp));
