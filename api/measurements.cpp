@@ -213,15 +213,25 @@ std::string_view Trim(std::string_view s) {
   return s;
 }
 
-std::vector<std::string_view> Split(std::string_view s, char sep) {
+// The cells of `s` between `sep`s; after `max_cells` cells the unsplit rest is one more
+// element, so a line of a million commas costs max_cells + 1 cells.
+std::vector<std::string_view> Split(std::string_view s, char sep, size_t max_cells) {
   std::vector<std::string_view> out;
   while (true) {
+    if (out.size() == max_cells) {
+      out.push_back(s);
+      return out;
+    }
     const size_t at = s.find(sep);
     out.push_back(s.substr(0, at));
     if (at == std::string_view::npos) return out;
     s.remove_prefix(at + 1);
   }
 }
+
+// A CSV header names each field at most once: more columns than this are wrong whatever they
+// say, and are not looked at.
+constexpr size_t kMaxCsvColumns = 64;
 
 // A CSV cell: a decimal number as std::from_chars reads it (also nan / inf, which are then
 // non-finite), the whole cell.
@@ -327,7 +337,7 @@ class NmeaReader {
                  "checksum " + std::string(hex) + " does not match the sentence's " + want);
       return;
     }
-    NmeaLine line{index, {}, Split(between, ',')};
+    NmeaLine line{index, {}, Split(between, ',', kMaxNmeaLineChars)};
     const std::string_view address = line.fields[0];
     const bool standard =
         address.size() == 5 && std::all_of(address.begin(), address.end(), IsUpper);
@@ -616,11 +626,17 @@ Result<ParsedMeasurements> ParseMeasurementsCsv(std::string_view body) {
   size_t row = 0;
   ForEachLine(body, [&](size_t line, std::string_view text) {
     if (Trim(text).empty()) return true;
-    const std::vector<std::string_view> cells = Split(text, ',');
+    const std::vector<std::string_view> cells =
+        Split(text, ',', header ? columns.size() : kMaxCsvColumns);
     if (!header) {
       header = true;
       ProblemCollector p;
-      for (size_t k = 0; k < cells.size() && p.errors().size() < kMaxHeaderErrors; ++k) {
+      if (cells.size() > kMaxCsvColumns) {
+        p.ValueError("/header", "more than " + std::to_string(kMaxCsvColumns) + " columns");
+      }
+      for (size_t k = 0;
+           k < std::min(cells.size(), kMaxCsvColumns) && p.errors().size() < kMaxHeaderErrors;
+           ++k) {
         const std::string_view name = Trim(cells[k]);
         const MeasurementField* f = FindMeasurementField(name);
         const std::string pointer = JsonPointerAppend("/header", k);
@@ -650,7 +666,8 @@ Result<ParsedMeasurements> ParseMeasurementsCsv(std::string_view body) {
     if (cells.size() != columns.size()) {
       out.rejected.push_back(Reject(index, pointer, Reason::kColumnCount,
                                     "line " + std::to_string(line + 1) + " has " +
-                                        std::to_string(cells.size()) + " cells; the header " +
+                                        (cells.size() > columns.size() ? "more" : "fewer") +
+                                        " cells than the header's " +
                                         std::to_string(columns.size())));
       return true;
     }

@@ -357,6 +357,17 @@ TEST(MeasurementsCsv, HeaderProblemsAreTheWholeBody) {
       ParseMeasurementsCsv("t_s" + std::string(kMaxMeasurementBodyBytes / 2, ','));
   ExpectProblem(wide, 422, "/header/1", "half a million empty columns");
   EXPECT_EQ(wide.problem().errors.size(), 20u);
+  ExpectProblem(wide, 422, "/header", "more than 64 columns");
+  // 64 columns: each is looked at (the first 20 problems listed); 65: also "/header".
+  std::string cols = "t_s";
+  for (int k = 1; k < 64; ++k) cols += ",phi_deg";
+  const Result<ParsedMeasurements> r64 = ParseMeasurementsCsv(cols + "\n");
+  ExpectProblem(r64, 422, "/header/2", "64 columns");
+  for (const FieldProblem& e : r64.problem().errors) EXPECT_NE(e.pointer, "/header");
+  ExpectProblem(ParseMeasurementsCsv(cols + ",psi_deg\n"), 422, "/header", "65 columns");
+  // A row of a million commas is one too many cells, found without splitting them all.
+  ExpectOneRejection(Csv("t_s,phi_deg\n1" + std::string(kMaxMeasurementBodyBytes / 2, ',') + "\n"),
+                     "column_count", "/0", 0, "a wide row");
 }
 
 TEST(MeasurementsCsv, RowLimit) {
