@@ -119,6 +119,18 @@ std::string WireName(const core::FieldInfo& f, bool degrees) {
   throw std::logic_error("an angle field's name must end in _rad or _rad_s: " + name);
 }
 
+// The fields of one source only: a measured twin's sensors and feed, a simulated twin's
+// plant (vessel.scale). Rows at or below these pointers carry the source's name.
+std::string_view SourceOnly(std::string_view pointer) {
+  static constexpr std::pair<std::string_view, std::string_view> kOnly[] = {
+      {"/sensors", "measured"}, {"/feed_from", "measured"}, {"/vessel", "simulated"}};
+  for (const auto& [top, source] : kOnly) {
+    if (pointer == top || (pointer.starts_with(top) && pointer.substr(top.size()).starts_with("/")))
+      return source;
+  }
+  return {};
+}
+
 struct TableBuilder {
   ConfigTable& table;
   const char* base;  // the default configuration being visited
@@ -134,6 +146,7 @@ struct TableBuilder {
     if (prefix.empty()) changed_by = f.runtime ? RouteOf(f.name) : std::string_view{};
     prefix += "/" + std::string(f.name);
     FieldSpec row = Field(Keep(prefix), kObj, f.description);
+    row.source_only = SourceOnly(row.pointer);
     if (f.runtime) {
       row.runtime_changeable = true;
       row.changed_by = changed_by;
@@ -179,6 +192,16 @@ struct TableBuilder {
       char buf[40];
       const auto end = std::to_chars(buf, buf + sizeof buf, degrees ? WireDegrees(member) : member);
       row.default_json = Keep(std::string(buf, end.ptr));
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      // The configuration's string leaves name twins on this server (feed_from): a twin id,
+      // validated like every id; "" (the initialiser) is "none" and is left out of the
+      // effective configuration.
+      leaf.kind = LeafKind::kString;
+      row.type = kStr;
+      row.pattern = kIdPattern;
+      row.min = 1;
+      row.max = 36;
+      if (!member.empty()) row.default_json = Keep(json(member).dump());
     } else if constexpr (std::is_same_v<T, int>) {
       leaf.kind = LeafKind::kInteger;
       row.type = kInt;
@@ -201,6 +224,7 @@ struct TableBuilder {
       row.max_exclusive = f.max_open;
     }
     row.description = f.description;
+    row.source_only = SourceOnly(row.pointer);
     if (!f.default_note.empty()) {
       row.default_json = {};
       row.default_note = f.default_note;
@@ -244,6 +268,33 @@ const ConfigTable& TwinConfigTable() {
   return table;
 }
 
+struct MeasurementTable {
+  std::vector<FieldSpec> rows;
+  std::vector<MeasurementLeaf> leaves;
+  ConfigTable scratch;  // the builder's rows, leaves and text
+};
+
+const MeasurementTable& MeasurementItemTable() {
+  static const MeasurementTable table = [] {
+    MeasurementTable t;
+    const core::Measurement defaults;
+    TableBuilder builder{t.scratch, reinterpret_cast<const char*>(&defaults), "", {}};
+    core::Measurement::Visit(defaults, builder);
+    t.rows = t.scratch.rows;
+    for (FieldSpec& row : t.rows) {
+      row.default_json = {};  // absent = not measured (the initialiser is NaN)
+      row.default_note = {};
+      row.required = row.pointer == "/t_s";
+    }
+    for (size_t i = 0; i < t.rows.size(); ++i) {
+      const ConfigLeaf& leaf = t.scratch.leaves[i];
+      t.leaves.push_back({&t.rows[i], leaf.kind == LeafKind::kDegrees, leaf.offset});
+    }
+    return t;
+  }();
+  return table;
+}
+
 std::vector<FieldSpec> CopyRows(std::span<const FieldSpec> from, std::string_view prefix) {
   std::vector<FieldSpec> out;
   for (const FieldSpec& f : from) {
@@ -267,7 +318,7 @@ std::vector<FieldSpec> BuildRuntimeChange() {
 
 std::vector<FieldSpec> BuildPatch() {
   std::vector<FieldSpec> out;
-  for (std::string_view p : {"/name", "/speed_mps", "/time_scale", "/telemetry_hz"}) {
+  for (std::string_view p : {"/name", "/speed_mps", "/time_scale", "/telemetry_hz", "/sensors"}) {
     for (FieldSpec f : CopyRows(TwinConfigFields(), p)) {
       f.default_json = {};
       f.default_note = {};
@@ -278,6 +329,16 @@ std::vector<FieldSpec> BuildPatch() {
 }
 
 }  // namespace
+
+std::string_view SourceWire(core::TwinSource source) {
+  return core::kTwinSourceNames[static_cast<size_t>(source) < std::size(core::kTwinSourceNames)
+                                    ? static_cast<size_t>(source)
+                                    : 0];
+}
+
+bool FieldAppliesTo(const FieldSpec& row, core::TwinSource source) {
+  return row.source_only.empty() || row.source_only == SourceWire(source);
+}
 
 std::span<const FieldSpec> TwinConfigFields() { return TwinConfigTable().rows; }
 
@@ -302,6 +363,10 @@ json ConfigLeaf::Get(const core::TwinConfig& config) const {
     return v;
   };
   switch (kind) {
+    case LeafKind::kString: {
+      const std::string& s = *reinterpret_cast<const std::string*>(at);
+      return s.empty() ? json() : json(s);
+    }
     case LeafKind::kNumber:
       return load(double{});
     case LeafKind::kDegrees:
@@ -325,6 +390,9 @@ void ConfigLeaf::Set(core::TwinConfig& config, const json& value) const {
   }
   auto store = [at](auto v) { std::memcpy(at, &v, sizeof v); };
   switch (kind) {
+    case LeafKind::kString:
+      *reinterpret_cast<std::string*>(at) = value.get<std::string>();
+      return;
     case LeafKind::kNumber:
       return store(value.get<double>());
     case LeafKind::kDegrees:
@@ -341,6 +409,21 @@ void ConfigLeaf::Set(core::TwinConfig& config, const json& value) const {
       return store(static_cast<int>(it == names.end() ? 0 : it - names.begin()));
     }
   }
+}
+
+std::span<const FieldSpec> MeasurementItemFields() { return MeasurementItemTable().rows; }
+
+std::span<const MeasurementLeaf> MeasurementItemLeaves() { return MeasurementItemTable().leaves; }
+
+double MeasurementLeaf::Get(const core::Measurement& m) const {
+  double v = 0;
+  std::memcpy(&v, reinterpret_cast<const char*>(&m) + offset, sizeof v);
+  return degrees ? RadToDeg(v) : v;
+}
+
+void MeasurementLeaf::Set(core::Measurement& m, double wire_value) const {
+  const double v = degrees ? DegToRad(wire_value) : wire_value;
+  std::memcpy(reinterpret_cast<char*>(&m) + offset, &v, sizeof v);
 }
 
 std::span<const FieldSpec> RuntimeChangeFields() {

@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api/problem.h"
+#include "core/measurement.h"
 #include "core/twin_config.h"
 
 namespace shiptwin::api {
@@ -42,6 +43,11 @@ struct FieldSpec {
   bool runtime_changeable = false;  // may change while running (and through which endpoint)
   std::string_view changed_by;      // "PUT /api/v1/twins/{id}/heading", "PATCH ...", ""
   bool required = false;            // required in its object (request bodies)
+  // Twin configuration rows that belong to one source only ("measured": sensors, feed_from;
+  // "simulated": vessel); "" = every twin. A body that gives such a field for the other source
+  // is a 422 naming it, and the effective configuration of a twin leaves the other source's
+  // fields out (SourceOfRow, FieldAppliesTo).
+  std::string_view source_only;
 };
 
 // Twin configuration: POST/PUT body, scenario files, snapshots, the twin view's `config`.
@@ -50,20 +56,37 @@ std::span<const FieldSpec> TwinConfigFields();
 
 // Where each leaf row of TwinConfigFields() (other than id and name) lives in a
 // core::TwinConfig, and its conversion: the one binding of every configuration field.
-enum class LeafKind { kNumber, kDegrees, kInteger, kUnsigned, kEnum };
+enum class LeafKind { kNumber, kDegrees, kInteger, kUnsigned, kEnum, kString };
 struct ConfigLeaf {
   const FieldSpec* row = nullptr;
   LeafKind kind = LeafKind::kNumber;
   size_t offset = 0;               // of the member in core::TwinConfig
   std::optional<size_t> presence;  // of the bool that says the member is set (hs_m, t1_s)
-  // The member's wire value (degrees where the row says deg; null when not present; a
-  // non-finite double stays one, which the writer prints as null).
+  // The member's wire value (degrees where the row says deg; null when not present, and for an
+  // empty string; a non-finite double stays one, which the writer prints as null).
   nlohmann::json Get(const core::TwinConfig& config) const;
   // Stores a value that passed CheckField(*row) (and sets the presence flag).
   void Set(core::TwinConfig& config, const nlohmann::json& value) const;
 };
 std::span<const ConfigLeaf> TwinConfigLeaves();  // in row order
 const ConfigLeaf* FindLeaf(std::string_view pointer);
+// One measurement item ({"t_s", "phi_deg", ...}: POST /twins/{id}/measurements, the stream's
+// measure op, the CSV columns), derived from core::Measurement::Visit by the same wire rule:
+// t_s required, every channel optional (absent = not measured), no defaults.
+std::span<const FieldSpec> MeasurementItemFields();
+// Where each row of MeasurementItemFields() lives in a core::Measurement (kind kNumber or
+// kDegrees; Get and Set take the Measurement through the same offsets).
+struct MeasurementLeaf {
+  const FieldSpec* row = nullptr;
+  bool degrees = false;
+  size_t offset = 0;
+  double Get(const core::Measurement& m) const;             // wire units
+  void Set(core::Measurement& m, double wire_value) const;  // from wire units
+};
+std::span<const MeasurementLeaf> MeasurementItemLeaves();  // in row order
+// The most items one JSON body or measure op may carry.
+inline constexpr size_t kMaxMeasurementItems = 10000;
+
 // POST /twins/{id}/forecast body; `changes` has the RuntimeChange shape (RuntimeChangeFields).
 std::span<const FieldSpec> ForecastFields();
 // POST /twins/{id}/fork body: optional `id`, `name`, `changes`.
@@ -78,6 +101,11 @@ std::span<const FieldSpec> ScenarioEventFields();
 std::span<const FieldSpec> PatchFields();
 
 inline constexpr std::string_view kTwinIdPattern = "^[a-z0-9][a-z0-9-]{0,35}$";
+
+// The wire name of a source ("simulated", "measured").
+std::string_view SourceWire(core::TwinSource source);
+// Whether a twin configuration row is a field of a twin of this source (source_only).
+bool FieldAppliesTo(const FieldSpec& row, core::TwinSource source);
 
 // The row of `pointer` in `table`, or nullptr.
 const FieldSpec* FindField(std::span<const FieldSpec> table, std::string_view pointer);

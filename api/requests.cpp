@@ -10,6 +10,10 @@ namespace shiptwin::api {
 
 using nlohmann::json;
 
+namespace {
+constexpr std::string_view kPatchRoute = "PATCH /api/v1/twins/{id}";
+}  // namespace
+
 uint64_t TicksInInterval(double interval_s, double control_hz) {
   if (!(interval_s > 0) || !(control_hz > 0) || !std::isfinite(interval_s)) return 0;
   const double x = interval_s * control_hz;
@@ -169,9 +173,20 @@ Result<TwinPatch> ParseTwinPatch(const json& body, const core::TwinConfig& curre
     TwinPatch patch;
     json present = json::object();
     for (auto it = body.begin(); it != body.end(); ++it) {
-      if (it->is_null() && FindField(PatchFields(), "/" + it.key()) != nullptr) {
-        problems.ValueError(JsonPointerAppend("", it.key()),
-                            "cannot be removed (null is not allowed for this field)");
+      const std::string at = JsonPointerAppend("", it.key());
+      const FieldSpec* patchable = FindField(PatchFields(), "/" + it.key());
+      const FieldSpec* config_row = FindField(TwinConfigFields(), "/" + it.key());
+      if (it->is_null() && patchable != nullptr) {
+        problems.ValueError(at, "cannot be removed (null is not allowed for this field)");
+      } else if (patchable == nullptr && config_row != nullptr) {
+        problems.ValueError(at,
+                            config_row->changed_by.empty() || config_row->changed_by == kPatchRoute
+                                ? "set at creation only"
+                                : "changed through " + std::string(config_row->changed_by));
+      } else if (patchable != nullptr && !FieldAppliesTo(*patchable, current.source)) {
+        problems.ValueError(at, "only on a " + std::string(patchable->source_only) +
+                                    " twin (this twin's source is " +
+                                    std::string(SourceWire(current.source)) + ")");
       } else {
         present[it.key()] = *it;
       }
@@ -182,6 +197,11 @@ Result<TwinPatch> ParseTwinPatch(const json& body, const core::TwinConfig& curre
                      if (row.pointer == "/speed_mps") patch.speed_mps = v.get<double>();
                      if (row.pointer == "/time_scale") patch.time_scale = v.get<double>();
                      if (row.pointer == "/telemetry_hz") patch.telemetry_hz = v.get<double>();
+                     if (row.pointer.starts_with("/sensors/")) {
+                       if (const ConfigLeaf* leaf = FindLeaf(row.pointer)) {
+                         patch.sensors.emplace_back(leaf, v);
+                       }
+                     }
                    });
     if (patch.telemetry_hz) {
       const double t = *patch.telemetry_hz;
@@ -208,6 +228,11 @@ void ApplyPatch(TwinSpec& identity, core::Twin& twin, const TwinPatch& patch) {
   if (patch.speed_mps) twin.SetSpeed(*patch.speed_mps);
   if (patch.time_scale) twin.SetTimeScale(*patch.time_scale);
   if (patch.telemetry_hz) twin.SetTelemetryHz(*patch.telemetry_hz);
+  if (!patch.sensors.empty()) {
+    core::TwinConfig merged = twin.config();
+    for (const auto& [leaf, value] : patch.sensors) leaf->Set(merged, value);
+    twin.SetSensors(merged.sensors);
+  }
   identity.config = twin.config();
 }
 

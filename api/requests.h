@@ -58,15 +58,22 @@ Result<RuntimeChange> ParseRuntimeChange(const nlohmann::json& body,
                                          const std::string& at = "",
                                          std::span<const std::string_view> extra_keys = {});
 
-// PATCH /twins/{id}: RFC 7386 merge patch over name, speed_mps, time_scale, telemetry_hz.
-// null is not allowed for these (they cannot be removed): 422.
+// PATCH /twins/{id}: RFC 7386 merge patch over name, speed_mps, time_scale, telemetry_hz and,
+// on a measured twin, sensors (a partial object merges onto the current sensors; on a simulated
+// twin 422 naming /sensors). null is not allowed for these (they cannot be removed): 422. A
+// configuration field set at creation only (source, feed_from, vessel, ...) is a 422 saying so.
 struct TwinPatch {
   std::optional<std::string> name;
   std::optional<double> speed_mps, time_scale, telemetry_hz;
-  bool empty() const { return !name && !speed_mps && !time_scale && !telemetry_hz; }
+  // The sensors' leaves given (wire values that passed their rows, in body order).
+  std::vector<std::pair<const ConfigLeaf*, nlohmann::json>> sensors;
+  bool empty() const {
+    return !name && !speed_mps && !time_scale && !telemetry_hz && sensors.empty();
+  }
 };
 Result<TwinPatch> ParseTwinPatch(const nlohmann::json& body, const core::TwinConfig& current);
-// Applies name to the identity and the rest through the Twin setters.
+// Applies name to the identity and the rest through the Twin setters (sensors merged onto the
+// twin's and set with Twin::SetSensors).
 void ApplyPatch(TwinSpec& identity, core::Twin& twin, const TwinPatch& patch);
 
 // POST /twins/{id}/fork: {"id"?, "name"?, "changes"?}.

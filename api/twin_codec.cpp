@@ -91,6 +91,34 @@ void CheckCrossFields(bool sea_object, bool hs, bool t1, const json* tel, const 
   }
 }
 
+// The fields of the other source ("sensors" on a simulated twin, "vessel" on a measured one)
+// and a feed from the twin itself; `spec` holds the values that passed the walk (an invalid
+// `source` skips the source rules: it is reported already).
+void CheckSourceFields(const json& body, bool source_valid, const TwinSpec& spec,
+                       ProblemCollector& problems) {
+  if (source_valid) {
+    const core::TwinSource source = spec.config.source;
+    for (const FieldSpec& row : TwinConfigFields()) {
+      // The top-level members: a field of the other source is named where the body gives it.
+      if (row.source_only.empty() || row.pointer.find('/', 1) != std::string_view::npos) continue;
+      if (FieldAppliesTo(row, source)) continue;
+      const std::string key(row.pointer.substr(1));
+      if (!body.contains(key)) continue;
+      problems.ValueError(std::string(row.pointer), "only on a " + std::string(row.source_only) +
+                                                        " twin (this twin's source is " +
+                                                        std::string(SourceWire(source)) + ")");
+    }
+  }
+  if (!spec.config.feed_from.empty() && spec.config.feed_from == spec.id) {
+    problems.ValueError("/feed_from", "must name another twin, not the twin itself");
+  }
+}
+
+// Whether a binding is a field of this spec's twin (its source's, or every twin's).
+bool Applies(const Binding& b, const TwinSpec& spec) {
+  return FieldAppliesTo(*b.row, spec.config.source);
+}
+
 // The document's shape for the text writer: one node per object and member, children sorted
 // as the document's std::map sorts its keys.
 struct ConfigNode {
@@ -145,6 +173,10 @@ size_t AppendConfigMembers(std::string& out, const ConfigNode& node, const TwinS
     if (written > 0) out.push_back(',');
     AppendJsonKey(out, c.key);
     if (c.binding != nullptr) {
+      if (!Applies(*c.binding, spec)) {
+        out.resize(mark);
+        continue;
+      }
       const json value = c.binding->get(spec);
       if (value.is_null()) {
         out.resize(mark);
@@ -221,11 +253,24 @@ Result<TwinSpec> ParseTwinSpec(const json& body, const ParseOptions& options) {
     const auto ctl = body.find("control_hz");
     CheckCrossFields(sea_object, hs, t1, tel == body.end() ? nullptr : &*tel,
                      ctl == body.end() ? nullptr : &*ctl, spec, problems);
+    const auto source = body.find("source");
+    const FieldSpec* source_row = FindField(TwinConfigFields(), "/source");
+    ProblemCollector ignored;
+    const bool source_valid =
+        source == body.end() || CheckField(*source_row, *source, "/source", ignored);
+    CheckSourceFields(body, source_valid, spec, problems);
     if (!problems.empty()) return problems.Build();
     return spec;
   } catch (const std::exception& e) {
     return MakeProblem(400, std::string("invalid configuration: ") + e.what());
   }
+}
+
+std::optional<Problem> CheckFeedNotSelf(const TwinSpec& spec) {
+  if (spec.config.feed_from.empty() || spec.config.feed_from != spec.id) return std::nullopt;
+  return MakeProblem(
+      422, "a twin cannot follow itself",
+      {{"/feed_from", "must name another twin, not the twin itself ('" + spec.id + "')"}});
 }
 
 void ResolveDefaults(TwinSpec& spec, const std::string& made_id, uint64_t drawn_seed) {
@@ -260,8 +305,10 @@ bool SameConfiguration(const TwinSpec& a, const TwinSpec& b, bool ignore_seed) {
   // TwinConfigJson(a) == TwinConfigJson(b) member by member: two documents of these rows are
   // equal when every row is absent from both or present in both with equal values.
   try {
+    if (a.config.source != b.config.source) return false;
     for (const Binding& r : Bindings()) {
       if (ignore_seed && r.row->pointer == "/seed") continue;
+      if (!Applies(r, a)) continue;  // not in either document
       // As written: a NaN is null on the wire (and equal to itself there).
       const json x = r.get(a), y = r.get(b);
       const bool both_nan = x.is_number_float() && y.is_number_float() &&

@@ -3,10 +3,13 @@
 // effective configuration back to JSON. Validation is driven by config_schema.h's table:
 // unknown keys 422, wrong JSON type 400, out of range 422, and the cross-field rules
 // (hs_m / t1_s both or neither, telemetry_hz divides control_hz and <= control_hz,
-// |phi| < 60 deg). Every problem names its JSON pointer. Never throws.
+// |phi| < 60 deg, the other source's fields: `sensors` and `feed_from` only on a measured twin,
+// `vessel` only on a simulated one, 422 at the member). Every problem names its JSON pointer.
+// Never throws. The effective configuration holds the fields of the twin's source only.
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -38,6 +41,11 @@ struct ParseOptions {
 };
 
 Result<TwinSpec> ParseTwinSpec(const nlohmann::json& body, const ParseOptions& options = {});
+
+// A measured twin's feed_from must name another twin: the server calls this once the id is
+// known (the path's, X-Twin-Id or the one it made); ParseTwinSpec checks a body's own id.
+// Whether the named twin exists is the server's to check.
+std::optional<Problem> CheckFeedNotSelf(const TwinSpec& spec);
 
 // Fills what the server makes: the id (when none was given), the name (= id when none was
 // given) and the seed (when none was given).

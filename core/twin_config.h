@@ -352,6 +352,11 @@ struct TwinConfig {
                   .description = "A measured twin's sensor noise, outlier gate and timing "
                                  "(measured twins only)",
                   .runtime = true});
+    v(s.feed_from, {.name = "feed_from",
+                    .description = "The id of a twin on this server whose motion, with the "
+                                   "sensors' noise, feeds this measured twin (measured twins "
+                                   "only; it must not be the twin itself)",
+                    .default_note = "none: fed through the API"});
     v.Group({.name = "vessel", .description = "The plant's hull (simulated twins only)"},
             [&](auto& g) {
               g(s.vessel_scale, {.name = "scale",

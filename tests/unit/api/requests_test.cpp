@@ -193,6 +193,65 @@ TEST(Requests, MergePatch) {
   }
 }
 
+// A measured twin's sensors change through PATCH (merged onto the current ones); on a
+// simulated twin they are refused naming the source; the creation-only fields say so.
+TEST(Requests, MergePatchOfSensorsAndCreationOnlyFields) {
+  core::TwinConfig measured;
+  measured.source = core::TwinSource::kMeasured;
+  measured.sensors.psi_sigma_rad = DegToRad(0.3);
+  auto p = ParseTwinPatch(J(R"({"sensors": {"phi_sigma_deg": 0.2, "gate_sigma": 4}})"), measured);
+  ASSERT_TRUE(p.ok()) << ProblemJson(p.problem());
+  EXPECT_FALSE(p->empty());
+  ASSERT_EQ(p->sensors.size(), 2u);
+  core::Twin twin(measured);
+  TwinSpec identity;
+  identity.id = "m";
+  identity.name = "m";
+  ApplyPatch(identity, twin, p.value());
+  EXPECT_EQ(twin.config().sensors.phi_sigma_rad, DegToRad(0.2));
+  EXPECT_EQ(twin.config().sensors.gate_sigma, 4);
+  EXPECT_EQ(twin.config().sensors.psi_sigma_rad, DegToRad(0.3));  // kept
+  EXPECT_EQ(identity.config.sensors.phi_sigma_rad, DegToRad(0.2));
+  EXPECT_EQ(TwinConfigJson(identity)["sensors"]["phi_sigma_deg"], 0.2);
+
+  const core::TwinConfig simulated;
+  struct Bad {
+    const char* body;
+    const core::TwinConfig* config;
+    int status;
+    const char* pointer;
+    const char* detail;
+  } bad[] = {
+      {R"({"sensors": {"phi_sigma_deg": 0.2}})", &simulated, 422, "/sensors",
+       "only on a measured twin (this twin's source is simulated)"},
+      {R"({"sensors": {}})", &simulated, 422, "/sensors", "only on a measured twin"},
+      {R"({"sensors": null})", &measured, 422, "/sensors", "cannot be removed"},
+      {R"({"sensors": {"phi_sigma_deg": 0}})", &measured, 422, "/sensors/phi_sigma_deg", "(0, 10]"},
+      {R"({"sensors": {"colour": 1}})", &measured, 422, "/sensors/colour", "unknown field"},
+      {R"({"sensors": {"gate_sigma": "4"}})", &measured, 400, "/sensors/gate_sigma", "number"},
+      {R"({"source": "simulated"})", &measured, 422, "/source", "set at creation only"},
+      {R"({"source": "measured"})", &simulated, 422, "/source", "set at creation only"},
+      {R"({"feed_from": "demo"})", &measured, 422, "/feed_from", "set at creation only"},
+      {R"({"vessel": {"scale": {"roll_damping": 1.1}}})", &simulated, 422, "/vessel",
+       "set at creation only"},
+      {R"({"heading": {"setpoint_deg": 5}})", &simulated, 422, "/heading",
+       "changed through PUT /api/v1/twins/{id}/heading"},
+      {R"({"sea": {"sea_state": 3}})", &measured, 422, "/sea",
+       "changed through PUT /api/v1/twins/{id}/sea-state"},
+  };
+  for (const Bad& b : bad) {
+    auto e = ParseTwinPatch(J(b.body), *b.config);
+    ASSERT_FALSE(e.ok()) << b.body;
+    EXPECT_EQ(e.problem().status, b.status) << b.body;
+    ASSERT_TRUE(Names(e.problem(), b.pointer)) << b.body << " " << ProblemJson(e.problem());
+    bool said = false;
+    for (const FieldProblem& f : e.problem().errors) {
+      said = said || (f.pointer == b.pointer && f.detail.find(b.detail) != std::string::npos);
+    }
+    EXPECT_TRUE(said) << b.body << " " << ProblemJson(e.problem());
+  }
+}
+
 TEST(Requests, Fork) {
   core::TwinConfig cfg;
   auto f = ParseForkBody(J(R"({"id": "child", "name": "Child",

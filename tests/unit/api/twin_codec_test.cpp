@@ -74,6 +74,28 @@ void ExpectSameConfig(const core::TwinConfig& a, const core::TwinConfig& b) {
   EXPECT_EQ(a.initial_state.r_rad_s, b.initial_state.r_rad_s);
   EXPECT_EQ(a.initial_state.phi_rad, b.initial_state.phi_rad);
   EXPECT_EQ(a.initial_state.psi_rad, b.initial_state.psi_rad);
+  EXPECT_EQ(a.source, b.source);
+  if (a.source == core::TwinSource::kMeasured) {
+    EXPECT_EQ(a.feed_from, b.feed_from);
+    EXPECT_EQ(a.sensors.phi_sigma_rad, b.sensors.phi_sigma_rad);
+    EXPECT_EQ(a.sensors.p_sigma_rad_s, b.sensors.p_sigma_rad_s);
+    EXPECT_EQ(a.sensors.r_sigma_rad_s, b.sensors.r_sigma_rad_s);
+    EXPECT_EQ(a.sensors.psi_sigma_rad, b.sensors.psi_sigma_rad);
+    EXPECT_EQ(a.sensors.delta_sigma_rad, b.sensors.delta_sigma_rad);
+    EXPECT_EQ(a.sensors.fin_angle_sigma_rad, b.sensors.fin_angle_sigma_rad);
+    EXPECT_EQ(a.sensors.fin_force_sigma_n, b.sensors.fin_force_sigma_n);
+    EXPECT_EQ(a.sensors.speed_sigma_mps, b.sensors.speed_sigma_mps);
+    EXPECT_EQ(a.sensors.gate_sigma, b.sensors.gate_sigma);
+    EXPECT_EQ(a.sensors.stale_after_s, b.sensors.stale_after_s);
+    EXPECT_EQ(a.sensors.nmea_latency_s, b.sensors.nmea_latency_s);
+  } else {
+    EXPECT_EQ(a.vessel_scale.roll_damping, b.vessel_scale.roll_damping);
+    EXPECT_EQ(a.vessel_scale.roll_restoring, b.vessel_scale.roll_restoring);
+    EXPECT_EQ(a.vessel_scale.roll_inertia, b.vessel_scale.roll_inertia);
+    EXPECT_EQ(a.vessel_scale.fin_effectiveness, b.vessel_scale.fin_effectiveness);
+    EXPECT_EQ(a.vessel_scale.rudder_lift, b.vessel_scale.rudder_lift);
+    EXPECT_EQ(a.vessel_scale.yaw_damping, b.vessel_scale.yaw_damping);
+  }
 }
 
 TEST(TwinCodec, EmptyBodyGivesCoreDefaults) {
@@ -91,9 +113,21 @@ TEST(TwinCodec, TableDefaultsAreTheEffectiveDefaults) {
   spec.name = "d";
   const json effective = TwinConfigJson(spec);
   int checked = 0;
+  TwinSpec measured = spec;
+  measured.config.source = core::TwinSource::kMeasured;
+  const json effective_measured = TwinConfigJson(measured);
   for (const FieldSpec& f : TwinConfigFields()) {
     if (f.default_json.empty()) continue;
     const json want = json::parse(f.default_json);
+    if (!FieldAppliesTo(f, core::TwinSource::kSimulated)) {
+      // A measured twin's field: in its effective defaults, not in a simulated twin's.
+      const json::json_pointer ptr{std::string(f.pointer)};
+      ASSERT_TRUE(effective_measured.contains(ptr)) << f.pointer;
+      EXPECT_EQ(effective_measured[ptr], want) << f.pointer;
+      EXPECT_FALSE(effective.contains(ptr)) << f.pointer;
+      ++checked;
+      continue;
+    }
     const json::json_pointer ptr{std::string(f.pointer)};
     ASSERT_TRUE(effective.contains(ptr)) << f.pointer;
     EXPECT_EQ(effective[ptr], want) << f.pointer;
@@ -255,6 +289,10 @@ TEST(TwinCodec, RoundTripOfRandomSpecs) {
       body["sea"]["hs_m"] = 14 * (1 - u01(rng));
       body["sea"]["t1_s"] = 2 + 18 * u01(rng);
     }
+    // The fields of the other source are refused (TheOtherSourcesFieldsAre422AtTheirPointers).
+    const bool measured = body.value("source", "simulated") == "measured";
+    body.erase(measured ? "vessel" : "sensors");
+    if (measured && u01(rng) < 0.5) body["feed_from"] = "feed-" + std::to_string(iter);
     const double ctl[] = {10, 20, 25, 50, 100};
     body["control_hz"] = ctl[rng() % 5];
     body["telemetry_hz"] = 1.0 * (body["control_hz"].get<double>() / 10.0);
@@ -511,6 +549,222 @@ TEST(TwinCodec, FinTimeConstantIsItsOwnFieldDefaultingToTheRuddersOne) {
   EXPECT_EQ(c.phi_rad, a.phi_rad);
 }
 
+// The fields of one source: sensors and feed_from only on a measured twin, vessel only on a
+// simulated one; given for the other source, each is a 422 at the member with a detail naming
+// the source, beside any other problem of the body.
+TEST(TwinCodec, TheOtherSourcesFieldsAre422AtTheirPointers) {
+  struct Case {
+    const char* body;
+    std::vector<std::string> pointers;
+    const char* source;  // the twin's source the details name
+  };
+  const Case cases[] = {
+      {R"({"sensors": {"phi_sigma_deg": 0.1}})", {"/sensors"}, "simulated"},
+      {R"({"sensors": {}})", {"/sensors"}, "simulated"},
+      {R"({"source": "simulated", "sensors": {"gate_sigma": 4}})", {"/sensors"}, "simulated"},
+      {R"({"feed_from": "demo"})", {"/feed_from"}, "simulated"},
+      {R"({"source": "simulated", "feed_from": "demo", "sensors": {}})",
+       {"/feed_from", "/sensors"},
+       "simulated"},
+      {R"({"source": "measured", "vessel": {"scale": {"roll_damping": 1.2}}})",
+       {"/vessel"},
+       "measured"},
+      {R"({"source": "measured", "vessel": {}})", {"/vessel"}, "measured"},
+      {R"({"source": "measured", "vessel": {"scale": {}}, "speed_mps": 11})",
+       {"/vessel", "/speed_mps"},
+       "measured"},
+  };
+  for (const Case& c : cases) {
+    auto r = Parse(c.body);
+    ASSERT_FALSE(r.ok()) << c.body;
+    EXPECT_EQ(r.problem().status, 422) << c.body;
+    EXPECT_EQ(r.problem().errors.size(), c.pointers.size()) << ProblemJson(r.problem());
+    for (const std::string& p : c.pointers) {
+      EXPECT_TRUE(HasPointer(r.problem(), p)) << c.body << " should name " << p;
+    }
+    for (const FieldProblem& e : r.problem().errors) {
+      if (e.pointer == "/speed_mps") continue;
+      EXPECT_NE(e.detail.find(std::string("source is ") + c.source), std::string::npos) << e.detail;
+      EXPECT_NE(e.detail.find(c.source == std::string("measured") ? "only on a simulated twin"
+                                                                  : "only on a measured twin"),
+                std::string::npos)
+          << e.detail;
+    }
+  }
+  // The same fields on their own source are accepted.
+  for (const char* ok :
+       {R"({"source": "measured", "sensors": {"phi_sigma_deg": 0.1}, "feed_from": "demo"})",
+        R"({"source": "measured"})", R"({"vessel": {"scale": {"roll_damping": 1.2}}})",
+        R"({"source": "simulated", "vessel": {"scale": {"yaw_damping": 0.5}}})"}) {
+    auto r = Parse(ok);
+    EXPECT_TRUE(r.ok()) << ok << ": " << (r.ok() ? "" : ProblemJson(r.problem()));
+  }
+  // A bad source is reported once, without the source rules piling on.
+  auto bad = Parse(R"({"source": "replayed", "sensors": {}})");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.problem().errors.size(), 1u) << ProblemJson(bad.problem());
+  EXPECT_TRUE(HasPointer(bad.problem(), "/source"));
+}
+
+TEST(TwinCodec, MeasuredFieldsLandInTheConfiguration) {
+  auto r = Parse(R"({"source": "measured", "feed_from": "demo-2",
+                     "sensors": {"phi_sigma_deg": 0.2, "p_sigma_deg_s": 0.5,
+                                 "fin_force_sigma_n": 500, "gate_sigma": 4,
+                                 "stale_after_s": 3, "nmea_latency_s": 0.25}})");
+  ASSERT_TRUE(r.ok()) << ProblemJson(r.problem());
+  const core::TwinConfig& c = r->config;
+  EXPECT_EQ(c.source, core::TwinSource::kMeasured);
+  EXPECT_EQ(c.feed_from, "demo-2");
+  EXPECT_EQ(c.sensors.phi_sigma_rad, DegToRad(0.2));
+  EXPECT_EQ(c.sensors.p_sigma_rad_s, DegToRad(0.5));
+  EXPECT_EQ(c.sensors.fin_force_sigma_n, 500);
+  EXPECT_EQ(c.sensors.gate_sigma, 4);
+  EXPECT_EQ(c.sensors.stale_after_s, 3);
+  EXPECT_EQ(c.sensors.nmea_latency_s, 0.25);
+  EXPECT_EQ(c.sensors.psi_sigma_rad, core::SensorConfig{}.psi_sigma_rad);  // not given
+  auto s = Parse(R"({"vessel": {"scale": {"roll_damping": 0.8, "roll_restoring": 1.2,
+                     "roll_inertia": 2, "fin_effectiveness": 0.5, "rudder_lift": 1.5,
+                     "yaw_damping": 1.1}}})");
+  ASSERT_TRUE(s.ok()) << ProblemJson(s.problem());
+  const core::VesselScale& k = s->config.vessel_scale;
+  EXPECT_EQ(s->config.source, core::TwinSource::kSimulated);
+  EXPECT_EQ(k.roll_damping, 0.8);
+  EXPECT_EQ(k.roll_restoring, 1.2);
+  EXPECT_EQ(k.roll_inertia, 2);
+  EXPECT_EQ(k.fin_effectiveness, 0.5);
+  EXPECT_EQ(k.rudder_lift, 1.5);
+  EXPECT_EQ(k.yaw_damping, 1.1);
+  for (const char* bad : {R"({"vessel": {"scale": {"roll_damping": 0.49}}})",
+                          R"({"vessel": {"scale": {"yaw_damping": 2.01}}})",
+                          R"({"source": "measured", "sensors": {"phi_sigma_deg": 0}})",
+                          R"({"source": "measured", "sensors": {"gate_sigma": 1}})",
+                          R"({"source": "measured", "sensors": {"stale_after_s": 0.05}})",
+                          R"({"source": "measured", "sensors": {"nmea_latency_s": 11}})",
+                          R"({"source": "measured", "sensors": {"bias_deg": 1}})"}) {
+    auto e = Parse(bad);
+    ASSERT_FALSE(e.ok()) << bad;
+    EXPECT_EQ(e.problem().status, 422) << bad;
+    EXPECT_EQ(e.problem().errors.size(), 1u) << ProblemJson(e.problem());
+  }
+}
+
+// feed_from is a string leaf holding a twin id: validated as ids are (type, pattern, length),
+// and never the twin's own id.
+TEST(TwinCodec, FeedFromIsATwinId) {
+  const std::string measured = R"({"source": "measured", "feed_from": )";
+  for (const std::string& ok : {std::string("\"a\""), std::string("\"demo\""),
+                                std::string("\"0-a-\""), "\"" + std::string(36, 'z') + "\""}) {
+    auto r = Parse(measured + ok + "}");
+    ASSERT_TRUE(r.ok()) << ok << ": " << ProblemJson(r.problem());
+    EXPECT_EQ(json(r->config.feed_from).dump(), ok);
+  }
+  struct Bad {
+    std::string value;
+    int status;
+  };
+  const Bad bad[] = {{"\"\"", 422},
+                     {"\"Demo\"", 422},
+                     {"\"-demo\"", 422},
+                     {"\"a_b\"", 422},
+                     {"\"" + std::string(37, 'z') + "\"", 422},
+                     {"\"line\\nbreak\"", 422},
+                     {"5", 400},
+                     {"null", 400},
+                     {"[\"demo\"]", 400},
+                     {"{}", 400}};
+  for (const Bad& b : bad) {
+    auto r = Parse(measured + b.value + "}");
+    ASSERT_FALSE(r.ok()) << b.value;
+    EXPECT_EQ(r.problem().status, b.status) << b.value << ": " << ProblemJson(r.problem());
+    ASSERT_EQ(r.problem().errors.size(), 1u) << ProblemJson(r.problem());
+    EXPECT_EQ(r.problem().errors[0].pointer, "/feed_from");
+  }
+  const FieldSpec* row = FindField(TwinConfigFields(), "/feed_from");
+  ASSERT_NE(row, nullptr);
+  EXPECT_EQ(row->type, FieldType::kString);
+  EXPECT_EQ(row->pattern, kTwinIdPattern);
+  EXPECT_EQ(*row->max, 36);
+  EXPECT_EQ(row->source_only, "measured");
+  EXPECT_TRUE(row->default_json.empty());
+  // Not the twin itself: the body's id at parse time, the server's id through CheckFeedNotSelf.
+  auto self = Parse(R"({"id": "ship", "source": "measured", "feed_from": "ship"})");
+  ASSERT_FALSE(self.ok());
+  EXPECT_TRUE(HasPointer(self.problem(), "/feed_from"));
+  auto later = Parse(R"({"source": "measured", "feed_from": "ship"})");
+  ASSERT_TRUE(later.ok());
+  TwinSpec spec = later.value();
+  EXPECT_FALSE(CheckFeedNotSelf(spec));
+  ResolveDefaults(spec, "other", 1);
+  EXPECT_FALSE(CheckFeedNotSelf(spec));
+  spec.id = "ship";
+  const std::optional<Problem> p = CheckFeedNotSelf(spec);
+  ASSERT_TRUE(p);
+  EXPECT_EQ(p->status, 422);
+  EXPECT_EQ(p->errors.at(0).pointer, "/feed_from");
+  TwinSpec unfed;
+  unfed.id = "ship";
+  unfed.config.source = core::TwinSource::kMeasured;
+  EXPECT_FALSE(CheckFeedNotSelf(unfed));
+}
+
+// The effective configuration holds the fields of the twin's source and parses back to the
+// same twin (GET -> PUT) for both sources.
+TEST(TwinCodec, EffectiveConfigurationOfEachSourceRoundTrips) {
+  const char* bodies[] = {
+      R"({"id": "sim", "seed": 1})",
+      R"({"id": "sim-2", "seed": 2, "source": "simulated",
+          "vessel": {"scale": {"roll_damping": 0.8, "yaw_damping": 1.3}}})",
+      R"({"id": "meas", "seed": 3, "source": "measured"})",
+      R"({"id": "meas-2", "seed": 4, "source": "measured", "feed_from": "sim",
+          "sensors": {"phi_sigma_deg": 0.07, "speed_sigma_mps": 0.2, "stale_after_s": 5}})",
+  };
+  for (const char* text : bodies) {
+    auto first = Parse(text);
+    ASSERT_TRUE(first.ok()) << text << ": " << ProblemJson(first.problem());
+    const TwinSpec& spec = first.value();
+    const json wire = TwinConfigJson(spec);
+    const bool measured = spec.config.source == core::TwinSource::kMeasured;
+    EXPECT_EQ(wire["source"], measured ? "measured" : "simulated") << wire.dump();
+    EXPECT_EQ(wire.contains("sensors"), measured) << wire.dump();
+    EXPECT_EQ(wire.contains("vessel"), !measured) << wire.dump();
+    EXPECT_EQ(wire.contains("feed_from"), !spec.config.feed_from.empty()) << wire.dump();
+    if (measured) {
+      EXPECT_EQ(wire["sensors"].size(), 11u);
+      EXPECT_EQ(wire["sensors"]["psi_sigma_deg"], 0.1);
+    } else {
+      EXPECT_EQ(wire["vessel"]["scale"].size(), 6u);
+    }
+    auto again = ParseTwinSpec(wire);
+    ASSERT_TRUE(again.ok()) << wire.dump() << ": " << ProblemJson(again.problem());
+    EXPECT_EQ(TwinConfigJson(again.value()), wire);
+    EXPECT_TRUE(SameConfiguration(again.value(), spec));
+    EXPECT_EQ(again->config.feed_from, spec.config.feed_from);
+    EXPECT_EQ(again->config.sensors.phi_sigma_rad, spec.config.sensors.phi_sigma_rad);
+    EXPECT_EQ(again->config.vessel_scale.roll_damping, spec.config.vessel_scale.roll_damping);
+    std::string text_form;
+    AppendTwinConfigJson(text_form, spec);
+    EXPECT_EQ(json::parse(text_form), wire);
+  }
+  // Twins of different sources are different configurations (PUT answers 409), and so are
+  // two measured twins with other sensors or another feed.
+  TwinSpec sim = Parse(R"({"id": "a", "seed": 1})").value();
+  TwinSpec meas = Parse(R"({"id": "a", "seed": 1, "source": "measured"})").value();
+  EXPECT_FALSE(SameConfiguration(sim, meas));
+  EXPECT_FALSE(SameConfiguration(meas, sim));
+  TwinSpec noisy = Parse(R"({"id": "a", "seed": 1, "source": "measured",
+                             "sensors": {"psi_sigma_deg": 0.3}})")
+                       .value();
+  EXPECT_FALSE(SameConfiguration(meas, noisy));
+  TwinSpec fed = Parse(R"({"id": "a", "seed": 1, "source": "measured", "feed_from": "b"})").value();
+  EXPECT_FALSE(SameConfiguration(meas, fed));
+  EXPECT_TRUE(SameConfiguration(fed, fed));
+  // What the other source would hold is not part of the configuration.
+  TwinSpec scaled_meas = meas;
+  scaled_meas.config.vessel_scale.roll_damping = 2;
+  EXPECT_TRUE(SameConfiguration(meas, scaled_meas));
+  EXPECT_EQ(TwinConfigJson(meas), TwinConfigJson(scaled_meas));
+}
+
 TEST(TwinCodec, ValidIds) {
   EXPECT_TRUE(IsValidTwinId("a"));
   EXPECT_TRUE(IsValidTwinId("0-a-"));
@@ -602,6 +856,12 @@ TwinSpec RandomSpec(std::mt19937_64& rng, bool mild = false) {
   if (rng() % 2) c.initial_state.phi_rad = rad(-60, 60, 0);
   if (rng() % 3 == 0) c.initial_state.v_mps = num(-5, 5, 0);
   if (rng() % 3 == 0) c.initial_state.psi_rad = rad(-720, 720, 0);
+  if (rng() % 3 == 0) c.source = core::TwinSource::kMeasured;
+  if (rng() % 3 == 0) c.sensors.phi_sigma_rad = rad(0, 10, c.sensors.phi_sigma_rad);
+  if (rng() % 4 == 0) c.sensors.gate_sigma = num(2, 100, 5);
+  if (rng() % 3 == 0) c.vessel_scale.roll_inertia = num(0.5, 2, 1);
+  const uint64_t fk = rng() % 6;
+  c.feed_from = fk == 0 ? "demo" : fk == 1 && !mild ? "Not-An-Id" : fk == 2 ? s.id : "";
   return s;
 }
 
@@ -612,6 +872,7 @@ json ConfigOracle(const TwinSpec& spec) {
   if (!spec.id.empty()) out["id"] = spec.id;
   if (!spec.name.empty() || !spec.id.empty()) out["name"] = spec.name;
   for (const ConfigLeaf& leaf : TwinConfigLeaves()) {
+    if (!FieldAppliesTo(*leaf.row, spec.config.source)) continue;  // the other source's field
     json value = leaf.Get(spec.config);
     if (!value.is_null()) out[json::json_pointer(std::string(leaf.row->pointer))] = value;
   }
