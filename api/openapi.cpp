@@ -8,6 +8,7 @@
 #include "api/twin_codec.h"
 #include "api/version.h"
 #include "api/views.h"
+#include "core/estimator.h"
 #include "core/waves.h"
 
 namespace shiptwin::api {
@@ -33,6 +34,9 @@ std::string Describe(const FieldSpec& f) {
   const std::string range = RangeText(f);
   if (!range.empty() && f.type != FieldType::kEnum) d += " Range: " + range + ".";
   if (!f.default_note.empty()) d += " Default: " + std::string(f.default_note) + ".";
+  if (!f.source_only.empty()) {
+    d += " Only on a " + std::string(f.source_only) + " twin (422 on the other source).";
+  }
   if (f.runtime_changeable && !f.changed_by.empty()) {
     d += " Changeable while running (" + std::string(f.changed_by) + ").";
   }
@@ -131,6 +135,13 @@ json NumberProp(std::string_view name, std::string_view what) {
   return s;
 }
 
+const WireField* TelemetryField(std::string_view name) {
+  for (const WireField& f : TelemetrySampleFields()) {
+    if (f.name == name) return &f;
+  }
+  return nullptr;
+}
+
 json TelemetryProps(bool frame) {
   json props = json::object();
   for (std::string_view n : TelemetryFieldNames()) {
@@ -144,6 +155,15 @@ json TelemetryProps(bool frame) {
                      {"description", "Telemetry frame number, +1 per frame at telemetry_hz"}};
     } else if (name == "status") {
       props[name] = {{"type", "string"}, {"enum", {"running", "paused", "faulted"}}};
+    } else if (const WireField* f = TelemetryField(name); f != nullptr && !f->enum_names.empty()) {
+      json e = json::array();
+      for (std::string_view v : f->enum_names) e.push_back(v);
+      props[name] = {{"type", "string"}, {"enum", e}, {"description", std::string(f->description)}};
+    } else if (f != nullptr && f->integer) {
+      props[name] = {{"type", "integer"},
+                     {"format", "int64"},
+                     {"minimum", 0},
+                     {"description", std::string(f->description)}};
     } else if (name == "tick_wall_unix_ns") {
       if (frame) {
         props[name] = {
@@ -302,6 +322,104 @@ json Components() {
                              {"description", "The sea in use and its calibrated wave filter"},
                              {"properties", seaeff}};
 
+  // Measurements (POST /twins/{id}/measurements, the stream's measure op).
+  json item = ObjectSchema(MeasurementItemFields(), "", no_refs);
+  item["description"] =
+      "One sample of a ship's sensors: t_s (the ship's clock) and any of the channels; an "
+      "absent channel is not measured. Signs as in docs/api.md, Sign conventions (the NMEA and "
+      "Signal K rudder angle is -delta_deg).";
+  schemas["MeasurementItem"] = item;
+  schemas["MeasurementBatch"] = {
+      {"type", "object"},
+      {"additionalProperties", false},
+      {"required", {"items"}},
+      {"description",
+       "application/json: {\"items\": [...]}, in time order; each item is applied or "
+       "rejected on its own"},
+      {"properties",
+       {{"items",
+         {{"type", "array"},
+          {"maxItems", kMaxMeasurementItems},
+          {"items", Ref("MeasurementItem")}}}}}};
+  schemas["MeasurementRejection"] = {
+      {"type", "object"},
+      {"required", {"index", "pointer", "reason", "detail"}},
+      {"properties",
+       {{"index",
+         {{"type", "integer"},
+          {"format", "int64"},
+          {"minimum", 0},
+          {"description", "The item's index in the batch (CSV: data row, from 0)"}}},
+        {"pointer",
+         {{"type", "string"},
+          {"description", "JSON Pointer of the bad item or field (/items/3/phi_deg)"}}},
+        {"reason",
+         {{"type", "string"},
+          {"description",
+           "Why, as counted by shiptwin_measurements_rejected_total{reason} (docs/api.md, "
+           "Measurements)"}}},
+        {"detail", {{"type", "string"}}}}}};
+  json tracking_names = json::array();
+  for (std::string_view n : core::kTrackingStatusNames) tracking_names.push_back(n);
+  const json ack_props = {
+      {"accepted",
+       {{"type", "integer"},
+        {"format", "int64"},
+        {"minimum", 0},
+        {"description", "Items applied to the twin"}}},
+      {"rejected", {{"type", "array"}, {"items", Ref("MeasurementRejection")}}},
+      {"ignored",
+       {{"type", "integer"},
+        {"format", "int64"},
+        {"minimum", 0},
+        {"description", "Known NMEA sentences with no estimator channel, skipped"}}},
+      {"t_s", NumberProp("t_s", "The twin's time after the batch.")},
+      {"tracking",
+       {{"type", "string"}, {"enum", tracking_names}, {"description", "Tracking status now"}}}};
+  schemas["MeasurementAck"] = {
+      {"type", "object"}, {"required", RequiredAll(ack_props)}, {"properties", ack_props}};
+  json ws_ack = {{"type", {{"type", "string"}, {"enum", {"measure_ack"}}}}};
+  ws_ack.update(ack_props);
+  schemas["MeasureAckMessage"] = {
+      {"type", "object"},
+      {"description", "The answer to a measure op, as the POST's 202 body"},
+      {"required", RequiredAll(ws_ack)},
+      {"properties", ws_ack}};
+  json sd_props = json::object();
+  for (std::string_view n : EstimateSdNames()) {
+    sd_props[std::string(n)] = NumberProp(n, "Standard deviation (null before the first item).");
+  }
+  const json estimate_props = {
+      {"tracking", {{"type", "string"}, {"enum", tracking_names}}},
+      {"nis", NumberProp("nis", "Normalised innovation squared of the last update.")},
+      {"nis_dof", {{"type", "integer"}, {"format", "int64"}, {"minimum", 0}}},
+      {"nis_inside",
+       NumberProp("nis_inside",
+                  "Recent fraction of updates with NIS inside its 95 % chi-square band.")},
+      {"updates", {{"type", "integer"}, {"format", "int64"}, {"minimum", 0}}},
+      {"gated",
+       {{"type", "integer"},
+        {"format", "int64"},
+        {"minimum", 0},
+        {"description", "Channels left out by the outlier gate"}}},
+      {"resets",
+       {{"type", "integer"},
+        {"format", "int64"},
+        {"minimum", 0},
+        {"description", "Re-initialisations after a gap too long to predict across"}}},
+      {"origin_s", NumberProp("origin_s", "Ship time of t_s = 0 (null before the first item).")},
+      {"clock_offset_s",
+       NumberProp("clock_offset_s",
+                  "Server arrival Unix time minus ship time, the minimum over recent items "
+                  "(null until a timed item arrived).")},
+      {"last_item_age_s",
+       NumberProp("last_item_age_s", "Server time since the last applied item.")},
+      {"sd", {{"type", "object"}, {"required", RequiredAll(sd_props)}, {"properties", sd_props}}}};
+  schemas["Estimate"] = {{"type", "object"},
+                         {"description", "A measured twin's estimator (measured twins only)"},
+                         {"required", RequiredAll(estimate_props)},
+                         {"properties", estimate_props}};
+
   schemas["TwinView"] = {
       {"type", "object"},
       {"required", {"id", "name", "status", "fault_reason", "t_s", "seq", "config", "metrics"}},
@@ -317,6 +435,7 @@ json Components() {
         {"metrics", Ref("Metrics")},
         {"limits", Ref("Limits")},
         {"sea_effective", Ref("SeaEffective")},
+        {"estimate", Ref("Estimate")},
         {"real_time_factor",
          {{"type", "number"},
           {"description",
@@ -460,7 +579,7 @@ json Components() {
       {"description", "Server-to-client WebSocket message, discriminated by type"},
       {"oneOf",
        {Ref("HelloMessage"), Ref("TelemetryFrame"), Ref("Event"), Ref("GapMessage"),
-        Ref("ErrorMessage"), Ref("PongMessage")}}};
+        Ref("ErrorMessage"), Ref("PongMessage"), Ref("MeasureAckMessage")}}};
 
   // Signal K v1 (docs/api.md "Signal K"): the documents are the specification's; where its data
   // model is open (vessels by key, the tree below a vessel) the schemas are too.
@@ -634,7 +753,23 @@ json Operation(const Route& r) {
   if (!r.request_schema.empty()) {
     json content = json::object();
     for (std::string_view ct : r.request_content_types) {
-      content[std::string(ct)] = {{"schema", Ref(r.request_schema)}};
+      if (ct == "text/csv") {
+        content[std::string(ct)] = {
+            {"schema",
+             {{"type", "string"},
+              {"description",
+               "A header row naming MeasurementItem fields (t_s and any subset, any order), "
+               "then one row per item; an empty cell is an absent channel"}}}};
+      } else if (ct == "text/plain") {
+        content[std::string(ct)] = {
+            {"schema",
+             {{"type", "string"},
+              {"description",
+               "NMEA 0183 sentences, one per line: one sample, stamped on arrival minus "
+               "sensors.nmea_latency_s"}}}};
+      } else {
+        content[std::string(ct)] = {{"schema", Ref(r.request_schema)}};
+      }
     }
     op["requestBody"] = {{"required", r.request_body_required}, {"content", content}};
   }
@@ -702,7 +837,9 @@ json Operation(const Route& r) {
         "\"hz\"?} and {\"op\": \"unsubscribe\", \"twins\": [ids]} (fleet stream), "
         "{\"op\": \"set_rate\", \"hz\"} with hz in (0, 100], {\"op\": \"resume\", "
         "\"since_seq\", \"twin\"?} (replays held frames or sends a gap message), "
-        "{\"op\": \"ping\"} (answered by pong). An API key, when required, goes in "
+        "{\"op\": \"ping\"} (answered by pong), and on a measured twin's stream "
+        "{\"op\": \"measure\", \"items\": [MeasurementItem]} (answered by measure_ack; it "
+        "needs the write key when keys are set). An API key, when required, goes in "
         "?access_token=.";
   }
   if (!responses.contains("429")) responses["429"] = ProblemResponse(429);
@@ -743,6 +880,9 @@ json OpenApiDocument() {
   doc["tags"] = {
       {{"name", "twins"}, {"description", "Create, list, read, fork, forecast and delete twins"}},
       {{"name", "control"}, {"description", "Runtime changes: heading, sea, controller, pause"}},
+      {{"name", "measurements"},
+       {"description",
+        "A measured twin's input: a ship's measurements (docs/api.md, Measurements)"}},
       {{"name", "stream"}, {"description", "WebSocket streams of telemetry and events"}},
       {{"name", "meta"}, {"description", "The API's own description and version"}},
       {{"name", "probes"}, {"description", "Liveness, readiness and Prometheus metrics"}},

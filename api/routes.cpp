@@ -209,7 +209,8 @@ const std::vector<Route>& BuildRoutes() {
           .Errors({400, 409, 413, 415, 422, 429})
           .AlsoAnswers({200}),
       R(RouteId::kPatchTwin, M::kPatch, "/api/v1/twins/{id}", "patchTwin", "twins",
-        "Merge patch (RFC 7386) over name, speed_mps, time_scale, telemetry_hz")
+        "Merge patch (RFC 7386) over name, speed_mps, time_scale, telemetry_hz and a measured "
+        "twin's sensors")
           .Body("TwinPatch", true, {"application/merge-patch+json", "application/json"})
           .Answer(200, "TwinView")
           .Errors(body_errors),
@@ -272,6 +273,14 @@ const std::vector<Route>& BuildRoutes() {
         "Metrics since reset and over the sliding window")
           .Answer(200, "Metrics")
           .Errors({404}),
+      R(RouteId::kPostMeasurements, M::kPost, "/api/v1/twins/{id}/measurements", "postMeasurements",
+        "measurements",
+        "Feed a measured twin: a batch of measurement items (JSON), CSV rows with a header, or "
+        "NMEA 0183 lines (one sample, stamped on arrival); each item is applied or rejected on "
+        "its own")
+          .Body("MeasurementBatch", true, {"application/json", "text/csv", "text/plain"})
+          .Answer(202, "MeasurementAck")
+          .Errors({400, 404, 409, 413, 415, 422, 429}),
       R(RouteId::kStreamTwin, M::kGet, "/api/v1/twins/{id}/stream", "streamTwin", "stream",
         "WebSocket: hello, then telemetry frames and events of one twin")
           .Answer(101, "")

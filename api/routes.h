@@ -45,10 +45,11 @@ enum class RouteId {
   kGetTelemetry,
   kGetEvents,
   kGetTwinMetrics,
-  kStreamTwin,   // WebSocket upgrade
-  kStreamFleet,  // WebSocket upgrade
-  kNmeaTwin,     // chunked text/plain stream of NMEA 0183 sentences
-  kNmeaInfo,     // how this server serves NMEA 0183 (the TCP port, the rates)
+  kPostMeasurements,  // a measured twin's measurements (JSON items, CSV, NMEA 0183)
+  kStreamTwin,        // WebSocket upgrade
+  kStreamFleet,       // WebSocket upgrade
+  kNmeaTwin,          // chunked text/plain stream of NMEA 0183 sentences
+  kNmeaInfo,          // how this server serves NMEA 0183 (the TCP port, the rates)
   kGetOpenApi,
   kGetVersion,
   kGetSeaStates,
@@ -73,7 +74,7 @@ struct Route {
   std::string_view path;          // template, e.g. "/api/v1/twins/{id}/heading"
   std::string_view operation_id;  // OpenAPI operationId, e.g. "setHeading"
   std::string_view summary;
-  std::string_view tag;  // "twins", "control", "stream", "meta", "probes"
+  std::string_view tag;  // "twins", "control", "measurements", "stream", "meta", "probes", ...
   // Request body: OpenAPI component schema name ("" = no body) and the accepted content types.
   std::string_view request_schema;
   std::vector<std::string_view> request_content_types;

@@ -22,6 +22,8 @@ const char* ToWire(ClientOpKind kind) {
       return "resume";
     case ClientOpKind::kPing:
       return "ping";
+    case ClientOpKind::kMeasure:
+      return "measure";
   }
   return "ping";
 }
@@ -151,8 +153,23 @@ Result<ClientOp> ParseClientOp(std::string_view text) {
     } else if (name == "ping") {
       op.kind = ClientOpKind::kPing;
       CheckKeys(msg, {"op"}, problems);
+    } else if (name == "measure") {
+      op.kind = ClientOpKind::kMeasure;
+      CheckKeys(msg, {"op", "items"}, problems);
+      auto items = msg.find("items");
+      if (items == msg.end()) {
+        problems.ValueError("/items", "required");
+      } else if (!items->is_array()) {
+        problems.TypeError("/items", "must be an array of measurement items, got " +
+                                         std::string(items->type_name()));
+      } else if (items->empty()) {
+        problems.ValueError("/items", "must hold at least one item");
+      } else {
+        op.items = *items;
+      }
     } else {
-      problems.ValueError("/op", "must be one of subscribe, unsubscribe, set_rate, resume, ping");
+      problems.ValueError("/op",
+                          "must be one of subscribe, unsubscribe, set_rate, resume, ping, measure");
     }
     if (!problems.empty()) return problems.Build();
     return op;

@@ -1,7 +1,9 @@
 #include "api/views.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -20,8 +22,11 @@ const std::vector<WireField>& WireFieldsOf() {
   static const std::vector<WireField> fields = [] {
     std::vector<WireField> out;
     T sample{};
-    T::Visit(sample, [&out](auto&, const core::FieldInfo& info) {
-      WireField f{std::string(info.name), "", info.description, info.unit, false};
+    T::Visit(sample, [&out](auto& member, const core::FieldInfo& info) {
+      using M = std::remove_cvref_t<decltype(member)>;
+      WireField f{std::string(info.name), "", info.description, info.unit, false, false, {}};
+      f.integer = std::is_integral_v<M>;
+      if constexpr (std::is_enum_v<M>) f.enum_names = info.enum_names;
       const bool rad = info.unit == "rad";
       if (rad || info.unit == "rad/s") {
         const std::string_view si = rad ? "_rad" : "_rad_s";
@@ -286,6 +291,88 @@ std::string TwinViewText(const TwinSpec& identity, const core::Twin& twin, bool 
   out.reserve(3072);
   AppendTwinViewJson(out, identity, twin, include_state, extra);
   return out;
+}
+
+std::span<const std::string_view> EstimateSdNames() {
+  static constexpr std::string_view kNames[] = {"v_mps",       "p_deg_s",      "r_deg_s",
+                                                "phi_deg",     "psi_deg",      "delta_deg",
+                                                "fin_force_n", "w_rudder_deg", "w_fin_n"};
+  return kNames;
+}
+
+void AppendEstimateJson(std::string& out, const core::EstimatorState& estimate, double origin_s,
+                        const core::WaveFilterParams& waves, const EstimateClock& clock) {
+  out += "{\"tracking\":";
+  const size_t status = static_cast<size_t>(estimate.status);
+  AppendJsonString(
+      out, core::kTrackingStatusNames[std::min(status, std::size(core::kTrackingStatusNames) - 1)]);
+  out += ",\"nis\":";
+  AppendJsonNumber(out, estimate.nis);
+  out += ",\"nis_dof\":";
+  AppendJsonInteger(out, estimate.nis_dof);
+  out += ",\"nis_inside\":";
+  AppendJsonNumber(out, estimate.nis_inside);
+  out += ",\"updates\":";
+  AppendJsonInteger(out, estimate.updates);
+  out += ",\"gated\":";
+  AppendJsonInteger(out, estimate.gated);
+  out += ",\"resets\":";
+  AppendJsonInteger(out, estimate.resets);
+  out += ",\"origin_s\":";
+  AppendJsonNumber(out, origin_s);
+  out += ",\"clock_offset_s\":";
+  AppendJsonNumber(out, clock.clock_offset_s);
+  out += ",\"last_item_age_s\":";
+  AppendJsonNumber(out, clock.last_item_age_s);
+  // sqrt(diag P) in the state order of core/estimator.h: v, p, r, phi, psi, delta, N_fins,
+  // z1_rud, z2_rud, z1_fin, z2_fin; the wave inputs are K_w z2 of each channel.
+  auto sd = [&](int i) {
+    const double var = estimate.P(i, i);
+    return estimate.initialised && var >= 0 ? std::sqrt(var) : NAN;
+  };
+  const double values[] = {sd(0),
+                           RadToDeg(sd(1)),
+                           RadToDeg(sd(2)),
+                           RadToDeg(sd(3)),
+                           RadToDeg(sd(4)),
+                           RadToDeg(sd(5)),
+                           sd(6),
+                           RadToDeg(std::abs(waves.kw_rudder) * sd(8)),
+                           std::abs(waves.kw_fin) * sd(10)};
+  static_assert(std::size(values) == 9);
+  out += ",\"sd\":{";
+  for (size_t i = 0; i < std::size(values); ++i) {
+    if (i) out.push_back(',');
+    AppendJsonKey(out, EstimateSdNames()[i]);
+    AppendJsonNumber(out, values[i]);
+  }
+  out += "}}";
+}
+
+void AppendMeasureRejectionJson(std::string& out, size_t index, std::string_view pointer,
+                                std::string_view reason, std::string_view detail) {
+  out += "{\"index\":";
+  AppendJsonInteger(out, index);
+  out += ",\"pointer\":";
+  AppendJsonString(out, pointer);
+  out += ",\"reason\":";
+  AppendJsonString(out, reason);
+  out += ",\"detail\":";
+  AppendJsonString(out, detail);
+  out.push_back('}');
+}
+
+void AppendMeasureAckTail(std::string& out, size_t ignored, double t_s,
+                          core::TrackingStatus tracking) {
+  out += ",\"ignored\":";
+  AppendJsonInteger(out, ignored);
+  out += ",\"t_s\":";
+  AppendJsonNumber(out, t_s);
+  out += ",\"tracking\":";
+  const size_t i = static_cast<size_t>(tracking);
+  AppendJsonString(
+      out, core::kTrackingStatusNames[std::min(i, std::size(core::kTrackingStatusNames) - 1)]);
+  out.push_back('}');
 }
 
 const char* ToWire(EventKind kind) {

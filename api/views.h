@@ -10,6 +10,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <string_view>
@@ -18,8 +19,10 @@
 #include "api/json_text.h"
 #include "api/problem.h"
 #include "api/twin_codec.h"
+#include "core/estimator.h"
 #include "core/metrics.h"
 #include "core/twin.h"
+#include "core/waves.h"
 
 namespace shiptwin::api {
 
@@ -32,6 +35,8 @@ struct WireField {
   std::string_view description;
   std::string_view unit;  // the wire unit: "deg", "deg/s" where the SI unit is rad, rad/s
   bool degrees = false;
+  bool integer = false;                          // an integer member (seq, nis_dof)
+  std::span<const std::string_view> enum_names;  // an enum member (status, tracking)
 };
 // TelemetrySample's fields (seq, t_s, phi_deg, ..., status) and MetricsBlock's, in list order.
 std::span<const WireField> TelemetrySampleFields();
@@ -84,6 +89,50 @@ void AppendTwinViewJson(std::string& out, const TwinSpec& identity, const core::
 std::string TwinViewText(const TwinSpec& identity, const core::Twin& twin, bool include_state,
                          std::span<const JsonMember> extra = {});
 const char* StatusWire(core::TwinStatus status);  // "running" | "paused" | "faulted"
+
+// What the server knows of a measured twin's feed and core does not (it has no clock).
+struct EstimateClock {
+  // Server arrival Unix time minus the item's ship time, the minimum over recent items (null
+  // until a timed item arrived).
+  double clock_offset_s = std::numeric_limits<double>::quiet_NaN();
+  // Server seconds since the last applied item (null before the first).
+  double last_item_age_s = std::numeric_limits<double>::quiet_NaN();
+};
+// The standard deviations of the estimate in `estimate.sd`, in wire units: the plant (v_mps,
+// p_deg_s, r_deg_s, phi_deg, psi_deg), the actuators (delta_deg, fin_force_n) and the wave
+// inputs (w_rudder_deg, w_fin_n; the fin force's residual where the fin force is not measured).
+std::span<const std::string_view> EstimateSdNames();
+// A measured twin's `estimate` object: {"tracking", "nis", "nis_dof", "nis_inside", "updates",
+// "gated", "resets", "origin_s" (ship time of t_s = 0; null before the first item),
+// "clock_offset_s", "last_item_age_s", "sd": {...}} (sd members null before the first item).
+// `waves` is the assumed sea's filter (its gains turn the wave states into wave inputs).
+void AppendEstimateJson(std::string& out, const core::EstimatorState& estimate, double origin_s,
+                        const core::WaveFilterParams& waves, const EstimateClock& clock);
+
+// The answer to a batch of measurements: the 202 body of POST /twins/{id}/measurements
+// {"accepted", "rejected": [{"index", "pointer", "reason", "detail"}], "ignored", "t_s",
+// "tracking"}, and with `message` the stream's {"type": "measure_ack", ...the same}.
+// `rejected` is any range of items with index, pointer, reason and detail members (the
+// parsers' MeasurementRejection, api/measurements.h, with the twin's own rejections).
+void AppendMeasureRejectionJson(std::string& out, size_t index, std::string_view pointer,
+                                std::string_view reason, std::string_view detail);
+void AppendMeasureAckTail(std::string& out, size_t ignored, double t_s,
+                          core::TrackingStatus tracking);
+template <class Rejections>
+void AppendMeasureAckJson(std::string& out, size_t accepted, const Rejections& rejected,
+                          size_t ignored, double t_s, core::TrackingStatus tracking, bool message) {
+  out += message ? "{\"type\":\"measure_ack\",\"accepted\":" : "{\"accepted\":";
+  AppendJsonInteger(out, accepted);
+  out += ",\"rejected\":[";
+  bool first = true;
+  for (const auto& r : rejected) {
+    if (!first) out.push_back(',');
+    first = false;
+    AppendMeasureRejectionJson(out, r.index, r.pointer, r.reason, r.detail);
+  }
+  out.push_back(']');
+  AppendMeasureAckTail(out, ignored, t_s, tracking);
+}
 
 enum class EventKind {
   kSetpointChanged,

@@ -43,6 +43,7 @@ TEST(Routes, TheContractsRoutesAndNoOthers) {
       {"GET", "/api/v1/twins/{id}/telemetry"},
       {"GET", "/api/v1/twins/{id}/events"},
       {"GET", "/api/v1/twins/{id}/metrics"},
+      {"POST", "/api/v1/twins/{id}/measurements"},
       {"GET", "/api/v1/openapi.json"},
       {"GET", "/api/v1/version"},
       {"GET", "/api/v1/sea-states"},
@@ -277,6 +278,101 @@ TEST(OpenApi, EverySchemaRowIsInTheDocument) {
             schemas["TwinConfig"]["properties"]["sea"]["properties"]);
   EXPECT_EQ(schemas["ControllerRequest"]["properties"],
             schemas["TwinConfig"]["properties"]["controller"]["properties"]);
+}
+
+// The measurements route: three body forms, 202 with the ack, the problem statuses of the
+// contract; the item schema is core::Measurement's list by the wire rule.
+TEST(OpenApi, MeasurementsRouteAndSchemas) {
+  const Route& r = RouteFor(RouteId::kPostMeasurements);
+  EXPECT_EQ(r.method, Method::kPost);
+  EXPECT_EQ(r.success_status, 202);
+  EXPECT_TRUE(r.request_body_required);
+  EXPECT_EQ(r.error_statuses, (std::vector<int>{400, 404, 409, 413, 415, 422, 429}));
+  auto m = MatchRoute(Method::kPost, "/api/v1/twins/ship-1/measurements");
+  ASSERT_EQ(m.kind, RouteMatch::Kind::kFound);
+  EXPECT_EQ(m.route->id, RouteId::kPostMeasurements);
+  EXPECT_EQ(m.id, "ship-1");
+  EXPECT_EQ(MatchRoute(Method::kGet, "/api/v1/twins/ship-1/measurements").kind,
+            RouteMatch::Kind::kMethodNotAllowed);
+
+  const json doc = json::parse(OpenApiJson());
+  const json& op = doc["paths"]["/api/v1/twins/{id}/measurements"]["post"];
+  const json& content = op["requestBody"]["content"];
+  EXPECT_EQ(content["application/json"]["schema"]["$ref"], "#/components/schemas/MeasurementBatch");
+  EXPECT_EQ(content["text/csv"]["schema"]["type"], "string");
+  EXPECT_EQ(content["text/plain"]["schema"]["type"], "string");
+  EXPECT_EQ(op["responses"]["202"]["content"]["application/json"]["schema"]["$ref"],
+            "#/components/schemas/MeasurementAck");
+  const json& schemas = doc["components"]["schemas"];
+  ExpectRowsIn(MeasurementItemFields(), schemas["MeasurementItem"], doc);
+  std::set<std::string> item_names;
+  for (const FieldSpec& f : MeasurementItemFields()) item_names.insert(std::string(f.pointer));
+  EXPECT_EQ(item_names,
+            (std::set<std::string>{"/t_s", "/phi_deg", "/p_deg_s", "/r_deg_s", "/psi_deg",
+                                   "/delta_deg", "/fin_angle_deg", "/fin_force_n", "/speed_mps"}));
+  EXPECT_EQ(schemas["MeasurementItem"]["required"], json::array({"t_s"}));
+  EXPECT_EQ(schemas["MeasurementItem"]["additionalProperties"], false);
+  EXPECT_EQ(schemas["MeasurementItem"]["properties"]["phi_deg"]["maximum"], 60.0);
+  EXPECT_EQ(schemas["MeasurementItem"]["properties"]["r_deg_s"]["minimum"], -30.0);
+  EXPECT_EQ(schemas["MeasurementBatch"]["properties"]["items"]["maxItems"], kMaxMeasurementItems);
+  EXPECT_EQ(schemas["MeasurementAck"]["required"],
+            json::array({"accepted", "ignored", "rejected", "t_s", "tracking"}));
+  EXPECT_EQ(schemas["MeasurementRejection"]["required"],
+            json::array({"index", "pointer", "reason", "detail"}));
+  EXPECT_EQ(schemas["MeasureAckMessage"]["properties"]["type"]["enum"],
+            json::array({"measure_ack"}));
+  bool in_server_messages = false;
+  for (const json& ref : schemas["ServerMessage"]["oneOf"]) {
+    in_server_messages =
+        in_server_messages || ref["$ref"] == "#/components/schemas/MeasureAckMessage";
+  }
+  EXPECT_TRUE(in_server_messages);
+  // The twin view's estimate: every member, and sd's in wire units.
+  EXPECT_EQ(schemas["TwinView"]["properties"]["estimate"]["$ref"], "#/components/schemas/Estimate");
+  std::set<std::string> est;
+  for (auto it = schemas["Estimate"]["properties"].begin();
+       it != schemas["Estimate"]["properties"].end(); ++it) {
+    est.insert(it.key());
+  }
+  EXPECT_EQ(est, (std::set<std::string>{"tracking", "nis", "nis_dof", "nis_inside", "updates",
+                                        "gated", "resets", "origin_s", "clock_offset_s",
+                                        "last_item_age_s", "sd"}));
+  std::set<std::string> sd;
+  for (std::string_view n : EstimateSdNames()) sd.insert(std::string(n));
+  std::set<std::string> sd_doc;
+  for (auto it = schemas["Estimate"]["properties"]["sd"]["properties"].begin();
+       it != schemas["Estimate"]["properties"]["sd"]["properties"].end(); ++it) {
+    sd_doc.insert(it.key());
+  }
+  EXPECT_EQ(sd_doc, sd);
+  EXPECT_TRUE(sd.contains("phi_deg") && sd.contains("p_deg_s") && sd.contains("fin_force_n"));
+  // The telemetry's enum and integer members are typed as such.
+  const json& frame = schemas["TelemetryFrame"]["properties"];
+  EXPECT_EQ(frame["tracking"]["enum"],
+            json::array({"none", "converging", "tracking", "degraded", "stale"}));
+  EXPECT_EQ(frame["nis_dof"]["type"], "integer");
+  EXPECT_EQ(frame["phi_meas_deg"]["type"], "number");
+  EXPECT_EQ(frame["phi_meas_deg"]["nullable"], true);
+}
+
+// The fields of one source say so in the document, and the config schema has them all.
+TEST(OpenApi, SourceOnlyFieldsAreDescribed) {
+  const json doc = json::parse(OpenApiJson());
+  const json& config = doc["components"]["schemas"]["TwinConfig"]["properties"];
+  EXPECT_EQ(config["source"]["enum"], json::array({"simulated", "measured"}));
+  EXPECT_EQ(config["source"]["default"], "simulated");
+  for (const char* key : {"sensors", "feed_from"}) {
+    EXPECT_NE(config[key]["description"].get<std::string>().find("Only on a measured twin"),
+              std::string::npos)
+        << key;
+  }
+  EXPECT_NE(config["vessel"]["description"].get<std::string>().find("Only on a simulated twin"),
+            std::string::npos);
+  EXPECT_EQ(config["feed_from"]["pattern"], std::string(kTwinIdPattern));
+  EXPECT_EQ(config["feed_from"]["maxLength"], 36);
+  EXPECT_FALSE(config["feed_from"].contains("default"));
+  EXPECT_EQ(config["sensors"]["properties"]["phi_sigma_deg"]["default"], 0.05);
+  EXPECT_EQ(config["vessel"]["properties"]["scale"]["properties"]["roll_damping"]["minimum"], 0.5);
 }
 
 TEST(OpenApi, ViewSchemasMatchTheViews) {

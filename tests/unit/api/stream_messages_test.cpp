@@ -34,6 +34,39 @@ TEST(StreamMessages, ValidOps) {
   EXPECT_EQ(p->kind, ClientOpKind::kPing);
 }
 
+// The measure op's envelope: the items array is handed on as sent, for the measurement
+// parser (api/measurements.h), which names each item's problems under /items.
+TEST(StreamMessages, MeasureOp) {
+  auto m = ParseClientOp(
+      R"({"op": "measure", "items": [{"t_s": 10.5, "phi_deg": 1.25}, {"t_s": 10.6}, 7]})");
+  ASSERT_TRUE(m.ok()) << ProblemJson(m.problem());
+  EXPECT_EQ(m->kind, ClientOpKind::kMeasure);
+  EXPECT_STREQ(ToWire(m->kind), "measure");
+  ASSERT_TRUE(m->items.is_array());
+  ASSERT_EQ(m->items.size(), 3u);
+  EXPECT_EQ(m->items[0]["phi_deg"], 1.25);
+  EXPECT_EQ(m->items[2], 7);  // an item's own problems are the item parser's
+  EXPECT_TRUE(m->twins.empty());
+  // Other ops carry no items.
+  EXPECT_TRUE(ParseClientOp(R"({"op": "ping"})")->items.is_null());
+  // Up to the stream's message limit: ~16 KiB of items, within the array limit.
+  std::string many = R"({"op": "measure", "items": [)";
+  size_t n = 0;
+  while (many.size() < kMaxStreamMessageBytes - 64) {
+    if (n) many += ",";
+    many += R"({"t_s": )" + std::to_string(n++) + R"(, "phi_deg": 0.5})";
+  }
+  many += "]}";
+  auto big = ParseClientOp(many);
+  ASSERT_TRUE(big.ok()) << ProblemJson(big.problem());
+  EXPECT_EQ(big->items.size(), n);
+  EXPECT_GT(n, 300u);
+  // An unknown op names measure among the ops.
+  auto unknown = ParseClientOp(R"({"op": "measures"})");
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_NE(unknown.problem().errors.at(0).detail.find("measure"), std::string::npos);
+}
+
 TEST(StreamMessages, Problems) {
   struct Bad {
     const char* text;
@@ -55,6 +88,12 @@ TEST(StreamMessages, Problems) {
       {R"({"op": "resume", "since_seq": -1})", 422, "/since_seq"},
       {R"({"op": "resume", "since_seq": 1.5})", 400, "/since_seq"},
       {R"({"op": "ping", "x": 1})", 422, "/x"},
+      {R"({"op": "measure"})", 422, "/items"},
+      {R"({"op": "measure", "items": []})", 422, "/items"},
+      {R"({"op": "measure", "items": {"t_s": 1}})", 400, "/items"},
+      {R"({"op": "measure", "items": "t_s=1"})", 400, "/items"},
+      {R"({"op": "measure", "items": null})", 400, "/items"},
+      {R"({"op": "measure", "items": [{"t_s": 1}], "twin": "a"})", 422, "/twin"},
       {R"([1])", 400, ""},
   };
   for (const Bad& b : bad) {

@@ -37,6 +37,18 @@ inline core::TelemetrySample TelemetrySampleWithEveryField() {
   s.lon_rad = api::DegToRad(151.25);
   s.cog_rad = 6.2;
   s.sog_mps = 7.25;
+  s.tracking = core::TrackingStatus::kDegraded;
+  s.nis = 3.75;
+  s.nis_dof = 3;
+  s.sd_v_mps = 0.02;
+  s.sd_p_rad_s = 0.0015;
+  s.sd_r_rad_s = 0.0007;
+  s.sd_phi_rad = 0.0006;
+  s.sd_psi_rad = 0.0011;
+  s.phi_meas_rad = 0.11;
+  s.psi_meas_rad = 6.9;
+  s.advised_delta_rad = -0.03;
+  s.advised_fin_force_n = 2.5e3;
   s.status = core::TwinStatus::kPaused;
   return s;
 }

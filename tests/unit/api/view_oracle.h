@@ -61,7 +61,34 @@ inline constexpr NumericField kTelemetryNumeric[] = {
     {"lon_deg", [](const TelemetrySample& s) { return api::RadToDeg(s.lon_rad); }},
     {"cog_deg", [](const TelemetrySample& s) { return api::RadToDeg(s.cog_rad); }},
     {"sog_mps", [](const TelemetrySample& s) { return s.sog_mps; }},
+    {"nis", [](const TelemetrySample& s) { return s.nis; }},
+    {"sd_v_mps", [](const TelemetrySample& s) { return s.sd_v_mps; }},
+    {"sd_p_deg_s", [](const TelemetrySample& s) { return api::RadToDeg(s.sd_p_rad_s); }},
+    {"sd_r_deg_s", [](const TelemetrySample& s) { return api::RadToDeg(s.sd_r_rad_s); }},
+    {"sd_phi_deg", [](const TelemetrySample& s) { return api::RadToDeg(s.sd_phi_rad); }},
+    {"sd_psi_deg", [](const TelemetrySample& s) { return api::RadToDeg(s.sd_psi_rad); }},
+    {"phi_meas_deg", [](const TelemetrySample& s) { return api::RadToDeg(s.phi_meas_rad); }},
+    {"psi_meas_deg", [](const TelemetrySample& s) { return api::RadToDeg(s.psi_meas_rad); }},
+    {"advised_delta_deg",
+     [](const TelemetrySample& s) { return api::RadToDeg(s.advised_delta_rad); }},
+    {"advised_fin_force_n", [](const TelemetrySample& s) { return s.advised_fin_force_n; }},
 };
+
+inline const char* Tracking(core::TrackingStatus t) {
+  switch (t) {
+    case core::TrackingStatus::kNone:
+      return "none";
+    case core::TrackingStatus::kConverging:
+      return "converging";
+    case core::TrackingStatus::kTracking:
+      return "tracking";
+    case core::TrackingStatus::kDegraded:
+      return "degraded";
+    case core::TrackingStatus::kStale:
+      return "stale";
+  }
+  return "?";
+}
 
 struct MetricField {
   std::string_view name;
@@ -91,7 +118,10 @@ inline constexpr MetricField kMetrics[] = {
 };
 
 inline json TelemetryStateJson(const TelemetrySample& sample) {
-  json j = {{"seq", sample.seq}, {"status", Status(sample.status)}};
+  json j = {{"seq", sample.seq},
+            {"status", Status(sample.status)},
+            {"tracking", Tracking(sample.tracking)},
+            {"nis_dof", sample.nis_dof}};
   for (const NumericField& f : kTelemetryNumeric) j[std::string(f.name)] = Number(f.get(sample));
   return j;
 }

@@ -25,21 +25,48 @@ namespace {
 using nlohmann::json;
 
 // The contract's lists, restated here as the oracle.
-const std::vector<std::string> kContractTelemetry = {"twin",         "seq",
-                                                     "t_s",          "phi_deg",
-                                                     "p_deg_s",      "psi_deg",
-                                                     "r_deg_s",      "v_mps",
-                                                     "psi_d_deg",    "delta_cmd_deg",
-                                                     "delta_deg",    "fin_force_cmd_n",
-                                                     "fin_force_n",  "fin_angle_deg",
-                                                     "w_rudder_deg", "w_fin_n",
-                                                     "s1",           "s2",
-                                                     "eta",          "phi_shadow_deg",
-                                                     "rsr_roll_pct", "rsr_roll_rate_pct",
-                                                     "rot_deg_s",    "u_mps",
-                                                     "lat_deg",      "lon_deg",
-                                                     "cog_deg",      "sog_mps",
-                                                     "status",       "tick_wall_unix_ns"};
+const std::vector<std::string> kContractTelemetry = {"twin",
+                                                     "seq",
+                                                     "t_s",
+                                                     "phi_deg",
+                                                     "p_deg_s",
+                                                     "psi_deg",
+                                                     "r_deg_s",
+                                                     "v_mps",
+                                                     "psi_d_deg",
+                                                     "delta_cmd_deg",
+                                                     "delta_deg",
+                                                     "fin_force_cmd_n",
+                                                     "fin_force_n",
+                                                     "fin_angle_deg",
+                                                     "w_rudder_deg",
+                                                     "w_fin_n",
+                                                     "s1",
+                                                     "s2",
+                                                     "eta",
+                                                     "phi_shadow_deg",
+                                                     "rsr_roll_pct",
+                                                     "rsr_roll_rate_pct",
+                                                     "rot_deg_s",
+                                                     "u_mps",
+                                                     "lat_deg",
+                                                     "lon_deg",
+                                                     "cog_deg",
+                                                     "sog_mps",
+                                                     "tracking",
+                                                     "nis",
+                                                     "nis_dof",
+                                                     "sd_v_mps",
+                                                     "sd_p_deg_s",
+                                                     "sd_r_deg_s",
+                                                     "sd_phi_deg",
+                                                     "sd_psi_deg",
+                                                     "phi_meas_deg",
+                                                     "psi_meas_deg",
+                                                     "advised_delta_deg",
+                                                     "advised_fin_force_n",
+                                                     "status",
+                                                     "tick_wall_unix_ns"};
 const std::vector<std::string> kContractMetrics = {"rms_roll_deg",
                                                    "rms_roll_rate_deg_s",
                                                    "rms_roll_shadow_deg",
@@ -89,7 +116,11 @@ TEST(Views, WireFieldsFollowTheUnitRule) {
   EXPECT_EQ(TelemetrySampleFields()[6].unit, "m/s");    // v_mps
   std::vector<std::string> numeric(TelemetryNumericFieldNames().begin(),
                                    TelemetryNumericFieldNames().end());
-  std::vector<std::string> want(kContractTelemetry.begin() + 2, kContractTelemetry.end() - 2);
+  // The doubles: every field but twin, seq, the enums, the integer nis_dof and the wall time.
+  std::vector<std::string> want;
+  for (auto it = kContractTelemetry.begin() + 2; it != kContractTelemetry.end() - 2; ++it) {
+    if (*it != "tracking" && *it != "nis_dof") want.push_back(*it);
+  }
   EXPECT_EQ(numeric, want);
   EXPECT_EQ(kTelemetryNumericFieldCount, want.size());
 }
@@ -148,6 +179,166 @@ TEST(Views, NonFiniteValuesAreNull) {
   const json j = json::parse(TelemetryFrameJson("a", s, 0));
   EXPECT_TRUE(j["phi_deg"].is_null());
   EXPECT_TRUE(j["p_deg_s"].is_null());
+}
+
+// The estimator's telemetry: degrees by the unit rule, the tracking status by name, the
+// measured values null until measured (a default sample: a simulated twin's).
+TEST(Views, EstimatorTelemetryFields) {
+  const json j = json::parse(TelemetryFrameJson("a", Sample(), 0));
+  EXPECT_EQ(j["tracking"], "degraded");
+  EXPECT_EQ(j["nis"], 3.75);
+  EXPECT_EQ(j["nis_dof"], 3);
+  EXPECT_TRUE(j["nis_dof"].is_number_integer());
+  EXPECT_EQ(j["sd_v_mps"], 0.02);
+  EXPECT_EQ(j["sd_p_deg_s"].get<double>(), RadToDeg(0.0015));
+  EXPECT_EQ(j["sd_r_deg_s"].get<double>(), RadToDeg(0.0007));
+  EXPECT_EQ(j["sd_phi_deg"].get<double>(), RadToDeg(0.0006));
+  EXPECT_EQ(j["sd_psi_deg"].get<double>(), RadToDeg(0.0011));
+  EXPECT_EQ(j["phi_meas_deg"].get<double>(), RadToDeg(0.11));
+  EXPECT_EQ(j["psi_meas_deg"].get<double>(), RadToDeg(6.9));
+  EXPECT_EQ(j["advised_delta_deg"].get<double>(), RadToDeg(-0.03));
+  EXPECT_EQ(j["advised_fin_force_n"], 2.5e3);
+  const json sim = json::parse(TelemetryFrameJson("s", core::TelemetrySample{}, 0));
+  EXPECT_EQ(sim["tracking"], "none");
+  EXPECT_TRUE(sim["phi_meas_deg"].is_null());
+  EXPECT_TRUE(sim["psi_meas_deg"].is_null());
+  EXPECT_EQ(sim["nis"], 0);
+  EXPECT_EQ(sim["sd_phi_deg"], 0);
+  // Every non-finite value of the new doubles is null, each on its own.
+  for (const char* name :
+       {"nis", "sd_v_mps", "sd_p_deg_s", "sd_r_deg_s", "sd_phi_deg", "sd_psi_deg", "phi_meas_deg",
+        "psi_meas_deg", "advised_delta_deg", "advised_fin_force_n"}) {
+    for (double bad :
+         {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
+          -std::numeric_limits<double>::infinity()}) {
+      core::TelemetrySample t = Sample();
+      core::TelemetrySample::Visit(t, [&](auto& member, const core::FieldInfo& info) {
+        if constexpr (std::is_same_v<std::remove_cvref_t<decltype(member)>, double>) {
+          std::string wire(info.name);
+          if (wire.ends_with("_rad_s")) wire.replace(wire.size() - 6, 6, "_deg_s");
+          if (wire.ends_with("_rad")) wire.replace(wire.size() - 4, 4, "_deg");
+          if (wire == name) member = bad;
+        }
+      });
+      const std::string text = TelemetryFrameJson("a", t, 0);
+      const json f = json::parse(text);
+      EXPECT_TRUE(f[name].is_null()) << name << " " << bad;
+      EXPECT_TRUE(test_oracle::IsDocumentText(text, test_oracle::TelemetryFrameJson("a", t, 0)))
+          << name;
+      std::string csv;
+      AppendTelemetryCsvRow(csv, "a", t, 0);
+      EXPECT_NE(csv.find(std::isnan(bad) ? ",nan,"
+                         : bad > 0       ? ",inf,"
+                                         : ",-inf,"),
+                std::string::npos)
+          << csv;
+    }
+  }
+}
+
+// A measured twin's estimate object: every member, sd in wire units (degrees where the name
+// says so, the wave inputs through the filter gains), nulls before the first item.
+TEST(Views, EstimateObject) {
+  core::EstimatorState e;
+  e.initialised = true;
+  e.status = core::TrackingStatus::kTracking;
+  e.nis = 2.5;
+  e.nis_dof = 3;
+  e.nis_inside = 0.875;
+  e.updates = 1200;
+  e.gated = 7;
+  e.resets = 1;
+  for (int i = 0; i < core::kEstStates; ++i) e.P(i, i) = 1e-4 * (i + 1) * (i + 1);
+  e.P(0, 1) = e.P(1, 0) = 5e-5;  // off-diagonal terms do not enter
+  core::WaveFilterParams waves;
+  waves.kw_rudder = -0.02;
+  waves.kw_fin = 3000;
+  EstimateClock clock{.clock_offset_s = 1.7e9, .last_item_age_s = 0.125};
+  std::string text = "x";
+  AppendEstimateJson(text, e, 1000.5, waves, clock);
+  ASSERT_EQ(text[0], 'x');
+  const json j = json::parse(text.substr(1));
+  auto sd = [&](int i) { return 1e-2 * (i + 1); };
+  const json want = {{"tracking", "tracking"},
+                     {"nis", 2.5},
+                     {"nis_dof", 3},
+                     {"nis_inside", 0.875},
+                     {"updates", 1200},
+                     {"gated", 7},
+                     {"resets", 1},
+                     {"origin_s", 1000.5},
+                     {"clock_offset_s", 1.7e9},
+                     {"last_item_age_s", 0.125},
+                     {"sd",
+                      {{"v_mps", std::sqrt(e.P(0, 0))},
+                       {"p_deg_s", RadToDeg(std::sqrt(e.P(1, 1)))},
+                       {"r_deg_s", RadToDeg(std::sqrt(e.P(2, 2)))},
+                       {"phi_deg", RadToDeg(std::sqrt(e.P(3, 3)))},
+                       {"psi_deg", RadToDeg(std::sqrt(e.P(4, 4)))},
+                       {"delta_deg", RadToDeg(std::sqrt(e.P(5, 5)))},
+                       {"fin_force_n", std::sqrt(e.P(6, 6))},
+                       {"w_rudder_deg", RadToDeg(0.02 * std::sqrt(e.P(8, 8)))},
+                       {"w_fin_n", 3000 * std::sqrt(e.P(10, 10))}}}};
+  EXPECT_EQ(j, want) << j.dump();
+  EXPECT_NEAR(j["sd"]["phi_deg"].get<double>(), RadToDeg(sd(3)), 1e-12);
+  EXPECT_TRUE(test_oracle::IsDocumentText(text.substr(1), want));
+  std::vector<std::string> names;
+  for (auto it = j["sd"].begin(); it != j["sd"].end(); ++it) names.push_back(it.key());
+  EXPECT_EQ(names.size(), EstimateSdNames().size());
+  // Before the first item: no origin, no clock, no spread.
+  core::EstimatorState fresh;
+  std::string before;
+  AppendEstimateJson(before, fresh, std::numeric_limits<double>::quiet_NaN(), waves, {});
+  const json b = json::parse(before);
+  EXPECT_EQ(b["tracking"], "converging");
+  EXPECT_EQ(b["updates"], 0);
+  EXPECT_TRUE(b["origin_s"].is_null());
+  EXPECT_TRUE(b["clock_offset_s"].is_null());
+  EXPECT_TRUE(b["last_item_age_s"].is_null());
+  for (auto it = b["sd"].begin(); it != b["sd"].end(); ++it) {
+    EXPECT_TRUE(it->is_null()) << it.key();
+  }
+}
+
+struct TestRejection {
+  size_t index;
+  std::string pointer, reason, detail;
+};
+
+TEST(Views, MeasureAck) {
+  const std::vector<TestRejection> rejected = {
+      {2, "/items/2/phi_deg", "out_of_range", "must be in [-60, 60] deg, got 75"},
+      {5, "/items/5", "out_of_order", "t_s 11.5 is before the last applied item's 12"},
+      {7, "/items/7/psi_deg", "non_finite", "quote \" and\nnewline"}};
+  std::string rest;
+  AppendMeasureAckJson(rest, 40, rejected, 1, 12.25, core::TrackingStatus::kConverging, false);
+  const json want_rest = {
+      {"accepted", 40},
+      {"rejected", json::array({{{"index", 2},
+                                 {"pointer", "/items/2/phi_deg"},
+                                 {"reason", "out_of_range"},
+                                 {"detail", "must be in [-60, 60] deg, got 75"}},
+                                {{"index", 5},
+                                 {"pointer", "/items/5"},
+                                 {"reason", "out_of_order"},
+                                 {"detail", "t_s 11.5 is before the last applied item's 12"}},
+                                {{"index", 7},
+                                 {"pointer", "/items/7/psi_deg"},
+                                 {"reason", "non_finite"},
+                                 {"detail", "quote \" and\nnewline"}}})},
+      {"ignored", 1},
+      {"t_s", 12.25},
+      {"tracking", "converging"}};
+  EXPECT_TRUE(test_oracle::IsDocumentText(rest, want_rest)) << rest;
+  EXPECT_TRUE(rest.starts_with("{\"accepted\":40,"));
+  std::string msg;
+  AppendMeasureAckJson(msg, 0, std::vector<TestRejection>{}, 0,
+                       std::numeric_limits<double>::quiet_NaN(), core::TrackingStatus::kStale,
+                       true);
+  const json want_msg = {{"type", "measure_ack"}, {"accepted", 0},  {"rejected", json::array()},
+                         {"ignored", 0},          {"t_s", nullptr}, {"tracking", "stale"}};
+  EXPECT_TRUE(test_oracle::IsDocumentText(msg, want_msg)) << msg;
+  EXPECT_TRUE(msg.starts_with("{\"type\":\"measure_ack\","));
 }
 
 TEST(Views, CsvColumnsAreTheTelemetryNames) {
