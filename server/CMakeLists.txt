@@ -11,6 +11,7 @@ add_library(shiptwin_server_lib STATIC
   history_ring.cpp
   stream_sink.cpp
   twin_entry.cpp
+  measured.cpp
   cost_model.cpp
   scheduler.cpp
   twin_registry.cpp

@@ -569,6 +569,16 @@ std::string LogSafe(std::string_view text, size_t max_bytes) {
   return out;
 }
 
+bool UpgradeMayWrite(const SecurityPolicy& policy, std::string_view authorization,
+                     std::string_view target) {
+  if (!policy.keys_required()) return true;
+  const std::optional<std::string> token = AccessToken(target);
+  return policy
+             .Authorize(Access::kWrite, authorization,
+                        token ? std::optional<std::string_view>(*token) : std::nullopt)
+             .status == 0;
+}
+
 std::optional<std::string> AccessToken(std::string_view target) {
   const size_t q = target.find('?');
   if (q == std::string_view::npos) return std::nullopt;

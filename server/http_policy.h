@@ -188,5 +188,9 @@ std::string RedactTarget(std::string_view target);
 std::string LogSafe(std::string_view text, size_t max_bytes = 2048);
 // The decoded value of ?access_token= in `target`, when present.
 std::optional<std::string> AccessToken(std::string_view target);
+// Whether a stream opened by an upgrade with this Authorization header and target may write
+// (send measurements): no keys are set, or it carries the API key (the read key only reads).
+bool UpgradeMayWrite(const SecurityPolicy& policy, std::string_view authorization,
+                     std::string_view target);
 
 }  // namespace shiptwin::server

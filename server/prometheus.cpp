@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include "api/measurements.h"
 #include "api/views.h"
+#include "core/estimator.h"
+#include "server/measured.h"
 
 namespace shiptwin::server {
 
@@ -110,6 +113,32 @@ uint64_t ServerMetrics::RequestCount(std::string_view method, std::string_view r
   std::lock_guard<std::mutex> lock(requests_mutex_);
   auto it = requests_.find({key, status});
   return it == requests_.end() ? 0 : it->second;
+}
+
+MeasurementCounters::MeasurementCounters() {
+  for (std::string_view r : api::MeasurementRejectReasonNames()) reasons_.emplace_back(r);
+  for (std::string_view r : core::kMeasureRejectNames) {
+    if (r != "none") reasons_.emplace_back(r);
+  }
+  // Whole batches refused by the route (counted per item) and the catch-all.
+  for (std::string_view r : {"not_measured", "paused", "other"}) reasons_.emplace_back(r);
+  std::sort(reasons_.begin(), reasons_.end());
+  reasons_.erase(std::unique(reasons_.begin(), reasons_.end()), reasons_.end());
+  rejected_ = std::make_unique<std::atomic<uint64_t>[]>(reasons_.size());
+}
+
+void MeasurementCounters::Rejected(std::string_view reason, uint64_t n) {
+  auto it = std::lower_bound(reasons_.begin(), reasons_.end(), reason);
+  if (it == reasons_.end() || *it != reason) {
+    it = std::lower_bound(reasons_.begin(), reasons_.end(), std::string_view("other"));
+  }
+  rejected_[static_cast<size_t>(it - reasons_.begin())].fetch_add(n, std::memory_order_relaxed);
+}
+
+uint64_t MeasurementCounters::rejected(std::string_view reason) const {
+  auto it = std::lower_bound(reasons_.begin(), reasons_.end(), reason);
+  if (it == reasons_.end() || *it != reason) return 0;
+  return rejected_[static_cast<size_t>(it - reasons_.begin())].load();
 }
 
 namespace {
@@ -312,6 +341,36 @@ std::string ServerMetrics::Render(const ScrapeFigures& f, bool ready,
   Counter(out, "shiptwin_snapshot_restore_problems_total",
           "Snapshot records (or headers) reported and skipped at start.",
           snapshot_restore_problems_total.load());
+
+  Header(out, "shiptwin_measurements_accepted_total", "counter",
+         "Measurement items applied to measured twins, by the path they came by.");
+  for (size_t i = 0; i < MeasurementCounters::kPaths; ++i) {
+    Sample(out, "shiptwin_measurements_accepted_total",
+           "path=\"" + std::string(kMeasurePathNames[i]) + "\"",
+           static_cast<double>(measurements.accepted(i)));
+  }
+  Header(out, "shiptwin_measurements_rejected_total", "counter",
+         "Measurement items (NMEA lines, Signal K updates) not applied, by reason.");
+  for (const std::string& reason : measurements.reasons()) {
+    Sample(out, "shiptwin_measurements_rejected_total",
+           "reason=\"" + PrometheusLabelValue(reason) + "\"",
+           static_cast<double>(measurements.rejected(reason)));
+  }
+  Histogram(out, "shiptwin_estimator_update_seconds",
+            "CPU time of one estimator update (Twin::Measure: predict, update, advice).",
+            estimator_update.Read());
+  Histogram(out, "shiptwin_measurement_latency_seconds",
+            "From a measurement batch's arrival at the server to each of its items applied.",
+            measurement_latency.Read());
+  Counter(out, "shiptwin_feed_dropped_total",
+          "feed_from measurements dropped because a follower's inbox was full.",
+          feed_dropped_total.load());
+  Header(out, "shiptwin_measured_twins", "gauge", "Measured twins, by tracking status.");
+  for (size_t i = 1; i < f.measured_by_tracking.size(); ++i) {
+    Sample(out, "shiptwin_measured_twins",
+           "tracking=\"" + std::string(core::kTrackingStatusNames[i]) + "\"",
+           static_cast<double>(f.measured_by_tracking[i]));
+  }
 
   Header(out, "shiptwin_http_requests_total", "counter",
          "HTTP requests, by method, route and code.");

@@ -10,10 +10,12 @@
 #include <atomic>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <string_view>
 #include <utility>
+#include <vector>
 
 namespace shiptwin::server {
 
@@ -71,6 +73,30 @@ struct ScrapeFigures {
   double sim_load_limit = 0;            // --max-sim-load (0 = none)
   double tick_cost_rk4_s = 0;           // CostModel's current estimates
   double tick_cost_cvode_s = 0;
+  // Measured twins by tracking status (core::kTrackingStatusNames, "none" unused).
+  std::array<uint64_t, 5> measured_by_tracking{};
+};
+
+// Measurement counters (docs/api.md "Measured twins"): accepted by path, rejected by reason. Every
+// label value is registered up front (the parsers' reasons, then the twin's and the route's), so
+// a scrape lists them all from the start and the label set is bounded.
+class MeasurementCounters {
+ public:
+  MeasurementCounters();
+  static constexpr size_t kPaths = 4;  // server/measured.h kMeasurePathNames
+  void Accepted(size_t path, uint64_t n) {
+    accepted_[path].fetch_add(n, std::memory_order_relaxed);
+  }
+  // An unknown reason counts as "other" (never a new label).
+  void Rejected(std::string_view reason, uint64_t n = 1);
+  uint64_t accepted(size_t path) const { return accepted_[path].load(); }
+  uint64_t rejected(std::string_view reason) const;
+  const std::vector<std::string>& reasons() const { return reasons_; }
+
+ private:
+  std::array<std::atomic<uint64_t>, kPaths> accepted_{};
+  std::vector<std::string> reasons_;  // sorted, fixed after construction
+  std::unique_ptr<std::atomic<uint64_t>[]> rejected_;
 };
 
 class ServerMetrics {
@@ -125,6 +151,12 @@ class ServerMetrics {
   std::atomic<uint64_t> snapshot_restore_problems_total{0};
   DurationHistogram tick_lateness;
   DurationHistogram http_request_duration;
+  // Measured twins: one Twin::Measure each, and from a batch's arrival at the server (the request
+  // read, the stream message read, the source's frame) to each of its items applied.
+  MeasurementCounters measurements;
+  DurationHistogram estimator_update;
+  DurationHistogram measurement_latency;
+  std::atomic<uint64_t> feed_dropped_total{0};
 
   // route = the route's path template ("/api/v1/twins/{id}") or "static" / "unmatched";
   // a method outside GET HEAD POST PUT PATCH DELETE OPTIONS counts as "other" (the label set

@@ -10,6 +10,7 @@
 #include <memory>
 
 #include "api/json_body.h"
+#include "api/measurements.h"
 #include "api/nmea.h"
 #include "api/openapi.h"
 #include "api/requests.h"
@@ -286,6 +287,8 @@ HttpResponse Router::Dispatch(const api::Route& route, const std::string& id, co
       return ForkTwin(id, request);
     case RouteId::kForecastTwin:
       return ForecastTwin(id, request);
+    case RouteId::kPostMeasurements:
+      return Measurements(id, request);
     case RouteId::kGetTelemetry:
       return Telemetry(id, query, request);
     case RouteId::kGetEvents:
@@ -552,6 +555,7 @@ HttpResponse Router::PauseResumeReset(const std::string& id, api::RouteId kind) 
       return;
     } else if (kind == api::RouteId::kPauseTwin && status == core::TwinStatus::kRunning) {
       e.twin.SetPaused(true);
+      ctx_.registry.feeds().SourceStopped(id);
       EmitEvent(e, api::EventKind::kPaused, json::object(), ctx_.metrics);
     } else if (kind == api::RouteId::kResumeTwin && status == core::TwinStatus::kPaused) {
       e.twin.SetPaused(false);
@@ -579,7 +583,13 @@ HttpResponse Router::ForkTwin(const std::string& id, const HttpRequest& request)
       problem = fork.problem();
       return;
     }
-    copy.emplace(e.twin);  // copying a twin forks it: same state, RNG included
+    // Copying a twin forks it: same state, RNG included. A measured twin forks into a simulated
+    // twin continuing from its estimate.
+    if (e.twin.measured()) {
+      copy.emplace(e.twin.ForkSimulated(e.twin.config().seed));
+    } else {
+      copy.emplace(e.twin);
+    }
     api::ApplyChange(*copy, fork->changes);
     identity.id = fork->id.value_or("");
     identity.id_given = fork->id.has_value();
@@ -618,7 +628,9 @@ HttpResponse Router::ForecastTwin(const std::string& id, const HttpRequest& requ
       return;
     }
     forecast = std::move(*parsed);
-    copy = std::make_shared<core::Twin>(e.twin);
+    // A measured twin's forecast runs a simulated twin from its estimate.
+    copy = std::make_shared<core::Twin>(
+        e.twin.measured() ? e.twin.ForkSimulated(e.twin.config().seed) : e.twin);
   });
   if (!found) return ProblemResponse(NoTwin(id));
   if (problem) return ProblemResponse(*problem);
@@ -731,6 +743,83 @@ HttpResponse Router::ForecastTwin(const std::string& id, const HttpRequest& requ
     return done;
   };
   return r;
+}
+
+HttpResponse Router::Measurements(const std::string& id, const HttpRequest& request) const {
+  const int64_t arrival_ns = SteadyNowNs();
+  const std::string type = MediaType(request.content_type);
+  enum class Form { kJson, kCsv, kNmea } form;
+  if (type == "application/json") {
+    form = Form::kJson;
+  } else if (type == "text/csv") {
+    form = Form::kCsv;
+  } else if (type == "text/plain") {
+    form = Form::kNmea;
+  } else {
+    return ProblemResponse(api::MakeProblem(
+        415, "Content-Type '" + request.content_type +
+                 "' is not accepted here; send application/json, text/csv or text/plain (NMEA)"));
+  }
+  // Refusals of the whole batch: not a measured twin, paused or faulted (the reason labels the
+  // items' count in shiptwin_measurements_rejected_total).
+  std::string_view refused_reason;
+  auto refusal = [&](const TwinEntry& e) -> std::optional<api::Problem> {
+    if (!e.twin.measured()) {
+      refused_reason = "not_measured";
+      return api::MakeProblem(409, "twin '" + id + "' is not a measured twin (source " +
+                                       "\"simulated\"): it takes no measurements");
+    }
+    refused_reason = "paused";
+    switch (e.twin.state().status) {
+      case core::TwinStatus::kPaused:
+        return api::MakeProblem(409, "twin '" + id + "' is paused: resume it first");
+      case core::TwinStatus::kFaulted:
+        return api::MakeProblem(409, "twin '" + id + "' is faulted (" +
+                                         e.twin.state().fault_reason + "); reset it first");
+      case core::TwinStatus::kRunning:
+        break;
+    }
+    return std::nullopt;
+  };
+  std::optional<api::Problem> problem;
+  // NMEA lines carry no sample time: stamped with the twin's clock offset, read first.
+  double stamp_t_s = 0;
+  if (form == Form::kNmea) {
+    if (!ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
+          problem = refusal(e);
+          if (!problem) {
+            stamp_t_s = StampShipTime(e.measured, e.twin.config().sensors, WallNowNs());
+          }
+        })) {
+      return ProblemResponse(NoTwin(id));
+    }
+    if (problem) {
+      ctx_.metrics.measurements.Rejected(refused_reason, 1);  // one body is one sample
+      return ProblemResponse(*problem);
+    }
+  }
+  auto parsed = form == Form::kJson  ? api::ParseMeasurementsJson(request.body)
+                : form == Form::kCsv ? api::ParseMeasurementsCsv(request.body)
+                                     : api::ParseMeasurementsNmea(request.body, stamp_t_s);
+  if (!parsed) return ProblemResponse(parsed.problem());
+  MeasureOutcome outcome;
+  outcome.rejected = std::move(parsed->rejected);
+  const size_t items = parsed->items.size();
+  const bool found = ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
+    problem = refusal(e);
+    if (problem) return;
+    ApplyMeasurements(e, parsed->items, MeasurePath::kRest,
+                      form == Form::kNmea ? stamp_t_s : kAllTimed, arrival_ns, ctx_.metrics,
+                      outcome);
+  });
+  if (!found) return ProblemResponse(NoTwin(id));
+  if (problem) {
+    // Counted by item, under the refusal's reason (the parser's rejects under theirs).
+    CountRejections(outcome.rejected, ctx_.metrics);
+    ctx_.metrics.measurements.Rejected(refused_reason, items);
+    return ProblemResponse(*problem);
+  }
+  return JsonTextResponse(202, MeasureAckBody(outcome));
 }
 
 HttpResponse Router::Telemetry(const std::string& id, const json& query,

@@ -130,6 +130,10 @@ class Router {
   HttpResponse PauseResumeReset(const std::string& id, api::RouteId kind) const;
   HttpResponse ForkTwin(const std::string& id, const HttpRequest& request) const;
   HttpResponse ForecastTwin(const std::string& id, const HttpRequest& request) const;
+  // POST /twins/{id}/measurements (docs/api.md "Measured twins"): JSON, CSV or NMEA batches
+  // parsed off the lock (NMEA stamped on arrival), applied as one change under the twin's shard
+  // lock; 202 with the ack.
+  HttpResponse Measurements(const std::string& id, const HttpRequest& request) const;
   HttpResponse Telemetry(const std::string& id, const nlohmann::json& query,
                          const HttpRequest& request) const;
   HttpResponse Events(const std::string& id, const nlohmann::json& query) const;

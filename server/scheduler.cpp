@@ -137,8 +137,14 @@ void Shard::CheckOverload(TwinEntry& e) {
   EmitEvent(e, api::EventKind::kFaulted, {{"reason", e.twin.state().fault_reason}}, metrics_);
 }
 
+void Shard::CheckMeasured(TwinEntry& e, int64_t now) {
+  CheckMeasuredTwin(e, feeds_, now, metrics_);
+  e.next_deadline_ns = now + kMeasuredCheckNs;
+}
+
 void Shard::StepTwin(TwinEntry& e, int64_t now) {
   if (!e.Runnable()) return;
+  if (e.twin.measured()) return CheckMeasured(e, now);
   uint64_t n = 0;
   while (e.next_deadline_ns <= now && n < kMaxCatchUpTicks) {
     const int64_t tick_start = now;
@@ -175,7 +181,8 @@ void Shard::StepTwin(TwinEntry& e, int64_t now) {
     }
     if (r.telemetry_due) {
       e.last_tick_wall_unix_ns = WallNowNs();
-      PublishTelemetry(e, e.last_tick_wall_unix_ns, metrics_);
+      const core::TelemetrySample sample = PublishTelemetry(e, e.last_tick_wall_unix_ns, metrics_);
+      if (feeds_ && feeds_->any()) feeds_->Offer(e.identity.id, sample);
     }
     now = SteadyNowNs();
     const double tick_ns = static_cast<double>(now - tick_start);
@@ -273,7 +280,9 @@ void Shard::Run() {
 
 Scheduler::Scheduler(int threads, ServerMetrics& metrics) {
   const int n = std::max(1, threads);
-  for (int i = 0; i < n; ++i) shards_.push_back(std::make_unique<Shard>(metrics, &costs_));
+  for (int i = 0; i < n; ++i) {
+    shards_.push_back(std::make_unique<Shard>(metrics, &costs_, &feeds_));
+  }
 }
 
 Scheduler::~Scheduler() { Stop(); }

@@ -29,6 +29,11 @@
 // reason (event `faulted`; reset it after lowering time_scale or control_hz), so it can never
 // starve the other twins of its shard. The cheapest ticks also feed the CostModel (admission).
 //
+// A measured twin (server/measured.h) is not stepped: its turn comes every kMeasuredCheckNs and
+// applies its feed inbox (feed_from) and marks it stale when no item came for
+// sensors.stale_after_s. Its measurements are applied by whoever brings them (REST, streams)
+// under the shard lock, like any other change.
+//
 // REST handlers mutate a twin under its shard's lock between ticks and call Shard::Refresh(entry)
 // after changing its schedule or status (Reanchor, resume, reset); Shard::WakeLocked() re-reads
 // every twin's deadline.
@@ -45,6 +50,7 @@
 #include <vector>
 
 #include "server/cost_model.h"
+#include "server/measured.h"
 #include "server/prometheus.h"
 #include "server/twin_entry.h"
 
@@ -59,8 +65,8 @@ inline constexpr int kOverloadWindows = 2;     // consecutive windows over it be
 
 class Shard {
  public:
-  explicit Shard(ServerMetrics& metrics, CostModel* costs = nullptr)
-      : metrics_(metrics), costs_(costs) {}
+  explicit Shard(ServerMetrics& metrics, CostModel* costs = nullptr, FeedHub* feeds = nullptr)
+      : metrics_(metrics), costs_(costs), feeds_(feeds) {}
 
   // The shard's lock for anyone but its worker: the worker hands it over at its next chunk
   // boundary (see above), so the wait is bounded by one chunk.
@@ -97,8 +103,13 @@ class Shard {
   // At the end of a timing window: feeds the cost model and faults a twin over its share.
   void CheckOverload(TwinEntry& entry);
 
+  // A measured twin's turn: its feed inbox and staleness (server/measured.h), every
+  // kMeasuredCheckNs; it never steps on the clock.
+  void CheckMeasured(TwinEntry& entry, int64_t now_ns);
+
   ServerMetrics& metrics_;
   CostModel* costs_;
+  FeedHub* feeds_;
   std::mutex mutex_;
   std::atomic<int> waiting_{0};
   std::condition_variable cv_;
@@ -127,9 +138,11 @@ class Scheduler {
   Shard& shard(size_t i) { return *shards_[i]; }
   CostModel& costs() { return costs_; }
   const CostModel& costs() const { return costs_; }
+  FeedHub& feeds() { return feeds_; }
 
  private:
   CostModel costs_;
+  FeedHub feeds_;
   std::vector<std::unique_ptr<Shard>> shards_;
   std::vector<std::thread> workers_;
 };

@@ -5,6 +5,7 @@
 #include <deque>
 #include <map>
 #include <optional>
+#include <string>
 #include <unordered_map>
 #include <vector>
 
@@ -17,7 +18,9 @@
 #include <boost/beast/websocket.hpp>
 
 #include "api/json_text.h"
+#include "api/measurements.h"
 #include "api/signalk.h"
+#include "server/measured.h"
 #include "server/scheduler.h"
 #include "server/signalk_rest.h"
 #include "server/twin_entry.h"
@@ -33,6 +36,13 @@ namespace sk = api::signalk;
 using nlohmann::json;
 
 namespace {
+
+bool MayWrite(const ServerState& state, const http::request<http::string_body>& request) {
+  const beast::string_view auth = request[http::field::authorization];
+  const beast::string_view target = request.target();
+  return UpgradeMayWrite(state.security, {auth.data(), auth.size()},
+                         {target.data(), target.size()});
+}
 
 constexpr auto kIdleTimeout = std::chrono::seconds(20);
 constexpr auto kCloseGrace = std::chrono::seconds(2);
@@ -126,6 +136,7 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
   ~SignalKSession() override { state_.metrics.websocket_connections.fetch_sub(1); }
 
   void Run(http::request<http::string_body> request) {
+    can_write_ = MayWrite(state_, request);
     sink_->SetWaker([weak = weak_from_this()] {
       if (auto self = weak.lock()) self->Wake();
     });
@@ -429,6 +440,11 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
   }
 
   void Handle(const std::string& text) {
+    {
+      // A delta from the client (an object with `updates`): measurements for a measured twin.
+      json delta = json::parse(text, nullptr, false);
+      if (delta.is_object() && delta.contains("updates")) return HandleDelta(delta);
+    }
     sk::ParsedMessage parsed = sk::ParseClientMessage(text);
     if (parsed.error) return Answer(*parsed.error);
     const sk::ClientMessage& msg = *parsed.message;
@@ -464,6 +480,87 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
         return StartScan();
       }
     }
+  }
+
+  // The twin a client delta's context names: vessels.self (or none) is the self vessel, else
+  // vessels.<urn> of a hosted twin ("" when none).
+  std::string TwinOfContext(const json& delta) {
+    std::string context = "vessels.self";
+    if (auto c = delta.find("context"); c != delta.end()) {
+      if (!c->is_string()) return {};
+      context = c->get<std::string>();
+    }
+    if (context == "vessels.self" || context == "self") return self_id_;
+    auto hit = twin_of_context_.find(context);
+    if (hit == twin_of_context_.end()) {
+      // Learn the contexts of the twins hosted now (a new twin is found on the next miss).
+      twin_of_context_.clear();
+      for (const std::string& id : state_.registry.Ids()) {
+        twin_of_context_.emplace(ContextOf(id), id);
+      }
+      hit = twin_of_context_.find(context);
+      if (hit == twin_of_context_.end()) return {};
+    }
+    return hit->second;
+  }
+
+  // One update is one measurement item (api/measurements.h ParseSignalKMeasurements): updates
+  // without a timestamp are stamped on arrival with the twin's clock offset. Nothing is answered
+  // when every update was applied; otherwise one error message lists the rejections.
+  void HandleDelta(const json& delta) {
+    const int64_t arrival_ns = SteadyNowNs();
+    if (!can_write_) {
+      return Answer(
+          {403, "deltas need the API key (this stream was opened with the read key)", {}});
+    }
+    const std::string id = TwinOfContext(delta);
+    if (id.empty()) return Answer({404, "no vessel of this server has the delta's context", {}});
+    std::optional<std::string> refused;
+    std::string_view reason;
+    double stamp_t_s = 0;
+    auto check = [&](const TwinEntry& e) {
+      if (!e.twin.measured()) {
+        reason = "not_measured";
+        refused = "vessel '" + id + "' is not a measured twin: it takes no deltas";
+      } else if (e.twin.state().status != core::TwinStatus::kRunning) {
+        reason = "paused";
+        refused = "vessel '" + id + "' is paused or faulted";
+      }
+    };
+    if (!state_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
+          check(e);
+          if (!refused) stamp_t_s = StampShipTime(e.measured, e.twin.config().sensors, WallNowNs());
+        })) {
+      return Answer({404, "no vessel '" + id + "'", {}});
+    }
+    auto parsed = api::ParseSignalKMeasurements(delta, stamp_t_s);
+    if (!parsed) return Answer({400, parsed.problem().detail, {}});
+    MeasureOutcome outcome;
+    outcome.rejected = std::move(parsed->rejected);
+    const size_t n = parsed->items.size();
+    if (!refused) {
+      const bool found = state_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
+        check(e);
+        if (refused) return;
+        ApplyMeasurements(e, parsed->items, MeasurePath::kSignalK, stamp_t_s, arrival_ns,
+                          state_.metrics, outcome);
+      });
+      if (!found) return Answer({404, "no vessel '" + id + "'", {}});
+    }
+    if (refused) {
+      CountRejections(outcome.rejected, state_.metrics);
+      state_.metrics.measurements.Rejected(reason, std::max<size_t>(n, 1));
+      return Answer({409, *refused, {}});
+    }
+    if (outcome.rejected.empty()) return;
+    std::string detail = std::to_string(outcome.rejected.size()) + " of " +
+                         std::to_string(outcome.accepted + outcome.rejected.size()) +
+                         " updates rejected:";
+    for (size_t i = 0; i < outcome.rejected.size() && i < 10; ++i) {
+      const api::MeasurementRejection& r = outcome.rejected[i];
+      detail += " " + r.pointer + " " + r.reason + " (" + r.detail + ");";
+    }
+    Answer({400, detail, {}});
   }
 
   // --- writing -------------------------------------------------------------------------------
@@ -642,6 +739,8 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
   std::map<std::string, Followed> followed_;               // by twin id
   std::unordered_map<uint64_t, std::string> by_uid_;       // twin uid -> id (the sink's frames)
   std::unordered_map<std::string, std::string> contexts_;  // twin id -> its context
+  std::unordered_map<std::string, std::string> twin_of_context_;  // context -> twin id (deltas)
+  bool can_write_ = false;  // opened with the API key (or no keys are set): deltas allowed
   std::vector<std::string> scan_ids_;
   size_t scan_index_ = 0;
   bool scanning_ = false;

@@ -1,5 +1,6 @@
 #include "server/twin_entry.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -65,11 +66,12 @@ void Reanchor(TwinEntry& entry, int64_t now_ns) {
   entry.overload_windows = 0;
 }
 
-void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& metrics) {
+core::TelemetrySample PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns,
+                                       ServerMetrics& metrics) {
   const core::TelemetrySample sample = entry.twin.Telemetry();
   entry.history.Push(sample, wall_unix_ns);
   metrics.telemetry_frames_total.fetch_add(1, std::memory_order_relaxed);
-  if (entry.subscribers.empty()) return;
+  if (entry.subscribers.empty()) return sample;
   const double telemetry_hz = entry.twin.config().telemetry_hz;
   // At most one serialisation per format, made when the first subscriber wanting it is found.
   SharedText json_frame, binary_frame, signalk_frame, nmea_frame;
@@ -102,6 +104,7 @@ void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& met
     }
     s.sink->PushTelemetry(frame, entry.uid, sample.seq);
   }
+  return sample;
 }
 
 void EmitEvent(TwinEntry& entry, api::EventKind kind, const nlohmann::json& details,
@@ -125,8 +128,16 @@ void EmitEventText(TwinEntry& entry, api::EventKind kind, std::string_view detai
 }
 
 ViewCapture CaptureView(const TwinEntry& entry) {
-  return ViewCapture{entry.identity, entry.twin, entry.Runnable() ? entry.real_time_factor : 0.0,
-                     entry.tick_lateness_max_s};
+  ViewCapture c{entry.identity, entry.twin, entry.Runnable() ? entry.real_time_factor : 0.0,
+                entry.tick_lateness_max_s};
+  if (entry.twin.measured()) {
+    c.clock_offset_s = entry.measured.clock.offset_s();
+    if (entry.measured.last_item_unix_ns != 0) {
+      c.last_item_age_s =
+          std::max(0.0, static_cast<double>(WallNowNs() - entry.measured.last_item_unix_ns) * 1e-9);
+    }
+  }
+  return c;
 }
 
 void AppendTwinView(std::string& out, const ViewCapture& capture, bool include_state,

@@ -26,6 +26,7 @@
 #include "api/views.h"
 #include "core/twin.h"
 #include "server/history_ring.h"
+#include "server/measured.h"
 #include "server/prometheus.h"
 #include "server/stream_sink.h"
 
@@ -79,6 +80,9 @@ struct TwinEntry {
   double charged_load = 0;           // what the registry counts for it against --max-sim-load
   int64_t last_tick_wall_unix_ns = 0;
 
+  // A measured twin's server-side state (clock offset, staleness); unused for simulated ones.
+  MeasuredLink measured;
+
   bool Runnable() const { return twin.state().status == core::TwinStatus::kRunning; }
 };
 
@@ -96,7 +100,9 @@ int64_t DeadlineNs(int64_t anchor_ns, double ticks, double period_ns);
 // per format its accepting subscribers want (JSON, binary: the sink's format), each shared by
 // every subscriber in that format whose stride and resume point accept this seq. A twin without
 // binary subscribers never encodes a binary frame, and vice versa.
-void PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns, ServerMetrics& metrics);
+// Returns the sample recorded.
+core::TelemetrySample PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns,
+                                       ServerMetrics& metrics);
 
 // Appends an event (kind + details) to the bounded log and sends it to every subscriber.
 void EmitEvent(TwinEntry& entry, api::EventKind kind, const nlohmann::json& details,
@@ -113,6 +119,10 @@ struct ViewCapture {
   core::Twin twin;
   double real_time_factor = 0;  // 0 unless running
   double tick_lateness_max_s = 0;
+  // Measured twins: the server's clock offset estimate and the age of the last applied item
+  // (NaN when none has been applied since this server started).
+  double clock_offset_s = 0;
+  double last_item_age_s = std::numeric_limits<double>::quiet_NaN();
 };
 ViewCapture CaptureView(const TwinEntry& entry);
 

@@ -52,6 +52,8 @@ Shard& TwinRegistry::LeastLoadedShard() {
 }
 
 double TwinRegistry::SimLoad(const core::TwinConfig& config) const {
+  // A measured twin does not step on the clock: its cost comes with its measurements.
+  if (config.source == core::TwinSource::kMeasured) return 0;
   return config.time_scale * config.control_hz * scheduler_.costs().Weight(config.integrator);
 }
 
@@ -124,7 +126,12 @@ api::Result<CreateOutcome> TwinRegistry::InsertLocked(
     TwinEntry entry(next_uid_.fetch_add(1), std::move(identity), std::move(twin), capacity);
     entry.charged_load = load;
     Reanchor(entry, SteadyNowNs());
+    entry.measured.last_item_steady_ns = SteadyNowNs();
     if (prepare) prepare(entry);
+    const core::TwinConfig& config = entry.twin.config();
+    if (config.source == core::TwinSource::kMeasured && !config.feed_from.empty()) {
+      scheduler_.feeds().Follow(entry.identity.id, config.feed_from, config.sensors, config.seed);
+    }
     TwinEntry& placed = shard.Insert(std::move(entry));
     if (check_limits) out.capture = CaptureView(placed);
   }
@@ -168,6 +175,7 @@ api::Result<CreateOutcome> TwinRegistry::Create(api::TwinSpec spec, CreateMode m
     return out;
   }
   api::ResolveDefaults(spec, spec.id, spec.seed_given ? spec.config.seed : DrawSeed());
+  if (auto refused = CheckFeedLocked(spec)) return *refused;
   core::Twin twin(spec.config);
   return InsertLocked(std::move(spec), std::move(twin), true);
 }
@@ -193,6 +201,27 @@ api::Result<CreateOutcome> TwinRegistry::Adopt(api::TwinSpec identity, core::Twi
   if (identity.name.empty()) identity.name = identity.id;
   identity.config = twin.config();
   return InsertLocked(std::move(identity), std::move(twin), true);
+}
+
+std::optional<api::Problem> TwinRegistry::CheckFeedLocked(const api::TwinSpec& spec) {
+  const std::string& source = spec.config.feed_from;
+  if (spec.config.source != core::TwinSource::kMeasured || source.empty()) return std::nullopt;
+  auto refuse = [](std::string detail) {
+    return api::MakeProblem(422, "feed_from: " + detail, {{"/feed_from", detail}});
+  };
+  if (source == spec.id) return refuse("a twin cannot follow itself");
+  auto it = shard_of_.find(source);
+  if (it == shard_of_.end()) return refuse("no twin '" + source + "' on this server");
+  Shard& shard = scheduler_.shard(it->second);
+  auto lock = shard.Lock();
+  const TwinEntry* e = shard.Find(source);
+  if (!e) return refuse("no twin '" + source + "' on this server");
+  // A measured twin's frames are estimates of another ship: following one would make a chain
+  // (or, through feed_from, a cycle) of estimates of estimates. Only a simulated twin is a ship.
+  if (e->twin.measured()) {
+    return refuse("twin '" + source + "' is a measured twin; follow a simulated one");
+  }
+  return std::nullopt;
 }
 
 bool TwinRegistry::WithTwin(std::string_view id,
@@ -248,6 +277,7 @@ bool TwinRegistry::Delete(const std::string& id) {
       TryChangeLoad(e->charged_load, 0);
     }
     shard.Remove(id);
+    scheduler_.feeds().Forget(id);
   }
   shard_of_.erase(it);
   count_.fetch_sub(1);
@@ -455,6 +485,10 @@ ScrapeFigures TwinRegistry::Scrape() {
         case core::TwinStatus::kFaulted:
           ++f.twins.faulted;
           break;
+      }
+      if (e.twin.measured()) {
+        const auto status = static_cast<size_t>(e.twin.state().estimator.status);
+        if (status < f.measured_by_tracking.size()) ++f.measured_by_tracking[status];
       }
       f.history_frames += e.history.size();
       f.subscriptions += e.subscribers.size();

@@ -103,6 +103,7 @@ class TwinRegistry {
   // cost of one of its ticks in RK4 ticks (CostModel::Weight), as charged when it is admitted.
   double SimLoad(const core::TwinConfig& config) const;
   const CostModel& costs() const { return scheduler_.costs(); }
+  FeedHub& feeds() { return scheduler_.feeds(); }
   // The 429 answer for a change that would exceed --max-sim-load by adding `extra` ticks/s.
   api::Problem SimLoadProblem(double extra, std::string_view pointer) const;
 
@@ -150,6 +151,9 @@ class TwinRegistry {
   api::Result<CreateOutcome> InsertLocked(api::TwinSpec identity, core::Twin twin,
                                           bool check_limits,
                                           const std::function<void(TwinEntry&)>& prepare = {});
+  // feed_from of a new measured twin (map lock held): the source must be a simulated twin of
+  // this server (a measured source, or the twin itself, would make a chain or a cycle): 422.
+  std::optional<api::Problem> CheckFeedLocked(const api::TwinSpec& spec);
   Shard& LeastLoadedShard();
   std::optional<size_t> ShardOf(std::string_view id) const;
   // Fills `replay` for a subscription of `entry` (lock held) and moves its resume point.

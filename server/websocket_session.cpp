@@ -16,10 +16,12 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include "api/measurements.h"
 #include "api/stream_messages.h"
 #include "api/telemetry_binary.h"
 #include "api/version.h"
 #include "api/views.h"
+#include "server/measured.h"
 #include "server/wake.h"
 
 namespace shiptwin::server {
@@ -31,6 +33,13 @@ namespace net = boost::asio;
 using nlohmann::json;
 
 namespace {
+
+bool MayWrite(const ServerState& state, const http::request<http::string_body>& request) {
+  const beast::string_view auth = request[http::field::authorization];
+  const beast::string_view target = request.target();
+  return UpgradeMayWrite(state.security, {auth.data(), auth.size()},
+                         {target.data(), target.size()});
+}
 
 constexpr auto kIdleTimeout = std::chrono::seconds(20);
 constexpr auto kCloseGrace = std::chrono::seconds(2);
@@ -71,6 +80,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   ~WebSocketSession() override { state_.metrics.websocket_connections.fetch_sub(1); }
 
   void Run(http::request<http::string_body> request) {
+    can_write_ = MayWrite(state_, request);
     // The sink wakes this session from producer threads: post one preallocated handler to the
     // io_context, then hop onto the strand from an I/O thread (whose handler memory is recycled).
     sink_->SetWaker([weak = weak_from_this()] {
@@ -334,6 +344,13 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
           twins_.erase(id);
         }
         return;
+      case api::ClientOpKind::kMeasure:
+        if (fleet) {
+          return Error(api::MakeProblem(422,
+                                        "measure is for a twin's stream /api/v1/twins/{id}/stream",
+                                        {{"/op", "the fleet stream takes no measurements"}}));
+        }
+        return Measure(op->items);
       case api::ClientOpKind::kResume: {
         std::vector<std::string> ids;
         if (fleet) {
@@ -356,6 +373,48 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
         return;
       }
     }
+  }
+
+  // {"op": "measure", "items": [...]}: parsed here, applied as one change under the twin's shard
+  // lock, answered with measure_ack (or an error, nothing applied).
+  void Measure(const json& items) {
+    const int64_t arrival_ns = SteadyNowNs();
+    if (!can_write_) {
+      return Error(api::MakeProblem(
+          403, "measure needs the API key (this stream was opened with the read key)",
+          {{"/op", "needs the API key"}}));
+    }
+    auto parsed = api::ParseMeasurementItems(items, "/items");
+    if (!parsed) return Error(parsed.problem());
+    MeasureOutcome outcome;
+    outcome.rejected = std::move(parsed->rejected);
+    std::optional<api::Problem> problem;
+    const size_t n = parsed->items.size();
+    std::string_view reason;
+    const bool found = state_.registry.WithTwin(target_.twin_id, [&](TwinEntry& e, Shard&) {
+      if (!e.twin.measured()) {
+        reason = "not_measured";
+        problem = api::MakeProblem(409, "twin '" + target_.twin_id + "' is not a measured twin");
+        return;
+      }
+      if (e.twin.state().status != core::TwinStatus::kRunning) {
+        reason = "paused";
+        problem = api::MakeProblem(
+            409, "twin '" + target_.twin_id + "' is " +
+                     std::string(e.twin.state().status == core::TwinStatus::kPaused ? "paused"
+                                                                                    : "faulted"));
+        return;
+      }
+      ApplyMeasurements(e, parsed->items, MeasurePath::kWs, kAllTimed, arrival_ns, state_.metrics,
+                        outcome);
+    });
+    if (!found) return Error(api::MakeProblem(404, "no twin '" + target_.twin_id + "'"));
+    if (problem) {
+      CountRejections(outcome.rejected, state_.metrics);
+      state_.metrics.measurements.Rejected(reason, n);
+      return Error(*problem);
+    }
+    sink_->PushControl(Text(MeasureAckMessage(outcome)));
   }
 
   // Replays wait here as copies of history records (~0.2 kB each) until their marker pops and
@@ -551,6 +610,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   size_t replay_index_ = 0;
   bool gap_sent_ = false;
   double hz_ = 0;
+  bool can_write_ = false;  // opened with the API key (or no keys are set): measure allowed
   uint64_t tracker_id_ = 0;
   bool accepted_ = false;
   bool writing_ = false;

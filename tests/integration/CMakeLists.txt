@@ -38,6 +38,9 @@ shiptwin_add_integration(security test_security.py 180)
 # Signal K v1: discovery, the REST model, the delta stream and its subscription protocol, keys.
 shiptwin_add_integration(signalk test_signalk.py 240)
 shiptwin_add_integration(hostile test_hostile.py 240)
+# Measured twins: JSON/CSV/NMEA batches, one-by-one rejects and their counts, refusals, the
+# stream op and Signal K deltas in (keys), staleness, feed_from tracking, restore, fork.
+shiptwin_add_integration(measured test_measured.py 300)
 # Nothing holds the server: tiny time scales, CVODE twins and forecasts weighed by their cost,
 # overloaded twins faulted, forecasts cancelled when their client goes, paged telemetry, fleet
 # subscription bursts, SIGTERM with a saturated worker.

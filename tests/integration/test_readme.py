@@ -55,9 +55,13 @@ class Readme(unittest.TestCase):
             for talker in ("$GPRMC,", "$GPGGA,", "$GPVTG,", "$HEHDT,", "$HETHS,", "$TIROT,",
                            "$IIRSA,", "$IIXDR,", "$IIVHW,"):
                 self.assertEqual(sum(l.startswith(talker) for l in nmea), 1, talker)
+            # The measured twin's batches: 2 JSON items, then 1 NMEA sample, all applied.
+            self.assertIn('"accepted":2,"rejected":[]', out)
+            self.assertIn('"accepted":1,"rejected":[]', out)
             # The examples clean up after themselves.
             self.assertEqual(s.request("GET", "/api/v1/twins/my-ship")[0], 404)
             self.assertEqual(s.request("GET", "/api/v1/twins/my-ship-fork")[0], 404)
+            self.assertEqual(s.request("GET", "/api/v1/twins/my-vessel")[0], 404)
 
 
 if __name__ == "__main__":

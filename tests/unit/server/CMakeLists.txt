@@ -23,6 +23,7 @@ add_library(shiptwin_server_faults STATIC
   ${PROJECT_SOURCE_DIR}/server/scheduler.cpp
   ${PROJECT_SOURCE_DIR}/server/twin_registry.cpp
   ${PROJECT_SOURCE_DIR}/server/twin_entry.cpp
+  ${PROJECT_SOURCE_DIR}/server/measured.cpp
   ${PROJECT_SOURCE_DIR}/server/history_ring.cpp
   ${PROJECT_SOURCE_DIR}/server/stream_sink.cpp
   ${PROJECT_SOURCE_DIR}/server/prometheus.cpp
