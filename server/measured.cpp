@@ -103,12 +103,15 @@ void ApplyMeasurements(TwinEntry& e, std::span<const api::MeasurementItem> items
       break;
     }
     const int64_t end = SteadyNowNs();
-    if (r.reject != core::MeasureReject::kNone) {
-      const std::string_view reason = RejectName(r.reject);
+    if (!r.applied) {
+      // Out of order, duplicate; or the twin stopped applying (faulted by an earlier item).
+      const bool ordering = r.reject != core::MeasureReject::kNone;
+      const std::string_view reason = ordering ? RejectName(r.reject) : "paused";
       out.rejected.push_back({item.index, item.pointer, std::string(reason),
                               r.reject == core::MeasureReject::kDuplicate
                                   ? "t_s equals the last applied item's time"
-                                  : "t_s is before the last applied item's time"});
+                              : ordering ? "t_s is before the last applied item's time"
+                                         : "the twin is not running"});
       metrics.measurements.Rejected(reason);
       continue;
     }
@@ -137,6 +140,16 @@ void ApplyMeasurements(TwinEntry& e, std::span<const api::MeasurementItem> items
   SortByIndex(out.rejected);
 }
 
+namespace {
+// The status turns stale without a new sample: the frame that says so goes to the streams with
+// the current seq and is not recorded again in the history (which holds each seq once).
+void MarkStale(TwinEntry& e, ServerMetrics& metrics) {
+  e.measured.stale = true;
+  e.twin.SetStale(true);
+  PublishTelemetry(e, WallNowNs(), metrics, false);
+}
+}  // namespace
+
 void CheckMeasuredTwin(TwinEntry& e, FeedHub* feeds, int64_t now, ServerMetrics& metrics) {
   if (feeds && feeds->any() && !e.twin.config().feed_from.empty()) {
     FeedHub::Inbox inbox;
@@ -151,23 +164,12 @@ void CheckMeasuredTwin(TwinEntry& e, FeedHub* feeds, int64_t now, ServerMetrics&
         MeasureOutcome ignored;
         ApplyMeasurements(e, items, MeasurePath::kFeed, kAllTimed, now, metrics, ignored);
       }
-      if (inbox.source_stopped && !e.measured.stale) {
-        e.measured.stale = true;
-        e.twin.SetStale(true);
-        e.last_tick_wall_unix_ns = WallNowNs();
-        PublishTelemetry(e, e.last_tick_wall_unix_ns, metrics);
-        return;
-      }
+      if (inbox.source_stopped && !e.measured.stale) return MarkStale(e, metrics);
     }
   }
   if (e.measured.stale) return;
   const double quiet_s = static_cast<double>(now - e.measured.last_item_steady_ns) * 1e-9;
-  if (quiet_s > e.twin.config().sensors.stale_after_s) {
-    e.measured.stale = true;
-    e.twin.SetStale(true);
-    e.last_tick_wall_unix_ns = WallNowNs();
-    PublishTelemetry(e, e.last_tick_wall_unix_ns, metrics);
-  }
+  if (quiet_s > e.twin.config().sensors.stale_after_s) MarkStale(e, metrics);
 }
 
 std::string MeasureAckBody(const MeasureOutcome& outcome) {

@@ -474,6 +474,9 @@ HttpResponse Router::PatchTwin(const std::string& id, const HttpRequest& request
       e.charged_load = next_load;
     }
     api::ApplyPatch(e.identity, e.twin, *patch);
+    if (e.twin.measured() && !e.twin.config().feed_from.empty()) {
+      ctx_.registry.feeds().SetSensors(id, e.twin.config().sensors);
+    }
     if (e.twin.config().telemetry_hz != old_hz) {
       e.history.Resize(HistoryCapacity(ctx_.history_s, e.twin.config().telemetry_hz));
     }
@@ -546,6 +549,9 @@ HttpResponse Router::PauseResumeReset(const std::string& id, api::RouteId kind) 
     if (kind == api::RouteId::kResetTwin) {
       e.twin.Reset();
       if (status == core::TwinStatus::kPaused) e.twin.SetPaused(true);  // stays paused, at t 0
+      // A measured twin starts again without an origin; its quiet time counts from now.
+      e.measured.stale = false;
+      e.measured.last_item_steady_ns = SteadyNowNs();
       Reanchor(e, SteadyNowNs());
       shard.Refresh(e);
       EmitEvent(e, api::EventKind::kReset, json::object(), ctx_.metrics);
@@ -559,6 +565,7 @@ HttpResponse Router::PauseResumeReset(const std::string& id, api::RouteId kind) 
       EmitEvent(e, api::EventKind::kPaused, json::object(), ctx_.metrics);
     } else if (kind == api::RouteId::kResumeTwin && status == core::TwinStatus::kPaused) {
       e.twin.SetPaused(false);
+      e.measured.last_item_steady_ns = SteadyNowNs();
       Reanchor(e, SteadyNowNs());
       shard.Refresh(e);
       EmitEvent(e, api::EventKind::kResumed, json::object(), ctx_.metrics);

@@ -67,10 +67,12 @@ void Reanchor(TwinEntry& entry, int64_t now_ns) {
 }
 
 core::TelemetrySample PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns,
-                                       ServerMetrics& metrics) {
+                                       ServerMetrics& metrics, bool record) {
   const core::TelemetrySample sample = entry.twin.Telemetry();
-  entry.history.Push(sample, wall_unix_ns);
-  metrics.telemetry_frames_total.fetch_add(1, std::memory_order_relaxed);
+  if (record) {
+    entry.history.Push(sample, wall_unix_ns);
+    metrics.telemetry_frames_total.fetch_add(1, std::memory_order_relaxed);
+  }
   if (entry.subscribers.empty()) return sample;
   const double telemetry_hz = entry.twin.config().telemetry_hz;
   // At most one serialisation per format, made when the first subscriber wanting it is found.

@@ -100,9 +100,10 @@ int64_t DeadlineNs(int64_t anchor_ns, double ticks, double period_ns);
 // per format its accepting subscribers want (JSON, binary: the sink's format), each shared by
 // every subscriber in that format whose stride and resume point accept this seq. A twin without
 // binary subscribers never encodes a binary frame, and vice versa.
-// Returns the sample recorded.
+// Returns the sample. `record` false: streams only, not the history (a status change without a
+// new frame, whose seq the history already holds).
 core::TelemetrySample PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns,
-                                       ServerMetrics& metrics);
+                                       ServerMetrics& metrics, bool record = true);
 
 // Appends an event (kind + details) to the bounded log and sends it to every subscriber.
 void EmitEvent(TwinEntry& entry, api::EventKind kind, const nlohmann::json& details,
