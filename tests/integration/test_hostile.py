@@ -149,6 +149,62 @@ class Hostile(unittest.TestCase):
             refused += status >= 400
         self.assertGreater(refused, 400)
 
+    def test_hostile_measurements_change_nothing(self):
+        """A measured twin `m` gets every hostile measurement body: the corpus's requests to a
+        /measurements route and the bodies below (JSON, CSV, NMEA). Each answer is a 4xx problem
+        or a 202 that applied nothing, and `m` stays as it was."""
+        s = self.s
+        s.json("POST", "/api/v1/twins", {"id": "m", "source": "measured",
+                                         "sensors": {"stale_after_s": 3600}}, expect=201)
+        good = {"items": [{"t_s": 100 + 0.1 * k, "phi_deg": 0.5, "psi_deg": 10} for k in range(10)]}
+        s.json("POST", "/api/v1/twins/m/measurements", good, expect=202)
+
+        def fingerprint():
+            v = s.json("GET", "/api/v1/twins/m", expect=200)[2]
+            return json.dumps([v["config"], v["state"], v["seq"], v["t_s"], v["status"],
+                               v["estimate"]["updates"], v["estimate"]["nis"]], sort_keys=True)
+        baseline = fingerprint()
+        bodies = []
+        for path in sorted(glob.glob(os.path.join(CORPUS, "http_request", "*"))):
+            with open(path, "rb") as f:
+                req = parse_raw(f.read())
+            if req is None or b"/measurements" not in req[1] or "-ok-" in os.path.basename(path):
+                continue
+            ctype = {k.lower(): v for k, v in req[2].items()}.get("content-type",
+                                                                  "application/json")
+            bodies.append((os.path.basename(path), ctype, req[3]))
+        j, c, t = "application/json", "text/csv", "text/plain"
+        fixed = [
+            (j, b'{"items": [{"t_s": 100.9, "phi_deg": 1}]}'),  # duplicate
+            (j, b'{"items": [{"t_s": 50, "phi_deg": 1}, {"t_s": 99, "psi_deg": 3}]}'),
+            (j, b'{"items": [{"t_s": 200, "phi_deg": NaN}]}'), (j, b'{"items": [{"t_s": 1e400}]}'),
+            (j, b'{"items": [{"t_s": 200, "phi_deg": 61}, {"t_s": "201"}, [], null, 7]}'),
+            (j, b'{"items": [{"t_s": 200, "fin_angle_deg": 1, "fin_force_n": 5}]}'),
+            (j, b'{"items": [{"t_s": 200}]}'), (j, b'{"items": {}}'), (j, b'{"items": [' * 500),
+            (j, b'{"items": [], "extra": 1}'), (j, b"\xff\xfe"), (j, b""),
+            (c, b"phi_deg\n1\n"), (c, b"t_s,phi_deg\n200,abc\n201,1,2\n202,1e999\n50,1\n"),
+            (c, b"t_s,t_s\n200,201\n"), (c, b"t_s,bogus\n200,1\n"), (c, b"\x00\x01,\n"),
+            (t, b"$HEHDT,10.0,T*00\r\n"), (t, b"$HEHDT,10.0,T\r\n"),
+            (t, b"$HEHDT," + b"1" * 90 + b",T*00\r\n"), (t, b"$GPXYZ,1*5B\r\n"), (t, b"$"),
+            (t, b"$IIXDR,A,99.0,D,ROLL*4A\r\n"), (t, b"\x00" * 100), (t, b"$" * 1000),
+        ]
+        bodies += [(f"fixed-{i}", ct, b) for i, (ct, b) in enumerate(fixed)]
+        self.assertGreater(len(bodies), len(fixed) - 1)
+        for label, ctype, body in bodies:
+            r = raw_request(s.port, b"POST", b"/api/v1/twins/m/measurements",
+                            {"Content-Type": ctype}, body)
+            self.assertIsNotNone(r, f"{label}: no answer")
+            status, h, data, _ = r
+            self.assertLess(status, 500, f"{label}: {data[:300]!r}")
+            if status == 202:
+                ack = json.loads(data)
+                self.assertEqual(ack["accepted"], 0, f"{label}: {ack}")
+            else:
+                self.assertGreaterEqual(status, 400, label)
+                self.assertIn("application/problem+json", h.get("content-type", ""), label)
+            self.assertEqual(fingerprint(), baseline, f"{label} changed twin m")
+        s.request("DELETE", "/api/v1/twins/m")
+
     def test_server_edge_requests(self):
         port = self.s.port
         cases = [
