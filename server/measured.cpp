@@ -161,8 +161,10 @@ void CheckMeasuredTwin(TwinEntry& e, FeedHub* feeds, int64_t now, ServerMetrics&
         for (size_t i = 0; i < inbox.items.size(); ++i) {
           items.push_back({inbox.items[i], i, "/feed/" + std::to_string(i)});
         }
+        // Their arrival is the source's frame: the latency counts the wait for this check.
         MeasureOutcome ignored;
-        ApplyMeasurements(e, items, MeasurePath::kFeed, kAllTimed, now, metrics, ignored);
+        ApplyMeasurements(e, items, MeasurePath::kFeed, kAllTimed, inbox.oldest_steady_ns, metrics,
+                          ignored);
       }
       if (inbox.source_stopped && !e.measured.stale) return MarkStale(e, metrics);
     }
@@ -277,6 +279,7 @@ void FeedHub::Offer(const std::string& source, const core::TelemetrySample& samp
       follower.last_step_s = m.t_s - follower.last_t_s;
     }
     follower.last_t_s = m.t_s;
+    if (follower.inbox.empty()) follower.oldest_steady_ns = SteadyNowNs();
     follower.inbox.push_back(m);
     follower.source_stopped = false;
     while (follower.inbox.size() > kInboxCapacity) {
@@ -292,6 +295,7 @@ bool FeedHub::Drain(const std::string& follower, Inbox& out) {
   if (it == by_follower_.end()) return false;
   Follower& f = it->second;
   out.items.assign(f.inbox.begin(), f.inbox.end());
+  out.oldest_steady_ns = f.oldest_steady_ns;
   f.inbox.clear();
   out.source_stopped = f.source_stopped;
   f.source_stopped = false;

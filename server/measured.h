@@ -133,6 +133,7 @@ class FeedHub {
   // The follower's queued measurements (moved out) and whether its source has stopped since.
   struct Inbox {
     std::vector<core::Measurement> items;
+    int64_t oldest_steady_ns = 0;  // when the first of them was offered
     bool source_stopped = false;
     uint64_t dropped = 0;
   };
@@ -144,6 +145,7 @@ class FeedHub {
     core::SensorConfig sensors;
     std::mt19937_64 rng;
     std::deque<core::Measurement> inbox;
+    int64_t oldest_steady_ns = 0;
     bool source_stopped = false;
     uint64_t dropped = 0;
     double t_base_s = 0;       // added to the source's t_s (grows when the source is reset)

@@ -469,6 +469,7 @@ ScrapeFigures TwinRegistry::Scrape() {
   ScrapeFigures f;
   double rtf_sum = 0;
   double rtf_min = std::numeric_limits<double>::infinity();
+  uint64_t paced = 0;  // running simulated twins
   for (size_t i = 0; i < scheduler_.shard_count(); ++i) {
     Shard& shard = scheduler_.shard(i);
     auto lock = shard.Lock();
@@ -476,8 +477,12 @@ ScrapeFigures TwinRegistry::Scrape() {
       switch (e.twin.state().status) {
         case core::TwinStatus::kRunning:
           ++f.twins.running;
-          rtf_sum += e.real_time_factor;
-          rtf_min = std::min(rtf_min, e.real_time_factor);
+          // A measured twin has no real-time factor (it moves with its measurements).
+          if (!e.twin.measured()) {
+            ++paced;
+            rtf_sum += e.real_time_factor;
+            rtf_min = std::min(rtf_min, e.real_time_factor);
+          }
           break;
         case core::TwinStatus::kPaused:
           ++f.twins.paused;
@@ -501,9 +506,9 @@ ScrapeFigures TwinRegistry::Scrape() {
   f.sim_load_limit = options_.max_sim_load;
   f.tick_cost_rk4_s = scheduler_.costs().TickCostNs(core::IntegratorKind::kRk4) * 1e-9;
   f.tick_cost_cvode_s = scheduler_.costs().TickCostNs(core::IntegratorKind::kCvode) * 1e-9;
-  if (f.twins.running) {
+  if (paced) {
     f.real_time_factor_min = rtf_min;
-    f.real_time_factor_mean = rtf_sum / static_cast<double>(f.twins.running);
+    f.real_time_factor_mean = rtf_sum / static_cast<double>(paced);
   }
   return f;
 }
