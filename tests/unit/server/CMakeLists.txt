@@ -5,7 +5,7 @@ shiptwin_add_gtest(server_tests
   SOURCES config_test.cpp history_ring_test.cpp stream_sink_test.cpp prometheus_test.cpp
           router_test.cpp scheduler_test.cpp logging_test.cpp http_policy_test.cpp
           registry_limits_test.cpp router_hostile_test.cpp twin_entry_test.cpp
-          snapshotter_test.cpp
+          snapshotter_test.cpp measured_test.cpp
   LIBS shiptwin_server_lib shiptwin_hostile_inputs
   LABELS unit server)
 
@@ -23,6 +23,7 @@ add_library(shiptwin_server_faults STATIC
   ${PROJECT_SOURCE_DIR}/server/scheduler.cpp
   ${PROJECT_SOURCE_DIR}/server/twin_registry.cpp
   ${PROJECT_SOURCE_DIR}/server/twin_entry.cpp
+  ${PROJECT_SOURCE_DIR}/server/measured.cpp
   ${PROJECT_SOURCE_DIR}/server/history_ring.cpp
   ${PROJECT_SOURCE_DIR}/server/stream_sink.cpp
   ${PROJECT_SOURCE_DIR}/server/prometheus.cpp
