@@ -268,10 +268,11 @@ const ConfigTable& TwinConfigTable() {
   return table;
 }
 
+// The measurement item's rows, built by the configuration's wire rule from a default
+// core::Measurement (the builder's leaves are not needed: the parsers bind the items).
 struct MeasurementTable {
   std::vector<FieldSpec> rows;
-  std::vector<MeasurementLeaf> leaves;
-  ConfigTable scratch;  // the builder's rows, leaves and text
+  ConfigTable scratch;  // the builder's rows and the text they point into
 };
 
 const MeasurementTable& MeasurementItemTable() {
@@ -285,10 +286,6 @@ const MeasurementTable& MeasurementItemTable() {
       row.default_json = {};  // absent = not measured (the initialiser is NaN)
       row.default_note = {};
       row.required = row.pointer == "/t_s";
-    }
-    for (size_t i = 0; i < t.rows.size(); ++i) {
-      const ConfigLeaf& leaf = t.scratch.leaves[i];
-      t.leaves.push_back({&t.rows[i], leaf.kind == LeafKind::kDegrees, leaf.offset});
     }
     return t;
   }();
@@ -412,19 +409,6 @@ void ConfigLeaf::Set(core::TwinConfig& config, const json& value) const {
 }
 
 std::span<const FieldSpec> MeasurementItemFields() { return MeasurementItemTable().rows; }
-
-std::span<const MeasurementLeaf> MeasurementItemLeaves() { return MeasurementItemTable().leaves; }
-
-double MeasurementLeaf::Get(const core::Measurement& m) const {
-  double v = 0;
-  std::memcpy(&v, reinterpret_cast<const char*>(&m) + offset, sizeof v);
-  return degrees ? RadToDeg(v) : v;
-}
-
-void MeasurementLeaf::Set(core::Measurement& m, double wire_value) const {
-  const double v = degrees ? DegToRad(wire_value) : wire_value;
-  std::memcpy(reinterpret_cast<char*>(&m) + offset, &v, sizeof v);
-}
 
 std::span<const FieldSpec> RuntimeChangeFields() {
   static const std::vector<FieldSpec> table = BuildRuntimeChange();

@@ -72,20 +72,10 @@ std::span<const ConfigLeaf> TwinConfigLeaves();  // in row order
 const ConfigLeaf* FindLeaf(std::string_view pointer);
 // One measurement item ({"t_s", "phi_deg", ...}: POST /twins/{id}/measurements, the stream's
 // measure op, the CSV columns), derived from core::Measurement::Visit by the same wire rule:
-// t_s required, every channel optional (absent = not measured), no defaults.
+// t_s required, every channel optional (absent = not measured), no defaults. The OpenAPI
+// document's MeasurementItem (the parsers read items through api/measurements.h, from the same
+// list; a test checks the two agree).
 std::span<const FieldSpec> MeasurementItemFields();
-// Where each row of MeasurementItemFields() lives in a core::Measurement (kind kNumber or
-// kDegrees; Get and Set take the Measurement through the same offsets).
-struct MeasurementLeaf {
-  const FieldSpec* row = nullptr;
-  bool degrees = false;
-  size_t offset = 0;
-  double Get(const core::Measurement& m) const;             // wire units
-  void Set(core::Measurement& m, double wire_value) const;  // from wire units
-};
-std::span<const MeasurementLeaf> MeasurementItemLeaves();  // in row order
-// The most items one JSON body or measure op may carry.
-inline constexpr size_t kMaxMeasurementItems = 10000;
 
 // POST /twins/{id}/forecast body; `changes` has the RuntimeChange shape (RuntimeChangeFields).
 std::span<const FieldSpec> ForecastFields();

@@ -47,8 +47,8 @@ std::vector<MeasurementField> BuildFields() {
     f.name = WireNameOf(info, f.degrees);
     f.info = info;
     f.offset = static_cast<size_t>(reinterpret_cast<const char*>(&member) - base);
-    f.wire_min = f.degrees ? RadToDeg(info.min) : info.min;
-    f.wire_max = f.degrees ? RadToDeg(info.max) : info.max;
+    f.wire_min = f.degrees ? WireDegrees(info.min) : info.min;  // exact: -60 deg, not -59.99...
+    f.wire_max = f.degrees ? WireDegrees(info.max) : info.max;
     out.push_back(std::move(f));
   });
   return out;

@@ -3,6 +3,7 @@
 #include <string>
 
 #include "api/config_schema.h"
+#include "api/measurements.h"
 #include "api/problem.h"
 #include "api/routes.h"
 #include "api/twin_codec.h"
@@ -171,10 +172,8 @@ json TelemetryProps(bool frame) {
             {"format", "int64"},
             {"description", "Wall-clock time of the tick. Unit: ns since the Unix epoch."}};
       }
-    } else {
-      for (const WireField& f : TelemetrySampleFields()) {
-        if (f.name == name) props[name] = NumberProp(name, std::string(f.description) + ".");
-      }
+    } else if (f != nullptr) {
+      props[name] = NumberProp(name, std::string(f->description) + ".");
     }
   }
   return props;

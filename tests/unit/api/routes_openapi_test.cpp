@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "api/config_schema.h"
+#include "api/measurements.h"
 #include "api/openapi.h"
 #include "api/routes.h"
 #include "api/views.h"
@@ -310,6 +311,17 @@ TEST(OpenApi, MeasurementsRouteAndSchemas) {
   EXPECT_EQ(item_names,
             (std::set<std::string>{"/t_s", "/phi_deg", "/p_deg_s", "/r_deg_s", "/psi_deg",
                                    "/delta_deg", "/fin_angle_deg", "/fin_force_n", "/speed_mps"}));
+  // The document's item is the parsers' (api/measurements.h): the same names and wire ranges.
+  ASSERT_EQ(MeasurementItemFields().size(), MeasurementFields().size());
+  for (size_t i = 0; i < MeasurementFields().size(); ++i) {
+    const FieldSpec& row = MeasurementItemFields()[i];
+    const MeasurementField& parsed = MeasurementFields()[i];
+    EXPECT_EQ(row.pointer, "/" + parsed.name);
+    ASSERT_TRUE(row.min && row.max) << row.pointer;
+    EXPECT_EQ(*row.min, parsed.wire_min) << row.pointer;
+    EXPECT_EQ(*row.max, parsed.wire_max) << row.pointer;
+    EXPECT_EQ(row.unit == "deg" || row.unit == "deg/s", parsed.degrees) << row.pointer;
+  }
   EXPECT_EQ(schemas["MeasurementItem"]["required"], json::array({"t_s"}));
   EXPECT_EQ(schemas["MeasurementItem"]["additionalProperties"], false);
   EXPECT_EQ(schemas["MeasurementItem"]["properties"]["phi_deg"]["maximum"], 60.0);
