@@ -261,7 +261,8 @@ void AppendMetricsJson(std::string& out, const core::MetricsReport& report,
 }
 
 void AppendTwinViewJson(std::string& out, const TwinSpec& identity, const core::Twin& twin,
-                        bool include_state, std::span<const JsonMember> extra) {
+                        bool include_state, std::span<const JsonMember> extra,
+                        const EstimateClock* clock) {
   out += "{\"id\":";
   AppendJsonString(out, identity.id);
   out += ",\"name\":";
@@ -281,15 +282,20 @@ void AppendTwinViewJson(std::string& out, const TwinSpec& identity, const core::
   AppendLimitsJson(out, twin);
   out += ",\"sea_effective\":";
   AppendSeaEffectiveJson(out, twin);
+  if (twin.measured()) {
+    out += ",\"estimate\":";
+    AppendEstimateJson(out, twin.state().estimator, twin.time_origin_s(), twin.wave_filter(),
+                       clock != nullptr ? *clock : EstimateClock{});
+  }
   AppendJsonMembers(out, extra);
   out.push_back('}');
 }
 
 std::string TwinViewText(const TwinSpec& identity, const core::Twin& twin, bool include_state,
-                         std::span<const JsonMember> extra) {
+                         std::span<const JsonMember> extra, const EstimateClock* clock) {
   std::string out;
   out.reserve(3072);
-  AppendTwinViewJson(out, identity, twin, include_state, extra);
+  AppendTwinViewJson(out, identity, twin, include_state, extra, clock);
   return out;
 }
 

@@ -84,10 +84,15 @@ void AppendMetricsJson(std::string& out, const core::MetricsReport& report,
 //  "sea_effective", ...extra}: `config` is the twin's current effective configuration with the
 // identity's id and name; `limits` the effective actuator limits in wire units; `sea_effective`
 // the sea in use. `extra` members (each value JSON text, keys not the view's) come last.
+// A measured twin's view adds "estimate" (AppendEstimateJson) after sea_effective, with the
+// server's `clock`.
+struct EstimateClock;
 void AppendTwinViewJson(std::string& out, const TwinSpec& identity, const core::Twin& twin,
-                        bool include_state, std::span<const JsonMember> extra = {});
+                        bool include_state, std::span<const JsonMember> extra = {},
+                        const EstimateClock* clock = nullptr);
 std::string TwinViewText(const TwinSpec& identity, const core::Twin& twin, bool include_state,
-                         std::span<const JsonMember> extra = {});
+                         std::span<const JsonMember> extra = {},
+                         const EstimateClock* clock = nullptr);
 const char* StatusWire(core::TwinStatus status);  // "running" | "paused" | "faulted"
 
 // What the server knows of a measured twin's feed and core does not (it has no clock).
@@ -111,7 +116,8 @@ void AppendEstimateJson(std::string& out, const core::EstimatorState& estimate, 
 
 // The answer to a batch of measurements: the 202 body of POST /twins/{id}/measurements
 // {"accepted", "rejected": [{"index", "pointer", "reason", "detail"}], "ignored", "t_s",
-// "tracking"}, and with `message` the stream's {"type": "measure_ack", ...the same}.
+// "tracking"}, and with `message` the stream's {"type": "measure_ack", ...the same}
+// (the OpenAPI document requires all but `ignored`).
 // `rejected` is any range of items with index, pointer, reason and detail members (the
 // parsers' MeasurementRejection, api/measurements.h, with the twin's own rejections).
 void AppendMeasureRejectionJson(std::string& out, size_t index, std::string_view pointer,

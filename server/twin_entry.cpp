@@ -150,7 +150,8 @@ void AppendTwinView(std::string& out, const ViewCapture& capture, bool include_s
   std::vector<api::JsonMember> members{{"real_time_factor", rtf},
                                        {"tick_lateness_max_s", lateness}};
   members.insert(members.end(), extra.begin(), extra.end());
-  api::AppendTwinViewJson(out, capture.identity, capture.twin, include_state, members);
+  const api::EstimateClock clock{capture.clock_offset_s, capture.last_item_age_s};
+  api::AppendTwinViewJson(out, capture.identity, capture.twin, include_state, members, &clock);
 }
 
 std::string TwinViewText(const ViewCapture& capture, bool include_state,

@@ -31,9 +31,9 @@ FIELDS = ["t_s", "phi_deg", "p_deg_s", "psi_deg", "r_deg_s", "v_mps", "psi_d_deg
 # JSON telemetry fields added after shiptwin.bin.v1 was frozen (the binary frame omits them).
 LATER_JSON = ["rot_deg_s", "u_mps", "lat_deg", "lon_deg", "cog_deg", "sog_mps",
               # a measured twin's estimator (docs/api.md "Telemetry of a measured twin")
-              "tracking", "nis", "nis_dof", "sd_v_mps", "sd_p_deg_s", "sd_r_deg_s",
-              "sd_phi_deg", "sd_psi_deg", "phi_meas_deg", "psi_meas_deg",
-              "advised_delta_deg", "advised_fin_force_n"]
+              "nis", "sd_v_mps", "sd_p_deg_s", "sd_r_deg_s", "sd_phi_deg", "sd_psi_deg",
+              "phi_meas_deg", "psi_meas_deg", "advised_delta_deg", "advised_fin_force_n",
+              "nis_dof", "tracking"]
 STATUS = {0: "running", 1: "paused", 2: "faulted"}
 
 
