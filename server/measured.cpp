@@ -5,6 +5,7 @@
 #include <exception>
 
 #include "api/json_text.h"
+#include "api/views.h"
 #include "server/prometheus.h"
 #include "server/twin_entry.h"
 
@@ -16,35 +17,6 @@ constexpr double kBucketS = kClockOffsetWindowS / ClockOffset::kBuckets;
 void SortByIndex(std::vector<api::MeasurementRejection>& rejected) {
   std::stable_sort(rejected.begin(), rejected.end(),
                    [](const auto& a, const auto& b) { return a.index < b.index; });
-}
-
-void AppendRejections(std::string& out, const std::vector<api::MeasurementRejection>& rejected) {
-  out += '[';
-  for (size_t i = 0; i < rejected.size(); ++i) {
-    const api::MeasurementRejection& r = rejected[i];
-    if (i) out += ',';
-    out += "{\"index\":";
-    api::AppendJsonInteger(out, r.index);
-    out += ",\"pointer\":";
-    api::AppendJsonString(out, r.pointer);
-    out += ",\"reason\":";
-    api::AppendJsonString(out, r.reason);
-    out += ",\"detail\":";
-    api::AppendJsonString(out, r.detail);
-    out += '}';
-  }
-  out += ']';
-}
-
-void AppendAckFields(std::string& out, const MeasureOutcome& o) {
-  out += "\"accepted\":";
-  api::AppendJsonInteger(out, o.accepted);
-  out += ",\"rejected\":";
-  AppendRejections(out, o.rejected);
-  out += ",\"t_s\":";
-  api::AppendJsonNumber(out, o.t_s);
-  out += ",\"tracking\":";
-  api::AppendJsonString(out, core::kTrackingStatusNames[static_cast<size_t>(o.tracking)]);
 }
 
 std::string_view RejectName(core::MeasureReject r) {
@@ -174,17 +146,15 @@ void CheckMeasuredTwin(TwinEntry& e, FeedHub* feeds, int64_t now, ServerMetrics&
   if (quiet_s > e.twin.config().sensors.stale_after_s) MarkStale(e, metrics);
 }
 
-std::string MeasureAckBody(const MeasureOutcome& outcome) {
-  std::string out = "{";
-  AppendAckFields(out, outcome);
-  out += '}';
+std::string MeasureAckBody(const MeasureOutcome& o) {
+  std::string out;
+  api::AppendMeasureAckJson(out, o.accepted, o.rejected, o.ignored, o.t_s, o.tracking, false);
   return out;
 }
 
-std::string MeasureAckMessage(const MeasureOutcome& outcome) {
-  std::string out = "{\"type\":\"measure_ack\",";
-  AppendAckFields(out, outcome);
-  out += '}';
+std::string MeasureAckMessage(const MeasureOutcome& o) {
+  std::string out;
+  api::AppendMeasureAckJson(out, o.accepted, o.rejected, o.ignored, o.t_s, o.tracking, true);
   return out;
 }
 

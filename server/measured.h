@@ -78,7 +78,8 @@ struct MeasuredLink {
 struct MeasureOutcome {
   size_t accepted = 0;
   std::vector<api::MeasurementRejection> rejected;  // parser's and twin-level, by index
-  double t_s = 0;                                   // twin time after the batch
+  size_t ignored = 0;  // the parser's: NMEA sentences and Signal K paths with no channel
+  double t_s = 0;      // twin time after the batch
   core::TrackingStatus tracking = core::TrackingStatus::kNone;
 };
 

@@ -811,6 +811,7 @@ HttpResponse Router::Measurements(const std::string& id, const HttpRequest& requ
   if (!parsed) return ProblemResponse(parsed.problem());
   MeasureOutcome outcome;
   outcome.rejected = std::move(parsed->rejected);
+  outcome.ignored = parsed->ignored;
   const size_t items = parsed->items.size();
   const bool found = ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
     problem = refusal(e);

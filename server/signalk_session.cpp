@@ -537,6 +537,7 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
     if (!parsed) return Answer({400, parsed.problem().detail, {}});
     MeasureOutcome outcome;
     outcome.rejected = std::move(parsed->rejected);
+    outcome.ignored = parsed->ignored;
     const size_t n = parsed->items.size();
     if (!refused) {
       const bool found = state_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {

@@ -133,7 +133,7 @@ ViewCapture CaptureView(const TwinEntry& entry) {
   ViewCapture c{entry.identity, entry.twin, entry.Runnable() ? entry.real_time_factor : 0.0,
                 entry.tick_lateness_max_s};
   if (entry.twin.measured()) {
-    c.clock_offset_s = entry.measured.clock.offset_s();
+    if (entry.measured.clock.known()) c.clock_offset_s = entry.measured.clock.offset_s();
     if (entry.measured.last_item_unix_ns != 0) {
       c.last_item_age_s =
           std::max(0.0, static_cast<double>(WallNowNs() - entry.measured.last_item_unix_ns) * 1e-9);
@@ -149,6 +149,15 @@ void AppendTwinView(std::string& out, const ViewCapture& capture, bool include_s
   api::AppendJsonNumber(lateness, capture.tick_lateness_max_s);
   std::vector<api::JsonMember> members{{"real_time_factor", rtf},
                                        {"tick_lateness_max_s", lateness}};
+  // A measured twin's estimate, with what the server knows of its feed (its clock).
+  std::string estimate;
+  if (capture.twin.measured()) {
+    const core::Twin& twin = capture.twin;
+    api::AppendEstimateJson(estimate, twin.state().estimator, twin.time_origin_s(),
+                            twin.estimator_model().waves,
+                            {capture.clock_offset_s, capture.last_item_age_s});
+    members.push_back({"estimate", estimate});
+  }
   members.insert(members.end(), extra.begin(), extra.end());
   api::AppendTwinViewJson(out, capture.identity, capture.twin, include_state, members);
 }

@@ -120,9 +120,9 @@ struct ViewCapture {
   core::Twin twin;
   double real_time_factor = 0;  // 0 unless running
   double tick_lateness_max_s = 0;
-  // Measured twins: the server's clock offset estimate and the age of the last applied item
-  // (NaN when none has been applied since this server started).
-  double clock_offset_s = 0;
+  // Measured twins: the server's clock offset estimate (NaN until a timed item came) and the age
+  // of the last applied item (NaN when none has been applied since this server started).
+  double clock_offset_s = std::numeric_limits<double>::quiet_NaN();
   double last_item_age_s = std::numeric_limits<double>::quiet_NaN();
 };
 ViewCapture CaptureView(const TwinEntry& entry);

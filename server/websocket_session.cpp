@@ -388,6 +388,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
     if (!parsed) return Error(parsed.problem());
     MeasureOutcome outcome;
     outcome.rejected = std::move(parsed->rejected);
+    outcome.ignored = parsed->ignored;
     std::optional<api::Problem> problem;
     const size_t n = parsed->items.size();
     std::string_view reason;
