@@ -172,8 +172,9 @@ json TelemetryProps(bool frame) {
             {"description", "Wall-clock time of the tick. Unit: ns since the Unix epoch."}};
       }
     } else {
-      for (const WireField& f : TelemetrySampleFields()) {
-        if (f.name == name) props[name] = NumberProp(name, std::string(f.description) + ".");
+      for (const WireField& field : TelemetrySampleFields()) {
+        if (field.name == name)
+          props[name] = NumberProp(name, std::string(field.description) + ".");
       }
     }
   }
