@@ -84,8 +84,7 @@ struct MeasurementLeaf {
   void Set(core::Measurement& m, double wire_value) const;  // from wire units
 };
 std::span<const MeasurementLeaf> MeasurementItemLeaves();  // in row order
-// The most items one JSON body or measure op may carry.
-inline constexpr size_t kMaxMeasurementItems = 10000;
+// The most items one JSON body or measure op may carry: kMaxMeasurementItems (api/measurements.h).
 
 // POST /twins/{id}/forecast body; `changes` has the RuntimeChange shape (RuntimeChangeFields).
 std::span<const FieldSpec> ForecastFields();

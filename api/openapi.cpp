@@ -3,6 +3,7 @@
 #include <string>
 
 #include "api/config_schema.h"
+#include "api/measurements.h"
 #include "api/problem.h"
 #include "api/routes.h"
 #include "api/twin_codec.h"

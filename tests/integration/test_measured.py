@@ -205,8 +205,8 @@ class Measured(unittest.TestCase):
                                       {"Content-Type": "application/json"})
         self.assertEqual(status, 404)
         # A batch that is not a batch is refused whole.
-        for body in ("{", json.dumps({"items": 3}), json.dumps([item(1)])):
-            self.post(tid, body, expect=400 if body == "{" else 422)
+        for body in ("{", json.dumps({"items": 3}), json.dumps([item(1)]), ""):
+            self.post(tid, body, expect=400)
         # feed_from: a simulated source of this server only; never itself, never a measured twin.
         for feed in ("nobody", tid):
             status, _, body = self.s.request(
@@ -241,7 +241,8 @@ class Measured(unittest.TestCase):
                 return ack
         ack = run(go())
         self.assertEqual(ack["accepted"], 2)
-        self.assertEqual([(r["index"], r["reason"]) for r in ack["rejected"]], [(2, "duplicate")])
+        self.assertEqual([(r["index"], r["reason"]) for r in ack["rejected"]],
+                         [(2, "out_of_order")])
         self.assertTrue(ack["rejected"][0]["pointer"].startswith("/items/2"))
         self.assertAlmostEqual(ack["t_s"], 0.1, places=6)
         self.assertGreaterEqual(metric(self.s, "shiptwin_measurements_accepted_total",
