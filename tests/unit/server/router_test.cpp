@@ -131,6 +131,8 @@ std::string HandlerMark(api::RouteId id) {
       return "\"setpoint_changed\"";
     case RouteId::kGetTwinMetrics:
       return "\"since_reset\"";
+    case RouteId::kPostMeasurements:
+      return "\"accepted\":1,\"rejected\":[]";
     case RouteId::kStreamTwin:
     case RouteId::kStreamFleet:
       return "WebSocket endpoint";
@@ -178,11 +180,14 @@ std::string HandlerMark(api::RouteId id) {
 TEST_F(RouterTest, EveryRouteOfTheTableIsDispatched) {
   const std::string id = Create({{"name", "probe"}});
   const std::string doomed = Create({{"name", "the DELETE row's"}});
+  const std::string ship = Create({{"name", "measured"}, {"source", "measured"}});
   Advance(id, 10);
   std::vector<api::RouteId> dispatched;
   for (const api::Route& route : api::Routes()) {
     std::string path(route.path);
-    const std::string& twin = route.id == api::RouteId::kDeleteTwin ? doomed : id;
+    const std::string& twin = route.id == api::RouteId::kDeleteTwin         ? doomed
+                              : route.id == api::RouteId::kPostMeasurements ? ship
+                                                                            : id;
     if (auto p = path.find("{id}"); p != std::string::npos) path.replace(p, 4, twin);
     if (auto p = path.find("{vessel}"); p != std::string::npos) {
       path.replace(p, 8, api::signalk::VesselUrn(twin));
@@ -197,6 +202,9 @@ TEST_F(RouterTest, EveryRouteOfTheTableIsDispatched) {
     if (route.id == api::RouteId::kSetController) body = R"({"mode":"off"})";
     if (route.id == api::RouteId::kPatchTwin) body = R"({"name":"x"})";
     if (route.id == api::RouteId::kForkTwin) body = R"({"id":"forked"})";
+    if (route.id == api::RouteId::kPostMeasurements) {
+      body = R"({"items":[{"t_s":1,"phi_deg":0.5}]})";
+    }
     if (route.id == api::RouteId::kPutTwin) {
       path = "/api/v1/twins/put-" + std::to_string(&route - api::Routes().data());
       body = "{}";  // PUT takes a body (the routes table says it is required)
@@ -218,9 +226,9 @@ TEST_F(RouterTest, EveryRouteOfTheTableIsDispatched) {
         << route.path << ": " << res.body.substr(0, 300);
     dispatched.push_back(route.id);
   }
-  // Every row was visited, each once (36 routes today).
+  // Every row was visited, each once (37 routes today).
   ASSERT_EQ(dispatched.size(), api::Routes().size());
-  EXPECT_EQ(dispatched.size(), 36u);
+  EXPECT_EQ(dispatched.size(), 37u);
   for (size_t i = 0; i < dispatched.size(); ++i) {
     EXPECT_EQ(std::count(dispatched.begin(), dispatched.end(), dispatched[i]), 1) << i;
   }
