@@ -372,7 +372,10 @@ class Hostile(unittest.TestCase):
         answers, meta = run(go(), 120)
         refused = list(answers.values())
         self.assertEqual(len(refused), len({m[:40] for m in messages}))
-        self.assertTrue(all(st in (400, 405) for st in refused), answers)
+        # A delta is a measurement for the vessel its context names: with no such vessel (this
+        # server has no demo twin, so no self) it is 404; nothing else may be applied.
+        self.assertTrue(all(st in (400, 405) or (st == 404 and '"updates"' in m)
+                            for m, st in answers.items()), answers)
         self.assertIn("updates", meta)
         for st in refused:
             self.by_status[f"signalk ws {st}"] = self.by_status.get(f"signalk ws {st}", 0) + 1
