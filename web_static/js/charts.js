@@ -1,12 +1,21 @@
 // The live charts, all drawn by uPlot (vendor/uPlot.iife.min.js, pinned in package.json).
 // This module only configures uPlot and hands it columns from the TelemetryBuffer; limits are
 // ordinary dashed series at the actuator limits. x = simulated time t_s, shown as min:s.
+// A measured twin's charts add the measured roll and heading (dots) over the estimate with the
+// estimate's ±2 sd band, and the controller's advice beside the measured rudder and fin; those
+// series are hidden for a simulated twin (setMeasured).
+
+import { BAND_SD, alignTurns, bandColumns } from './measured.js';
 
 const C = {
   axis: '#7f98b2', grid: '#172c42',
   ship: '#4fd1ff', shadow: '#ffb347', setpoint: '#ff5fa2',
   rudder: '#3ddc97', fin: '#b78cff', cmd: '#5d7894', limit: '#ff5d5d', eta: '#ffd84d',
+  meas: '#f4f7fb', band: 'rgba(79, 209, 255, 0.16)', bandEdge: 'rgba(79, 209, 255, 0.35)', advised: '#ffd84d',
 };
+// Measured values as dots, no line: they are samples, the estimate is the line through them.
+const dots = { paths: () => null, points: { show: true, size: 3, width: 0, fill: C.meas, stroke: C.meas } };
+const edge = { stroke: C.bandEdge, width: 0.6 };
 const REDRAW_MIN_MS = 80;   // at most ~12 redraws per second, whatever the frame rate
 
 export function fmtClock(t) {
@@ -44,26 +53,30 @@ const SPECS = {
     series: [
       { label: 'φ controlled', stroke: C.ship, width: 1.6 },
       { label: 'φ uncontrolled shadow', stroke: C.shadow, width: 1.2, dash: [5, 3] },
+      { label: 'φ measured', stroke: C.meas, measured: true, ...dots },
+      { label: `φ + ${BAND_SD} sd`, measured: true, ...edge },
+      { label: `φ − ${BAND_SD} sd`, measured: true, ...edge },
     ],
+    bands: [{ series: [4, 5], fill: C.band }],
     y: symmetric(1), yLabel: '°',
-    columns: b => [b.cols.phi_deg, b.cols.phi_shadow_deg],
+    columns: b => [b.cols.phi_deg, b.cols.phi_shadow_deg, b.cols.phi_meas_deg, ...bandColumns(b.cols.phi_deg, b.cols.sd_phi_deg)],
   },
   yaw: {
     height: 115,
     series: [
       { label: 'ψ heading', stroke: C.ship, width: 1.6 },
       { label: 'ψd setpoint (from the server)', stroke: C.setpoint, width: 1.4, dash: [6, 4] },
+      { label: 'ψ measured', stroke: C.meas, measured: true, ...dots },
+      { label: `ψ + ${BAND_SD} sd`, measured: true, ...edge },
+      { label: `ψ − ${BAND_SD} sd`, measured: true, ...edge },
     ],
+    bands: [{ series: [4, 5], fill: C.band }],
     y: padded(4), yLabel: '°',
-    // psi is unwrapped; psi_d is drawn at the turn (multiple of 360°) nearest to psi.
+    // psi is unwrapped; psi_d and the measured heading are drawn at the turn (multiple of 360°)
+    // nearest to psi.
     columns: b => {
-      const psi = b.cols.psi_deg, sp = b.cols.psi_d_deg;
-      const out = new Array(sp.length);
-      for (let i = 0; i < sp.length; i++) {
-        const v = sp[i], p = psi[i];
-        out[i] = v === null || p === null ? v : v + 360 * Math.round((p - v) / 360);
-      }
-      return [psi, out];
+      const psi = b.cols.psi_deg;
+      return [psi, alignTurns(b.cols.psi_d_deg, psi), alignTurns(b.cols.psi_meas_deg, psi), ...bandColumns(psi, b.cols.sd_psi_deg)];
     },
   },
   rudder: {
@@ -73,10 +86,12 @@ const SPECS = {
       { label: 'δ cmd', stroke: C.cmd, width: 1 },
       { label: 'limit', stroke: C.limit, width: 1, dash: [4, 4] },
       { label: '−limit', stroke: C.limit, width: 1, dash: [4, 4] },
+      { label: 'δ advised', stroke: C.advised, width: 1.2, dash: [3, 2], measured: true },
     ],
     y: symmetric(1), yLabel: '°',
     columns: (b, lim) => [b.cols.delta_deg, b.cols.delta_cmd_deg,
-      constant(b.length, lim.rudderMaxDeg), constant(b.length, lim.rudderMaxDeg === null ? null : -lim.rudderMaxDeg)],
+      constant(b.length, lim.rudderMaxDeg), constant(b.length, lim.rudderMaxDeg === null ? null : -lim.rudderMaxDeg),
+      b.cols.advised_delta_deg],
   },
   fin: {
     height: 105,
@@ -85,12 +100,14 @@ const SPECS = {
       { label: 'cmd', stroke: C.cmd, width: 1 },
       { label: 'limit', stroke: C.limit, width: 1, dash: [4, 4] },
       { label: '−limit', stroke: C.limit, width: 1, dash: [4, 4] },
+      { label: 'advised', stroke: C.advised, width: 1.2, dash: [3, 2], measured: true },
     ],
     y: symmetric(1), yLabel: 'kN',
     columns: (b, lim) => {
       const kn = col => col.map(v => (v === null ? null : v / 1000));
       const l = lim.finMaxN === null ? null : lim.finMaxN / 1000;
-      return [kn(b.cols.fin_force_n), kn(b.cols.fin_force_cmd_n), constant(b.length, l), constant(b.length, l === null ? null : -l)];
+      return [kn(b.cols.fin_force_n), kn(b.cols.fin_force_cmd_n), constant(b.length, l), constant(b.length, l === null ? null : -l),
+        kn(b.cols.advised_fin_force_n)];
     },
   },
   eta: {
@@ -101,6 +118,14 @@ const SPECS = {
   },
 };
 
+// The captions of a measured twin's charts (a simulated twin's are the page's own, index.html).
+const MEASURED_CAPTIONS = {
+  roll: `Roll φ (°): the estimate (line, ±${BAND_SD} sd band) over the measured roll (dots); the shadow is the estimated ship without stabiliser`,
+  yaw: `Heading ψ (°): the estimate (±${BAND_SD} sd band) over the measured heading (dots), and the setpoint ψd`,
+  rudder: 'Rudder δ (°): measured, the servo command, and the controller\'s advice, with its limits',
+  fin: 'Fin force (kN): measured (or estimated), the command, and the controller\'s advice, with its limits',
+};
+
 function constant(n, v) { return new Array(n).fill(v); }
 
 export class Charts {
@@ -108,13 +133,17 @@ export class Charts {
   constructor(figures) {
     if (typeof window.uPlot !== 'function') throw new Error('uPlot did not load (vendor/uPlot.iife.min.js)');
     this.windowS = 60;
+    this.measured = false;
     this.limits = { rudderMaxDeg: null, finMaxN: null };
     this.buffer = null;
     this.plots = {};
+    this.captions = {};
     this.lastDraw = 0;
     this.pending = false;
     for (const [name, spec] of Object.entries(SPECS)) {
       const el = figures[name];
+      const cap = el.querySelector('figcaption');
+      if (cap) this.captions[name] = { el: cap, simulated: cap.textContent };
       const opts = {
         width: Math.max(200, el.clientWidth),
         height: spec.height,
@@ -124,7 +153,8 @@ export class Charts {
         scales: { x: { time: false, range: () => this.xRange() }, y: { range: spec.y } },
         axes: axes(spec.yLabel, spec.yValues),
         series: [{ label: 't', value: (u, v) => fmtClock(v) },
-          ...spec.series.map(s => ({ spanGaps: false, points: { show: false }, ...s }))],
+          ...spec.series.map(({ measured, ...s }) => ({ spanGaps: false, points: { show: false }, ...s, show: !measured }))],
+        bands: (spec.bands || []).map(b => ({ ...b })),
       };
       const empty = [[], ...spec.series.map(() => [])];
       this.plots[name] = new window.uPlot(opts, empty, el);
@@ -148,6 +178,17 @@ export class Charts {
   }
 
   setWindow(seconds) { this.windowS = seconds; this.requestDraw(true); }
+  // Shows the measured twin's series (measured values, ±2 sd bands, advice) or hides them.
+  setMeasured(on) {
+    if (this.measured === on) return;
+    this.measured = on;
+    for (const [name, spec] of Object.entries(SPECS)) {
+      spec.series.forEach((s, i) => { if (s.measured) this.plots[name].setSeries(i + 1, { show: on }); });
+      const cap = this.captions[name];
+      if (cap) cap.el.textContent = on && MEASURED_CAPTIONS[name] ? MEASURED_CAPTIONS[name] : cap.simulated;
+    }
+    this.requestDraw(true);
+  }
   setLimits(l) { this.limits = { ...this.limits, ...l }; this.requestDraw(true); }
   attach(buffer) { this.buffer = buffer; this.requestDraw(true); }
 
@@ -176,5 +217,11 @@ export class Charts {
   data(name) {
     const p = this.plots[name];
     return p ? p.data.map(col => Array.from(col)) : null;
+  }
+
+  // The labels of a chart's series and whether each is shown (the end-to-end test).
+  seriesOf(name) {
+    const p = this.plots[name];
+    return p ? p.series.slice(1).map(s => ({ label: s.label, show: s.show })) : null;
   }
 }

@@ -5,8 +5,9 @@
 import { api, wsUrl } from './api.js';
 import { ReconnectingSocket } from './socket.js';
 import { $, fmt, seaLabel, modeLabel, setText, say, armed, presetFor, presetLabel, short } from './format.js';
-import { applyNumberField, buildFields, firstInvalid, readFields } from './forms.js';
+import { applyNumberField, buildFields, fieldOf, firstInvalid, readFields, showSource } from './forms.js';
 import { checkNumber } from './schema.js';
+import { followRequest, isMeasured } from './measured.js';
 
 const FLEET_HZ = 2;
 const REFRESH_MS = 5000;
@@ -27,6 +28,7 @@ export class Fleet {
     this.refreshing = null;
     this.buildPresets();
     this.buildCustomForm();
+    $('b-follow').addEventListener('click', () => { const id = this.app.watchedId(); if (id) this.follow(id); });
     this.socket = new ReconnectingSocket(() => wsUrl('/api/v1/stream'), {
       onOpen: () => { this.subscribed.clear(); this.syncSubscriptions(); },
       onMessage: m => this.onMessage(m),
@@ -149,7 +151,8 @@ export class Fleet {
     if (!row || !t) return;
     const v = t.view, c = v.config, live = t.live;
     setText(row.cells.name, v.name);
-    row.cells.name.title = `${v.name} (${id})`;
+    row.cells.name.title = `${v.name} (${id})${isMeasured(v) ? `, a measured twin${v.config.feed_from ? ` following ${v.config.feed_from}` : ''}` : ''}`;
+    row.tr.classList.toggle('measured-twin', isMeasured(v));
     // χ now (sea_effective): in follows_heading it changes as the ship turns
     setText(row.cells.sea, `${seaLabel(c.sea, this.contract.seaStates)} ${fmt(v.sea_effective.encounter_angle_deg, 0, '°')}`);
     const sp = Number.isFinite(live.psi_d_deg) ? live.psi_d_deg : c.heading.setpoint_deg;
@@ -195,6 +198,20 @@ export class Fleet {
     } catch (e) {
       say(msg, `Fork failed: ${e.describe ? e.describe() : e}`);
     }
+  }
+
+  // Creates a measured twin that takes the twin `id` as its ship (the server's feed: its motion
+  // with sensor noise as the measurements) and watches it.
+  async follow(id) {
+    const t = this.twins.get(id);
+    const view = t ? t.view : (await api.getTwin(id)).data;
+    const names = this.contract.configFields().map(f => f.name);
+    const body = followRequest(view, {
+      nameMaxLength: this.contract.config('/name').maxLength,
+      seaFields: names.includes('sea') ? this.contract.configFields('/sea').map(f => f.name) : [],
+      hasSpeed: names.includes('speed_mps'),
+    });
+    return this.create(body);
   }
 
   async remove(id) {
@@ -262,6 +279,16 @@ export class Fleet {
       return sel;
     };
     this.customControls = buildFields($('custom-fields'), this.contract.configFields(), { idPrefix: 'c', special });
+    // Fields the document marks for one source (a measured twin's sensors, a simulated twin's
+    // vessel scale) are shown for that source only, following the form's own `source` list.
+    const sourceControl = this.customControls.find(el => el.dataset.pointer === '/source');
+    if (sourceControl) {
+      const field = fieldOf(sourceControl);
+      const apply = () => showSource($('custom-fields'), this.customControls,
+        sourceControl.value || (field.default !== undefined ? String(field.default) : 'simulated'));
+      sourceControl.addEventListener('change', apply);
+      apply();
+    }
     $('custom-form').addEventListener('submit', ev => {
       ev.preventDefault();
       const msg = $('create-msg');

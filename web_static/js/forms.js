@@ -6,7 +6,7 @@
 // remembers its field, so a form is read back with readFields() into a request body holding
 // only what the user filled in (the rest takes the server's defaults).
 
-import { checkNumber, checkString, numberInputAttributes, parseInput, rangeText, setAt } from './schema.js';
+import { checkNumber, checkString, forSource, numberInputAttributes, parseInput, rangeText, setAt } from './schema.js';
 
 const fieldOfControl = new WeakMap();
 
@@ -112,6 +112,7 @@ export function buildFields(box, fields, { idPrefix, special = () => null, onInp
       if (!field.fields || !field.fields.length) continue;
       const d = document.createElement('details');
       d.className = 'field-group';
+      if (field.sources) d.dataset.sources = field.sources.join(' ');
       const s = document.createElement('summary');
       s.textContent = field.name;
       s.title = titleOf(field);
@@ -131,6 +132,7 @@ export function buildFields(box, fields, { idPrefix, special = () => null, onInp
     l.htmlFor = id;
     l.textContent = labelText(field);
     l.title = titleOf(field);
+    if (field.sources) { l.dataset.sources = field.sources.join(' '); el.dataset.sources = l.dataset.sources; }
     if (onInput) el.addEventListener(el.tagName === 'SELECT' ? 'change' : 'input', () => onInput(el, field));
     box.append(l, el);
     made.push(el);
@@ -147,13 +149,25 @@ export function readFields(controls, { strip = '' } = {}) {
   const body = {};
   for (const el of controls) {
     const field = fieldOfControl.get(el);
-    if (!field) continue;
+    if (!field || el.disabled) continue;
     const v = parseInput(field, el.value);
     if (v === undefined) continue;
     const pointer = strip && el.dataset.pointer.startsWith(strip) ? el.dataset.pointer.slice(strip.length) : el.dataset.pointer;
     setAt(body, pointer, v);
   }
   return body;
+}
+
+// Shows the controls of fields a twin of `source` takes and hides (and disables, so readFields
+// leaves them out) those the document marks for another source (schema.js sourcesOf).
+export function showSource(box, controls, source) {
+  for (const el of box.querySelectorAll('[data-sources]')) {
+    el.classList.toggle('hidden', !el.dataset.sources.split(' ').includes(source));
+  }
+  for (const el of controls) {
+    const field = fieldOfControl.get(el);
+    if (field) el.disabled = !forSource(field, source);
+  }
 }
 
 // The first control that does not hold a valid value, with the browser's message, or null.

@@ -14,6 +14,7 @@ import { Forecast } from './forecast.js';
 import { ConnectPanel } from './interop.js';
 import { ContractLoader } from './contract.js';
 import { $, say, setText } from './format.js';
+import { canFollow } from './measured.js';
 
 const app = {
   sockets: { fleet: { state: 'idle' }, watch: { state: 'idle' } },
@@ -38,6 +39,8 @@ async function boot() {
   app.contractWait = null;
 
   // 2. everything else
+  const configNames = app.contract.configFields().map(f => f.name);
+  app.canFollow = canFollow(configNames, configNames.includes('source') ? app.contract.config('/source') : null);
   app.watch = new Watch(app, app.charts, app.instruments);
   app.controls = new Controls(app);
   app.forecast = new Forecast(app);
@@ -74,7 +77,7 @@ async function boot() {
     setText($('w-t'), '—');
     for (const id of ['r-rsr', 'r-rsr-rate', 'r-rms', 'r-max', 'r-ratelim', 'r-rt']) setText($(id), '—');
     setText($('rsr-now'), '');
-    for (const b of ['b-pause', 'b-resume', 'b-reset', 'b-fork', 'b-delete']) $(b).disabled = true;
+    for (const b of ['b-pause', 'b-resume', 'b-reset', 'b-fork', 'b-delete', 'b-follow']) $(b).disabled = true;
     history.replaceState(null, '', location.pathname);
     if (app.fleet) app.fleet.markWatched();
   };
@@ -110,6 +113,7 @@ async function boot() {
   // Test and debugging hook (read-only views of what the page shows).
   window.shiptwin = Object.freeze({
     chartData: name => app.charts.data(name),
+    chartSeries: name => app.charts.seriesOf(name),
     watchedId: () => app.watch.id,
     connection: () => $('conn-text').textContent,
   });

@@ -8,7 +8,11 @@
 // - numbers: `type` number / integer, `minimum` / `maximum`, and OpenAPI 3.0's boolean
 //   `exclusiveMinimum` / `exclusiveMaximum` (true: the bound itself is not allowed);
 // - `enum` (strings), `default`, `pattern`, `minLength` / `maxLength`;
-// - the unit in the description's sentence "Unit: <unit>." (api/openapi.cpp writes it there).
+// - the unit in the description's sentence "Unit: <unit>." (api/openapi.cpp writes it there);
+// - the twin sources a field belongs to (a field only a measured or only a simulated twin takes):
+//   the extension `x-shiptwin-source` ("measured", or a list), or the description's sentence
+//   "Measured twins only." / "Simulated twins only."; a field inside an object takes the
+//   object's. A field without either belongs to every source.
 
 // The value at a local reference "#/a/b" (JSON Pointer, RFC 6901).
 function lookup(doc, ref) {
@@ -61,6 +65,21 @@ export function summaryOf(description) {
   return (cut < 0 ? d : d.slice(0, cut)).trim();
 }
 
+// The sources a schema is marked for (["measured"]), or null when it is not marked.
+export function sourcesOf(schema) {
+  const s = schema || {};
+  const x = s['x-shiptwin-source'];
+  if (typeof x === 'string' && x) return [x];
+  if (Array.isArray(x) && x.length && x.every(v => typeof v === 'string')) return x.slice();
+  const m = /(?:^|\s)(\w+) twins only\.(?=\s|$)/.exec(s.description || '');
+  return m ? [m[1].toLowerCase()] : null;
+}
+
+// Whether a field is one a twin of `source` takes (unmarked fields: every source).
+export function forSource(field, source) {
+  return !field.sources || field.sources.includes(source);
+}
+
 function kindOf(s) {
   if (Array.isArray(s.enum)) return 'enum';
   if (s.type === 'object' || s.properties) return 'object';
@@ -72,8 +91,10 @@ function kindOf(s) {
 // {name, pointer, kind, min, max, minExclusive, maxExclusive, default, unit, description,
 //  summary, options (enum), pattern, minLength, maxLength, nullable, fields (objects)}
 // (bounds absent -> null).
-export function fieldOf(doc, name, schema, pointer = `/${name}`) {
+export function fieldOf(doc, name, schema, pointer = `/${name}`, inherited = null) {
   const s = resolve(doc, schema) || {};
+  // a property's own schema may carry the mark beside a $ref
+  const sources = sourcesOf(schema && schema.$ref ? { ...s, ...schema } : s) || inherited;
   const kind = kindOf(s);
   const numeric = kind === 'number' || kind === 'integer';
   const f = {
@@ -93,22 +114,27 @@ export function fieldOf(doc, name, schema, pointer = `/${name}`) {
     minLength: Number.isInteger(s.minLength) ? s.minLength : null,
     maxLength: Number.isInteger(s.maxLength) ? s.maxLength : null,
     nullable: s.nullable === true,
+    sources,
     fields: null,
   };
-  if (kind === 'object') f.fields = fieldsOf(doc, s, pointer);
+  if (kind === 'object') f.fields = fieldsOf(doc, s, pointer, sources);
   return f;
 }
 
 // The properties of an object schema as fields, in the document's order.
-export function fieldsOf(doc, objectSchema, pointer = '') {
+export function fieldsOf(doc, objectSchema, pointer = '', inherited = null) {
   const s = resolve(doc, objectSchema) || {};
-  return Object.entries(s.properties || {}).map(([k, v]) => fieldOf(doc, k, v, `${pointer}/${k}`));
+  return Object.entries(s.properties || {}).map(([k, v]) => fieldOf(doc, k, v, `${pointer}/${k}`, inherited));
 }
 
 // The field of `pointer` inside component `name`.
 export function fieldAt(doc, name, pointer) {
-  const key = pointer.split('/').pop();
-  return fieldOf(doc, key, schemaAt(doc, name, pointer), pointer);
+  const keys = pointer.split('/').slice(1);
+  let inherited = null;
+  for (let i = 1; i < keys.length; i++) {
+    inherited = sourcesOf(schemaAt(doc, name, `/${keys.slice(0, i).join('/')}`)) || inherited;
+  }
+  return fieldOf(doc, keys[keys.length - 1], schemaAt(doc, name, pointer), pointer, inherited);
 }
 
 // The query parameter `name` of the operation `method` ("get") on `path` ("/api/v1/twins") as a

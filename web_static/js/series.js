@@ -3,8 +3,12 @@
 // by seq, so a frame never appears twice and order never breaks. A reset (t_s going back while
 // seq keeps counting, docs/api.md) starts a fresh record, because the x axis is t_s.
 
+// The last seven are a measured twin's (docs/api.md "Measured twins"): the latest measured roll
+// and heading, the estimate's standard deviations, the controller's advice, the NIS; null when
+// a frame has none (a simulated twin's frames carry null or leave them out).
 export const FIELDS = ['t_s', 'phi_deg', 'phi_shadow_deg', 'psi_deg', 'psi_d_deg', 'delta_deg',
-  'delta_cmd_deg', 'fin_force_n', 'fin_force_cmd_n', 'eta', 'p_deg_s'];
+  'delta_cmd_deg', 'fin_force_n', 'fin_force_cmd_n', 'eta', 'p_deg_s',
+  'phi_meas_deg', 'psi_meas_deg', 'sd_phi_deg', 'sd_psi_deg', 'advised_delta_deg', 'advised_fin_force_n', 'nis'];
 
 export class TelemetryBuffer {
   constructor() { this.clear(); }

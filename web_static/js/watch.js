@@ -8,6 +8,7 @@ import { ReconnectingSocket } from './socket.js';
 import { TelemetryBuffer } from './series.js';
 import { fmtClock } from './charts.js';
 import { $, fmt, fmtPct, fmtKn, seaLabel, modeLabel, setText, short } from './format.js';
+import { MeasuredPanel, isMeasured } from './measured.js';
 
 const POLL_MS = 1000;
 const LIVE_MS = 100;
@@ -31,6 +32,7 @@ export class Watch {
     this.liveTimer = null;
     this.backfilledS = 0;
     this.generation = 0;
+    this.measuredPanel = new MeasuredPanel();
   }
 
   get windowS() { return this.charts.windowS; }
@@ -89,6 +91,8 @@ export class Watch {
     clearTimeout(this.liveTimer);
     this.liveTimer = null;
     this.backfilledS = 0;
+    this.charts.setMeasured(false);
+    this.measuredPanel.update(null, null);
     this.app.onSocketState('watch', { state: 'idle' });
   }
 
@@ -250,6 +254,7 @@ export class Watch {
     if (v.status) { this.status = v.status; if (Number.isFinite(v.seq)) this.statusSeq = v.seq; }
     if (v.state && !this.lastFrame) this.lastFrame = { ...v.state };
     this.setHeader(this.view);
+    this.charts.setMeasured(isMeasured(this.view));
     this.charts.setLimits(limitsOf(this.view));
     this.app.onViewChanged(this.view);
     this.renderMetrics();
@@ -270,6 +275,9 @@ export class Watch {
     fault.classList.toggle('hidden', !v.fault_reason);
     setText(fault, v.fault_reason ? `Fault: ${v.fault_reason}` : '');
     for (const b of ['b-pause', 'b-resume', 'b-reset', 'b-fork', 'b-delete']) $(b).disabled = !this.id;
+    // a measured twin follows a simulated one; the server's document says whether it can
+    $('b-follow').classList.toggle('hidden', !this.app.canFollow);
+    $('b-follow').disabled = !this.id || !this.app.canFollow || isMeasured(v);
     if (this.id) {
       $('b-pause').disabled = status !== 'running';
       $('b-resume').disabled = status !== 'paused';
@@ -288,6 +296,7 @@ export class Watch {
     setText($('rsr-now'), plainRsr(f.rsr_roll_pct, mode));
 
     this.instruments.update(f, this.view ? this.view.sea_effective : null);
+    this.measuredPanel.update(this.view, f);
     if (this.app.connect) this.app.connect.update(f);
     this.renderRuntime();
   }

@@ -4,7 +4,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import {
   resolve, schemaAt, fieldAt, fieldsOf, unitOf, summaryOf, checkNumber, checkString, rangeText,
-  numberInputAttributes, parseInput, setAt, getAt, allowedChoices, queryField,
+  numberInputAttributes, parseInput, setAt, getAt, allowedChoices, queryField, sourcesOf, forSource,
 } from '../../../web_static/js/schema.js';
 
 const doc = {
@@ -202,4 +202,88 @@ test('queryField reads a query parameter of an operation', () => {
   assert.throws(() => queryField(doc, '/api/v1/twins', 'get', 'X-Twin-Id'), /no query parameter X-Twin-Id/);
   assert.throws(() => queryField(doc, '/api/v1/twins', 'post', 'limit'), /no query parameter limit on POST/);
   assert.throws(() => queryField(doc, '/nowhere', 'get', 'limit'), /no query parameter/);
+});
+
+// A measured twin's fields as the document may add them: a new enum (`source`), a string
+// (`feed_from`), and objects only one source takes, marked by the extension or the sentence.
+const measuredDoc = {
+  openapi: '3.0.3',
+  components: {
+    schemas: {
+      TwinConfig: {
+        type: 'object',
+        properties: {
+          source: { type: 'string', enum: ['simulated', 'measured'], default: 'simulated', description: 'Where the state comes from.' },
+          feed_from: { type: 'string', pattern: '^[a-z0-9][a-z0-9-]{0,35}$', maxLength: 36, description: 'Twin whose motion is the measurements. Measured twins only.' },
+          sensors: { $ref: '#/components/schemas/Sensors' },
+          vessel: {
+            type: 'object',
+            properties: { scale: { type: 'object', 'x-shiptwin-source': 'simulated', properties: { roll_damping: { type: 'number', minimum: 0, exclusiveMinimum: true, default: 1 } } } },
+          },
+          name: { type: 'string', maxLength: 64 },
+          both: { type: 'number', 'x-shiptwin-source': ['simulated', 'measured'] },
+          odd: { type: 'number', 'x-shiptwin-source': [3] },
+        },
+      },
+      Sensors: {
+        type: 'object',
+        'x-shiptwin-source': 'measured',
+        properties: {
+          phi_sigma_deg: { type: 'number', minimum: 0, exclusiveMinimum: true, default: 0.05, description: 'Roll sensor noise. Unit: deg.' },
+          mode: { type: 'string', enum: ['gyro', 'inclinometer', 'fused'] },
+        },
+      },
+    },
+  },
+};
+
+test('sourcesOf reads the extension and the "… twins only." sentence', () => {
+  assert.deepEqual(sourcesOf({ 'x-shiptwin-source': 'measured' }), ['measured']);
+  assert.deepEqual(sourcesOf({ 'x-shiptwin-source': ['simulated', 'measured'] }), ['simulated', 'measured']);
+  assert.deepEqual(sourcesOf({ description: 'Noise. Measured twins only.' }), ['measured']);
+  assert.deepEqual(sourcesOf({ description: 'Simulated twins only. Unit: 1.' }), ['simulated']);
+  assert.equal(sourcesOf({ description: 'Works for measured twins only when fed' }), null, 'the sentence, not a phrase inside one');
+  assert.equal(sourcesOf({ 'x-shiptwin-source': [] }), null);
+  assert.equal(sourcesOf({ 'x-shiptwin-source': [3] }), null);
+  assert.equal(sourcesOf({}), null);
+  assert.equal(sourcesOf(undefined), null);
+});
+
+test('a new enum, a string and the fields of one source become fields with their sources', () => {
+  const top = fieldsOf(measuredDoc, schemaAt(measuredDoc, 'TwinConfig'));
+  const by = Object.fromEntries(top.map(f => [f.name, f]));
+  assert.equal(by.source.kind, 'enum');
+  assert.deepEqual(by.source.options, ['simulated', 'measured']);
+  assert.equal(by.source.default, 'simulated');
+  assert.equal(by.source.sources, null, 'the source itself is every twin\'s');
+  assert.equal(by.feed_from.kind, 'string');
+  assert.equal(by.feed_from.maxLength, 36);
+  assert.deepEqual(by.feed_from.sources, ['measured']);
+  assert.equal(by.name.sources, null);
+  // an object marked through its component: its fields inherit the mark
+  assert.deepEqual(by.sensors.sources, ['measured']);
+  assert.deepEqual(by.sensors.fields.map(f => [f.pointer, f.kind, f.sources]),
+    [['/sensors/phi_sigma_deg', 'number', ['measured']], ['/sensors/mode', 'enum', ['measured']]]);
+  assert.deepEqual(by.sensors.fields[1].options, ['gyro', 'inclinometer', 'fused'], 'an enum the page has never seen');
+  // a mark one level down
+  assert.equal(by.vessel.sources, null);
+  assert.deepEqual(by.vessel.fields[0].sources, ['simulated']);
+  assert.deepEqual(by.vessel.fields[0].fields[0].sources, ['simulated']);
+  // fieldAt finds the inherited mark too
+  assert.deepEqual(fieldAt(measuredDoc, 'TwinConfig', '/sensors/phi_sigma_deg').sources, ['measured']);
+  assert.deepEqual(fieldAt(measuredDoc, 'TwinConfig', '/vessel/scale/roll_damping').sources, ['simulated']);
+  assert.equal(fieldAt(measuredDoc, 'TwinConfig', '/name').sources, null);
+});
+
+test('forSource: an unmarked field is every source\'s, a marked one only its own', () => {
+  const f = p => fieldAt(measuredDoc, 'TwinConfig', p);
+  for (const src of ['simulated', 'measured', 'replayed']) assert.equal(forSource(f('/name'), src), true, src);
+  assert.equal(forSource(f('/feed_from'), 'measured'), true);
+  assert.equal(forSource(f('/feed_from'), 'simulated'), false);
+  assert.equal(forSource(f('/sensors/phi_sigma_deg'), 'simulated'), false);
+  assert.equal(forSource(f('/vessel/scale/roll_damping'), 'simulated'), true);
+  assert.equal(forSource(f('/vessel/scale/roll_damping'), 'measured'), false);
+  assert.equal(forSource(f('/both'), 'measured'), true);
+  assert.equal(forSource(f('/both'), 'simulated'), true);
+  assert.equal(forSource(f('/odd'), 'measured'), true, 'a malformed mark is no mark');
 });
