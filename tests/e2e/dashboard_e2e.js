@@ -20,8 +20,14 @@
 //      metrics);
 //   5. saves a screenshot;
 //   6. creates a twin with the custom form (a field of each configuration object, inside its
-//      range and off its default) and finds the values in its configuration; fails on any browser console
-//      error or page exception.
+//      range and off its default; fields the document marks for measured twins only are hidden
+//      until the form's source is "measured") and finds the values in its configuration;
+//   7. watches the preset twin again (its measured-twin series hidden), presses Follow
+//      (measured): a measured twin with feed_from = the preset twin is created and watched, its
+//      tracking status appears coloured with the NIS and its dof, the roll and heading charts
+//      show the measured values (equal to the server's phi_meas_deg / psi_meas_deg) over the
+//      estimate with its ±2 sd band, and the rudder and fin charts the advice; a second
+//      screenshot. It fails on any browser console error or page exception.
 // Exit codes: 0 pass, 1 fail, 77 skip (only when no Chromium executable exists).
 //
 // usage: node dashboard_e2e.js --server BIN [--static-dir DIR] [--screenshot PNG] [--time-scale X]
@@ -119,6 +125,25 @@ function leaves(doc, schema, prefix = '', out = {}) {
 }
 const bound = v => (Number.isFinite(v) ? String(v) : null);
 
+// The twin sources a TwinConfig field is marked for (the extension `x-shiptwin-source` or the
+// description's "… twins only." sentence, on the field or an object it is in), or null.
+function sourcesAt(doc, pointer) {
+  const deref = x => { while (x && x.$ref) x = x.$ref.slice(2).split('/').reduce((o, k) => o[k], doc); return x; };
+  const mark = x => {
+    const v = x && x['x-shiptwin-source'];
+    if (typeof v === 'string') return [v];
+    if (Array.isArray(v) && v.length) return v;
+    const m = /(?:^|\s)(\w+) twins only\.(?=\s|$)/.exec((x && x.description) || '');
+    return m ? [m[1].toLowerCase()] : null;
+  };
+  let node = deref(doc.components.schemas.TwinConfig), found = null;
+  for (const k of pointer.split('/').slice(1)) {
+    node = deref(node && node.properties && node.properties[k]);
+    found = mark(node) || found;
+  }
+  return found;
+}
+
 // Step 0: the page's forms against the document and the presets.
 async function checkFormsAgainstTheDocument(page, api) {
   const doc = await getJson(`${api}/openapi.json`);
@@ -177,6 +202,84 @@ async function checkFormsAgainstTheDocument(page, api) {
   if (!title.includes(`Hs ${ss5.hs_m} m, T1 ${ss5.t1_s} s`)) problems.push(`preset button title "${title}"`);
   if (problems.length) throw new Error(`the forms are not the document's:\n  ${problems.join('\n  ')}`);
   return { doc, config, gains: gains.length, custom: custom.length, seas: seas.length };
+}
+
+// Step 7: watch `id` again, press Follow (measured), and check the measured twin's view.
+async function followWithMeasuredTwin(page, api, id, forms, opt) {
+  if (!forms.config['/feed_from'] || !forms.config['/source'] || !forms.config['/source'].enum.includes('measured')) {
+    throw new Error('the document has no /feed_from or no source "measured": the server has no measured twins');
+  }
+  await page.click(`#fleet-body tr[data-twin="${id}"]`);
+  await until(`${id} to be watched again`, () => page.evaluate(w => window.shiptwin.watchedId() === w, id), 10000);
+  const simSeries = await page.evaluate(() => window.shiptwin.chartSeries('roll'));
+  const shownOnSim = simSeries.filter(s => s.show).map(s => s.label);
+  if (shownOnSim.some(l => /measured|sd/.test(l))) throw new Error(`a simulated twin's roll chart shows ${shownOnSim}`);
+  if (!(await page.evaluate(() => document.getElementById('measured-panel').classList.contains('hidden')))) throw new Error('the estimator panel is shown for a simulated twin');
+  await until('the Follow button', async () => page.isEnabled('#b-follow'), 5000);
+  await page.click('#b-follow');
+  const mid = await until('the measured twin to be watched', () => page.evaluate(w => { const x = window.shiptwin.watchedId(); return x && x !== w ? x : null; }, id), 10000);
+  const view = await getJson(`${api}/twins/${mid}`);
+  if (view.config.source !== 'measured' || view.config.feed_from !== id) throw new Error(`the new twin ${mid} is not a measured twin following ${id}: ${JSON.stringify({ source: view.config.source, feed_from: view.config.feed_from })}`);
+  log(`follow: ${mid} ("${view.name}") is a measured twin with feed_from ${id}`);
+
+  // the tracking status, coloured, and the NIS with its dof
+  const frameSchema = forms.doc.components.schemas.TelemetryFrame;
+  const trackingEnum = frameSchema && frameSchema.properties && frameSchema.properties.tracking && frameSchema.properties.tracking.enum;
+  if (!Array.isArray(trackingEnum)) throw new Error('the document\'s TelemetryFrame has no tracking enum');
+  const seen = new Set();
+  const badge = await until('the tracking status', async () => {
+    const b = await page.evaluate(() => {
+      const el = document.getElementById('m-tracking');
+      return { text: el.textContent, cls: el.className, panel: !document.getElementById('measured-panel').classList.contains('hidden'), nis: document.getElementById('m-nis').textContent };
+    });
+    if (b.panel && trackingEnum.includes(b.text)) seen.add(b.text);
+    return b.panel && trackingEnum.includes(b.text) && b.text !== 'none' && b.cls.includes(`tracking-${b.text}`) && /^\d+\.\d\d \(\d+ dof\)$/.test(b.nis) ? b : null;
+  }, 20000, 150);
+  const frames = itemsOf(await getJson(`${api}/twins/${mid}/telemetry?last_s=600`));
+  if (frames.length < 20) throw new Error(`the measured twin has ${frames.length} telemetry frames`);
+  const serverStatuses = new Set(frames.map(f => f.tracking));
+  if (!serverStatuses.has(badge.text)) throw new Error(`the page says ${badge.text}, the server's frames say ${[...serverStatuses]}`);
+  log(`tracking: "${badge.text}" (class ${badge.cls.trim()}), NIS ${badge.nis}; the server's frames had ${[...serverStatuses].join(', ')}`);
+
+  // the overlay: measured roll and heading over the estimate, the ±2 sd band, the advice
+  const series = await page.evaluate(() => ['roll', 'yaw', 'rudder', 'fin'].map(n => window.shiptwin.chartSeries(n)));
+  const want = [['roll', ['φ measured', 'φ + 2 sd', 'φ − 2 sd']], ['yaw', ['ψ measured', 'ψ + 2 sd', 'ψ − 2 sd']], ['rudder', ['δ advised']], ['fin', ['advised']]];
+  want.forEach(([chart, labels], k) => {
+    for (const l of labels) {
+      const s = series[k].find(x => x.label === l);
+      if (!s || !s.show) throw new Error(`the ${chart} chart of a measured twin does not show "${l}": ${JSON.stringify(series[k])}`);
+    }
+  });
+  await until('20 measured roll points', async () => (await page.evaluate(() => window.shiptwin.chartData('roll')))[3].filter(v => v !== null).length >= 20, 15000);
+  const roll = await page.evaluate(() => window.shiptwin.chartData('roll'));
+  const yaw = await page.evaluate(() => window.shiptwin.chartData('yaw'));
+  const byT = new Map(itemsOf(await getJson(`${api}/twins/${mid}/telemetry?last_s=600`)).map(f => [f.t_s, f]));
+  let checked = 0, banded = 0;
+  for (let i = 0; i < roll[0].length; i++) {
+    const f = byT.get(roll[0][i]);
+    if (!f) continue;
+    if (f.phi_deg !== roll[1][i] || (f.phi_meas_deg ?? null) !== roll[3][i]) throw new Error(`roll chart at t=${roll[0][i]}: estimate ${roll[1][i]}, measured ${roll[3][i]}; the server's frame ${f.phi_deg}, ${f.phi_meas_deg}`);
+    if (Number.isFinite(f.sd_phi_deg) && f.sd_phi_deg > 0) {
+      if (Math.abs(roll[4][i] - (f.phi_deg + 2 * f.sd_phi_deg)) > 1e-9 || Math.abs(roll[5][i] - (f.phi_deg - 2 * f.sd_phi_deg)) > 1e-9) {
+        throw new Error(`roll band at t=${roll[0][i]}: [${roll[5][i]}, ${roll[4][i]}], the server's φ ${f.phi_deg} ± 2·${f.sd_phi_deg}`);
+      }
+      banded++;
+    }
+    checked++;
+  }
+  if (checked < 15 || banded < 15) throw new Error(`only ${checked} measured roll points (${banded} with a band) found in the server's telemetry`);
+  const yawMeas = yaw[3].filter(v => v !== null).length, yawBand = yaw[4].filter(v => v !== null).length;
+  if (yawMeas < 15 || yawBand < 15) throw new Error(`heading chart: ${yawMeas} measured points, ${yawBand} band points`);
+  const rudder = await page.evaluate(() => window.shiptwin.chartData('rudder'));
+  if (rudder[5].filter(v => v !== null).length < 15) throw new Error('the rudder chart has no advice');
+  const rms = a => Math.sqrt(a.reduce((x, v) => x + v * v, 0) / a.length);
+  const diffs = roll[1].map((v, i) => (v !== null && roll[3][i] !== null ? v - roll[3][i] : null)).filter(v => v !== null);
+  log(`overlay: ${checked} roll points equal to the server's (estimate, measured), ${banded} with the ±2 sd band; ${yawMeas} measured heading points; RMS(estimate − measured) roll ${rms(diffs).toFixed(3)}°; advice on the rudder chart`);
+
+  await sleep(500);
+  const shot = opt.screenshot.replace(/(\.png)?$/, '-measured.png');
+  await page.screenshot({ path: shot, fullPage: true });
+  log(`screenshot: ${shot}`);
 }
 
 async function main() {
@@ -392,8 +495,10 @@ async function main() {
     // 6. the custom form sends what it was given at the fields' pointers: a numeric field of
     // each object of TwinConfig that has a bounded one, inside its range and off its default
     const picks = [];
+    const otherSource = p => { const src = sourcesAt(forms.doc, p); return src !== null && !src.includes('simulated'); };
     for (const [p, sch] of Object.entries(forms.config)) {
       const group = p.split('/')[1];
+      if (otherSource(p)) continue;
       if (p.split('/').length === 3 && sch.type === 'number' && Number.isFinite(sch.minimum) && Number.isFinite(sch.maximum) && !picks.some(x => x.group === group)) {
         const at = f => Number((sch.minimum + f * (sch.maximum - sch.minimum)).toPrecision(3));
         picks.push({ group, pointer: p, value: at(0.3) === sch.default ? at(0.7) : at(0.3) });
@@ -401,6 +506,21 @@ async function main() {
     }
     await page.click('details.custom > summary');
     await page.evaluate(() => document.querySelectorAll('#custom-fields details').forEach(d => { d.open = true; }));
+    // the fields of measured twins only are hidden (and not sent) until the form's source is measured
+    const measuredOnly = Object.keys(forms.config).filter(otherSource);
+    if (measuredOnly.length) {
+      const shown = async () => page.evaluate(ps => ps.map(p => {
+        const el = document.querySelector(`#custom-fields [data-pointer="${p}"]`);
+        return el && !el.disabled && el.offsetParent !== null;
+      }), measuredOnly);
+      if ((await shown()).some(Boolean)) throw new Error(`custom form: fields of another source shown for a simulated twin: ${measuredOnly}`);
+      await page.selectOption('#custom-fields [data-pointer="/source"]', 'measured');
+      const now = await shown();
+      if (!now.every(Boolean)) throw new Error(`custom form: with source measured these are still hidden: ${measuredOnly.filter((p, i) => !now[i])}`);
+      await page.selectOption('#custom-fields [data-pointer="/source"]', '');
+      if ((await shown()).some(Boolean)) throw new Error('custom form: the measured-only fields stayed after going back to the default source');
+      log(`custom form: ${measuredOnly.length} fields of measured twins only (${measuredOnly.slice(0, 3).join(', ')}, …) shown only with source measured`);
+    }
     await page.fill('#custom-fields [data-pointer="/id"]', 'e2e-custom');
     for (const x of picks) await page.fill(`#custom-fields [data-pointer="${x.pointer}"]`, String(x.value));
     await page.click('#custom-form button[type=submit]');
@@ -411,6 +531,9 @@ async function main() {
       if (got !== x.value) throw new Error(`custom form: ${x.pointer} ${x.value} was sent, the twin has ${got}`);
     }
     log(`custom form: created e2e-custom with ${picks.map(x => `${x.pointer} = ${x.value}`).join(', ')}`);
+
+    // 7. a measured twin following the preset twin
+    await followWithMeasuredTwin(page, api, id, forms, opt);
 
     const canvases = await page.evaluate(() => document.querySelectorAll('canvas').length);
     if (canvases < 5) throw new Error(`${canvases} chart canvases, expected 5`);
