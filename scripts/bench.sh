@@ -6,9 +6,17 @@
 #   scripts/bench.sh                 the whole suite (~10 min on 2 cores)
 #   scripts/bench.sh --quick         10 s windows (~5 min), for a smoke run
 #   scripts/bench.sh --only core,paper   some sections (core paper capacity subs memory fanout rest startup)
+#   scripts/bench.sh measured [ARGS]     bench/measured_bench.py instead (2,000 measured twins fed at
+#                                        10 Hz over their streams; builds only shiptwin-server; ~2 min)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 targets=(shiptwin-server shiptwin-sim core_bench shiptwin-loadgen)
+measured=0
+if [[ ${1:-} == measured ]]; then
+  measured=1
+  shift
+  targets=(shiptwin-server)
+fi
 if [[ -n ${SHIPTWIN_BENCH_BUILD:-} ]]; then
   build=$SHIPTWIN_BENCH_BUILD
   [[ -f $build/CMakeCache.txt ]] || cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
@@ -24,7 +32,7 @@ fi
 ulimit -Hn 65536 2>/dev/null || true
 ulimit -n "$(ulimit -Hn)"
 
-if ! command -v hey >/dev/null 2>&1; then
+if ((!measured)) && ! command -v hey >/dev/null 2>&1; then
   if [[ $(id -u) -eq 0 ]]; then
     apt-get install -y -q hey >/dev/null 2>&1 || { apt-get update -q >/dev/null 2>&1; apt-get install -y -q hey >/dev/null 2>&1; } || true
   elif command -v sudo >/dev/null 2>&1; then
@@ -33,4 +41,7 @@ if ! command -v hey >/dev/null 2>&1; then
 fi
 
 echo "bench: build $build, open files $(ulimit -n), load average $(cut -d' ' -f1-3 /proc/loadavg)" >&2
+if ((measured)); then
+  exec /usr/bin/python3 bench/measured_bench.py --build "$build" "$@"
+fi
 exec /usr/bin/python3 bench/suite.py --build "$build" "$@"
