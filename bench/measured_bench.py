@@ -366,7 +366,7 @@ class WsConn:
     def __init__(self, sock, rbuf, index):
         self.sock, self.rbuf, self.wbuf, self.index = sock, rbuf, bytearray(), index
         self.dead = False
-        self.sent_at = []  # send times of the messages not answered yet, oldest first
+        self.sent_at = []  # (scheduled, sent) times of the messages not answered yet, oldest first
         self.frag = None
 
 
@@ -380,8 +380,9 @@ class Stats:
         self.first_errors = []
         self.max_wbuf = 0
 
-    def answer(self, sent_at, now):
-        if self.w0 <= sent_at < self.w1:
+    def answer(self, due, sent_at, now):
+        """An answer to the message scheduled at `due` and sent at `sent_at`."""
+        if self.w0 <= due < self.w1:
             self.answered += 1
             self.latencies.append(now - sent_at)
 
@@ -394,10 +395,10 @@ class Stats:
 
 def ws_on_message(conn, payload, stats, now):
     if b'"measure_ack"' in payload:
-        sent_at = conn.sent_at.pop(0) if conn.sent_at else None
-        if sent_at is not None:
-            stats.answer(sent_at, now)
-            if stats.w0 <= sent_at < stats.w1:
+        due, sent_at = conn.sent_at.pop(0) if conn.sent_at else (None, None)
+        if due is not None:
+            stats.answer(due, sent_at, now)
+            if stats.w0 <= due < stats.w1:
                 if b'"rejected":[]' in payload:
                     stats.accepted_items += 1
                 else:
@@ -521,7 +522,7 @@ def worker_ws(args, port, indices, rows, t_start, result_q, ready_q):
                     continue
                 c.wbuf += ws_frame(('{"op":"measure","items":[%s]}' % feed.item(c.index, k))
                                    .encode())
-                c.sent_at.append(due)
+                c.sent_at.append((due, time.time()))
                 if w0 <= due < w1:
                     stats.sent += 1
                 flush(c, stats)
@@ -630,6 +631,7 @@ def worker_rest(args, port, indices, rows, t_start, result_q, ready_q):
     def send_next(c):
         if c.inflight is None and c.queue:
             c.inflight = c.queue.pop(0)
+            c.inflight[3] = time.time()
             c.sock.setblocking(True)  # a request is ~1 KB: the send buffer takes it at once
             c.sock.settimeout(10)
             c.sock.sendall(c.inflight[1])
@@ -651,7 +653,7 @@ def worker_rest(args, port, indices, rows, t_start, result_q, ready_q):
                 req = (f"POST /api/v1/twins/{twin_id(i)}/measurements HTTP/1.1\r\n"
                        f"Host: 127.0.0.1:{port}\r\nContent-Type: application/json\r\n"
                        f"Content-Length: {len(body)}\r\n\r\n").encode() + body
-                c.queue.append((due, req, per_batch))
+                c.queue.append([due, req, per_batch, None])
                 if w0 <= due < w1:
                     stats.sent += 1
                 send_next(c)
@@ -678,10 +680,10 @@ def worker_rest(args, port, indices, rows, t_start, result_q, ready_q):
                 if r is None:
                     break
                 status, body = r
-                sent_at, _, n_items = c.inflight
+                due, _, _, sent_at = c.inflight
                 c.inflight = None
-                stats.answer(sent_at, t)
-                if w0 <= sent_at < w1:
+                stats.answer(due, sent_at, t)
+                if w0 <= due < w1:
                     if status == 202:
                         try:
                             ack = json.loads(body)
@@ -861,6 +863,7 @@ def summarise(args, m0, m1, cores, idle_cores, wall, results, client_cores):
         "client_rejected": merge_counts(r["rejected"] for r in results),
         "client_send_late_p99_ms": None if not late else round(1e3 * percentile(late, 0.99), 2),
         "closed_by_server": sum(r["closed_by_server"] for r in results),
+        "client_max_unsent_bytes": max(r["max_wbuf"] for r in results),
         "server_cores": round(cores, 3), "server_idle_cores": round(idle_cores, 3),
         "estimator_updates": round(d_count),
         "estimator_us_per_update": None if d_count <= 0 else round(1e6 * d_sum / d_count, 2),
@@ -908,7 +911,8 @@ def print_table(args, r):
     bound = " (client-bound)" if any(x >= 0.9 for x in cl) else ""
     print(f"  load processes: {', '.join(f'{x:.2f}' for x in cl)} cores{bound}; sent "
           f"{r['client_sent_messages_per_s']:g} messages/s, late p99 "
-          f"{fmt(r['client_send_late_p99_ms'], ' ms')}; tracking {r['tracking'] or 'n/a'}")
+          f"{fmt(r['client_send_late_p99_ms'], ' ms')}; {r['closed_by_server']} sockets closed by "
+          f"the server; tracking {r['tracking'] or 'n/a'}")
     if r["client_first_errors"]:
         print(f"  first errors: {r['client_first_errors']}")
 
