@@ -204,7 +204,7 @@ async function checkFormsAgainstTheDocument(page, api) {
   return { doc, config, gains: gains.length, custom: custom.length, seas: seas.length };
 }
 
-// Step 7: watch `id` again, press Follow (measured), and check the measured twin's view.
+// Step 7: watch `id` again, press Follow, and check the measured twin's view.
 async function followWithMeasuredTwin(page, api, id, forms, opt) {
   if (!forms.config['/feed_from'] || !forms.config['/source'] || !forms.config['/source'].enum.includes('measured')) {
     throw new Error('the document has no /feed_from or no source "measured": the server has no measured twins');

@@ -25,10 +25,10 @@ export const BAND_SD = 2;
 // What each tracking status means, in the page's words (the values themselves are the
 // document's enum; a value the page has no words for is shown as it is, neutral).
 const TRACKING_WORDS = {
-  converging: 'the estimator is still settling: too few updates, or its roll uncertainty is still large',
-  tracking: 'the estimate follows the measurements: the NIS is inside its 95 % band',
-  degraded: 'the measurements disagree with the model (NIS outside its band too often, or many items gated out)',
-  stale: 'no measurement has arrived for longer than sensors.stale_after_s: the estimate is not moving',
+  converging: 'The estimator is still settling: too few updates, or its roll uncertainty is still large',
+  tracking: 'The estimate follows the measurements: the NIS is inside its 95 % band',
+  degraded: 'The measurements disagree with the model (NIS outside its band too often, or many items gated out)',
+  stale: 'No measurement has arrived for longer than sensors.stale_after_s: the estimate is not moving',
 };
 
 // The source of a twin view: "measured" or "simulated" (a view without `source` is a simulated
@@ -139,15 +139,15 @@ export class MeasuredPanel {
     setText(el, badge ? badge.label : '—');
     el.className = `badge tracking ${badge ? badge.cls : ''}`;
     el.title = badge ? badge.hint : '';
-    setText($('m-tracking-hint'), badge ? badge.hint : '');
+    setText($('m-tracking-hint'), badge && badge.hint ? `${badge.hint}.` : '');
     const nis = Number.isFinite(f[MEASURED.nis]) ? f[MEASURED.nis] : est.nis;
     const dof = Number.isInteger(f[MEASURED.nisDof]) ? f[MEASURED.nisDof] : est.nis_dof;
     setText($('m-nis'), nisText(nis, dof));
-    setText($('m-nis-inside'), Number.isFinite(est.nis_inside) ? `${fmt(100 * est.nis_inside, 0)} % inside its 95 % band` : '');
+    setText($('m-nis-inside'), Number.isFinite(est.nis_inside) ? `Recent updates with the NIS inside its 95 % band: ${fmt(100 * est.nis_inside, 0)} %.` : '');
     const count = v => (Number.isFinite(v) ? String(v) : '—');
     setText($('m-counts'), `${count(est.updates)} · ${count(est.gated)} · ${count(est.resets)}`);
     setText($('m-age'), Number.isFinite(est.last_item_age_s) ? `${fmt(est.last_item_age_s, 1)} s` : '—');
-    setText($('m-feed'), view.config && view.config.feed_from ? `following ${view.config.feed_from}` : 'fed by the ship');
+    setText($('m-feed'), view.config && view.config.feed_from ? `Following ${view.config.feed_from}` : 'Fed by the ship');
     setText($('m-rudder'), advisedText(f.delta_deg, f[MEASURED.advisedDelta], v => fmt(v, 1, '°')));
     setText($('m-fin'), advisedText(f.fin_force_n, f[MEASURED.advisedFin], fmtKn));
   }
