@@ -379,6 +379,7 @@ class Stats:
         self.late = []
         self.first_errors = []
         self.max_wbuf = 0
+        self.received = 0  # messages from the server, any type, whole run
 
     def answer(self, due, sent_at, now):
         """An answer to the message scheduled at `due` and sent at `sent_at`."""
@@ -390,10 +391,12 @@ class Stats:
         return {"sent": self.sent, "answered": self.answered, "errors": self.errors,
                 "accepted_items": self.accepted_items, "rejected": self.rejected,
                 "latencies": self.latencies, "late": self.late,
-                "first_errors": self.first_errors, "max_wbuf": self.max_wbuf}
+                "first_errors": self.first_errors, "max_wbuf": self.max_wbuf,
+                "received": self.received}
 
 
 def ws_on_message(conn, payload, stats, now):
+    stats.received += 1
     if b'"measure_ack"' in payload:
         due, sent_at = conn.sent_at.pop(0) if conn.sent_at else (None, None)
         if due is not None:
@@ -858,6 +861,7 @@ def summarise(args, m0, m1, cores, idle_cores, wall, results, client_cores):
                            if v - rej0.get(k, 0.0) > 0},
         "client_sent_messages_per_s": round(sent / wall, 1),
         "client_answers_lost": sum(r["sent"] - r["answered"] for r in results),
+        "client_received_messages": sum(r["received"] for r in results),
         "client_errors": sum(r["errors"] for r in results),
         "client_first_errors": [e for r in results for e in r["first_errors"]][:3],
         "client_rejected": merge_counts(r["rejected"] for r in results),
@@ -901,7 +905,8 @@ def print_table(args, r):
     c = r["client_latency"]
     print(f"  send -> answer (client): p50 {fmt(c['p50_ms'], ' ms')}, p99 "
           f"{fmt(c['p99_ms'], ' ms')}, max {fmt(c['max_ms'], ' ms')}, {c['answers']} answers, "
-          f"{r['client_answers_lost']} unanswered, {r['client_errors']} errors")
+          f"{r['client_answers_lost']} unanswered, {r['client_errors']} errors, "
+          f"{r['client_received_messages']} messages received in all")
     print(f"  items accepted/s by path: {r['items_accepted_per_s']}; rejected: "
           f"{r['items_rejected'] or 'none'}")
     print(f"  server CPU {r['server_cores']:.2f} cores (idle fleet {r['server_idle_cores']:.2f}); "
