@@ -19,9 +19,9 @@ Feeding (--transport):
   rest  POST /api/v1/twins/{id}/measurements with the twin's items of the last --batch-s
         (default 0.5 s: 5 items per request, N × 2 requests per second) over --rest-conns
         keep-alive connections per process, one request in flight per connection.
-Per item the server's arrival → applied latency is read from its Prometheus histogram (the family
-named by --latency-metric, else the first shiptwin_measurement… histogram whose name says
-latency / delay / apply / age; the difference of two scrapes, so only the window's items); the
+Per item the server's arrival → applied latency is read from its Prometheus histogram
+(shiptwin_measurement_latency_seconds: from the batch's arrival to each of its items applied;
+--latency-metric names another; the difference of two scrapes, so only the window's items); the
 client measures send → answer (the measure_ack on the stream, the 202 of the POST) as well,
 which adds the loopback and the client's own delay to it.
 
@@ -232,8 +232,8 @@ def fraction_at_most(rows, bound):
 
 
 def find_latency_family(metrics, wanted):
-    if wanted:
-        return wanted if metrics["types"].get(wanted) == "histogram" else None
+    if wanted and metrics["types"].get(wanted) == "histogram":
+        return wanted
     for name, kind in sorted(metrics["types"].items()):
         if (kind == "histogram" and name.startswith("shiptwin_measurement")
                 and re.search(r"latency|delay|apply|applied|age", name)):
@@ -731,7 +731,10 @@ def main():
     ap.add_argument("--warmup", type=float, default=5.0)
     ap.add_argument("--idle-s", type=float, default=5.0, help="server CPU with the fleet idle")
     ap.add_argument("--record-s", type=float, default=300.0, help="simulated seconds of truth")
-    ap.add_argument("--latency-metric", help="the server's arrival → applied histogram family")
+    ap.add_argument("--latency-metric", default="shiptwin_measurement_latency_seconds",
+                    help="the server's arrival → applied histogram family (when the server has "
+                    "none by this name, the first shiptwin_measurement… histogram whose name says "
+                    "latency / delay / apply / age)")
     ap.add_argument("--target-ms", type=float, default=100.0, help="the p99 target")
     ap.add_argument("--json")
     ap.add_argument("--server-arg", action="append", default=[])
