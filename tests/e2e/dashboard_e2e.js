@@ -125,15 +125,17 @@ function leaves(doc, schema, prefix = '', out = {}) {
 }
 const bound = v => (Number.isFinite(v) ? String(v) : null);
 
-// The twin sources a TwinConfig field is marked for (the extension `x-shiptwin-source` or the
-// description's "… twins only." sentence, on the field or an object it is in), or null.
+// The twin sources a TwinConfig field is marked for (the description's "Only on a measured
+// twin" or "… twins only." sentence, or the extension `x-shiptwin-source`, on the field or an
+// object it is in), or null.
 function sourcesAt(doc, pointer) {
   const deref = x => { while (x && x.$ref) x = x.$ref.slice(2).split('/').reduce((o, k) => o[k], doc); return x; };
   const mark = x => {
     const v = x && x['x-shiptwin-source'];
     if (typeof v === 'string') return [v];
     if (Array.isArray(v) && v.length) return v;
-    const m = /(?:^|\s)(\w+) twins only\.(?=\s|$)/.exec((x && x.description) || '');
+    const d = (x && x.description) || '';
+    const m = /(?:^|\s)Only on an? (\w+) twin(?=[\s.(]|$)/.exec(d) || /(?:^|\s)(\w+) twins only\.(?=\s|$)/.exec(d);
     return m ? [m[1].toLowerCase()] : null;
   };
   let node = deref(doc.components.schemas.TwinConfig), found = null;

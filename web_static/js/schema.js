@@ -10,9 +10,10 @@
 // - `enum` (strings), `default`, `pattern`, `minLength` / `maxLength`;
 // - the unit in the description's sentence "Unit: <unit>." (api/openapi.cpp writes it there);
 // - the twin sources a field belongs to (a field only a measured or only a simulated twin takes):
-//   the extension `x-shiptwin-source` ("measured", or a list), or the description's sentence
-//   "Measured twins only." / "Simulated twins only."; a field inside an object takes the
-//   object's. A field without either belongs to every source.
+//   the description's sentence "Only on a measured twin (422 on the other source)." (what
+//   api/openapi.cpp writes), "Measured twins only." or the extension `x-shiptwin-source`
+//   ("measured", or a list); a field inside an object takes the object's. A field without any
+//   belongs to every source.
 
 // The value at a local reference "#/a/b" (JSON Pointer, RFC 6901).
 function lookup(doc, ref) {
@@ -61,7 +62,7 @@ export function unitOf(description) {
 // runtime route): the field's own words, for a label's tooltip.
 export function summaryOf(description) {
   const d = description || '';
-  const cut = d.search(/\s(?:Unit|Range|Default): |\sChangeable while running/);
+  const cut = d.search(/\s(?:Unit|Range|Default): |\sChangeable while running|\sOnly on an? \w+ twin/);
   return (cut < 0 ? d : d.slice(0, cut)).trim();
 }
 
@@ -71,7 +72,8 @@ export function sourcesOf(schema) {
   const x = s['x-shiptwin-source'];
   if (typeof x === 'string' && x) return [x];
   if (Array.isArray(x) && x.length && x.every(v => typeof v === 'string')) return x.slice();
-  const m = /(?:^|\s)(\w+) twins only\.(?=\s|$)/.exec(s.description || '');
+  const d = s.description || '';
+  const m = /(?:^|\s)Only on an? (\w+) twin(?=[\s.(]|$)/.exec(d) || /(?:^|\s)(\w+) twins only\.(?=\s|$)/.exec(d);
   return m ? [m[1].toLowerCase()] : null;
 }
 

@@ -214,7 +214,7 @@ const measuredDoc = {
         type: 'object',
         properties: {
           source: { type: 'string', enum: ['simulated', 'measured'], default: 'simulated', description: 'Where the state comes from.' },
-          feed_from: { type: 'string', pattern: '^[a-z0-9][a-z0-9-]{0,35}$', maxLength: 36, description: 'Twin whose motion is the measurements. Measured twins only.' },
+          feed_from: { type: 'string', pattern: '^[a-z0-9][a-z0-9-]{0,35}$', maxLength: 36, description: 'Twin whose motion is the measurements. Only on a measured twin (422 on the other source).' },
           sensors: { $ref: '#/components/schemas/Sensors' },
           vessel: {
             type: 'object',
@@ -237,7 +237,13 @@ const measuredDoc = {
   },
 };
 
-test('sourcesOf reads the extension and the "… twins only." sentence', () => {
+test('sourcesOf reads the server\'s "Only on a … twin" sentence, the "… twins only." one and the extension', () => {
+  assert.deepEqual(sourcesOf({ description: 'Roll noise. Unit: deg. Default: 0.05. Only on a measured twin (422 on the other source).' }), ['measured']);
+  assert.deepEqual(sourcesOf({ description: 'Scale. Only on a simulated twin (422 on the other source). Changeable while running (x).' }), ['simulated']);
+  assert.deepEqual(sourcesOf({ description: 'Only on an unusual twin.' }), ['unusual']);
+  assert.equal(sourcesOf({ description: 'Works only on a measured twinkle.' }), null);
+  assert.equal(summaryOf('Roll noise. Unit: deg. Only on a measured twin (422 on the other source).'), 'Roll noise.');
+  assert.equal(summaryOf('Twin to follow. Only on a measured twin (422 on the other source).'), 'Twin to follow.');
   assert.deepEqual(sourcesOf({ 'x-shiptwin-source': 'measured' }), ['measured']);
   assert.deepEqual(sourcesOf({ 'x-shiptwin-source': ['simulated', 'measured'] }), ['simulated', 'measured']);
   assert.deepEqual(sourcesOf({ description: 'Noise. Measured twins only.' }), ['measured']);
