@@ -163,8 +163,10 @@ double ScalarUpdate(ColumnVector<N>& x, SquareMatrix<N>& P, const ColumnVector<N
 
 // e^A by scaling and squaring: A / 2^s has 1-norm <= 1/2, its Taylor series to order 16
 // (truncation below 1e-20), then s squarings.
-template <class Matrix>
-Matrix MatrixExponential(const Matrix& A) {
+template <class Derived>
+typename Derived::PlainObject MatrixExponential(const Eigen::MatrixBase<Derived>& A_in) {
+  using Matrix = typename Derived::PlainObject;
+  const Matrix A = A_in;
   const double norm = A.cwiseAbs().colwise().sum().maxCoeff();
   int s = 0;
   if (norm > 0.5) s = static_cast<int>(std::ceil(std::log2(norm / 0.5)));
