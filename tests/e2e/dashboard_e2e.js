@@ -278,7 +278,9 @@ async function followWithMeasuredTwin(page, api, id, forms, opt) {
   const diffs = roll[1].map((v, i) => (v !== null && roll[3][i] !== null ? v - roll[3][i] : null)).filter(v => v !== null);
   log(`overlay: ${checked} roll points equal to the server's (estimate, measured), ${banded} with the ±2 sd band; ${yawMeas} measured heading points; RMS(estimate − measured) roll ${rms(diffs).toFixed(3)}°; advice on the rudder chart`);
 
-  await sleep(500);
+  // the screenshot with the 60 s window, which the measured twin's short record fills
+  await page.click('#window-seg button[data-window="60"]');
+  await sleep(1500);
   const shot = opt.screenshot.replace(/(\.png)?$/, '-measured.png');
   await page.screenshot({ path: shot, fullPage: true });
   log(`screenshot: ${shot}`);
