@@ -1,5 +1,5 @@
 // A twin's bounded telemetry history: the last `capacity` frames (history_s x telemetry_hz),
-// kept as compact samples (core::TelemetrySample + the tick's wall time, 232 bytes) rather than
+// kept as compact samples (core::TelemetrySample + the tick's wall time, 320 bytes) rather than
 // JSON, in fixed-size chunks allocated on first use. A twin that has run for 20 s holds 20 s of
 // memory, not 300 s; once full, the oldest frame is overwritten. Serves GET .../telemetry (JSON or
 // CSV), `resume since_seq` replays, and `gap` detection. Not thread-safe: the owning shard's lock

@@ -89,15 +89,15 @@ spec:
               exec:
                 command: ["/bin/sleep", "5"]
           # From measured figures (docker/k8s/sizing.json, docs/deployment.md "Sizing"):
-          # memory 2000 twins x 710 KiB (engine + full 300 s history) x 1.25 + 64 MiB = 1798 MiB;
+          # memory 2000 twins x 980 KiB (engine + full 300 s history) x 1.25 + 64 MiB = 2457 MiB;
           # CPU 2000 twins x 0.137 millicores x 3 (subscribers, REST) = 823 m.
           resources:
             requests:
               cpu: 900m
-              memory: 1856Mi
+              memory: 2496Mi
             limits:
               cpu: "2"
-              memory: 2560Mi
+              memory: 3456Mi
           securityContext:
             allowPrivilegeEscalation: false
             readOnlyRootFilesystem: true
