@@ -33,7 +33,11 @@ WAVE_GAIN_FIELDS = {"state": ("w_fin_n", "w_rudder_deg"),
 # Members later builds added to the configuration (with the value every older twin takes: its
 # default) and to the telemetry state. A restored twin of a file without a position starts at
 # its configured position, so its state's position is that one until it moves.
-LATER_CONFIG = {"position": {"lat_deg": 40.5, "lon_deg": 12.5}}
+LATER_CONFIG = {"position": {"lat_deg": 40.5, "lon_deg": 12.5},
+                # the twin's source, and a simulated twin's plant without mismatch
+                "source": "simulated",
+                "vessel": {"scale": {"roll_damping": 1, "roll_restoring": 1, "roll_inertia": 1,
+                                     "fin_effectiveness": 1, "rudder_lift": 1, "yaw_damping": 1}}}
 LATER_STATE = ("rot_deg_s", "u_mps", "lat_deg", "lon_deg", "cog_deg", "sog_mps",
                # measured twins' estimator (a simulated twin: none, zeros, null, its command)
                "nis", "sd_v_mps", "sd_p_deg_s", "sd_r_deg_s", "sd_phi_deg", "sd_psi_deg",

@@ -240,7 +240,8 @@ class PagedTelemetry(unittest.TestCase):
             page = json.loads(data)
             self.assertLessEqual(len(page["items"]), 2000)
             self.assertIsNotNone(page["next_cursor"])
-            self.assertLess(len(data), 2000 * 1000)
+            # a page is bounded by its frames: 2000 of about 1.1 kB (the telemetry fields)
+            self.assertLess(len(data), 2000 * 1500)
             seqs = [f["seq"] for f in page["items"]]
             cursor = page["next_cursor"]
             for _ in range(20):
