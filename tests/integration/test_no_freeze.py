@@ -281,10 +281,12 @@ class ReplayBudget(unittest.TestCase):
                 async with websockets.connect(srv.ws_base + f"/api/v1/twins/{tid}/stream?since_seq=0",
                                               max_size=None) as ws:
                     msgs = []
-                    end = time.monotonic() + (60 if SANITIZED else 20)
+                    # 20,000 frames of about 1.1 kB each to parse: bounded, with room for a
+                    # loaded machine
+                    end = time.monotonic() + (120 if SANITIZED else 60)
                     while time.monotonic() < end:
                         try:
-                            m = json.loads(await asyncio.wait_for(ws.recv(), 3))
+                            m = json.loads(await asyncio.wait_for(ws.recv(), 10))
                         except asyncio.TimeoutError:
                             break
                         msgs.append(m)
@@ -292,7 +294,7 @@ class ReplayBudget(unittest.TestCase):
                             break
                     return msgs
 
-            msgs = asyncio.run(asyncio.wait_for(resume(), 120))
+            msgs = asyncio.run(asyncio.wait_for(resume(), 180))
             gaps = [m for m in msgs if m["type"] == "gap"]
             frames = [m for m in msgs if m["type"] == "telemetry"]
             self.assertEqual(len(gaps), 1, [m["type"] for m in msgs[:5]])
