@@ -281,7 +281,7 @@ std::string ServerMetrics::Render(const ScrapeFigures& f, bool ready,
   Sample(out, "shiptwin_tick_cost_seconds", "integrator=\"cvode\"", f.tick_cost_cvode_s);
   Gauge(out, "shiptwin_forecast_cpu_in_flight_seconds",
         "Estimated CPU seconds of the forecasts admitted and not yet answered.",
-        forecast_cpu_in_flight_s.load());
+        static_cast<double>(forecast_cpu_in_flight_us.load()) * 1e-6);
   Gauge(out, "shiptwin_stream_replay_records",
         "History records copied for stream replays and not yet sent (bounded).",
         static_cast<double>(replay_records_held.load()));

@@ -117,8 +117,10 @@ class ServerMetrics {
   std::atomic<uint64_t> twins_created_total{0};
   std::atomic<uint64_t> twins_deleted_total{0};
   std::atomic<uint64_t> twin_faults_total{0};
-  std::atomic<uint64_t> twin_overloads_total{0};    // of those: faulted for asking too much CPU
-  std::atomic<double> forecast_cpu_in_flight_s{0};  // estimated, of admitted forecasts
+  std::atomic<uint64_t> twin_overloads_total{0};  // of those: faulted for asking too much CPU
+  // Estimated CPU of the admitted forecasts, in whole microseconds: an integer sum returns to
+  // exactly 0 when the last one ends (a double sum keeps rounding residue like 1e-16).
+  std::atomic<std::int64_t> forecast_cpu_in_flight_us{0};
   std::atomic<uint64_t> forecasts_cancelled_total{0};
   std::atomic<uint64_t> replay_records_held{0};           // stream replays waiting to be sent
   std::atomic<uint64_t> replay_records_refused_total{0};  // reported as gaps: over the budget

@@ -670,40 +670,39 @@ HttpResponse Router::ForecastTwin(const std::string& id, const HttpRequest& requ
                     std::to_string(ctx_.max_forecasts_in_flight) + "); retry shortly");
   }
   {
-    double before = ctx_.metrics.forecast_cpu_in_flight_s.load();
+    const std::int64_t cost_us = std::llround(cpu_s * 1e6);
+    const auto budget_us = static_cast<std::int64_t>(ctx_.max_forecast_cpu_s * 1e6);
+    std::int64_t before = ctx_.metrics.forecast_cpu_in_flight_us.load();
     bool over = false;
     while (true) {
       // A forecast alone is always admitted (it is within its budget); others must fit beside it.
-      if (before > 0 && before + cpu_s > ctx_.max_forecast_cpu_s) {
+      if (before > 0 && before + cost_us > budget_us) {
         over = true;
         break;
       }
-      if (ctx_.metrics.forecast_cpu_in_flight_s.compare_exchange_weak(before, before + cpu_s)) {
+      if (ctx_.metrics.forecast_cpu_in_flight_us.compare_exchange_weak(before, before + cost_us)) {
         break;
       }
     }
     if (over) {
       ctx_.metrics.forecasts_in_flight.fetch_sub(1);
-      return too_busy("the forecasts in progress need about " + figure(before) +
-                      " s of CPU and this one " + figure(cpu_s) +
-                      " more, over --max-forecast-cpu-s " + figure(ctx_.max_forecast_cpu_s) +
-                      "; retry shortly");
+      return too_busy("the forecasts in progress need about " +
+                      figure(static_cast<double>(before) * 1e-6) + " s of CPU and this one " +
+                      figure(cpu_s) + " more, over --max-forecast-cpu-s " +
+                      figure(ctx_.max_forecast_cpu_s) + "; retry shortly");
     }
   }
   // The in-flight count and cost drop when the last holder goes: the job, then the answer
   // until its bytes are written (an unread answer keeps counting).
   struct InFlight {
     ServerMetrics* metrics;
-    double cpu_s;
+    std::int64_t cost_us;
     ~InFlight() {
       metrics->forecasts_in_flight.fetch_sub(1);
-      double v = metrics->forecast_cpu_in_flight_s.load();
-      while (
-          !metrics->forecast_cpu_in_flight_s.compare_exchange_weak(v, std::max(0.0, v - cpu_s))) {
-      }
+      metrics->forecast_cpu_in_flight_us.fetch_sub(cost_us);
     }
   };
-  std::shared_ptr<InFlight> in_flight(new InFlight{&ctx_.metrics, cpu_s});
+  std::shared_ptr<InFlight> in_flight(new InFlight{&ctx_.metrics, std::llround(cpu_s * 1e6)});
   HttpResponse r;
   r.cancel = std::make_shared<std::atomic<bool>>(false);
   ServerMetrics* metrics = &ctx_.metrics;

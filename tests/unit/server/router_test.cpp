@@ -606,7 +606,7 @@ TEST_F(RouterTest, ForecastWithoutChangesEqualsTheLiveTwinLaterAndLeavesItUntouc
   ASSERT_TRUE(done.hold != nullptr);
   done.hold.reset();
   EXPECT_EQ(metrics_.forecasts_in_flight.load(), 0);
-  EXPECT_EQ(metrics_.forecast_cpu_in_flight_s.load(), 0);
+  EXPECT_EQ(metrics_.forecast_cpu_in_flight_us.load(), 0);
   ASSERT_EQ(done.status, 200) << done.body;
   const json f = Json(done);
   EXPECT_EQ(f["twin"], id);
@@ -702,7 +702,7 @@ TEST_F(RouterTest, ForecastsAreAdmittedByTheirCost) {
   ExpectProblem(call(cvode, R"({"horizon_s": 3600})"), 422, "/horizon_s");  // the finding
   HttpResponse first = call(cvode, json{{"horizon_s", ok_h}}.dump());
   ASSERT_TRUE(static_cast<bool>(first.deferred)) << first.body;
-  EXPECT_NEAR(metrics_.forecast_cpu_in_flight_s.load(), 7, 0.1);
+  EXPECT_NEAR(static_cast<double>(metrics_.forecast_cpu_in_flight_us.load()) * 1e-6, 7, 0.1);
   HttpResponse second = call(cvode, json{{"horizon_s", ok_h}}.dump());  // 14 > 12 in flight
   ExpectProblem(second, 429);
   EXPECT_FALSE(std::find(second.headers.begin(), second.headers.end(),
@@ -721,7 +721,7 @@ TEST_F(RouterTest, ForecastsAreAdmittedByTheirCost) {
   again = HttpResponse{};
   cheap = HttpResponse{};
   EXPECT_EQ(metrics_.forecasts_in_flight.load(), 0);
-  EXPECT_NEAR(metrics_.forecast_cpu_in_flight_s.load(), 0, 1e-9);
+  EXPECT_EQ(metrics_.forecast_cpu_in_flight_us.load(), 0);
 }
 
 // The trajectory limit counts points after the start: 3600 s at 0.18 s (20,000 of them) is
