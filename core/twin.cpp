@@ -246,6 +246,24 @@ void KeepLatest(Measurement& into, const Measurement& m) {
   keep(into.speed_mps, m.speed_mps);
 }
 
+// A measured twin's servo command: per channel, the latest measured actuator position (the
+// ship's own controller moved the actuator there: it is the known input, whatever the twin's
+// controller advises), and the controller's advice for a channel never measured (its force and
+// the fin-channel wave input cannot be told apart; docs/estimator.md). A measured fin force
+// before a measured fin angle.
+Vec2 ServoCommand(const Measurement& latest, const Vec2& advice, const ShipModel& model,
+                  const ActuatorLimits& rudder, const ActuatorLimits& fin) {
+  Vec2 u = advice;
+  if (std::isfinite(latest.delta_rad))
+    u[kRudder] = std::clamp(latest.delta_rad, -rudder.max, rudder.max);
+  double force = latest.fin_force_n;
+  if (!std::isfinite(force) && std::isfinite(latest.fin_angle_rad)) {
+    force = latest.fin_angle_rad * model.FinForcePerRad();
+  }
+  if (std::isfinite(force)) u[kFin] = std::clamp(force, -fin.max, fin.max);
+  return u;
+}
+
 }  // namespace
 
 MeasureResult Twin::Measure(const Measurement& m) {
@@ -290,7 +308,9 @@ MeasureResult Twin::Measure(const Measurement& m) {
   }
   const EstimatorModel em = estimator_model();
   const TwinVector before = state_.x;
-  const Vec2 held = state_.advice;
+  // The servo command over the interval: the positions measured up to the previous item (not
+  // this item's: the measurement would enter twice, as the input and as the update).
+  const Vec2 held = ServoCommand(state_.last, state_.advice, model_, system_.rudder, system_.fin);
   // An applied item ends staleness; the update derives the status again.
   if (state_.estimator.status == TrackingStatus::kStale) {
     state_.estimator.status = TrackingStatus::kConverging;
@@ -350,7 +370,7 @@ MeasureResult Twin::Measure(const Measurement& m) {
   }
   state_.advice = Vec2(std::clamp(out.u[kRudder], -system_.rudder.max, system_.rudder.max),
                        std::clamp(out.u[kFin], -system_.fin.max, system_.fin.max));
-  state_.command = state_.advice;
+  state_.command = ServoCommand(state_.last, state_.advice, model_, system_.rudder, system_.fin);
   state_.last_control = out;
   state_.noise = Vec2::Zero();
 

@@ -19,7 +19,8 @@ import unittest
 import uuid
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from harness import SANITIZED, Server, connect, main, recv_json, recv_until, run  # noqa: E402
+from harness import (SANITIZED, Server, connect, main, recv_json, recv_until, run,  # noqa: E402
+                     wait_for)
 
 import websockets  # noqa: E402
 
@@ -49,16 +50,6 @@ def metric(s, name, labels):
     text = s.request("GET", "/metrics")[2].decode()
     m = re.search(r"^" + re.escape(name) + r"\{" + re.escape(labels) + r"\} (\S+)$", text, re.M)
     return float(m.group(1)) if m else None
-
-
-def wait_for(predicate, timeout, what):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.1)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 class Measured(unittest.TestCase):
@@ -354,9 +345,22 @@ class Feed(unittest.TestCase):
                              "sea": {"sea_state": 5, "encounter_angle_deg": 90}})["id"]
             twin = s.create({"id": "follower", "source": "measured", "feed_from": ship,
                              "seed": 9, "telemetry_hz": 10})["id"]
+            # A ship whose stabiliser is off: the follower's VSC advises what that ship does not
+            # do; its rudder and fins are measured, and they are the follower's input.
+            drifter = s.create({"id": "drifter", "seed": 6, "telemetry_hz": 10,
+                                "controller": {"mode": "off"},
+                                "sea": {"sea_state": 5, "encounter_angle_deg": 90}})["id"]
+            adviser = s.create({"id": "adviser", "source": "measured", "feed_from": drifter,
+                                "seed": 10, "telemetry_hz": 10})["id"]
             timeout = 240 if SANITIZED else 90
-            wait_for(lambda: s.json("GET", f"/api/v1/twins/{twin}")[2]["estimate"]["tracking"]
-                     == "tracking", timeout, "the follower tracking")
+            for t in (twin, adviser):
+                wait_for(lambda: s.json("GET", f"/api/v1/twins/{t}")[2]["estimate"]["tracking"]
+                         == "tracking", timeout, f"{t} tracking")
+            frame = s.json("GET", f"/api/v1/twins/{adviser}/telemetry?last_s=1")[2]["items"][-1]
+            # The drifter's rudder is 0: the measured command is its noise (sigma 0.1 deg by
+            # default), the advice the VSC's.
+            self.assertLess(abs(frame["delta_cmd_deg"]), 1.0, frame)
+            self.assertNotEqual(frame["advised_delta_deg"], frame["delta_cmd_deg"])
             time.sleep(20)
             origin = s.json("GET", f"/api/v1/twins/{twin}")[2]["estimate"]["origin_s"]
             src = s.json("GET", f"/api/v1/twins/{ship}/telemetry?last_s=20")[2]["items"]

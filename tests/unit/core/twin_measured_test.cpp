@@ -2,8 +2,10 @@
 // by the clock; rejected items change nothing; the advice is the controller on the estimate.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <sstream>
 #include <string>
@@ -204,6 +206,65 @@ TEST(TwinMeasured, TheAdviceIsTheControllerOnTheEstimate) {
       ASSERT_TRUE(twin.state().x.head<kEstStates>() == twin.state().estimator.x);
     }
     EXPECT_EQ(twin.state().advice.isZero(), mode == ControllerMode::kOff);
+  }
+}
+
+// The ship's own actuators are the known input: its controller is not the twin's (a baseline
+// autopilot turning to 10 deg, or no controller at all, while the twin's VSC advises), so the
+// advice is far from what moved the rudder and fins. With the measured delta and fin force as
+// the servo command the filter stays consistent enough to track (NIS in its band 85-90 % of the
+// time; with the advice as the command, as before, 27 % for the baseline ship), and the command
+// the twin reports is the measured one, the advice beside it the VSC's.
+TEST(TwinMeasured, MeasuredActuatorsAreTheServoCommand) {
+  for (ControllerMode ship_mode : {ControllerMode::kBaseline, ControllerMode::kOff}) {
+    TwinConfig ship = TruthConfig(9);
+    ship.controller.mode = ship_mode;
+    ship.heading_setpoint_rad = 10 * kDegToRad;
+    Twin twin(MeasuredConfig());
+    ShipFeed feed(ship, 10, 11);
+    int inside = 0, counted = 0;
+    double advice_gap = 0;
+    Measurement previous;
+    for (int i = 0; i < 1800; ++i) {
+      const Measurement m = feed.Next();
+      const MeasureResult r = twin.Measure(m);
+      ASSERT_TRUE(r.applied);
+      const TelemetrySample t = twin.Telemetry();
+      ASSERT_EQ(t.delta_cmd_rad, m.delta_rad);
+      ASSERT_EQ(t.fin_force_cmd_n, m.fin_force_n);
+      ASSERT_EQ(t.advised_delta_rad, twin.state().advice[kRudder]);
+      if (i >= 300) {
+        const ChiSquareBand band = NisBand95(r.report.nis_dof);
+        inside += r.report.nis >= band.lo && r.report.nis <= band.hi;
+        ++counted;
+        advice_gap = std::max(advice_gap, std::abs(t.advised_delta_rad - t.delta_cmd_rad));
+      }
+    }
+    const double fraction = static_cast<double>(inside) / counted;
+    std::printf(
+        "ship controller %s: NIS inside its 95 %% band %.3f of the time; the advice up to "
+        "%.1f deg from the rudder\n",
+        std::string(kControllerModeNames[static_cast<int>(ship_mode)]).c_str(), fraction,
+        advice_gap * kRadToDeg);
+    // The tracking status's own threshold (EstimatorTuning::tracking_enter).
+    EXPECT_GE(fraction, 0.8);
+    EXPECT_EQ(twin.Telemetry().tracking, TrackingStatus::kTracking);
+    EXPECT_GT(advice_gap, 2 * kDegToRad);  // the two controllers did disagree
+  }
+}
+
+// A channel that is not measured keeps the advice as its servo command.
+TEST(TwinMeasured, AnUnmeasuredActuatorFollowsTheAdvice) {
+  FeedChannels channels;
+  channels.fin_force = false;
+  Twin twin(MeasuredConfig());
+  ShipFeed feed(TruthConfig(), 10, 12, {}, channels);
+  for (int i = 0; i < 50; ++i) {
+    const Measurement m = feed.Next();
+    twin.Measure(m);
+    const TelemetrySample t = twin.Telemetry();
+    ASSERT_EQ(t.delta_cmd_rad, m.delta_rad);
+    ASSERT_EQ(t.fin_force_cmd_n, twin.state().advice[kFin]);
   }
 }
 
