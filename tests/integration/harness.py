@@ -158,6 +158,18 @@ def histogram_quantile(b0, b1, q):
     return prev_le
 
 
+def wait_for(predicate, timeout, what, interval=0.1):
+    """Calls predicate() every `interval` s until it returns something true, which it returns;
+    AssertionError naming `what` after `timeout` s."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(interval)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
 def run(coro, timeout=60.0):
     """Runs an asyncio coroutine with an overall bound."""
     return asyncio.run(asyncio.wait_for(coro, timeout))

@@ -29,7 +29,7 @@ import tempfile
 import time
 import unittest
 
-from harness import SANITIZED, Server, connect, main, recv_json, run
+from harness import SANITIZED, Server, connect, main, recv_json, run, wait_for
 
 SNAPSHOT = "twins.snapshot"
 
@@ -46,16 +46,6 @@ def write(path, data):
 
 def twin(s, tid):
     return s.json("GET", f"/api/v1/twins/{tid}", expect=200)[2]
-
-
-def wait_for(predicate, timeout, what):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 class Restore(unittest.TestCase):
@@ -99,7 +89,7 @@ class Restore(unittest.TestCase):
             s.json("POST", f"/api/v1/twins/{tid}/resume", expect=200)
             end_seq = forecast["seq"]
             wait_for(lambda: twin(s, tid)["seq"] >= end_seq, horizon * (10 if SANITIZED else 3) + 10,
-                     "the live twin to pass the horizon")
+                     "the live twin to pass the horizon", interval=0.05)
             items = s.json("GET", f"/api/v1/twins/{tid}/telemetry?last_s=60")[2]["items"]
             live = {f["t_s"]: f for f in items if before["seq"] < f["seq"] <= end_seq}
             compared = 0
@@ -268,7 +258,7 @@ class PlantedFiles(unittest.TestCase):
                 with self.server("--snapshot-interval-s", "0.2") as s:
                     tid = s.create({"name": "planted", "seed": 3})["id"]
                     wait_for(lambda: (metric(s, "shiptwin_snapshots_total") or 0) >= 2, 20,
-                             "two periodic snapshots")
+                             "two periodic snapshots", interval=0.05)
                     self.assertEqual(metric(s, "shiptwin_snapshot_failures_total"), 0)
                     self.assertEqual(s.stop(), 0)
                 for name, target in targets.items():
@@ -301,7 +291,7 @@ class PlantedFiles(unittest.TestCase):
         with self.server("--snapshot-interval-s", "0.2") as s:
             tid = s.create({"name": "after a crash", "seed": 4})["id"]
             wait_for(lambda: (metric(s, "shiptwin_snapshots_total") or 0) >= 2, 20,
-                     "two periodic snapshots")
+                     "two periodic snapshots", interval=0.05)
             self.assertEqual(metric(s, "shiptwin_snapshot_failures_total"), 0)
             self.assertEqual(sorted(f for f in os.listdir(self.dir) if ".tmp" in f),
                              ["twins.snapshot.tmp-dir"])
@@ -438,13 +428,13 @@ class FailingSnapshots(unittest.TestCase):
                             "--snapshot-interval-s", str(self.INTERVAL)) as s:
                     s.create({"name": "kept", "seed": 5})
                     wait_for(lambda: (metric(s, "shiptwin_snapshots_total") or 0) >= 1, 20,
-                             "a good snapshot")
+                             "a good snapshot", interval=0.05)
                     self.assertEqual(metric(s, "shiptwin_snapshot_consecutive_failures"), 0)
                     self.assertEqual(s.request("GET", "/readyz")[0], 200)
                     self.break_snapshots(how)
                     status, hdrs, body = wait_for(
                         lambda: (lambda r: r if r[0] == 503 else None)(s.request("GET", "/readyz")),
-                        30, "/readyz to answer 503")
+                        30, "/readyz to answer 503", interval=0.05)
                     problem = json.loads(body)
                     self.assertIn("application/problem+json", hdrs.get("content-type", ""))
                     self.assertIn("snapshots failing", problem["detail"])
@@ -456,7 +446,7 @@ class FailingSnapshots(unittest.TestCase):
                                         for l in s.stderr_lines), s.output())
                     self.repair(how)
                     wait_for(lambda: s.request("GET", "/readyz")[0] == 200, 30,
-                             "/readyz to turn 200 again")
+                             "/readyz to turn 200 again", interval=0.05)
                     self.assertEqual(metric(s, "shiptwin_snapshot_consecutive_failures"), 0)
                     self.assertEqual(s.stop(), 0)
 
