@@ -11,8 +11,9 @@ issue's target case. Twin i starts at its own offset into the recording; its shi
 
 Feeding (--transport):
   ws    (default) one WebSocket per twin, its own stream (GET /api/v1/twins/{id}/stream?hz=0.1,
-        so the telemetry coming back is one frame in 10 s), one {"op": "measure", "items": [one
-        item]} message per twin every 0.1 s, i.e. N × 10 messages per second. The sockets are
+        so the telemetry coming back is one frame in 10 s), one {"op": "measure", "items": [...]}
+        message per twin every --batch-s (default 0.1 s: one item per message, N × 10 messages per
+        second; 0.5: five items, N × 2). The sockets are
         spread over --clients load processes (default 2); each process sends its twins' items on
         a 1 ms schedule of phases (twin i at phase i mod 100), so the load is even within the
         0.1 s period, not a burst.
@@ -43,7 +44,6 @@ Usage: /usr/bin/python3 bench/measured_bench.py [--build build/release | --serve
 """
 import argparse
 import base64
-import http.client
 import json
 import math
 import multiprocessing
@@ -54,20 +54,18 @@ import resource
 import selectors
 import socket
 import struct
-import subprocess
 import sys
-import threading
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import benchlib  # noqa: E402
+from benchlib import (Server, by_label, fraction_at_most, histogram_quantile,  # noqa: E402
+                      histogram_window, loadavg, log, total)
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-CLK_TCK = os.sysconf("SC_CLK_TCK")
 # Sensor noise of the issue's target case (roll, heading, yaw rate), in the wire's units.
 NOISE = {"phi_deg": 0.05, "psi_deg": 0.1, "r_deg_s": 0.05}
 STREAM_HZ = 0.1  # telemetry frames the per-twin stream sends back (a stride of the twin's rate)
-
-
-def log(msg):
-    print(msg, file=sys.stderr, flush=True)
 
 
 def twin_id(i):
@@ -75,160 +73,12 @@ def twin_id(i):
 
 
 # ------------------------------------------------------------------------------------------------
-# the server
+# the server (benchlib.Server), its /metrics (benchlib.parse_prometheus, the histogram helpers)
 
 
-class Server:
-    def __init__(self, binary, twins, extra):
-        args = [binary, "--host", "127.0.0.1", "--port", "0", "--no-demo", "--log-level", "warn",
-                "--history-s", "400", "--max-connections", str(twins + 500),
-                "--max-twins", str(twins + 100), *extra]
-        log("server: " + " ".join(args))
-        self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                     text=True, errors="replace")
-        self.port = None
-        self.err = []
-        ready = threading.Event()
-
-        def pump_out():
-            for line in self.proc.stdout:
-                m = re.match(r"listening http://\S+:(\d+)$", line.strip())
-                if m:
-                    self.port = int(m.group(1))
-                    ready.set()
-
-        def pump_err():
-            for line in self.proc.stderr:
-                self.err.append(line.rstrip())
-                del self.err[:-50]
-
-        threading.Thread(target=pump_out, daemon=True).start()
-        threading.Thread(target=pump_err, daemon=True).start()
-        if not ready.wait(30):
-            self.stop()
-            raise RuntimeError("server did not start:\n" + "\n".join(self.err))
-
-    def cpu_s(self):
-        with open(f"/proc/{self.proc.pid}/stat") as f:
-            fields = f.read().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / CLK_TCK  # utime, stime (fields 14, 15)
-
-    def request(self, method, path, body=None, conn=None):
-        own = conn is None
-        conn = conn or http.client.HTTPConnection("127.0.0.1", self.port, timeout=30)
-        try:
-            headers = {"Content-Type": "application/json"} if body is not None else {}
-            conn.request(method, path, body=json.dumps(body) if body is not None else None,
-                         headers=headers)
-            r = conn.getresponse()
-            return r.status, r.read()
-        finally:
-            if own:
-                conn.close()
-
-    def json(self, method, path, body=None):
-        status, data = self.request(method, path, body)
-        if status >= 300:
-            raise RuntimeError(f"{method} {path}: {status} {data[:300]!r}")
-        return json.loads(data) if data else None
-
-    def metrics(self):
-        status, data = self.request("GET", "/metrics")
-        if status != 200:
-            raise RuntimeError(f"GET /metrics: {status}")
-        return parse_prometheus(data.decode())
-
-    def stop(self):
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(20)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(5)
-
-
-# ------------------------------------------------------------------------------------------------
-# Prometheus text: {family: {"type": t, "samples": [(name, {labels}, value)]}}
-
-LINE = re.compile(r'^([a-zA-Z_:][a-zA-Z0-9_:]*)(\{(.*)\})?\s+(\S+)')
-LABEL = re.compile(r'([a-zA-Z_][a-zA-Z0-9_]*)="((?:[^"\\]|\\.)*)"')
-
-
-def parse_prometheus(text):
-    types, samples = {}, []
-    for line in text.splitlines():
-        if line.startswith("# TYPE "):
-            parts = line.split()
-            if len(parts) >= 4:
-                types[parts[2]] = parts[3]
-            continue
-        if not line or line.startswith("#"):
-            continue
-        m = LINE.match(line)
-        if not m:
-            continue
-        try:
-            value = float(m.group(4))
-        except ValueError:
-            continue
-        samples.append((m.group(1), dict(LABEL.findall(m.group(3) or "")), value))
-    return {"types": types, "samples": samples}
-
-
-def total(metrics, name, **match):
-    """Sum of the samples of `name` whose labels include `match`."""
-    return sum(v for n, labels, v in metrics["samples"]
-               if n == name and all(labels.get(k) == want for k, want in match.items()))
-
-
-def by_label(metrics, name, label):
-    out = {}
-    for n, labels, v in metrics["samples"]:
-        if n == name:
-            out[labels.get(label, "")] = out.get(labels.get(label, ""), 0.0) + v
-    return out
-
-
-def buckets(metrics, family):
-    """{le: cumulative count} of a histogram family, summed over its other labels."""
-    out = {}
-    for n, labels, v in metrics["samples"]:
-        if n == family + "_bucket" and "le" in labels:
-            le = math.inf if labels["le"] == "+Inf" else float(labels["le"])
-            out[le] = out.get(le, 0.0) + v
-    return out
-
-
-def histogram_window(m0, m1, family):
-    """[(lower, upper, count)] of the items observed between two scrapes."""
-    b0, b1 = buckets(m0, family), buckets(m1, family)
-    rows, prev_le, prev_cum = [], 0.0, 0.0
-    for le in sorted(b1):
-        cum = b1[le] - b0.get(le, 0.0)
-        rows.append((prev_le, le, cum - prev_cum))
-        prev_le, prev_cum = le, cum
-    return rows
-
-
-def histogram_quantile(rows, q):
-    """Prometheus histogram_quantile over [(lower, upper, count)]; None without observations."""
-    n_all = sum(r[2] for r in rows)
-    if n_all <= 0:
-        return None
-    rank, below = q * n_all, 0.0
-    for lo, hi, n in rows:
-        if n > 0 and below + n >= rank:
-            if hi == math.inf:
-                return lo
-            return lo + (hi - lo) * (rank - below) / n
-        below += n
-    return rows[-1][1]
-
-
-def fraction_at_most(rows, bound):
-    n_all = sum(r[2] for r in rows)
-    return sum(n for lo, hi, n in rows if hi <= bound + 1e-12) / n_all if n_all else None
+def server_flags(twins, extra):
+    return ["--no-demo", "--log-level", "warn", "--history-s", "400", "--max-connections",
+            str(twins + 500), "--max-twins", str(twins + 100), *extra]
 
 
 def find_latency_family(metrics, wanted):
@@ -280,29 +130,12 @@ def record_truth(server, seconds):
     return rows
 
 
-def create_fleet(server, n, threads=4):
-    errors = []
+def create_fleet(server, n):
+    def twin(i):
+        return twin_id(i), {"seed": i + 1, "source": "measured",
+                            "sea": {"sea_state": 5, "encounter_angle_deg": 90}}
 
-    def worker(k):
-        conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=30)
-        try:
-            for i in range(k, n, threads):
-                body = {"seed": i + 1, "source": "measured",
-                        "sea": {"sea_state": 5, "encounter_angle_deg": 90}}
-                status, data = server.request("PUT", f"/api/v1/twins/{twin_id(i)}", body,
-                                              conn=conn)
-                if status not in (200, 201):
-                    errors.append((i, status, data[:300]))
-        finally:
-            conn.close()
-
-    ts = [threading.Thread(target=worker, args=(k,)) for k in range(threads)]
-    for t in ts:
-        t.start()
-    for t in ts:
-        t.join(600)
-    if errors:
-        raise RuntimeError(f"{len(errors)} measured twins not created, first: {errors[0]}")
+    benchlib.create_twins(server, n, twin, "measured twins", join_s=600, snippet=300)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -380,12 +213,42 @@ class Stats:
         self.first_errors = []
         self.max_wbuf = 0
         self.received = 0  # messages from the server, any type, whole run
+        self.ru0 = None  # getrusage at the first turn of the schedule at or after w0
+        self.cpu_s = 0.0
+
+    def cpu_tick(self, now):
+        """Starts this process's CPU account once the window has begun (each turn of the loop)."""
+        if self.ru0 is None and now >= self.w0:
+            self.ru0 = resource.getrusage(resource.RUSAGE_SELF)
+
+    def cpu_stop(self):
+        """Ends it (right after the loop): cpu_s, 0 when the window never began."""
+        ru1 = resource.getrusage(resource.RUSAGE_SELF)
+        if self.ru0 is not None:
+            self.cpu_s = ru1.ru_utime - self.ru0.ru_utime + ru1.ru_stime - self.ru0.ru_stime
 
     def answer(self, due, sent_at, now):
         """An answer to the message scheduled at `due` and sent at `sent_at`."""
         if self.w0 <= due < self.w1:
             self.answered += 1
             self.latencies.append(now - sent_at)
+
+    def count_ack(self, body):
+        """The accepted items and the rejections (by reason) of a measure_ack or a 202's body."""
+        try:
+            ack = json.loads(body)
+            self.accepted_items += int(ack.get("accepted", 0))
+            for rej in ack.get("rejected") or ():
+                reason = str(rej.get("reason"))
+                self.rejected[reason] = self.rejected.get(reason, 0) + 1
+        except ValueError:
+            pass
+
+    def error(self, text):
+        """An error answer; the first 3 are kept."""
+        self.errors += 1
+        if len(self.first_errors) < 3:
+            self.first_errors.append(text)
 
     def to_dict(self):
         return {"sent": self.sent, "answered": self.answered, "errors": self.errors,
@@ -402,24 +265,16 @@ def ws_on_message(conn, payload, stats, now):
         if due is not None:
             stats.answer(due, sent_at, now)
             if stats.w0 <= due < stats.w1:
-                if b'"rejected":[]' in payload:
-                    stats.accepted_items += 1
+                m = re.search(rb'"accepted":(\d+),"rejected":\[\]', payload)
+                if m:
+                    stats.accepted_items += int(m.group(1))
                 else:
-                    try:
-                        ack = json.loads(payload)
-                        stats.accepted_items += int(ack.get("accepted", 0))
-                        for r in ack.get("rejected") or ():
-                            reason = str(r.get("reason"))
-                            stats.rejected[reason] = stats.rejected.get(reason, 0) + 1
-                    except ValueError:
-                        pass
+                    stats.count_ack(payload)
     elif b'"type":"error"' in payload:
         # an error answers one message (a refused measure op, a rate limit)
         if conn.sent_at:
             conn.sent_at.pop(0)
-        stats.errors += 1
-        if len(stats.first_errors) < 3:
-            stats.first_errors.append(payload[:300].decode(errors="replace"))
+        stats.error(payload[:300].decode(errors="replace"))
 
 
 def ws_read(conn, stats, now):
@@ -483,17 +338,18 @@ def flush(conn, stats):
     stats.max_wbuf = max(stats.max_wbuf, len(conn.wbuf))
 
 
-def worker_ws(args, port, indices, rows, t_start, result_q, ready_q):
+def start_load(args, indices, rows, t_start, ready_q, connect):
+    """What a load process does before its schedule: its twins' feed, its connections
+    (connect() -> [conn with .sock]; a failure is reported to the parent, which stops the run,
+    and None returned), "ready" to the parent, the wait for the common start time, the sockets
+    registered for reading. -> (feed, conns, selector, start, Stats of the window)"""
     feed = Feed(rows, args.twins, int((args.warmup + args.window + 5) * args.hz))
-    conns = []
     try:
-        for i in indices:
-            s, rest = ws_connect(port, f"/api/v1/twins/{twin_id(i)}/stream?hz={STREAM_HZ}")
-            conns.append(WsConn(s, rest, i))
+        conns = connect()
     except Exception as e:  # reported to the parent, which stops the run
         ready_q.put(("error", repr(e)))
-        return
-    ready_q.put(("ready", len(conns)))
+        return None
+    ready_q.put(("ready", len(indices)))
     start = t_start.value
     while start == 0.0:
         time.sleep(0.01)
@@ -501,30 +357,57 @@ def worker_ws(args, port, indices, rows, t_start, result_q, ready_q):
     sel = selectors.DefaultSelector()
     for c in conns:
         sel.register(c.sock, selectors.EVENT_READ, c)
+    stats = Stats(start + args.warmup, start + args.warmup + args.window)
+    return feed, conns, sel, start, stats
+
+
+def by_phase(entries, slots):
+    """[[entry, ...] per phase]: (i, entry) in phase i mod slots."""
+    out = [[] for _ in range(slots)]
+    for i, entry in entries:
+        out[i % slots].append(entry)
+    return out
+
+
+def report(result_q, args, stats, closed_by_server):
+    out = stats.to_dict()
+    out["closed_by_server"] = closed_by_server
+    out["cpu_s"] = stats.cpu_s
+    out["window_s"] = args.window
+    result_q.put(out)
+
+
+def worker_ws(args, port, indices, rows, t_start, result_q, ready_q):
+    def connect():
+        return [WsConn(*ws_connect(port, f"/api/v1/twins/{twin_id(i)}/stream?hz={STREAM_HZ}"), i)
+                for i in indices]
+
+    started = start_load(args, indices, rows, t_start, ready_q, connect)
+    if started is None:
+        return
+    feed, conns, sel, start, stats = started
     period = 1.0 / args.hz
+    per_msg = max(1, int(round(args.batch_s * args.hz)))
     slots = 100
-    by_slot = [[] for _ in range(slots)]
-    for c in conns:
-        by_slot[c.index % slots].append(c)
-    w0, w1 = start + args.warmup, start + args.warmup + args.window
+    by_slot = by_phase(((c.index, c) for c in conns), slots)
+    w0, w1 = stats.w0, stats.w1
     end = w1 + 2.0
-    stats = Stats(w0, w1)
-    ru0 = None
     k, slot = 0, 0
     closed = 0
     while True:
         now = time.time()
-        if ru0 is None and now >= w0:
-            ru0 = resource.getrusage(resource.RUSAGE_SELF)
+        stats.cpu_tick(now)
         if now >= end:
             break
-        due = start + (k + slot / slots) * period
+        # message k of a twin holds its items k*per_msg .. (k+1)*per_msg-1, sent once the last
+        # of them exists (its sample time has passed)
+        due = start + ((k + 1) * per_msg - 1 + slot / slots * per_msg) * period
         while due <= now and due < w1 + 0.5:
             for c in by_slot[slot]:
                 if c.dead:
                     continue
-                c.wbuf += ws_frame(('{"op":"measure","items":[%s]}' % feed.item(c.index, k))
-                                   .encode())
+                items = ",".join(feed.item(c.index, k * per_msg + j) for j in range(per_msg))
+                c.wbuf += ws_frame(('{"op":"measure","items":[%s]}' % items).encode())
                 c.sent_at.append((due, time.time()))
                 if w0 <= due < w1:
                     stats.sent += 1
@@ -534,7 +417,7 @@ def worker_ws(args, port, indices, rows, t_start, result_q, ready_q):
             slot += 1
             if slot == slots:
                 slot, k = 0, k + 1
-            due = start + (k + slot / slots) * period
+            due = start + ((k + 1) * per_msg - 1 + slot / slots * per_msg) * period
         timeout = max(0.0, min(due, end) - time.time())
         for key, _ in sel.select(timeout):
             c = key.data
@@ -556,7 +439,7 @@ def worker_ws(args, port, indices, rows, t_start, result_q, ready_q):
                 closed += 1
                 continue
             flush(c, stats)
-    ru1 = resource.getrusage(resource.RUSAGE_SELF)
+    stats.cpu_stop()
     for c in conns:
         if c.dead:
             c.sock.close()
@@ -568,12 +451,7 @@ def worker_ws(args, port, indices, rows, t_start, result_q, ready_q):
         except OSError:
             pass
         c.sock.close()
-    out = stats.to_dict()
-    out["closed_by_server"] = closed
-    out["cpu_s"] = ((ru1.ru_utime - ru0.ru_utime + ru1.ru_stime - ru0.ru_stime)
-                    if ru0 is not None else 0.0)
-    out["window_s"] = args.window
-    result_q.put(out)
+    report(result_q, args, stats, closed)
 
 
 class RestConn:
@@ -600,35 +478,25 @@ def rest_response(conn):
 
 
 def worker_rest(args, port, indices, rows, t_start, result_q, ready_q):
-    feed = Feed(rows, args.twins, int((args.warmup + args.window + 5) * args.hz))
-    conns = []
-    try:
+    def connect():
+        conns = []
         for _ in range(args.rest_conns):
             s = socket.create_connection(("127.0.0.1", port), timeout=20)
             s.setblocking(False)
             s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             conns.append(RestConn(s))
-    except Exception as e:
-        ready_q.put(("error", repr(e)))
+        return conns
+
+    started = start_load(args, indices, rows, t_start, ready_q, connect)
+    if started is None:
         return
-    ready_q.put(("ready", len(indices)))
-    start = t_start.value
-    while start == 0.0:
-        time.sleep(0.01)
-        start = t_start.value
-    sel = selectors.DefaultSelector()
-    for c in conns:
-        sel.register(c.sock, selectors.EVENT_READ, c)
+    feed, conns, sel, start, stats = started
     per_batch = max(1, int(round(args.batch_s * args.hz)))
     batch_s = per_batch / args.hz
     slots = 100
-    by_slot = [[] for _ in range(slots)]
-    for n, i in enumerate(indices):
-        by_slot[i % slots].append((i, conns[n % len(conns)]))
-    w0, w1 = start + args.warmup, start + args.warmup + args.window
+    by_slot = by_phase(((i, (i, conns[n % len(conns)])) for n, i in enumerate(indices)), slots)
+    w0, w1 = stats.w0, stats.w1
     end = w1 + 3.0
-    stats = Stats(w0, w1)
-    ru0 = None
     k, slot = 0, 0
 
     def send_next(c):
@@ -642,8 +510,7 @@ def worker_rest(args, port, indices, rows, t_start, result_q, ready_q):
 
     while True:
         now = time.time()
-        if ru0 is None and now >= w0:
-            ru0 = resource.getrusage(resource.RUSAGE_SELF)
+        stats.cpu_tick(now)
         if now >= end:
             break
         # batch k of a twin holds its items k*per_batch .. (k+1)*per_batch-1, sent once the
@@ -688,29 +555,15 @@ def worker_rest(args, port, indices, rows, t_start, result_q, ready_q):
                 stats.answer(due, sent_at, t)
                 if w0 <= due < w1:
                     if status == 202:
-                        try:
-                            ack = json.loads(body)
-                            stats.accepted_items += int(ack.get("accepted", 0))
-                            for rej in ack.get("rejected") or ():
-                                reason = str(rej.get("reason"))
-                                stats.rejected[reason] = stats.rejected.get(reason, 0) + 1
-                        except ValueError:
-                            pass
+                        stats.count_ack(body)
                     else:
-                        stats.errors += 1
-                        if len(stats.first_errors) < 3:
-                            stats.first_errors.append(f"{status} {body[:200]!r}")
+                        stats.error(f"{status} {body[:200]!r}")
                 send_next(c)
         stats.max_wbuf = max(stats.max_wbuf, max(len(c.queue) for c in conns))
-    ru1 = resource.getrusage(resource.RUSAGE_SELF)
+    stats.cpu_stop()
     for c in conns:
         c.sock.close()
-    out = stats.to_dict()
-    out["closed_by_server"] = 0
-    out["cpu_s"] = ((ru1.ru_utime - ru0.ru_utime + ru1.ru_stime - ru0.ru_stime)
-                    if ru0 is not None else 0.0)
-    out["window_s"] = args.window
-    result_q.put(out)
+    report(result_q, args, stats, 0)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -726,7 +579,8 @@ def main():
     ap.add_argument("--clients", type=int, default=2, help="load processes")
     ap.add_argument("--rest-conns", type=int, default=16, help="keep-alive connections per "
                     "load process (rest)")
-    ap.add_argument("--batch-s", type=float, default=0.5, help="seconds of items per POST (rest)")
+    ap.add_argument("--batch-s", type=float, help="seconds of items per POST (rest, default 0.5) "
+                    "or per measure message (ws, default 0.1: one item)")
     ap.add_argument("--window", type=float, default=20.0)
     ap.add_argument("--warmup", type=float, default=5.0)
     ap.add_argument("--idle-s", type=float, default=5.0, help="server CPU with the fleet idle")
@@ -739,6 +593,8 @@ def main():
     ap.add_argument("--json")
     ap.add_argument("--server-arg", action="append", default=[])
     args = ap.parse_args()
+    if args.batch_s is None:
+        args.batch_s = 0.5 if args.transport == "rest" else 1.0 / args.hz
     if not 1 <= args.twins <= 20000 or not 1 <= args.window <= 300 or not 0 < args.hz <= 20:
         ap.error("--twins in [1, 20000], --window in [1, 300], --hz in (0, 20]")
     if not 1 <= args.clients <= 8:
@@ -750,7 +606,7 @@ def main():
     if hard < args.twins + 200:
         log(f"warning: the open-files limit {hard} is below {args.twins} sockets")
     binary = args.server_bin or os.path.join(args.build, "server", "shiptwin-server")
-    server = Server(binary, args.twins, args.server_arg)
+    server = Server(binary, server_flags(args.twins, args.server_arg))
     procs = []
     result = None
     try:
@@ -814,9 +670,7 @@ def main():
 
 def proc_cpu_s(pid):
     try:
-        with open(f"/proc/{pid}/stat") as f:
-            fields = f.read().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / CLK_TCK
+        return benchlib.proc_cpu_s(pid)
     except OSError:
         return 0.0
 
@@ -845,13 +699,13 @@ def summarise(args, m0, m1, cores, idle_cores, wall, results, client_cores):
     lat = sorted(x for r in results for x in r["latencies"])
     late = sorted(x for r in results for x in r["late"])
     sent = sum(r["sent"] for r in results)
-    per_msg = max(1, int(round(args.batch_s * args.hz))) if args.transport == "rest" else 1
+    per_msg = max(1, int(round(args.batch_s * args.hz)))
     return {
         "meta": {"twins": args.twins, "hz": args.hz, "transport": args.transport,
                  "clients": args.clients, "items_per_message": per_msg,
                  "window_s": round(wall, 2), "warmup_s": args.warmup,
                  "offered_items_per_s": round(args.twins * args.hz),
-                 "cores": os.cpu_count(), "loadavg_end": [round(x, 2) for x in os.getloadavg()],
+                 "cores": os.cpu_count(), "loadavg_end": loadavg(),
                  "server_args": args.server_arg},
         "server_latency": server_lat,
         "client_latency": {"answers": len(lat),

@@ -28,28 +28,22 @@ Usage: /usr/bin/python3 bench/streams_bench.py [--build build/release] [--twins 
 """
 import argparse
 import asyncio
-import http.client
 import json
 import os
-import re
 import resource
-import subprocess
 import sys
-import threading
 import time
 import uuid
 
 import websockets
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from benchlib import Server, create_twins, loadavg, log  # noqa: E402
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # docs/api.md "Signal K": a twin's vessel key is the UUID v5 of its id in this namespace.
 TWIN_NAMESPACE = uuid.UUID("a1f0c4d2-5e3b-4c7a-9b1d-2f6e8a0c3d57")
-CLK_TCK = os.sysconf("SC_CLK_TCK")
 PHASES = ["baseline", "signalk_all", "signalk_twin", "signalk_self", "nmea_http"]
-
-
-def log(msg):
-    print(msg, file=sys.stderr, flush=True)
 
 
 def twin_id(i):
@@ -60,92 +54,14 @@ def vessel_context(tid):
     return f"vessels.urn:mrn:signalk:uuid:{uuid.uuid5(TWIN_NAMESPACE, tid)}"
 
 
-class Server:
-    def __init__(self, binary, extra):
-        args = [binary, "--host", "127.0.0.1", "--port", "0", "--no-demo", "--log-level", "warn",
-                "--history-s", "5", "--max-connections", "5000", "--max-subscribers-per-twin",
-                "4096", "--signalk-self", twin_id(0), *extra]
-        log("server: " + " ".join(args))
-        self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                     text=True, errors="replace")
-        self.port = None
-        self.err = []
-        ready = threading.Event()
-
-        def pump_out():
-            for line in self.proc.stdout:
-                m = re.match(r"listening http://\S+:(\d+)$", line.strip())
-                if m:
-                    self.port = int(m.group(1))
-                    ready.set()
-
-        def pump_err():
-            for line in self.proc.stderr:
-                self.err.append(line.rstrip())
-                del self.err[:-50]
-
-        threading.Thread(target=pump_out, daemon=True).start()
-        threading.Thread(target=pump_err, daemon=True).start()
-        if not ready.wait(30):
-            self.stop()
-            raise RuntimeError("server did not start:\n" + "\n".join(self.err))
-
-    def cpu_s(self):
-        with open(f"/proc/{self.proc.pid}/stat") as f:
-            fields = f.read().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / CLK_TCK  # utime, stime (fields 14, 15)
-
-    def rss_mib(self):
-        with open(f"/proc/{self.proc.pid}/status") as f:
-            for line in f:
-                if line.startswith("VmRSS:"):
-                    return int(line.split()[1]) / 1024
-        return 0.0
-
-    def request(self, method, path, body=None, conn=None):
-        own = conn is None
-        conn = conn or http.client.HTTPConnection("127.0.0.1", self.port, timeout=30)
-        try:
-            headers = {"Content-Type": "application/json"} if body is not None else {}
-            conn.request(method, path, body=json.dumps(body) if body is not None else None,
-                         headers=headers)
-            r = conn.getresponse()
-            return r.status, r.read()
-        finally:
-            if own:
-                conn.close()
-
-    def stop(self):
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(20)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(5)
+def server_flags(extra):
+    return ["--no-demo", "--log-level", "warn", "--history-s", "5", "--max-connections", "5000",
+            "--max-subscribers-per-twin", "4096", "--signalk-self", twin_id(0), *extra]
 
 
-def create_fleet(server, n, threads=4):
-    errors = []
-
-    def worker(k):
-        conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=30)
-        try:
-            for i in range(k, n, threads):
-                status, body = server.request("PUT", f"/api/v1/twins/{twin_id(i)}", {"seed": i + 1},
-                                              conn=conn)
-                if status not in (200, 201):
-                    errors.append((i, status, body[:200]))
-        finally:
-            conn.close()
-
-    ts = [threading.Thread(target=worker, args=(k,)) for k in range(threads)]
-    for t in ts:
-        t.start()
-    for t in ts:
-        t.join(300)
-    if errors:
-        raise RuntimeError(f"{len(errors)} twins not created, first: {errors[0]}")
+def create_fleet(server, n):
+    create_twins(server, n, lambda i: (twin_id(i), {"seed": i + 1}), "twins", join_s=300,
+                 snippet=200)
 
 
 class Counter:
@@ -298,7 +214,7 @@ def main():
     soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
     resource.setrlimit(resource.RLIMIT_NOFILE, (hard, hard))
     binary = os.path.join(args.build, "server", "shiptwin-server")
-    server = Server(binary, args.server_arg)
+    server = Server(binary, server_flags(args.server_arg))
     results = []
     try:
         t0 = time.monotonic()
@@ -325,7 +241,7 @@ def main():
         r["server_us_per_message"] = (round(1e4 * extra / r["messages_per_s"], 2)
                                       if extra is not None and r["messages_per_s"] > 0 else None)
     meta = {"twins": args.twins, "window_s": args.window, "cores": os.cpu_count(),
-            "loadavg_end": [round(x, 2) for x in os.getloadavg()],
+            "loadavg_end": loadavg(),
             "server_args": args.server_arg}
     if args.json:
         with open(args.json, "w") as f:

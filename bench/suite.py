@@ -34,6 +34,10 @@ import sys
 import tempfile
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import benchlib  # noqa: E402
+from benchlib import loadavg, log, proc_cpu_s, proc_rss_kib  # noqa: E402
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 HISTORY_RECORD_BYTES = 184  # server/history_ring.h: TelemetrySample + wall time
 HISTORY_CHUNK_RECORDS = 256
@@ -49,32 +53,8 @@ TARGETS = {
 }
 
 
-def log(msg):
-    print(msg, file=sys.stderr, flush=True)
-
-
-def loadavg():
-    return [round(x, 2) for x in os.getloadavg()]
-
-
 # ------------------------------------------------------------------------------------------------
-# /proc
-
-
-def proc_cpu_s(pid):
-    with open(f"/proc/{pid}/stat") as f:
-        text = f.read()
-    rest = text[text.rindex(")") + 2:].split()
-    # fields 14 and 15 (1-based) are utime, stime; rest[0] is field 3
-    return (int(rest[11]) + int(rest[12])) / os.sysconf("SC_CLK_TCK")
-
-
-def proc_rss_kib(pid):
-    with open(f"/proc/{pid}/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1])
-    return 0
+# /proc (a process's CPU and RSS: benchlib.proc_cpu_s, benchlib.proc_rss_kib)
 
 
 def machine_jiffies():
@@ -241,29 +221,13 @@ def histogram(metrics, family):
 
 def histogram_window(m0, m1, family):
     """Per-bucket counts between two scrapes: [(lower, upper, count)]."""
-    h0 = dict(histogram(m0, family))
-    h1 = histogram(m1, family)
-    rows, prev_le, prev_cum = [], 0.0, 0.0
-    for le, cum1 in h1:
-        cum = cum1 - h0.get(le, 0.0)
-        rows.append((prev_le, le, cum - prev_cum))
-        prev_le, prev_cum = le, cum
-    return rows
+    return benchlib.bucket_window(dict(histogram(m0, family)), dict(histogram(m1, family)))
 
 
 def quantile(rows, q):
-    """Prometheus-style histogram_quantile over [(lower, upper, count)]."""
-    total = sum(r[2] for r in rows)
-    if total <= 0:
-        return 0.0
-    rank, below = q * total, 0.0
-    for lo, hi, n in rows:
-        if n > 0 and below + n >= rank:
-            if hi == float("inf"):
-                return lo
-            return lo + (hi - lo) * (rank - below) / n
-        below += n
-    return rows[-1][1]
+    """Prometheus-style histogram_quantile over [(lower, upper, count)]; 0 without observations."""
+    value = benchlib.histogram_quantile(rows, q)
+    return 0.0 if value is None else value
 
 
 def fraction_at_most(rows, bound):
