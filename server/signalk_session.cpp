@@ -419,6 +419,7 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
       }
       return Finish();
     }
+    read_ns_ = SteadyNowNs();  // the message's arrival: the measurement latency starts here
     const std::string text = beast::buffers_to_string(read_buffer_.data());
     read_buffer_.consume(read_buffer_.size());
     if (!AllowMessage()) {
@@ -508,7 +509,7 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
   // without a timestamp are stamped on arrival with the twin's clock offset. Nothing is answered
   // when every update was applied; otherwise one error message lists the rejections.
   void HandleDelta(const json& delta) {
-    const int64_t arrival_ns = SteadyNowNs();
+    const int64_t arrival_ns = read_ns_;
     if (!can_write_) {
       return Answer(
           {403, "deltas need the API key (this stream was opened with the read key)", {}});
@@ -741,6 +742,7 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
   std::unordered_map<uint64_t, std::string> by_uid_;       // twin uid -> id (the sink's frames)
   std::unordered_map<std::string, std::string> contexts_;  // twin id -> its context
   std::unordered_map<std::string, std::string> twin_of_context_;  // context -> twin id (deltas)
+  int64_t read_ns_ = 0;     // steady clock when the message being handled was read
   bool can_write_ = false;  // opened with the API key (or no keys are set): deltas allowed
   std::vector<std::string> scan_ids_;
   size_t scan_index_ = 0;

@@ -235,6 +235,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
       }
       return Finish();
     }
+    read_ns_ = SteadyNowNs();  // the message's arrival: the measurement latency starts here
     const std::string text = beast::buffers_to_string(read_buffer_.data());
     read_buffer_.consume(read_buffer_.size());
     if (!AllowMessage()) {
@@ -378,7 +379,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   // {"op": "measure", "items": [...]}: parsed here, applied as one change under the twin's shard
   // lock, answered with measure_ack (or an error, nothing applied).
   void Measure(const json& items) {
-    const int64_t arrival_ns = SteadyNowNs();
+    const int64_t arrival_ns = read_ns_;
     if (!can_write_) {
       return Error(api::MakeProblem(
           403, "measure needs the API key (this stream was opened with the read key)",
@@ -611,6 +612,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   size_t replay_index_ = 0;
   bool gap_sent_ = false;
   double hz_ = 0;
+  int64_t read_ns_ = 0;     // steady clock when the message being handled was read
   bool can_write_ = false;  // opened with the API key (or no keys are set): measure allowed
   uint64_t tracker_id_ = 0;
   bool accepted_ = false;
