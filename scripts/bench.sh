@@ -7,7 +7,8 @@
 #   scripts/bench.sh --quick         10 s windows (~5 min), for a smoke run
 #   scripts/bench.sh --only core,paper   some sections (core paper capacity subs memory fanout rest startup)
 #   scripts/bench.sh measured [ARGS]     bench/measured_bench.py instead (2,000 measured twins fed at
-#                                        10 Hz over their streams; builds only shiptwin-server; ~2 min)
+#                                        10 Hz over their streams; --batch-s 0.5: 5 items per message;
+#                                        builds only shiptwin-server; ~2 min)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 targets=(shiptwin-server shiptwin-sim core_bench shiptwin-loadgen)
