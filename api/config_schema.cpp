@@ -109,16 +109,6 @@ std::string_view RouteOf(std::string_view top) {
   return kPatch;
 }
 
-std::string WireName(const core::FieldInfo& f, bool degrees) {
-  std::string name(f.name);
-  if (!degrees) return name;
-  for (auto [si, wire] : {std::pair{"_rad_s", "_deg_s"}, std::pair{"_rad", "_deg"}}) {
-    const std::string_view suffix = si;
-    if (name.ends_with(suffix)) return name.substr(0, name.size() - suffix.size()) + wire;
-  }
-  throw std::logic_error("an angle field's name must end in _rad or _rad_s: " + name);
-}
-
 // The fields of one source only: a measured twin's sensors and feed, a simulated twin's
 // plant (vessel.scale). Rows at or below these pointers carry the source's name.
 std::string_view SourceOnly(std::string_view pointer) {
@@ -213,7 +203,7 @@ struct TableBuilder {
       row.default_json = Keep(std::to_string(member));
     }
     auto wire = [&](double v) { return degrees ? WireDegrees(v) : v; };
-    row.pointer = Keep(prefix + "/" + WireName(f, degrees));
+    row.pointer = Keep(prefix + "/" + WireFieldName(f.name, degrees));
     row.unit = degrees ? (f.unit == "rad" ? "deg" : "deg/s") : f.unit;
     if (std::isfinite(f.min)) {
       row.min = wire(f.min);

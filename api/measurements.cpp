@@ -26,17 +26,6 @@ constexpr std::array<std::string_view, static_cast<size_t>(Reason::kCount)> kRea
     "bad_checksum",      "missing_checksum", "line_too_long", "unknown_sentence", "invalid_status",
     "duplicate_channel", "bad_timestamp"};
 
-// The wire rule of docs/api.md "Conventions", as config_schema.cpp applies it.
-std::string WireNameOf(const core::FieldInfo& f, bool degrees) {
-  std::string name(f.name);
-  if (!degrees) return name;
-  for (auto [si, wire] : {std::pair{"_rad_s", "_deg_s"}, std::pair{"_rad", "_deg"}}) {
-    const std::string_view suffix = si;
-    if (name.ends_with(suffix)) return name.substr(0, name.size() - suffix.size()) + wire;
-  }
-  throw std::logic_error("an angle field's name must end in _rad or _rad_s: " + name);
-}
-
 std::vector<MeasurementField> BuildFields() {
   std::vector<MeasurementField> out;
   core::Measurement probe;
@@ -44,7 +33,7 @@ std::vector<MeasurementField> BuildFields() {
   core::Measurement::Visit(probe, [&](double& member, const core::FieldInfo& info) {
     MeasurementField f;
     f.degrees = info.unit == "rad" || info.unit == "rad/s";
-    f.name = WireNameOf(info, f.degrees);
+    f.name = WireFieldName(info.name, f.degrees);
     f.info = info;
     f.offset = static_cast<size_t>(reinterpret_cast<const char*>(&member) - base);
     f.wire_min = f.degrees ? WireDegrees(info.min) : info.min;  // exact: -60 deg, not -59.99...

@@ -2,6 +2,8 @@
 
 #include <charconv>
 #include <cmath>
+#include <stdexcept>
+#include <utility>
 
 namespace shiptwin::api {
 
@@ -34,6 +36,17 @@ double WireDegrees(double rad) {
     }
   }
   return best;
+}
+
+std::string WireFieldName(std::string_view name, bool degrees) {
+  if (!degrees) return std::string(name);
+  for (auto [si, wire] : {std::pair{"_rad_s", "_deg_s"}, std::pair{"_rad", "_deg"}}) {
+    const std::string_view suffix = si;
+    if (name.ends_with(suffix)) {
+      return std::string(name.substr(0, name.size() - suffix.size())) + wire;
+    }
+  }
+  throw std::logic_error("an angle field's name must end in _rad or _rad_s: " + std::string(name));
 }
 
 }  // namespace shiptwin::api

@@ -8,6 +8,9 @@
 // (and 135 stays "135").
 #pragma once
 
+#include <string>
+#include <string_view>
+
 #include "core/types.h"
 
 namespace shiptwin::api {
@@ -19,5 +22,10 @@ constexpr double RadToDeg(double rad) { return rad * core::kRadToDeg; }
 // came from DegToRad of some double (all parsed or default configurations); otherwise the
 // nearest conversion RadToDeg(r).
 double WireDegrees(double rad);
+
+// The wire name of an SI field (docs/api.md "Conventions"): `name` itself, or with degrees its
+// `_rad` / `_rad_s` suffix as `_deg` / `_deg_s` (std::logic_error for an angle field whose name
+// ends in neither: a programming error of a field list).
+std::string WireFieldName(std::string_view name, bool degrees);
 
 }  // namespace shiptwin::api
