@@ -185,9 +185,11 @@ json RequiredAll(const json& props) {
   return r;
 }
 
-json Components() {
-  json schemas = json::object();
-  const std::vector<std::pair<std::string_view, std::string_view>> no_refs;
+const std::vector<std::pair<std::string_view, std::string_view>> kNoRefs;
+
+// The component schemas, in parts: as one function of nested initialisers, this file took
+// more than 4 CPU minutes to compile under ASan+UBSan (under 1 minute in parts).
+void AddProblemAndRequestSchemas(json& schemas) {
   const std::vector<std::pair<std::string_view, std::string_view>> change_ref = {
       {"/changes", "RuntimeChange"}};
 
@@ -217,36 +219,39 @@ json Components() {
           {"minimum", 1},
           {"description", "How many bad fields `errors` leaves out (present only then)"}}}}}};
 
-  json config = ObjectSchema(TwinConfigFields(), "", no_refs);
+  json config = ObjectSchema(TwinConfigFields(), "", kNoRefs);
   config["description"] =
       "Twin configuration: every field optional on input; the effective configuration (all "
       "fields, seed included) on output. Degrees where names say _deg.";
   schemas["TwinConfig"] = config;
 
-  json change = ObjectSchema(RuntimeChangeFields(), "", no_refs);
+  json change = ObjectSchema(RuntimeChangeFields(), "", kNoRefs);
   change["description"] =
       "Runtime changes; partial sea and controller objects merge onto the "
       "current values.";
   schemas["RuntimeChange"] = change;
 
-  json heading = ObjectSchema(TwinConfigFields(), "/heading", no_refs);
+  json heading = ObjectSchema(TwinConfigFields(), "/heading", kNoRefs);
   heading["required"] = {"setpoint_deg"};
   schemas["HeadingRequest"] = heading;
-  json sea = ObjectSchema(TwinConfigFields(), "/sea", no_refs);
+  json sea = ObjectSchema(TwinConfigFields(), "/sea", kNoRefs);
   sea["minProperties"] = 1;
   sea["description"] =
       "sea_state, or hs_m and t1_s (both or neither), and/or encounter_angle_deg, "
       "encounter_mode; merges onto the current sea.";
   schemas["SeaStateRequest"] = sea;
-  json ctl = ObjectSchema(TwinConfigFields(), "/controller", no_refs);
+  json ctl = ObjectSchema(TwinConfigFields(), "/controller", kNoRefs);
   ctl["minProperties"] = 1;
   schemas["ControllerRequest"] = ctl;
-  json patch = ObjectSchema(PatchFields(), "", no_refs);
+  json patch = ObjectSchema(PatchFields(), "", kNoRefs);
   patch["description"] = "RFC 7386 merge patch; null is not allowed for these fields (422).";
   schemas["TwinPatch"] = patch;
   schemas["ForkRequest"] = ObjectSchema(ForkFields(), "", change_ref);
   schemas["ForecastRequest"] = ObjectSchema(ForecastFields(), "", change_ref);
+}
 
+// The telemetry frame and state, history, metrics, limits and the effective sea.
+void AddTelemetrySchemas(json& schemas) {
   json tprops = TelemetryProps(true);
   json frame_props = {{"type", {{"type", "string"}, {"enum", {"telemetry"}}}}};
   frame_props.update(tprops);
@@ -322,7 +327,11 @@ json Components() {
                              {"properties", seaeff}};
 
   // Measurements (POST /twins/{id}/measurements, the stream's measure op).
-  json item = ObjectSchema(MeasurementItemFields(), "", no_refs);
+}
+
+// Measurements in, their acks and the estimate.
+void AddMeasurementSchemas(json& schemas) {
+  json item = ObjectSchema(MeasurementItemFields(), "", kNoRefs);
   item["description"] =
       "One sample of a ship's sensors: t_s (the ship's clock) and any of the channels; an "
       "absent channel is not measured. Signs as in docs/api.md, Sign conventions (the NMEA and "
@@ -418,7 +427,10 @@ json Components() {
                          {"description", "A measured twin's estimator (measured twins only)"},
                          {"required", RequiredAll(estimate_props)},
                          {"properties", estimate_props}};
+}
 
+// The twin's views, lists, events, forecasts and the server's own documents.
+void AddViewSchemas(json& schemas) {
   schemas["TwinView"] = {
       {"type", "object"},
       {"required", {"id", "name", "status", "fault_reason", "t_s", "seq", "config", "metrics"}},
@@ -582,6 +594,10 @@ json Components() {
 
   // Signal K v1 (docs/api.md "Signal K"): the documents are the specification's; where its data
   // model is open (vessels by key, the tree below a vessel) the schemas are too.
+}
+
+// Signal K.
+void AddSignalKSchemas(json& schemas) {
   const json any_object = {{"type", "object"}, {"additionalProperties", true}};
   schemas["SignalKDiscovery"] = {{"type", "object"},
                                  {"required", {"endpoints", "server"}},
@@ -674,7 +690,15 @@ json Components() {
   schemas["SignalKStreamMessage"] = {
       {"description", "Signal K stream message: hello, delta, or an answer to a client message"},
       {"oneOf", {Ref("SignalKHello"), Ref("SignalKDelta"), Ref("SignalKResponse")}}};
+}
 
+json Components() {
+  json schemas = json::object();
+  AddProblemAndRequestSchemas(schemas);
+  AddTelemetrySchemas(schemas);
+  AddMeasurementSchemas(schemas);
+  AddViewSchemas(schemas);
+  AddSignalKSchemas(schemas);
   json comps = {{"schemas", schemas}};
   comps["securitySchemes"] = {
       {"bearerAuth",
