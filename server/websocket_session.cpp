@@ -1,18 +1,13 @@
 #include "server/websocket_session.h"
 
 #include <algorithm>
-#include <chrono>
 #include <optional>
 #include <set>
 #include <string_view>
 #include <unordered_map>
 #include <vector>
 
-#include <boost/asio/dispatch.hpp>
-#include <boost/asio/io_context.hpp>
 #include <boost/asio/post.hpp>
-#include <boost/asio/steady_timer.hpp>
-#include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
 
@@ -22,7 +17,7 @@
 #include "api/version.h"
 #include "api/views.h"
 #include "server/measured.h"
-#include "server/wake.h"
+#include "server/ws_session_base.h"
 
 namespace shiptwin::server {
 
@@ -34,163 +29,27 @@ using nlohmann::json;
 
 namespace {
 
-bool MayWrite(const ServerState& state, const http::request<http::string_body>& request) {
-  const beast::string_view auth = request[http::field::authorization];
-  const beast::string_view target = request.target();
-  return UpgradeMayWrite(state.security, {auth.data(), auth.size()},
-                         {target.data(), target.size()});
-}
-
-constexpr auto kIdleTimeout = std::chrono::seconds(20);
-constexpr auto kCloseGrace = std::chrono::seconds(2);
-constexpr int kSendBuffer = 128 * 1024;
-// Client messages: kMessagesPerSecond on average, bursts of kMessageBurst; beyond, a message is
-// answered with an error (at most one a second) and dropped; kMaxDroppedMessages dropped in a
-// row close the connection with 1008.
-constexpr double kMessagesPerSecond = 20;
-constexpr double kMessageBurst = 50;
-constexpr int kMaxDroppedMessages = 500;
 // Replay copies held: per connection and per server (Keep).
 constexpr size_t kMaxSessionReplayRecords = 20000;
 constexpr uint64_t kMaxServerReplayRecords = 500000;
 
-SharedText Text(std::string text) { return std::make_shared<const std::string>(std::move(text)); }
-
-class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, public Closable {
+class WebSocketSession : public WsSessionBase<WebSocketSession> {
  public:
   WebSocketSession(beast::tcp_stream&& stream, StreamTarget target, ServerState& state,
-                   std::string peer, std::string request_id, api::StreamProtocolChoice protocol)
-      : ws_(std::move(stream)),
-        io_executor_(
-            static_cast<net::io_context&>(net::query(ws_.get_executor(), net::execution::context))
-                .get_executor()),
-        close_timer_(ws_.get_executor()),
-        stall_timer_(ws_.get_executor()),
-        state_(state),
-        target_(std::move(target)),
-        peer_(std::move(peer)),
-        request_id_(std::move(request_id)),
-        protocol_(protocol),
-        binary_(protocol.format == api::StreamFormat::kBinary),
-        sink_(std::make_shared<StreamSink>(&state.metrics.frames_dropped_total, protocol.format)) {
-    state_.metrics.websocket_connections.fetch_add(1);
-    state_.metrics.websocket_connections_total.fetch_add(1);
-  }
-
-  ~WebSocketSession() override { state_.metrics.websocket_connections.fetch_sub(1); }
-
-  void Run(http::request<http::string_body> request) {
-    can_write_ = MayWrite(state_, request);
-    // The sink wakes this session from producer threads: post one preallocated handler to the
-    // io_context, then hop onto the strand from an I/O thread (whose handler memory is recycled).
-    sink_->SetWaker([weak = weak_from_this()] {
-      if (auto self = weak.lock()) self->Wake();
-    });
-    tracker_id_ = state_.connections.Add(weak_from_this());
-    // A fixed kernel send buffer: a peer that stops reading holds at most this much in the
-    // kernel, and our bounded queue (newest wins) takes over from there.
-    beast::error_code ec;
-    beast::get_lowest_layer(ws_).socket().set_option(
-        net::socket_base::send_buffer_size(kSendBuffer), ec);
-    beast::get_lowest_layer(ws_).expires_never();
-    websocket::stream_base::timeout timeouts =
-        websocket::stream_base::timeout::suggested(beast::role_type::server);
-    timeouts.idle_timeout = kIdleTimeout;
-    timeouts.keep_alive_pings = true;
-    ws_.set_option(timeouts);
-    // The negotiated subprotocol goes on the 101 only (the decorator also sees refusals).
-    ws_.set_option(websocket::stream_base::decorator(
-        [selected = protocol_.selected](websocket::response_type& res) {
-          res.set(http::field::server, "shiptwin-server");
-          if (!selected.empty() && res.result() == http::status::switching_protocols) {
-            res.set(http::field::sec_websocket_protocol,
-                    beast::string_view(selected.data(), selected.size()));
-          }
-        }));
-    ws_.read_message_max(api::kMaxStreamMessageBytes);
-    ws_.async_accept(request,
-                     beast::bind_front_handler(&WebSocketSession::OnAccept, shared_from_this()));
-  }
-
-  void Shutdown() override {
-    net::dispatch(ws_.get_executor(), [self = shared_from_this()] { self->BeginShutdown(); });
-  }
+                   std::string peer, std::string request_id, api::StreamFormat format)
+      : WsSessionBase(std::move(stream), std::move(target), state, std::move(peer),
+                      std::move(request_id), format),
+        binary_(format == api::StreamFormat::kBinary) {}
 
  private:
-  // A client that has not kept up for --stall-timeout-s is closed with 1008. Keeping up means:
-  // its queue was found empty, or a write completed without a frame dropped since the previous
-  // one. A stalled socket (no write completes) and a slow reader (every write sees new drops)
-  // both stop counting as keeping up. On close, its queued telemetry is dropped, the close frame
-  // goes out as soon as the socket takes it, and the socket is closed after a grace in any case.
-  void ArmStallTimer() {
-    const double period_s = std::clamp(state_.config.stall_timeout_s / 4, 0.05, 1.0);
-    stall_timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-        std::chrono::duration<double>(period_s)));
-    stall_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
-      if (ec || self->finished_ || self->closing_) return;
-      const int64_t now = SteadyNowNs();
-      // Nothing to send is not falling behind (a paused twin, a quiet fleet stream).
-      if (!self->writing_ && !self->active_replay_ && self->sink_->queued() == 0) {
-        self->caught_up_ns_ = now;
-      }
-      const double behind_s = static_cast<double>(now - self->caught_up_ns_) * 1e-9;
-      if (behind_s > self->state_.config.stall_timeout_s) return self->CloseStalled(behind_s);
-      self->ArmStallTimer();
-    });
-  }
+  friend WsSessionBase;
 
-  void CloseStalled(double behind_s) {
-    if (stalled_) return;
-    stalled_ = true;
-    state_.metrics.stream_stall_closes_total.fetch_add(1, std::memory_order_relaxed);
-    state_.log.Info("websocket not keeping up: closing 1008", {{"request_id", request_id_},
-                                                               {"peer", peer_},
-                                                               {"behind_s", behind_s},
-                                                               {"dropped", sink_->dropped()}});
-    DropReplays();
-    close_reason_ = "not keeping up: no progress for " +
-                    std::to_string(static_cast<int>(state_.config.stall_timeout_s)) + " s";
-    sink_->PushClose(websocket::close_code::policy_error, true);
-    ArmCloseTimer();
-    if (!writing_) DoWrite();
-  }
+  static constexpr WsSessionLog kLog{.handshake_failed = "websocket handshake failed",
+                                     .flood = "websocket message flood: closing 1008",
+                                     .stalled = "websocket not keeping up: closing 1008",
+                                     .closed = "websocket closed"};
 
-  // Token bucket over client messages.
-  bool AllowMessage() {
-    const int64_t now = SteadyNowNs();
-    msg_tokens_ = std::min(kMessageBurst, msg_tokens_ + static_cast<double>(now - msg_last_ns_) *
-                                                            1e-9 * kMessagesPerSecond);
-    msg_last_ns_ = now;
-    if (msg_tokens_ >= 1) {
-      msg_tokens_ -= 1;
-      dropped_messages_ = 0;
-      return true;
-    }
-    ++dropped_messages_;
-    if (now - last_flood_error_ns_ > 1'000'000'000) {
-      last_flood_error_ns_ = now;
-      Error(api::MakeProblem(429, "more than " + std::to_string(int(kMessagesPerSecond)) +
-                                      " messages per second: this one was dropped"));
-    }
-    return false;
-  }
-
-  void Wake() {
-    net::post(io_executor_, SlotHandler(&wake_slot_, [self = shared_from_this()] {
-                net::dispatch(self->ws_.get_executor(), [self] { self->DoWrite(); });
-              }));
-  }
-
-  void OnAccept(beast::error_code ec) {
-    if (ec) {
-      state_.log.Debug("websocket handshake failed",
-                       {{"request_id", request_id_}, {"peer", peer_}, {"error", ec.message()}});
-      return Finish();
-    }
-    accepted_ = true;
-    caught_up_ns_ = SteadyNowNs();
-    msg_last_ns_ = caught_up_ns_;
-    ArmStallTimer();
+  void OnOpen() {
     state_.log.Info("websocket open",
                     {{"request_id", request_id_},
                      {"peer", peer_},
@@ -215,45 +74,19 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
     } else {
       sink_->PushControl(Text(api::HelloJson(WallNowNs())));
     }
-    if (state_.connections.shutting_down()) BeginShutdown();
-    DoRead();
-    DoWrite();
   }
 
-  void DoRead() {
-    ws_.async_read(read_buffer_,
-                   beast::bind_front_handler(&WebSocketSession::OnRead, shared_from_this()));
+  void LogReadError(beast::error_code ec) {
+    if (ec != websocket::error::closed && ec != net::error::operation_aborted &&
+        ec != beast::error::timeout && ec != net::error::eof &&
+        ec != net::error::connection_reset) {
+      state_.log.Debug("websocket read ended",
+                       {{"request_id", request_id_}, {"error", ec.message()}});
+    }
   }
 
-  void OnRead(beast::error_code ec, std::size_t) {
-    if (ec) {
-      if (ec != websocket::error::closed && ec != net::error::operation_aborted &&
-          ec != beast::error::timeout && ec != net::error::eof &&
-          ec != net::error::connection_reset) {
-        state_.log.Debug("websocket read ended",
-                         {{"request_id", request_id_}, {"error", ec.message()}});
-      }
-      return Finish();
-    }
-    read_ns_ = SteadyNowNs();  // the message's arrival: the measurement latency starts here
-    const std::string text = beast::buffers_to_string(read_buffer_.data());
-    read_buffer_.consume(read_buffer_.size());
-    if (!AllowMessage()) {
-      if (dropped_messages_ >= kMaxDroppedMessages && !closing_ && !stalled_) {
-        stalled_ = true;
-        close_reason_ = "message flood";
-        state_.log.Info("websocket message flood: closing 1008",
-                        {{"request_id", request_id_}, {"peer", peer_}});
-        sink_->PushClose(websocket::close_code::policy_error, true);
-        ArmCloseTimer();
-        if (!writing_) DoWrite();
-      }
-    } else if (!ws_.got_text()) {
-      Error(api::MakeProblem(400, "client messages are JSON text, not binary"));
-    } else if (!Handle(text)) {
-      return;  // a long subscribe goes on in chunks and reads the next message when done
-    }
-    if (!finished_) DoRead();
+  void AnswerError(int status, std::string detail) {
+    Error(api::MakeProblem(status, std::move(detail)));
   }
 
   void Error(const api::Problem& problem) {
@@ -463,145 +296,68 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
     active_replay_.reset();
   }
 
-  // Picks the next message: the replay being sent, else the sink's next item. Telemetry goes
-  // out in the connection's format (binary messages with shiptwin.bin.v1), the rest as text.
-  void DoWrite() {
-    if (writing_ || finished_ || !accepted_ || closing_) return;
-    SharedText next;
-    bool telemetry = false;
-    while (!next) {
-      if (active_replay_) {
-        Replay& r = *active_replay_;
-        if (r.gap && !gap_sent_) {
-          next = Text(api::GapJson(r.twin_id, r.gap->first, r.gap->second));
-          gap_sent_ = true;
-        } else if (replay_index_ < r.records.size()) {
-          const HistoryRecord& rec = r.records[replay_index_++];
-          next = std::make_shared<const std::string>(
-              binary_ ? api::TelemetryFrameBinary(r.twin_id, rec.sample, rec.wall_unix_ns)
-                      : api::TelemetryFrameJson(r.twin_id, rec.sample, rec.wall_unix_ns));
-          telemetry = true;
-        }
-        if (!r.gap || gap_sent_) {
-          if (replay_index_ >= r.records.size()) {
-            Release(active_replay_->records.size());
-            active_replay_.reset();
-          }
-        }
-        continue;
-      }
-      StreamItem item;
-      if (!sink_->Pop(item)) {  // idle: the next push wakes us
-        caught_up_ns_ = SteadyNowNs();
-        return;
-      }
-      switch (item.kind) {
-        case StreamItem::Kind::kTelemetry:
-          next = std::move(item.text);
-          telemetry = true;
-          break;
-        case StreamItem::Kind::kControl:
-          next = std::move(item.text);
-          break;
-        case StreamItem::Kind::kReplay: {
-          auto it = replays_.find(item.twin_uid);
-          if (it != replays_.end()) {
-            active_replay_ = std::move(it->second);
-            replays_.erase(it);
-            replay_index_ = 0;
-            gap_sent_ = false;
-          }
-          break;
-        }
-        case StreamItem::Kind::kClose:
-          return StartClose(item.close_code);
-        case StreamItem::Kind::kNone:
-          break;
+  // The replay being sent goes before the sink: its gap message, then its records one frame
+  // at a time, in the connection's format.
+  bool NextQueued(Outgoing& out) {
+    if (!active_replay_) return false;
+    Replay& r = *active_replay_;
+    if (r.gap && !gap_sent_) {
+      out.text = Text(api::GapJson(r.twin_id, r.gap->first, r.gap->second));
+      gap_sent_ = true;
+    } else if (replay_index_ < r.records.size()) {
+      const HistoryRecord& rec = r.records[replay_index_++];
+      out.text = std::make_shared<const std::string>(
+          binary_ ? api::TelemetryFrameBinary(r.twin_id, rec.sample, rec.wall_unix_ns)
+                  : api::TelemetryFrameJson(r.twin_id, rec.sample, rec.wall_unix_ns));
+      out.binary = binary_;
+    }
+    if (!r.gap || gap_sent_) {
+      if (replay_index_ >= r.records.size()) {
+        Release(active_replay_->records.size());
+        active_replay_.reset();
       }
     }
-    writing_ = true;
-    in_flight_ = std::move(next);
-    ws_.binary(telemetry && binary_);
-    ws_.async_write(net::buffer(*in_flight_),
-                    beast::bind_front_handler(&WebSocketSession::OnWrite, shared_from_this()));
+    return true;
   }
 
-  void OnWrite(beast::error_code ec, std::size_t) {
-    writing_ = false;
-    in_flight_.reset();
-    if (ec) return Finish();
-    state_.metrics.frames_sent_total.fetch_add(1, std::memory_order_relaxed);
-    // Keeping up = a write completed and nothing was dropped since the previous one (a busy
-    // fleet stream may never find its queue empty, yet lose nothing).
-    const uint64_t dropped = sink_->dropped();
-    if (dropped == dropped_at_last_write_) caught_up_ns_ = SteadyNowNs();
-    dropped_at_last_write_ = dropped;
-    DoWrite();
-  }
-
-  void StartClose(uint16_t code) {
-    closing_ = true;
-    ArmCloseTimer();
-    websocket::close_reason reason(code);
-    if (!close_reason_.empty()) reason.reason = close_reason_;
-    ws_.async_close(reason,
-                    beast::bind_front_handler(&WebSocketSession::OnClose, shared_from_this()));
-  }
-
-  void OnClose(beast::error_code) { Finish(); }
-
-  void BeginShutdown() {
-    if (finished_) return;
-    if (!accepted_) {
-      beast::get_lowest_layer(ws_).close();
-      return;
+  // Telemetry goes out in the connection's format (binary messages with shiptwin.bin.v1), the
+  // rest as text; a replay marker starts the replay kept for its twin.
+  void TakeItem(StreamItem& item, Outgoing& out) {
+    switch (item.kind) {
+      case StreamItem::Kind::kTelemetry:
+        out.text = std::move(item.text);
+        out.binary = binary_;
+        break;
+      case StreamItem::Kind::kControl:
+        out.text = std::move(item.text);
+        break;
+      case StreamItem::Kind::kReplay: {
+        auto it = replays_.find(item.twin_uid);
+        if (it != replays_.end()) {
+          active_replay_ = std::move(it->second);
+          replays_.erase(it);
+          replay_index_ = 0;
+          gap_sent_ = false;
+        }
+        break;
+      }
+      case StreamItem::Kind::kClose:
+      case StreamItem::Kind::kNone:
+        break;
     }
-    sink_->PushClose(1001, true);
-    ArmCloseTimer();
-    if (!writing_) DoWrite();
   }
 
-  // A peer that stops reading cannot receive the close frame: drop the socket after a grace.
-  void ArmCloseTimer() {
-    if (close_timer_armed_) return;
-    close_timer_armed_ = true;
-    close_timer_.expires_after(kCloseGrace);
-    close_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
-      if (!ec && !self->finished_) beast::get_lowest_layer(self->ws_).close();
-    });
-  }
+  bool HoldsUnsent() const { return active_replay_.has_value(); }
 
-  void Finish() {
-    if (finished_) return;
-    finished_ = true;
+  void OnStallClose() { DropReplays(); }
+
+  void OnFinish() {
     for (const std::string& id : twins_) state_.registry.Unsubscribe(id, sink_.get());
     twins_.clear();
-    sink_->Detach();
     DropReplays();
-    close_timer_.cancel();
-    stall_timer_.cancel();
-    state_.connections.Remove(tracker_id_);
-    if (accepted_) {
-      state_.log.Info(
-          "websocket closed",
-          {{"request_id", request_id_}, {"peer", peer_}, {"dropped", sink_->dropped()}});
-    }
   }
 
-  websocket::stream<beast::tcp_stream> ws_;
-  net::io_context::executor_type io_executor_;  // wakes land here, then hop onto the strand
-  net::steady_timer close_timer_;
-  net::steady_timer stall_timer_;
-  ServerState& state_;
-  StreamTarget target_;
-  std::string peer_;
-  std::string request_id_;
-  api::StreamProtocolChoice protocol_;
   bool binary_;  // telemetry as binary messages (shiptwin.bin.v1)
-  std::shared_ptr<StreamSink> sink_;
-  WakeSlot wake_slot_;
-  beast::flat_buffer read_buffer_;
-  SharedText in_flight_;
   std::set<std::string> twins_;
   std::vector<std::string> pending_subscribe_;  // a subscribe in progress (ContinueSubscribe)
   size_t pending_index_ = 0;
@@ -612,22 +368,6 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   size_t replay_index_ = 0;
   bool gap_sent_ = false;
   double hz_ = 0;
-  int64_t read_ns_ = 0;     // steady clock when the message being handled was read
-  bool can_write_ = false;  // opened with the API key (or no keys are set): measure allowed
-  uint64_t tracker_id_ = 0;
-  bool accepted_ = false;
-  bool writing_ = false;
-  bool closing_ = false;
-  bool finished_ = false;
-  bool close_timer_armed_ = false;
-  bool stalled_ = false;
-  int64_t caught_up_ns_ = 0;  // the last time the queue was empty or a write lost nothing
-  uint64_t dropped_at_last_write_ = 0;
-  std::string close_reason_;
-  double msg_tokens_ = kMessageBurst;
-  int64_t msg_last_ns_ = 0;
-  int64_t last_flood_error_ns_ = 0;
-  int dropped_messages_ = 0;
 };
 
 }  // namespace
@@ -643,8 +383,8 @@ void StartWebSocketSession(beast::tcp_stream&& stream, http::request<http::strin
   const api::StreamProtocolChoice protocol = api::NegotiateStreamProtocol(offered);
   auto session =
       std::make_shared<WebSocketSession>(std::move(stream), std::move(target), state,
-                                         std::move(peer), std::move(request_id), protocol);
-  session->Run(std::move(request));
+                                         std::move(peer), std::move(request_id), protocol.format);
+  session->Run(std::move(request), api::kMaxStreamMessageBytes, protocol.selected);
 }
 
 }  // namespace shiptwin::server

@@ -1,13 +1,12 @@
 // A WebSocket connection (docs/api.md "WebSocket"): the per-twin stream
 // (/api/v1/twins/{id}/stream) or the multiplexed fleet stream (/api/v1/stream).
 //
-// Roles, as in Beast's chat-multi example but with a bounded queue: all socket work runs on the
-// connection's strand with exactly one async_write in flight; producers (simulation workers,
-// REST handlers) never touch the socket — they push shared, once-serialised frames into the
-// connection's StreamSink (bounded, newest telemetry wins, drops counted) and the sink wakes the
-// strand through a preallocated handler (wake.h). Client messages (set_rate, resume, ping,
-// subscribe, unsubscribe) are read continuously; answers (pong, error) go through the same queue.
-// Pings: Beast's idle timeout with keep-alive pings closes connections whose peer went silent.
+// It runs on the machinery it shares with the Signal K stream (server/ws_session_base.h): one
+// strand, one async_write in flight, a bounded StreamSink (newest telemetry wins, drops counted)
+// fed by producers that never touch the socket, keep-alive pings, a token bucket over client
+// messages, the stall timeout. Client messages (set_rate, resume, ping, subscribe, unsubscribe,
+// measure) are read continuously; answers (pong, error, measure_ack) go through the same queue,
+// and a replay (resume, since_seq) is sent where its marker pops.
 // Subprotocol: a client offering `shiptwin.bin.v1` gets its telemetry as binary messages
 // (api/telemetry_binary.h) and every other message as JSON text; `shiptwin.json.v1` or none of
 // ours is JSON throughout (docs/api.md "WebSocket").
