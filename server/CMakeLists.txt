@@ -1,9 +1,9 @@
-# server: shiptwin-server (Beast/Asio). Only listener, http_session, websocket_session,
-# nmea_stream, nmea_tcp, server and probe include Beast/Asio (build time); router, registry,
-# scheduler, config, metrics, logging, static files, the edge policy (keys, origins, rate limit)
-# and the snapshotter are plain C++ and unit-tested without sockets. fault_injection.cpp is not
-# here: it is compiled only into test binaries, with SHIPTWIN_FAULT_INJECTION
-# (tests/unit/server/CMakeLists.txt).
+# server: shiptwin-server (Beast/Asio). Only listener, http_session, websocket_session and
+# signalk_session (both on ws_session_base.h), nmea_stream, nmea_tcp, server and probe include
+# Beast/Asio (build time); router, registry, scheduler, config, metrics, logging, static files,
+# the edge policy (keys, origins, rate limit) and the snapshotter are plain C++ and unit-tested
+# without sockets. fault_injection.cpp is not here: it is compiled only into test binaries, with
+# SHIPTWIN_FAULT_INJECTION (tests/unit/server/CMakeLists.txt).
 add_library(shiptwin_server_lib STATIC
   config.cpp
   logging.cpp

@@ -9,11 +9,8 @@
 #include <unordered_map>
 #include <vector>
 
-#include <boost/asio/dispatch.hpp>
-#include <boost/asio/io_context.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/steady_timer.hpp>
-#include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
 
@@ -24,7 +21,7 @@
 #include "server/scheduler.h"
 #include "server/signalk_rest.h"
 #include "server/twin_entry.h"
-#include "server/wake.h"
+#include "server/ws_session_base.h"
 
 namespace shiptwin::server {
 
@@ -37,21 +34,8 @@ using nlohmann::json;
 
 namespace {
 
-bool MayWrite(const ServerState& state, const http::request<http::string_body>& request) {
-  const beast::string_view auth = request[http::field::authorization];
-  const beast::string_view target = request.target();
-  return UpgradeMayWrite(state.security, {auth.data(), auth.size()},
-                         {target.data(), target.size()});
-}
-
-constexpr auto kIdleTimeout = std::chrono::seconds(20);
-constexpr auto kCloseGrace = std::chrono::seconds(2);
 constexpr auto kHousekeeping = std::chrono::milliseconds(100);
 constexpr int kScanEvery = 10;  // housekeeping ticks between registry scans (1 s)
-constexpr int kSendBuffer = 128 * 1024;
-constexpr double kMessagesPerSecond = 20;
-constexpr double kMessageBurst = 50;
-constexpr int kMaxDroppedMessages = 500;
 // Subscriptions one connection holds (each subscribe entry is one).
 constexpr size_t kMaxSubscriptions = 256;
 // The session's own queue: a scan waits while it holds this many (meta deltas), and answers
@@ -59,8 +43,6 @@ constexpr size_t kMaxSubscriptions = 256;
 constexpr size_t kScanBackpressure = 64;
 constexpr size_t kMaxOwnQueued = 1024;
 constexpr std::string_view kDeletedEventPrefix = R"({"type":"event","kind":"deleted")";
-
-SharedText Text(std::string text) { return std::make_shared<const std::string>(std::move(text)); }
 
 struct Subscription {
   std::string context;  // pattern
@@ -111,73 +93,24 @@ std::string FilterDelta(const std::string& text, const sk::PathMask& mask) {
   return any ? api::JsonText(delta) : std::string();
 }
 
-class SignalKSession : public std::enable_shared_from_this<SignalKSession>, public Closable {
+class SignalKSession : public WsSessionBase<SignalKSession> {
  public:
   SignalKSession(beast::tcp_stream&& stream, StreamTarget target, ServerState& state,
                  std::string peer, std::string request_id)
-      : ws_(std::move(stream)),
-        io_executor_(
-            static_cast<net::io_context&>(net::query(ws_.get_executor(), net::execution::context))
-                .get_executor()),
-        close_timer_(ws_.get_executor()),
-        stall_timer_(ws_.get_executor()),
+      : WsSessionBase(std::move(stream), std::move(target), state, std::move(peer),
+                      std::move(request_id), api::StreamFormat::kSignalK),
         housekeeping_timer_(ws_.get_executor()),
-        state_(state),
-        target_(std::move(target)),
-        peer_(std::move(peer)),
-        request_id_(std::move(request_id)),
-        self_id_(SignalKSelfId(state.config.signalk_self)),
-        sink_(std::make_shared<StreamSink>(&state.metrics.frames_dropped_total,
-                                           api::StreamFormat::kSignalK)) {
-    state_.metrics.websocket_connections.fetch_add(1);
-    state_.metrics.websocket_connections_total.fetch_add(1);
-  }
-
-  ~SignalKSession() override { state_.metrics.websocket_connections.fetch_sub(1); }
-
-  void Run(http::request<http::string_body> request) {
-    can_write_ = MayWrite(state_, request);
-    sink_->SetWaker([weak = weak_from_this()] {
-      if (auto self = weak.lock()) self->Wake();
-    });
-    tracker_id_ = state_.connections.Add(weak_from_this());
-    beast::error_code ec;
-    beast::get_lowest_layer(ws_).socket().set_option(
-        net::socket_base::send_buffer_size(kSendBuffer), ec);
-    beast::get_lowest_layer(ws_).expires_never();
-    websocket::stream_base::timeout timeouts =
-        websocket::stream_base::timeout::suggested(beast::role_type::server);
-    timeouts.idle_timeout = kIdleTimeout;
-    timeouts.keep_alive_pings = true;
-    ws_.set_option(timeouts);
-    ws_.set_option(websocket::stream_base::decorator(
-        [](websocket::response_type& res) { res.set(http::field::server, "shiptwin-server"); }));
-    ws_.read_message_max(sk::kMaxMessageBytes);
-    ws_.async_accept(request,
-                     beast::bind_front_handler(&SignalKSession::OnAccept, shared_from_this()));
-  }
-
-  void Shutdown() override {
-    net::dispatch(ws_.get_executor(), [self = shared_from_this()] { self->BeginShutdown(); });
-  }
+        self_id_(SignalKSelfId(state.config.signalk_self)) {}
 
  private:
-  void Wake() {
-    net::post(io_executor_, SlotHandler(&wake_slot_, [self = shared_from_this()] {
-                net::dispatch(self->ws_.get_executor(), [self] { self->DoWrite(); });
-              }));
-  }
+  friend WsSessionBase;
 
-  void OnAccept(beast::error_code ec) {
-    if (ec) {
-      state_.log.Debug("signalk handshake failed",
-                       {{"request_id", request_id_}, {"peer", peer_}, {"error", ec.message()}});
-      return Finish();
-    }
-    accepted_ = true;
-    caught_up_ns_ = SteadyNowNs();
-    msg_last_ns_ = caught_up_ns_;
-    ArmStallTimer();
+  static constexpr WsSessionLog kLog{.handshake_failed = "signalk handshake failed",
+                                     .flood = "signalk message flood: closing 1008",
+                                     .stalled = "signalk stream not keeping up: closing 1008",
+                                     .closed = "signalk stream closed"};
+
+  void OnOpen() {
     ArmHousekeeping();
     state_.log.Info("signalk stream open", {{"request_id", request_id_},
                                             {"peer", peer_},
@@ -192,9 +125,6 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
       subs_.push_back(std::move(all));
       StartScan();
     }
-    if (state_.connections.shutting_down()) BeginShutdown();
-    DoRead();
-    DoWrite();
   }
 
   // --- subscriptions -> followed twins -----------------------------------------------------
@@ -384,63 +314,27 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
 
   // --- client messages -----------------------------------------------------------------------
 
-  bool AllowMessage() {
-    const int64_t now = SteadyNowNs();
-    msg_tokens_ = std::min(kMessageBurst, msg_tokens_ + static_cast<double>(now - msg_last_ns_) *
-                                                            1e-9 * kMessagesPerSecond);
-    msg_last_ns_ = now;
-    if (msg_tokens_ >= 1) {
-      msg_tokens_ -= 1;
-      dropped_messages_ = 0;
-      return true;
-    }
-    ++dropped_messages_;
-    if (now - last_flood_error_ns_ > 1'000'000'000) {
-      last_flood_error_ns_ = now;
-      Answer({429,
-              "more than " + std::to_string(int(kMessagesPerSecond)) +
-                  " messages per second: this one was dropped",
-              {}});
-    }
-    return false;
-  }
-
   void Answer(const sk::ClientError& error) { PushOwn(Text(sk::ErrorJson(error))); }
 
-  void DoRead() {
-    ws_.async_read(read_buffer_,
-                   beast::bind_front_handler(&SignalKSession::OnRead, shared_from_this()));
+  void AnswerError(int status, std::string message) { Answer({status, std::move(message), {}}); }
+
+  void LogReadError(beast::error_code ec) {
+    if (ec == websocket::error::message_too_big) {
+      state_.log.Debug("signalk message too big", {{"request_id", request_id_}});
+    }
   }
 
-  void OnRead(beast::error_code ec, std::size_t) {
-    if (ec) {
-      if (ec == websocket::error::message_too_big) {
-        state_.log.Debug("signalk message too big", {{"request_id", request_id_}});
-      }
-      return Finish();
-    }
-    read_ns_ = SteadyNowNs();  // the message's arrival: the measurement latency starts here
-    const std::string text = beast::buffers_to_string(read_buffer_.data());
-    read_buffer_.consume(read_buffer_.size());
-    if (!AllowMessage()) {
-      if (dropped_messages_ >= kMaxDroppedMessages && !closing_ && !stalled_) {
-        stalled_ = true;
-        close_reason_ = "message flood";
-        state_.log.Info("signalk message flood: closing 1008",
-                        {{"request_id", request_id_}, {"peer", peer_}});
-        sink_->PushClose(websocket::close_code::policy_error, true);
-        ArmCloseTimer();
-      }
-    } else if (!ws_.got_text()) {
-      Answer({400, "client messages are JSON text, not binary", {}});
-    } else {
-      Handle(text);
-    }
+  // Answers, meta deltas and the scan's work wait in the own queue: write them now.
+  void AfterMessage() {
     if (!writing_) DoWrite();
-    if (!finished_) DoRead();
   }
 
-  void Handle(const std::string& text) {
+  bool Handle(const std::string& text) {
+    HandleMessage(text);
+    return true;
+  }
+
+  void HandleMessage(const std::string& text) {
     {
       // A delta from the client (an object with `updates`): measurements for a measured twin.
       json delta = json::parse(text, nullptr, false);
@@ -575,195 +469,78 @@ class SignalKSession : public std::enable_shared_from_this<SignalKSession>, publ
     own_.push_back(std::move(text));
   }
 
-  void DoWrite() {
-    if (writing_ || finished_ || !accepted_ || closing_) return;
-    SharedText next;
-    while (!next) {
-      if (!own_.empty()) {
-        next = std::move(own_.front());
-        own_.pop_front();
+  // The own queue goes before the sink.
+  bool NextQueued(Outgoing& out) {
+    if (own_.empty()) return false;
+    out.text = std::move(own_.front());
+    own_.pop_front();
+    return true;
+  }
+
+  void TakeItem(StreamItem& item, Outgoing& out) {
+    switch (item.kind) {
+      case StreamItem::Kind::kTelemetry: {
+        auto id = by_uid_.find(item.twin_uid);
+        if (id == by_uid_.end()) break;
+        Followed& f = followed_.at(id->second);
+        if (f.all) {
+          out.text = std::move(item.text);
+        } else {
+          std::string filtered = FilterDelta(*item.text, f.mask);
+          if (!filtered.empty()) out.text = Text(std::move(filtered));
+        }
+        if (out.text) {
+          f.last = out.text;
+          f.last_sent_ns = SteadyNowNs();
+        }
         break;
       }
-      StreamItem item;
-      if (!sink_->Pop(item)) {
-        caught_up_ns_ = SteadyNowNs();
-        return;
-      }
-      switch (item.kind) {
-        case StreamItem::Kind::kTelemetry: {
-          auto id = by_uid_.find(item.twin_uid);
-          if (id == by_uid_.end()) break;
-          Followed& f = followed_.at(id->second);
-          if (f.all) {
-            next = std::move(item.text);
-          } else {
-            std::string filtered = FilterDelta(*item.text, f.mask);
-            if (!filtered.empty()) next = Text(std::move(filtered));
-          }
-          if (next) {
-            f.last = next;
-            f.last_sent_ns = SteadyNowNs();
-          }
-          break;
-        }
-        case StreamItem::Kind::kControl:
-          // The twins' hellos and events are shiptwin messages: only `deleted` matters here.
-          if (item.text && item.text->starts_with(kDeletedEventPrefix)) OnDeletedEvent(*item.text);
-          break;
-        case StreamItem::Kind::kClose:
-          return StartClose(item.close_code);
-        case StreamItem::Kind::kReplay:
-        case StreamItem::Kind::kNone:
-          break;
-      }
+      case StreamItem::Kind::kControl:
+        // The twins' hellos and events are shiptwin messages: only `deleted` matters here.
+        if (item.text && item.text->starts_with(kDeletedEventPrefix)) OnDeletedEvent(*item.text);
+        break;
+      case StreamItem::Kind::kClose:
+      case StreamItem::Kind::kReplay:
+      case StreamItem::Kind::kNone:
+        break;
     }
-    writing_ = true;
-    in_flight_ = std::move(next);
-    ws_.text(true);
-    ws_.async_write(net::buffer(*in_flight_),
-                    beast::bind_front_handler(&SignalKSession::OnWrite, shared_from_this()));
   }
 
-  void OnWrite(beast::error_code ec, std::size_t) {
-    writing_ = false;
-    in_flight_.reset();
-    if (ec) return Finish();
-    state_.metrics.frames_sent_total.fetch_add(1, std::memory_order_relaxed);
-    const uint64_t dropped = sink_->dropped();
-    if (dropped == dropped_at_last_write_) caught_up_ns_ = SteadyNowNs();
-    dropped_at_last_write_ = dropped;
+  void OnWritten() {
     if (scan_waiting_ && own_.size() < kScanBackpressure / 2) ContinueScan();
-    DoWrite();
   }
 
-  // --- stall, close, shutdown (as server/websocket_session.cpp) ----------------------------
+  // --- stall, close, shutdown (the rest is server/ws_session_base.h) -----------------------
 
-  void ArmStallTimer() {
-    const double period_s = std::clamp(state_.config.stall_timeout_s / 4, 0.05, 1.0);
-    stall_timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-        std::chrono::duration<double>(period_s)));
-    stall_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
-      if (ec || self->finished_ || self->closing_) return;
-      const int64_t now = SteadyNowNs();
-      if (!self->writing_ && self->own_.empty() && self->sink_->queued() == 0) {
-        self->caught_up_ns_ = now;
-      }
-      const double behind_s = static_cast<double>(now - self->caught_up_ns_) * 1e-9;
-      if (behind_s > self->state_.config.stall_timeout_s) return self->CloseStalled(behind_s);
-      self->ArmStallTimer();
-    });
-  }
+  bool HoldsUnsent() const { return !own_.empty(); }
 
-  void CloseStalled(double behind_s) {
-    if (stalled_) return;
-    stalled_ = true;
-    state_.metrics.stream_stall_closes_total.fetch_add(1, std::memory_order_relaxed);
-    state_.log.Info("signalk stream not keeping up: closing 1008", {{"request_id", request_id_},
-                                                                    {"peer", peer_},
-                                                                    {"behind_s", behind_s},
-                                                                    {"dropped", sink_->dropped()}});
-    close_reason_ = "not keeping up: no progress for " +
-                    std::to_string(static_cast<int>(state_.config.stall_timeout_s)) + " s";
-    own_.clear();
-    sink_->PushClose(websocket::close_code::policy_error, true);
-    ArmCloseTimer();
-    if (!writing_) DoWrite();
-  }
+  void OnStallClose() { own_.clear(); }
 
-  void StartClose(uint16_t code) {
-    closing_ = true;
-    ArmCloseTimer();
-    websocket::close_reason reason(code);
-    if (!close_reason_.empty()) reason.reason = close_reason_;
-    ws_.async_close(reason,
-                    beast::bind_front_handler(&SignalKSession::OnClose, shared_from_this()));
-  }
+  void OnShutdownClose() { own_.clear(); }
 
-  void OnClose(beast::error_code) { Finish(); }
-
-  void BeginShutdown() {
-    if (finished_) return;
-    if (!accepted_) {
-      beast::get_lowest_layer(ws_).close();
-      return;
-    }
-    own_.clear();
-    sink_->PushClose(1001, true);
-    ArmCloseTimer();
-    if (!writing_) DoWrite();
-  }
-
-  void ArmCloseTimer() {
-    if (close_timer_armed_) return;
-    close_timer_armed_ = true;
-    close_timer_.expires_after(kCloseGrace);
-    close_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
-      if (!ec && !self->finished_) beast::get_lowest_layer(self->ws_).close();
-    });
-  }
-
-  void Finish() {
-    if (finished_) return;
-    finished_ = true;
+  void OnFinish() {
     for (const auto& [id, f] : followed_) state_.registry.Unsubscribe(id, sink_.get());
     followed_.clear();
     by_uid_.clear();
     own_.clear();
     scan_ids_.clear();
-    sink_->Detach();
-    close_timer_.cancel();
-    stall_timer_.cancel();
     housekeeping_timer_.cancel();
-    state_.connections.Remove(tracker_id_);
-    if (accepted_) {
-      state_.log.Info(
-          "signalk stream closed",
-          {{"request_id", request_id_}, {"peer", peer_}, {"dropped", sink_->dropped()}});
-    }
   }
 
-  websocket::stream<beast::tcp_stream> ws_;
-  net::io_context::executor_type io_executor_;
-  net::steady_timer close_timer_;
-  net::steady_timer stall_timer_;
   net::steady_timer housekeeping_timer_;
-  ServerState& state_;
-  StreamTarget target_;
-  std::string peer_;
-  std::string request_id_;
   std::string self_id_;
-  std::shared_ptr<StreamSink> sink_;
-  WakeSlot wake_slot_;
-  beast::flat_buffer read_buffer_;
-  SharedText in_flight_;
   std::deque<SharedText> own_;  // hello, meta deltas, answers, resends: written before the sink
   std::vector<Subscription> subs_;
   std::map<std::string, Followed> followed_;               // by twin id
   std::unordered_map<uint64_t, std::string> by_uid_;       // twin uid -> id (the sink's frames)
   std::unordered_map<std::string, std::string> contexts_;  // twin id -> its context
   std::unordered_map<std::string, std::string> twin_of_context_;  // context -> twin id (deltas)
-  int64_t read_ns_ = 0;     // steady clock when the message being handled was read
-  bool can_write_ = false;  // opened with the API key (or no keys are set): deltas allowed
   std::vector<std::string> scan_ids_;
   size_t scan_index_ = 0;
   bool scanning_ = false;
   bool rescan_ = false;
   bool scan_waiting_ = false;  // held back by the own queue (kScanBackpressure)
   int housekeeping_ticks_ = 0;
-  uint64_t tracker_id_ = 0;
-  bool accepted_ = false;
-  bool writing_ = false;
-  bool closing_ = false;
-  bool finished_ = false;
-  bool close_timer_armed_ = false;
-  bool stalled_ = false;
-  int64_t caught_up_ns_ = 0;
-  uint64_t dropped_at_last_write_ = 0;
-  std::string close_reason_;
-  double msg_tokens_ = kMessageBurst;
-  int64_t msg_last_ns_ = 0;
-  int64_t last_flood_error_ns_ = 0;
-  int dropped_messages_ = 0;
 };
 
 }  // namespace
@@ -773,7 +550,7 @@ void StartSignalKSession(beast::tcp_stream&& stream, http::request<http::string_
                          std::string request_id) {
   auto session = std::make_shared<SignalKSession>(std::move(stream), std::move(target), state,
                                                   std::move(peer), std::move(request_id));
-  session->Run(std::move(request));
+  session->Run(std::move(request), sk::kMaxMessageBytes, {});
 }
 
 }  // namespace shiptwin::server
