@@ -10,7 +10,8 @@
 // filter separates the wave motion from the ship's response and reconstructs sway and the wave
 // inputs w_H = K_w z2. Measured rudder and fin values update the actuator states; the command
 // that drives the servo model between samples is the one the owner passes (a measured twin
-// passes its controller's advice). docs/estimator.md states the tuning, what the filter cannot
+// passes the actuator positions measured up to the previous item, and its controller's advice
+// for a channel never measured). docs/estimator.md states the tuning, what the filter cannot
 // observe (a fin force that is not measured and the fin-channel wave input enter the hull
 // through the same column) and the signs.
 //
@@ -167,7 +168,8 @@ void PredictEstimator(const EstimatorModel& m, EstimatorState& state, double t_s
                       const Vec2& command);
 
 // Predicts to t_s with `command` held over the interval since the last update (a measured twin
-// passes the advice it computed after that update), then updates with the channels present in
+// passes the actuator positions measured up to that update, or the advice it computed after it
+// for a channel not measured), then updates with the channels present in
 // `meas` (sequentially gated), and updates NIS and the tracking status. A gap longer than
 // kMaxPredictGapS re-initialises from this measurement. t_s must be >= state.t_s (the owner
 // rejects out-of-order items; t_s == state.t_s, after a PredictEstimator to the sample time,
