@@ -105,7 +105,7 @@ data:
         proxy_set_header Connection         $shiptwin_connection;
 
         # The server pings a silent WebSocket after 10 s and drops it after 20 s without an answer
-        # (server/websocket_session.cpp, Beast's idle timeout); a paused twin sends no frames, so the
+        # (server/ws_session_base.h, Beast's idle timeout); a paused twin sends no frames, so the
         # proxy must wait longer than that between two reads.
         proxy_read_timeout     60s;
         proxy_send_timeout     60s;

@@ -44,7 +44,7 @@ def server_idle_timeout_s(root, pod_container=None):
 
 def ws_idle_timeout_s(root):
     m = re.search(r"kIdleTimeout\s*=\s*std::chrono::seconds\((\d+)\)",
-                  read(root, "server/websocket_session.cpp"))
+                  read(root, "server/ws_session_base.h"))
     return int(m.group(1)) if m else None
 
 
