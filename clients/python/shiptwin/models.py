@@ -1,0 +1,245 @@
+"""Typed results: one dataclass per component schema of the served OpenAPI document that the
+client returns. SCHEMAS maps each to its schema name; tests/clients/python/test_openapi.py checks
+every field against the served document's `properties` (names and nested schemas), so a field the
+server adds or renames fails that test instead of drifting silently.
+
+Members the server sends that a dataclass does not know (a newer server) are kept in `extra`,
+never dropped. Objects without a schema of their own here (`config`, `state`, telemetry frames)
+stay plain dicts: they follow the server's field lists, which grow with the model.
+"""
+import dataclasses
+import typing
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional
+
+
+def _strip_optional(tp):
+    if typing.get_origin(tp) is typing.Union:
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if len(args) == 1:
+            return args[0]
+    return tp
+
+
+def _convert(tp, value):
+    tp = _strip_optional(tp)
+    if value is None:
+        return None
+    if dataclasses.is_dataclass(tp) and isinstance(value, dict):
+        return from_json(tp, value)
+    if typing.get_origin(tp) in (list, List) and isinstance(value, list):
+        (item,) = typing.get_args(tp) or (Any,)
+        return [_convert(item, v) for v in value]
+    return value
+
+
+def from_json(cls, d: Dict[str, Any]):
+    """Builds dataclass `cls` from a JSON object; unknown members go to `extra`."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)} - {"extra"}
+    kw = {k: _convert(hints[k], d[k]) for k in names if k in d}
+    obj = cls(**kw)
+    obj.extra = {k: v for k, v in d.items() if k not in names}
+    return obj
+
+
+class _Model:
+    def to_dict(self) -> Dict[str, Any]:
+        """The JSON object again (unknown members included)."""
+        out = {}
+        for f in dataclasses.fields(self):
+            if f.name == "extra":
+                continue
+            v = getattr(self, f.name)
+            out[f.name] = _to_plain(v)
+        out.update(self.extra)
+        return out
+
+
+def _to_plain(v):
+    if isinstance(v, _Model):
+        return v.to_dict()
+    if isinstance(v, list):
+        return [_to_plain(x) for x in v]
+    return v
+
+
+@dataclass
+class Limits(_Model):
+    rudder_max_deg: Optional[float] = None
+    rudder_rate_deg_s: Optional[float] = None
+    fin_force_max_n: Optional[float] = None
+    fin_force_rate_n_s: Optional[float] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class SeaEffective(_Model):
+    encounter_angle_deg: Optional[float] = None
+    wave_direction_deg: Optional[float] = None
+    hs_m: Optional[float] = None
+    t1_s: Optional[float] = None
+    omega0_rad_s: Optional[float] = None
+    wave_rudder_sigma_deg: Optional[float] = None
+    wave_fin_sigma_n: Optional[float] = None
+    note: Optional[str] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class Estimate(_Model):
+    tracking: Optional[str] = None
+    nis: Optional[float] = None
+    nis_dof: Optional[int] = None
+    nis_inside: Optional[float] = None
+    updates: Optional[int] = None
+    gated: Optional[int] = None
+    resets: Optional[int] = None
+    origin_s: Optional[float] = None
+    clock_offset_s: Optional[float] = None
+    last_item_age_s: Optional[float] = None
+    sd: Optional[Dict[str, Any]] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class MetricsBlock(_Model):
+    duration_s: Optional[float] = None
+    rms_roll_deg: Optional[float] = None
+    rms_roll_shadow_deg: Optional[float] = None
+    rms_roll_rate_deg_s: Optional[float] = None
+    rms_roll_rate_shadow_deg_s: Optional[float] = None
+    rsr_roll_pct: Optional[float] = None
+    rsr_roll_rate_pct: Optional[float] = None
+    heading_error_rms_deg: Optional[float] = None
+    rudder_rms_deg: Optional[float] = None
+    rudder_max_deg: Optional[float] = None
+    rudder_rate_limited_pct: Optional[float] = None
+    fin_force_rms_n: Optional[float] = None
+    fin_force_max_n: Optional[float] = None
+    fin_rate_limited_pct: Optional[float] = None
+    eta_max: Optional[float] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class Metrics(_Model):
+    since_reset: Optional[MetricsBlock] = None
+    window: Optional[MetricsBlock] = None
+    twin: Optional[str] = None
+    t_s: Optional[float] = None
+    metrics_window_s: Optional[float] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class TwinView(_Model):
+    id: str = ""
+    name: str = ""
+    status: str = ""
+    fault_reason: Optional[str] = None
+    t_s: Optional[float] = None
+    seq: int = 0
+    config: Dict[str, Any] = field(default_factory=dict)
+    state: Optional[Dict[str, Any]] = None
+    metrics: Optional[Metrics] = None
+    limits: Optional[Limits] = None
+    sea_effective: Optional[SeaEffective] = None
+    real_time_factor: Optional[float] = None
+    tick_lateness_max_s: Optional[float] = None
+    estimate: Optional[Estimate] = None
+    forked_from: Optional[str] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class ForecastResult(_Model):
+    twin: Optional[str] = None
+    from_t_s: Optional[float] = None
+    from_seq: Optional[int] = None
+    horizon_s: Optional[float] = None
+    t_s: Optional[float] = None
+    seq: Optional[int] = None
+    status: Optional[str] = None
+    fault_reason: Optional[str] = None
+    config: Optional[Dict[str, Any]] = None
+    metrics: Optional[Metrics] = None
+    state: Optional[Dict[str, Any]] = None
+    trajectory: Optional[List[Dict[str, Any]]] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class Event(_Model):
+    type: str = "event"
+    kind: str = ""
+    twin: str = ""
+    t_s: Optional[float] = None
+    seq: int = 0
+    details: Optional[Dict[str, Any]] = None
+    event_id: Optional[int] = None
+    wall_unix_ns: Optional[int] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class MeasurementRejection(_Model):
+    index: int = 0
+    pointer: str = ""
+    reason: str = ""
+    detail: str = ""
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class MeasurementAck(_Model):
+    accepted: int = 0
+    rejected: List[MeasurementRejection] = field(default_factory=list)
+    ignored: Optional[int] = None
+    t_s: Optional[float] = None
+    tracking: Optional[str] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class Version(_Model):
+    version: str = ""
+    api_version: str = ""
+    schema_version: str = ""
+    build: Optional[Dict[str, Any]] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class SeaStatePreset(_Model):
+    sea_state: int = 0
+    hs_m: float = 0.0
+    t1_s: float = 0.0
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class NmeaInfo(_Model):
+    tcp: Optional[Dict[str, Any]] = None
+    default_hz: Optional[float] = None
+    min_hz: Optional[float] = None
+    max_hz: Optional[float] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+# dataclass -> the component schema of the served OpenAPI document it mirrors.
+SCHEMAS = {
+    TwinView: "TwinView",
+    Limits: "Limits",
+    SeaEffective: "SeaEffective",
+    Estimate: "Estimate",
+    Metrics: "Metrics",
+    MetricsBlock: "MetricsBlock",
+    ForecastResult: "ForecastResult",
+    Event: "Event",
+    MeasurementAck: "MeasurementAck",
+    MeasurementRejection: "MeasurementRejection",
+    Version: "Version",
+    SeaStatePreset: "SeaStatePreset",
+    NmeaInfo: "NmeaInfo",
+}
