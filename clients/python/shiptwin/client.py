@@ -48,7 +48,9 @@ class Client:
 
     # -- transport -------------------------------------------------------------------------
     def _auth_headers(self, write: bool) -> Dict[str, str]:
-        key = self.api_key if write else (self.read_key or self.api_key)
+        # A client holding only the read key sends it on a change too: the server's 403
+        # (insufficient_scope) says more than a 401 for a missing key would.
+        key = (self.api_key or self.read_key) if write else (self.read_key or self.api_key)
         return {"Authorization": f"Bearer {key}"} if key else {}
 
     def request(self, method: str, path: str, *, query: Optional[Dict[str, Any]] = None,

@@ -199,7 +199,10 @@ class AsyncStream:
         self._closed = True
         if self._ws is not None:
             ws, self._ws = self._ws, None
-            await ws.close()
+            try:
+                await ws.close()
+            except websockets.exceptions.ConnectionClosed:
+                pass  # already closed by the server (deleted twin, shutdown) or the network
 
     async def __aenter__(self):
         return self
@@ -248,9 +251,12 @@ class Stream:
             raise StopIteration from None
 
     def next_message(self, timeout: Optional[float] = None):
-        """The next message, waiting at most `timeout` s (TimeoutError after)."""
+        """The next message, waiting at most `timeout` s (TimeoutError after; StopIteration
+        when the stream has ended)."""
         try:
             return self._run(self._a.__anext__(), timeout)
+        except StopAsyncIteration:
+            raise StopIteration from None
         except asyncio.TimeoutError:
             raise TimeoutError(f"no stream message in {timeout} s") from None
 
