@@ -6,7 +6,11 @@ what=${1:-build}
 pkgs=(build-essential cmake pkg-config libeigen3-dev libsundials-dev libboost-dev nlohmann-json3-dev
       libgtest-dev libgmock-dev libbenchmark-dev clang-format curl)
 if [[ $what == test || $what == all ]]; then
+  # python3-venv, -pip, -setuptools, -wheel: the Python client's documented install
+  # (clients/python/README.md: a --system-site-packages venv, pip --no-build-isolation), which
+  # tests/clients/python/test_readme.py runs as written.
   pkgs+=(python3 python3-websockets python3-jsonschema python3-yaml python3-nmea2 chromium clang
+        python3-venv python3-pip python3-setuptools python3-wheel
         libclang-rt-14-dev
         libomp-14-dev nginx)
 fi
