@@ -7,6 +7,7 @@ the frames of the outage would be missing. Also: a `gap` message when the server
 holds the frames (--history-s 0), the fleet stream (re-subscribe and resume per twin, async),
 the binary subprotocol across a reconnect, and the end of a stream when its twin is deleted."""
 import asyncio
+import tempfile
 import time
 import unittest
 
@@ -100,6 +101,34 @@ class Resume(unittest.TestCase):
                 self.check_contiguous(seqs)
             self.assertEqual(sorted(op["twin"] for op in st.resumes), ["f1", "f2"])
             self.assertTrue(all(op["op"] == "resume" and op["since_seq"] >= 0 for op in st.resumes))
+
+    def test_server_restart(self):
+        # SIGTERM closes the stream (1001); the restarted server restores the twin from its
+        # snapshot (seq continues, no history): every seq is then yielded or inside a gap.
+        with tempfile.TemporaryDirectory() as state:
+            s1 = Server("--no-demo", "--state-dir", state)
+            try:
+                with DropProxy(s1.port) as proxy:
+                    twin = shiptwin.Client(proxy.base).create_twin(id="rs", seed=1)
+                    with twin.stream(types={"telemetry", "gap"}, max_reconnects=20) as st:
+                        msgs = [st.next_message(timeout=10) for _ in range(10)]
+                        self.assertEqual(s1.stop(), 0)
+                        s2 = Server("--no-demo", "--state-dir", state)
+                        try:
+                            proxy.target_port = s2.port
+                            msgs += [st.next_message(timeout=30) for _ in range(10)]
+                        finally:
+                            s2.stop()
+                        self.assertGreaterEqual(st.connects, 2)
+            finally:
+                s1.kill()
+        covered = []
+        for m in msgs:
+            if m["type"] == "gap":
+                covered += range(m["from_seq"], m["to_seq"] + 1)
+            else:
+                covered.append(m["seq"])
+        self.check_contiguous(covered)
 
     def test_deleted_twin_ends_the_stream(self):
         with Server("--no-demo") as s:
