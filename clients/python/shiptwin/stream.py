@@ -135,6 +135,7 @@ class AsyncStream:
                 code = e.rcvd.code if e.rcvd is not None else None
                 self._ws = None
                 if self._closed or code in _FINAL_CLOSE_CODES:
+                    self._closed = True  # ended: a later next() must not reconnect
                     raise StopAsyncIteration from None
                 if not self._reconnect:
                     raise
@@ -163,8 +164,8 @@ class AsyncStream:
         msg = {"op": "set_rate", "hz": hz}
         if twins is not None:
             msg["twins"] = list(twins)
-        elif not self._fleet:
-            self._hz = hz
+        else:
+            self._hz = hz  # the query (twin stream) or the subscribe (fleet) of a reconnect
         await self.send(msg)
 
     async def ping(self):

@@ -144,6 +144,8 @@ class Resume(unittest.TestCase):
                         msg = st.next_message(timeout=10)
                         kinds.append(msg.get("kind"))
                 self.assertIn("deleted", kinds)
+                with self.assertRaises(StopIteration):  # ended for good: no reconnect
+                    st.next_message(timeout=5)
                 self.assertEqual(st.connects, 1)
 
 
