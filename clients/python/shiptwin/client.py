@@ -5,7 +5,6 @@ import time
 import urllib.parse
 from typing import Any, Dict, Iterable, Iterator, List, Optional, Union
 
-from . import models
 from .errors import ApiError
 from .models import (Event, ForecastResult, MeasurementAck, Metrics, NmeaInfo, SeaStatePreset,
                      TwinView, Version, from_json)
