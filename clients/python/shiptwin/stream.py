@@ -13,6 +13,7 @@ messages and are decoded to dicts of the same shape (the frame's 20 values: see 
 """
 import asyncio
 import json
+import threading
 import urllib.parse
 from typing import Any, Dict, Iterable, List, Optional
 
@@ -213,12 +214,16 @@ class AsyncStream:
 
 
 class Stream:
-    """The synchronous form: `for msg in twin.stream(): ...` (it runs the async stream on an event
-    loop of its own; do not use it inside a running event loop — use astream() there). Its
-    methods mirror AsyncStream's; `timeout` on next_message bounds one wait."""
+    """The synchronous form: `for msg in twin.stream(): ...`. It runs the async stream on an event
+    loop of its own in a background thread, so it also works where an event loop is already
+    running in the caller's thread (a Jupyter notebook). Its methods mirror AsyncStream's;
+    `timeout` on next_message bounds one wait."""
 
     def __init__(self, client, path: str, **kw):
         self._loop = asyncio.new_event_loop()
+        self._thread = threading.Thread(target=self._loop.run_forever, daemon=True,
+                                        name="shiptwin-stream")
+        self._thread.start()
         self._a = AsyncStream(client, path, **kw)
 
     @property
@@ -238,9 +243,12 @@ class Stream:
         return self._a.subprotocol
 
     def _run(self, coro, timeout=None):
+        if self._loop.is_closed():
+            coro.close()
+            raise RuntimeError("the stream is closed")
         if timeout is not None:
             coro = asyncio.wait_for(coro, timeout)
-        return self._loop.run_until_complete(coro)
+        return asyncio.run_coroutine_threadsafe(coro, self._loop).result()
 
     def __iter__(self):
         return self
@@ -288,6 +296,8 @@ class Stream:
         try:
             self._run(self._a.close())
         finally:
+            self._loop.call_soon_threadsafe(self._loop.stop)
+            self._thread.join(10)
             self._loop.close()
 
     def __enter__(self):

@@ -123,6 +123,17 @@ class Live(unittest.TestCase):
         self.assertEqual((ack["type"], ack["accepted"], ack["rejected"]), ("measure_ack", 2, []))
         m.delete()
 
+    def test_sync_stream_where_a_loop_runs(self):
+        # As in a notebook cell: an event loop is running in this thread.
+        t = self.client.create_twin(id="nb")
+
+        async def cell():
+            with t.stream(types={"telemetry"}) as st:
+                return [st.next_message(timeout=10)["seq"] for _ in range(3)]
+        seqs = asyncio.run(asyncio.wait_for(cell(), 30))
+        self.assertEqual(seqs, list(range(seqs[0], seqs[0] + 3)))
+        t.delete()
+
     def test_set_rate(self):
         t = self.client.create_twin(id="rate", time_scale=1)
         with t.stream(types={"telemetry"}) as st:
