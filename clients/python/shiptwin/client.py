@@ -26,11 +26,17 @@ class TelemetryRows(list):
 
 class Client:
     """A shiptwin server. `api_key` is the write key (`--api-key`, it also reads); `read_key`
-    (`--read-key`) is used for reads when given. Every non-2xx answer raises ApiError."""
+    (`--read-key`) is used for reads when given. Every non-2xx answer raises ApiError.
+
+    retries: how many times an answer 429 or 503 that carries Retry-After (a limit: forecasts in
+    flight, the rate limit, a restore in progress) is tried again after waiting what it says (at
+    most max_retry_wait_s each time); 0, the default, raises at once. The server refuses those
+    before acting, so a retry never applies a change twice."""
 
     def __init__(self, base_url: str = "http://localhost:8080", api_key: Optional[str] = None,
                  read_key: Optional[str] = None, timeout: float = 30.0,
-                 user_agent: str = "shiptwin-python/0.1.0"):
+                 user_agent: str = "shiptwin-python/0.1.0", retries: int = 0,
+                 max_retry_wait_s: float = 30.0):
         self.base_url = base_url.rstrip("/")
         u = urllib.parse.urlsplit(self.base_url)
         if u.scheme not in ("http", "https") or not u.hostname:
@@ -41,6 +47,8 @@ class Client:
         self.read_key = read_key
         self.timeout = timeout
         self.user_agent = user_agent
+        self.retries = retries
+        self.max_retry_wait_s = max_retry_wait_s
 
     def __repr__(self):
         return f"Client({self.base_url!r})"
@@ -57,6 +65,21 @@ class Client:
                 content_type: Optional[str] = None, accept: Optional[str] = None,
                 headers: Optional[Dict[str, str]] = None):
         """-> (status, headers with lower-case names, body bytes); raises ApiError on >= 400."""
+        attempt = 0
+        while True:
+            try:
+                return self._request_once(method, path, query=query, json_body=json_body,
+                                          body=body, content_type=content_type, accept=accept,
+                                          headers=headers)
+            except ApiError as e:
+                if (e.status not in (429, 503) or e.retry_after is None
+                        or attempt >= self.retries):
+                    raise
+                attempt += 1
+                time.sleep(min(max(e.retry_after, 0.0), self.max_retry_wait_s))
+
+    def _request_once(self, method, path, *, query, json_body, body, content_type, accept,
+                      headers):
         q = {k: v for k, v in (query or {}).items() if v is not None}
         url = self._prefix + path + ("?" + urllib.parse.urlencode(q) if q else "")
         h = {"User-Agent": self.user_agent}

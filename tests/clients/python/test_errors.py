@@ -45,8 +45,18 @@ class Fake(BaseHTTPRequestHandler):
         else:
             self._send(200, "{}", "application/json")
 
+    posts = 0
+
     def do_POST(self):
         self.rfile.read(int(self.headers.get("Content-Length", 0)))
+        if self.path == "/api/v1/twins/busy/forecast":  # 429 twice (Retry-After: 0), then 200
+            Fake.posts += 1
+            if Fake.posts <= 2:
+                self._send(429, json.dumps(PROBLEM_429), "application/problem+json",
+                           [("Retry-After", "0")])
+            else:
+                self._send(200, json.dumps({"twin": "busy", "horizon_s": 60}), "application/json")
+            return
         self._send(429, json.dumps(PROBLEM_429), "application/problem+json",
                    [("Retry-After", "1")])
 
@@ -84,6 +94,22 @@ class FakeServerMapping(unittest.TestCase):
         e = cm.exception
         self.assertEqual((e.status, e.detail, e.retry_after, e.errors), (429, PROBLEM_429["detail"],
                                                                           1.0, []))
+
+    def test_retries_wait_retry_after(self):
+        Fake.posts = 0
+        with self.assertRaises(shiptwin.ApiError) as cm:  # the default: no retry
+            self.client.twin("busy").forecast(60)
+        self.assertEqual((cm.exception.status, Fake.posts), (429, 1))
+        Fake.posts = 0
+        retrying = shiptwin.Client(self.client.base_url, retries=2, timeout=5)
+        self.assertEqual(retrying.twin("busy").forecast(60).twin, "busy")
+        self.assertEqual(Fake.posts, 3)
+        Fake.posts = 0
+        with self.assertRaises(shiptwin.ApiError):
+            shiptwin.Client(self.client.base_url, retries=1, timeout=5).twin("busy").forecast(60)
+        self.assertEqual(Fake.posts, 2)
+        with self.assertRaises(shiptwin.ApiError):  # a 404 is never retried
+            retrying.get_twin("x")
 
     def test_not_found_is_the_same_type(self):
         with self.assertRaises(shiptwin.ApiError) as cm:
