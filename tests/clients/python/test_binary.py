@@ -86,6 +86,20 @@ class AgainstJson(unittest.TestCase):
             self.assertGreater(moving, 10)  # real values, not zeros
             twin.delete()
 
+    def test_fleet_stream_binary(self):
+        with Server("--no-demo") as s:
+            client = shiptwin.Client(s.base)
+            for t in ("fa", "fb"):
+                client.create_twin(id=t, seed=2)
+            with client.fleet_stream(["fa", "fb"], binary=True, types={"telemetry"}) as st:
+                frames = [st.next_message(timeout=10) for _ in range(20)]
+                self.assertEqual(st.subprotocol, shiptwin.SUBPROTOCOL)
+            self.assertEqual({f["twin"] for f in frames}, {"fa", "fb"})
+            for twin in ("fa", "fb"):
+                seqs = [f["seq"] for f in frames if f["twin"] == twin]
+                self.assertEqual(seqs, list(range(seqs[0], seqs[0] + len(seqs))), twin)
+            self.assertTrue(all(set(shiptwin.BINARY_FIELDS) <= set(f) for f in frames))
+
 
 if __name__ == "__main__":
     main()
