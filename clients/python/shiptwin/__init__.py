@@ -11,7 +11,8 @@ from .client import Client, TelemetryRows, Twin
 from .errors import ApiError, FieldError
 from .models import (Estimate, Event, ForecastResult, Limits, MeasurementAck, MeasurementRejection,
                      Metrics, MetricsBlock, NmeaInfo, SeaEffective, SeaStatePreset, TwinView,
-                     Version)
+                     Version, TelemetryFrame, HelloMessage, GapMessage, ErrorMessage, PongMessage,
+                     MeasureAckMessage)
 from .stream import AsyncStream, Stream
 
 __version__ = "0.1.0"
@@ -19,4 +20,5 @@ __all__ = ["Client", "Twin", "TelemetryRows", "ApiError", "FieldError", "Stream"
            "decode_frame", "encode_frame", "FrameError", "SUBPROTOCOL", "BINARY_FIELDS",
            "TwinView", "Metrics", "MetricsBlock", "ForecastResult", "Event", "MeasurementAck",
            "MeasurementRejection", "Version", "SeaStatePreset", "NmeaInfo", "Limits",
-           "SeaEffective", "Estimate"]
+           "SeaEffective", "Estimate", "TelemetryFrame", "HelloMessage", "GapMessage",
+           "ErrorMessage", "PongMessage", "MeasureAckMessage"]

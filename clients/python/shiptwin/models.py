@@ -10,7 +10,7 @@ stay plain dicts: they follow the server's field lists, which grow with the mode
 import dataclasses
 import typing
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, TypedDict
 
 
 def _strip_optional(tp):
@@ -242,4 +242,99 @@ SCHEMAS = {
     Version: "Version",
     SeaStatePreset: "SeaStatePreset",
     NmeaInfo: "NmeaInfo",
+}
+
+
+# Stream messages stay dicts (as the server sends them); these TypedDicts name their members for
+# type checkers and are checked against the served document like the dataclasses above
+# (MESSAGE_SCHEMAS). TelemetryFrame is also the row type of Twin.telemetry().
+
+
+class TelemetryFrame(TypedDict, total=False):
+    type: str
+    twin: str
+    seq: int
+    t_s: Optional[float]
+    advised_delta_deg: Optional[float]
+    advised_fin_force_n: Optional[float]
+    cog_deg: Optional[float]
+    delta_cmd_deg: Optional[float]
+    delta_deg: Optional[float]
+    eta: Optional[float]
+    fin_angle_deg: Optional[float]
+    fin_force_cmd_n: Optional[float]
+    fin_force_n: Optional[float]
+    lat_deg: Optional[float]
+    lon_deg: Optional[float]
+    nis: Optional[float]
+    nis_dof: int
+    p_deg_s: Optional[float]
+    phi_deg: Optional[float]
+    phi_meas_deg: Optional[float]
+    phi_shadow_deg: Optional[float]
+    psi_d_deg: Optional[float]
+    psi_deg: Optional[float]
+    psi_meas_deg: Optional[float]
+    r_deg_s: Optional[float]
+    rot_deg_s: Optional[float]
+    rsr_roll_pct: Optional[float]
+    rsr_roll_rate_pct: Optional[float]
+    s1: Optional[float]
+    s2: Optional[float]
+    sd_p_deg_s: Optional[float]
+    sd_phi_deg: Optional[float]
+    sd_psi_deg: Optional[float]
+    sd_r_deg_s: Optional[float]
+    sd_v_mps: Optional[float]
+    sog_mps: Optional[float]
+    status: str
+    tick_wall_unix_ns: int
+    tracking: str
+    u_mps: Optional[float]
+    v_mps: Optional[float]
+    w_fin_n: Optional[float]
+    w_rudder_deg: Optional[float]
+
+
+class HelloMessage(TypedDict, total=False):
+    schema_version: str
+    server_time_unix_ns: int
+    twin: Dict[str, Any]
+    type: str
+
+
+class GapMessage(TypedDict, total=False):
+    from_seq: int
+    to_seq: int
+    twin: str
+    type: str
+
+
+class ErrorMessage(TypedDict, total=False):
+    problem: Dict[str, Any]
+    type: str
+
+
+class PongMessage(TypedDict, total=False):
+    server_time_unix_ns: int
+    type: str
+
+
+class MeasureAckMessage(TypedDict, total=False):
+    accepted: int
+    ignored: int
+    rejected: List[Any]
+    t_s: Optional[float]
+    tracking: str
+    type: str
+
+
+# TypedDict -> the component schema of the served OpenAPI document it mirrors.
+MESSAGE_SCHEMAS = {
+    TelemetryFrame: "TelemetryFrame",
+    HelloMessage: "HelloMessage",
+    GapMessage: "GapMessage",
+    ErrorMessage: "ErrorMessage",
+    PongMessage: "PongMessage",
+    MeasureAckMessage: "MeasureAckMessage",
 }

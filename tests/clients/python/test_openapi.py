@@ -3,7 +3,8 @@
 every operation has a client method or a stated reason it has none (the tables below, which must
 list exactly the document's operations: a new route fails this test until it is added), and every
 dataclass of shiptwin.models has exactly the properties of its component schema, with its nested
-dataclasses where the schema refers to another mirrored schema."""
+dataclasses where the schema refers to another mirrored schema; likewise the TypedDicts of the
+stream messages (every member of the ServerMessage oneOf)."""
 import dataclasses
 import typing
 import unittest
@@ -116,6 +117,20 @@ class OpenApiCoverage(unittest.TestCase):
                     continue
                 self.assertIn(target.__name__, str(hints[prop]),
                               f"{cls.__name__}.{prop} should be {target.__name__} ({ref})")
+
+    def test_message_typeddicts_match_component_schemas(self):
+        schemas = self.doc["components"]["schemas"]
+        for td, name in models.MESSAGE_SCHEMAS.items():
+            props = schemas[name].get("properties", {})
+            keys = set(td.__annotations__)
+            self.assertEqual(sorted(keys ^ set(props)), [], f"{td.__name__} against {name}")
+        # Every message of the stream's oneOf has its type here (Event as the dataclass).
+        mirrored = set(models.MESSAGE_SCHEMAS.values()) | {"Event"}
+        one_of = {r["$ref"].rsplit("/", 1)[-1] for r in schemas["ServerMessage"]["oneOf"]}
+        self.assertEqual(sorted(one_of - mirrored), [])
+        # The frozen binary frame's values are JSON frame fields of the same names.
+        frame = schemas["TelemetryFrame"]["properties"]
+        self.assertEqual([f for f in shiptwin.BINARY_FIELDS if f not in frame], [])
 
     def test_results_parse_the_live_answers(self):
         # A field the server sends that the dataclass does not know lands in .extra: none may.
