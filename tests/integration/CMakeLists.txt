@@ -1,16 +1,8 @@
 # Integration tests: the real shiptwin-server binary on a free loopback port (--port 0), driven by
 # /usr/bin/python3 (http.client + Debian's python3-websockets). Each test bounds its own waits.
-set(_py /usr/bin/python3)
-set(_env
-  "SHIPTWIN_SERVER_BIN=$<TARGET_FILE:shiptwin-server>"
-  "SHIPTWIN_STATIC_DIR=${PROJECT_SOURCE_DIR}/web_static"
-  "SHIPTWIN_SANITIZER=${SHIPTWIN_SANITIZER}"
-  "PYTHONDONTWRITEBYTECODE=1")
-
 function(shiptwin_add_integration name script timeout)
-  add_test(NAME integration.${name} COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/${script})
-  set_tests_properties(integration.${name} PROPERTIES
-    LABELS "integration;server" ENVIRONMENT "${_env}" TIMEOUT ${timeout} ${ARGN})
+  shiptwin_add_server_script(integration.${name} ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${timeout}
+    LABELS integration server PROPERTIES ${ARGN})
 endfunction()
 
 shiptwin_add_integration(rest test_rest.py 180)
