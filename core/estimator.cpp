@@ -30,16 +30,81 @@ double WrapInnovation(double a) {
   return w == -kPi ? kPi : w;
 }
 
+// The wave filter and roll mode a state vector stands for: the model's (the prior) for the 11
+// states, with the joint filter's parameters applied for the 16.
+struct SeaValues {
+  double w0, kw_rudder, kw_fin, c, d;
+};
+template <int N>
+SeaValues SeaOf(const EstimatorModel& m, const ColumnVector<N>& x) {
+  SeaValues q{m.waves.omega0_rad_s, m.waves.kw_rudder, m.waves.kw_fin, 0.0, 0.0};
+  if constexpr (N == kJointStates) {
+    q.w0 *= std::exp(x[kEstStates + kSeaLnOmega0]);
+    q.kw_fin *= std::exp(x[kEstStates + kSeaLnKwFin]);
+    q.kw_rudder *= std::exp(x[kEstStates + kSeaLnKwRudder]);
+    q.c = std::expm1(x[kEstStates + kSeaRollRestoring]);
+    q.d = std::expm1(x[kEstStates + kSeaRollDamping]);
+  }
+  return q;
+}
+
+// The derivative of the 11 states (EstimatorDerivative) or of the 16 (the parameters are
+// constant between updates; their random walk is process noise).
+template <int N>
+ColumnVector<N> DerivativeOf(const EstimatorModel& m, const ColumnVector<N>& x,
+                             const Vec2& command) {
+  ColumnVector<N> dx;
+  const SeaValues q = SeaOf<N>(m, x);
+  const Vec2 w(q.kw_rudder * x[kIdxRudZ2], q.kw_fin * x[kIdxFinZ2]);
+  const Vec2 actuators(x[kIdxDelta], x[kIdxFin]);
+  const Vec5 plant = x.template head<5>();
+  dx.template head<5>() = m.model->Derivative(plant, actuators + w);
+  if constexpr (N == kJointStates) {
+    const double extra =
+        q.c * m.model->RollRestoringMoment(x[kIdxPhi]) + q.d * m.model->RollDampingMoment(x[kIdxP]);
+    dx.template head<3>() += m.model->MassMatrixInverse().col(1) * extra;
+    dx.template tail<kSeaParams>().setZero();
+  }
+  dx[kIdxDelta] = ActuatorRate(command[kRudder], x[kIdxDelta], m.rudder);
+  dx[kIdxFin] = ActuatorRate(command[kFin], x[kIdxFin], m.fin);
+  const double w0 = q.w0;
+  const double damping = 2.0 * m.waves.lambda * w0;
+  for (int base : {kIdxRudZ1, kIdxFinZ1}) {
+    dx[base] = x[base + 1];
+    dx[base + 1] = -w0 * w0 * x[base] - damping * x[base + 1];
+  }
+  return dx;
+}
+
 // One RK4 step of h, actuators clamped after it (as the twin integrates).
-EstVector Rk4Step(const EstimatorModel& m, const EstVector& x, const Vec2& u, double h) {
-  const EstVector k1 = EstimatorDerivative(m, x, u);
-  const EstVector k2 = EstimatorDerivative(m, x + (0.5 * h) * k1, u);
-  const EstVector k3 = EstimatorDerivative(m, x + (0.5 * h) * k2, u);
-  const EstVector k4 = EstimatorDerivative(m, x + h * k3, u);
-  EstVector y = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+template <int N>
+ColumnVector<N> Rk4Step(const EstimatorModel& m, const ColumnVector<N>& x, const Vec2& u,
+                        double h) {
+  const ColumnVector<N> k1 = DerivativeOf<N>(m, x, u);
+  const ColumnVector<N> k2 = DerivativeOf<N>(m, x + (0.5 * h) * k1, u);
+  const ColumnVector<N> k3 = DerivativeOf<N>(m, x + (0.5 * h) * k2, u);
+  const ColumnVector<N> k4 = DerivativeOf<N>(m, x + h * k3, u);
+  ColumnVector<N> y = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
   y[kIdxDelta] = std::clamp(y[kIdxDelta], -m.rudder.max, m.rudder.max);
   y[kIdxFin] = std::clamp(y[kIdxFin], -m.fin.max, m.fin.max);
   return y;
+}
+
+// Central-difference Jacobian, steps scaled to each state's natural size (error O(h^2)).
+template <int N>
+SquareMatrix<N> JacobianOf(const EstimatorModel& m, const ColumnVector<N>& x, const Vec2& command) {
+  const double scale[kJointStates] = {1.0, 0.1, 0.1, 0.1, 1.0, 0.1, std::max(m.fin.max, 1.0),
+                                      1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
+                                      1.0, 1.0};
+  SquareMatrix<N> J;
+  for (int i = 0; i < N; ++i) {
+    const double h = 1e-6 * scale[i];
+    ColumnVector<N> xp = x, xm = x;
+    xp[i] += h;
+    xm[i] -= h;
+    J.col(i) = (DerivativeOf<N>(m, xp, command) - DerivativeOf<N>(m, xm, command)) / (2.0 * h);
+  }
+  return J;
 }
 
 // Stationary covariance of one wave-filter channel (unit-intensity noise on z2):
@@ -77,6 +142,83 @@ const EstMatrix& ProcessNoise(const EstimatorModel& m, EstimatorCache& cache, do
   std::copy(std::begin(key), std::end(key), std::begin(e.key));
   e.valid = true;
   return e.Qd;
+}
+
+// The joint filter's: the same, linearised with the sea parameters rounded to 0.01 (so a
+// slowly moving estimate reuses it), the parameters' random walk beside it.
+const JointMatrix& JointProcessNoise(const EstimatorModel& m, EstimatorCache& cache, double dt,
+                                     const SeaVector& theta) {
+  const EstimatorTuning& t = m.tuning;
+  SeaVector rounded;
+  for (int i = 0; i < kSeaParams; ++i) rounded[i] = std::round(theta[i] * 100.0) / 100.0;
+  const double key[15] = {dt,
+                          m.model->speed_mps(),
+                          m.waves.omega0_rad_s,
+                          m.waves.lambda,
+                          m.waves.kw_rudder,
+                          m.waves.kw_fin,
+                          m.rudder.time_constant_s + 1e3 * m.fin.time_constant_s,
+                          t.q_p + t.q_v + t.q_r + t.q_phi + t.q_psi,
+                          t.q_delta + t.q_fin + (m.model->params().variant == ModelVariant::kMss),
+                          m.sea.q_ln_omega0 + 1e3 * m.sea.q_ln_kw + 1e6 * m.sea.q_roll,
+                          rounded[0],
+                          rounded[1],
+                          rounded[2],
+                          rounded[3],
+                          rounded[4]};
+  for (const EstimatorCache::JointEntry& e : cache.joint) {
+    if (e.valid && std::equal(std::begin(key), std::end(key), std::begin(e.key))) return e.Qd;
+  }
+  EstimatorCache::JointEntry& e = cache.joint[cache.joint_next];
+  cache.joint_next = (cache.joint_next + 1) % 2;
+  JointVector x0 = JointVector::Zero();
+  x0.tail<kSeaParams>() = rounded;
+  // At the operating point (every state 0) the states' rates do not depend on the parameters
+  // (they multiply z, phi and p), so the exact Van Loan integral is block diagonal: the 11
+  // states' block from their own Jacobian (with the parameters' values) and the parameters'
+  // random walk q dt.
+  const EstMatrix A =
+      JacobianOf<kJointStates>(m, x0, Vec2::Zero()).topLeftCorner<kEstStates, kEstStates>();
+  EstMatrix Phi, Qd;
+  VanLoan<kEstStates>(A, EstimatorProcessNoise(m, true), dt, Phi, Qd);
+  e.Qd.setZero();
+  e.Qd.topLeftCorner<kEstStates, kEstStates>() = Qd;
+  const double q[kSeaParams] = {m.sea.q_ln_omega0, m.sea.q_ln_kw, m.sea.q_ln_kw, m.sea.q_roll,
+                                m.sea.q_roll};
+  for (int i = 0; i < kSeaParams; ++i) e.Qd(kEstStates + i, kEstStates + i) = q[i] * dt;
+  std::copy(std::begin(key), std::end(key), std::begin(e.key));
+  e.valid = true;
+  return e.Qd;
+}
+
+// A parameter whose prior standard deviation is 0 stays at its prior: its variance is held at
+// this (positive, so the covariance keeps a Cholesky factor) and its correlations at 0.
+constexpr double kFrozenVariance = 1e-18;
+
+double SeaPriorSd(const SeaTuning& t, int i) {
+  switch (i) {
+    case kSeaLnOmega0:
+      return t.prior_sd_ln_omega0;
+    case kSeaLnKwFin:
+      return t.prior_sd_ln_kw_fin;
+    case kSeaLnKwRudder:
+      return t.prior_sd_ln_kw_rudder;
+    case kSeaRollRestoring:
+      return t.prior_sd_roll_restoring;
+    default:
+      return t.prior_sd_roll_damping;
+  }
+}
+
+void FreezeSea(const SeaTuning& t, JointVector& x, JointMatrix& P) {
+  for (int i = 0; i < kSeaParams; ++i) {
+    if (SeaPriorSd(t, i) > 0) continue;
+    const int k = kEstStates + i;
+    x[k] = 0;
+    P.row(k).setZero();
+    P.col(k).setZero();
+    P(k, k) = kFrozenVariance;
+  }
 }
 
 // The prior covariance of InitEstimator (channels narrowed by the first update itself).
@@ -120,35 +262,11 @@ void UpdateStatus(const EstimatorModel& m, EstimatorState& s) {
 }  // namespace
 
 EstVector EstimatorDerivative(const EstimatorModel& m, const EstVector& x, const Vec2& command) {
-  EstVector dx;
-  const Vec2 w(m.waves.kw_rudder * x[kIdxRudZ2], m.waves.kw_fin * x[kIdxFinZ2]);
-  const Vec2 actuators(x[kIdxDelta], x[kIdxFin]);
-  dx.head<5>() = m.model->Derivative(x.head<5>(), actuators + w);
-  dx[kIdxDelta] = ActuatorRate(command[kRudder], x[kIdxDelta], m.rudder);
-  dx[kIdxFin] = ActuatorRate(command[kFin], x[kIdxFin], m.fin);
-  const double w0 = m.waves.omega0_rad_s;
-  const double damping = 2.0 * m.waves.lambda * w0;
-  for (int base : {kIdxRudZ1, kIdxFinZ1}) {
-    dx[base] = x[base + 1];
-    dx[base + 1] = -w0 * w0 * x[base] - damping * x[base + 1];
-  }
-  return dx;
+  return DerivativeOf<kEstStates>(m, x, command);
 }
 
 EstMatrix EstimatorJacobian(const EstimatorModel& m, const EstVector& x, const Vec2& command) {
-  // Steps scaled to each state's natural size; central differences (error O(h^2)).
-  const double scale[kEstStates] = {1.0, 0.1, 0.1, 0.1, 1.0, 0.1, std::max(m.fin.max, 1.0),
-                                    1.0, 1.0, 1.0, 1.0};
-  EstMatrix J;
-  for (int i = 0; i < kEstStates; ++i) {
-    const double h = 1e-6 * scale[i];
-    EstVector xp = x, xm = x;
-    xp[i] += h;
-    xm[i] -= h;
-    J.col(i) =
-        (EstimatorDerivative(m, xp, command) - EstimatorDerivative(m, xm, command)) / (2.0 * h);
-  }
-  return J;
+  return JacobianOf<kEstStates>(m, x, command);
 }
 
 EstMatrix EstimatorProcessNoise(const EstimatorModel& m, bool robustness) {
@@ -229,30 +347,140 @@ EstimatorState InitEstimator(const EstimatorModel& m, const Measurement& first, 
   return s;
 }
 
-void PredictEstimator(const EstimatorModel& m, EstimatorState& state, double t_s,
-                      const Vec2& command) {
-  double remaining = t_s - state.t_s;
-  state.command = command;
-  if (!(remaining > 0)) return;
+namespace {
+
+// The joint filter's vector and covariance from a state's parts, and back.
+void Join(const EstimatorState& s, JointVector& x, JointMatrix& P) {
+  x.head<kEstStates>() = s.x;
+  x.tail<kSeaParams>() = s.sea;
+  P.topLeftCorner<kEstStates, kEstStates>() = s.P;
+  P.topRightCorner<kEstStates, kSeaParams>() = s.sea_cross;
+  P.bottomLeftCorner<kSeaParams, kEstStates>() = s.sea_cross.transpose();
+  P.bottomRightCorner<kSeaParams, kSeaParams>() = s.sea_P;
+}
+
+void Split(const JointVector& x, const JointMatrix& P, EstimatorState& s) {
+  s.x = x.head<kEstStates>();
+  s.sea = x.tail<kSeaParams>();
+  s.P = P.topLeftCorner<kEstStates, kEstStates>();
+  s.sea_cross = P.topRightCorner<kEstStates, kSeaParams>();
+  s.sea_P = P.bottomRightCorner<kSeaParams, kSeaParams>();
+}
+
+void InitSea(const SeaTuning& t, EstimatorState& s) {
+  s.sea_initialised = true;
+  s.sea.setZero();
+  s.sea_P.setZero();
+  s.sea_cross.setZero();
+  for (int i = 0; i < kSeaParams; ++i) {
+    const double sd = SeaPriorSd(t, i);
+    s.sea_P(i, i) = sd > 0 ? sd * sd : kFrozenVariance;
+  }
+}
+
+// Unscented prediction over `remaining` seconds in chunks of at most kPredictChunkS, for the
+// 11 states or the 16. False when a step found no square root of P or a non-finite result.
+template <int N>
+bool PredictOver(const EstimatorModel& m, EstimatorCache& cache, ColumnVector<N>& x,
+                 SquareMatrix<N>& P, double remaining, const Vec2& command) {
   const double max_step = m.max_step_s > 0 ? m.max_step_s : 0.02;
   while (remaining > 0) {
     const double dt = remaining > kPredictChunkS * 1.5 ? kPredictChunkS : remaining;
     remaining = remaining > kPredictChunkS * 1.5 ? remaining - kPredictChunkS : 0.0;
     const int steps = std::max(1, static_cast<int>(std::ceil(dt / max_step - 1e-9)));
     const double h = dt / steps;
-    auto f = [&](const EstVector& x0) {
-      EstVector x = x0;
-      for (int i = 0; i < steps; ++i) x = Rk4Step(m, x, command, h);
-      return x;
+    auto f = [&](const ColumnVector<N>& x0) {
+      ColumnVector<N> y = x0;
+      for (int i = 0; i < steps; ++i) y = Rk4Step<N>(m, y, command, h);
+      return y;
     };
-    const EstMatrix& Qd = ProcessNoise(m, state.cache, dt);
-    if (!UnscentedPredict<kEstStates>(state.x, state.P, f, Qd, m.tuning.sigma) ||
-        !state.x.allFinite() || !state.P.allFinite()) {
-      // No square root of P (or a non-finite result): start again from the prior around the
-      // last estimate's measured channels.
-      Measurement none;
-      state.x = state.x.allFinite() ? state.x : EstVector::Zero();
-      state.P = PriorCovariance(m, none);
+    bool ok;
+    if constexpr (N == kJointStates) {
+      // kappa lowered by the parameters' count: the sigma points spread as far as the 11-state
+      // filter's (sqrt(n + lambda) = sqrt(11) with alpha 1), so that the sea's parameters do not
+      // change how the states' own nonlinearities (the servos' rate limits) are sampled; with
+      // the parameters frozen the joint filter is the 11-state one (the central weight turns
+      // negative, the covariance weights stay positive).
+      SigmaParams sigma = m.tuning.sigma;
+      sigma.kappa -= kSeaParams;
+      const JointMatrix& Qd = JointProcessNoise(m, cache, dt, x.template tail<kSeaParams>());
+      ok = UnscentedPredict<N>(x, P, f, Qd, sigma);
+      FreezeSea(m.sea, x, P);
+    } else {
+      ok = UnscentedPredict<N>(x, P, f, ProcessNoise(m, cache, dt), m.tuning.sigma);
+    }
+    if (!ok || !x.allFinite() || !P.allFinite()) return false;
+  }
+  return true;
+}
+
+// The sequential gated updates of the channels present in `meas`; returns the NIS and counts
+// the channels used and gated.
+template <int N>
+double UpdateChannels(const EstimatorModel& m, EstimatorState& state, ColumnVector<N>& x,
+                      SquareMatrix<N>& P, const Measurement& meas, int& present, int& used,
+                      int& gated) {
+  MeasurementChannel channels[7];
+  present = MeasurementChannels(m, meas, channels);
+  double nis = 0;
+  used = gated = 0;
+  for (int i = 0; i < present; ++i) {
+    const MeasurementChannel& c = channels[i];
+    ColumnVector<N> h = ColumnVector<N>::Zero();
+    h[c.state] = c.scale;
+    const double R = c.sigma * c.sigma;
+    double y = c.value - c.scale * x[c.state];
+    if (c.angle) y = WrapInnovation(y);
+    const double S = c.scale * c.scale * P(c.state, c.state) + R;
+    if (!(std::abs(y) <= m.sensors.gate_sigma * std::sqrt(S))) {
+      ++gated;
+      continue;
+    }
+    nis += ScalarUpdate<N>(x, P, h, R, y);
+    ++used;
+    const double b = 1.0 / std::max(m.tuning.innovation_memory, 1.0);
+    state.innovation_mean[c.state] += b * (y / std::sqrt(S) - state.innovation_mean[c.state]);
+  }
+  if constexpr (N == kJointStates) FreezeSea(m.sea, x, P);
+  x[kIdxDelta] = std::clamp(x[kIdxDelta], -m.rudder.max, m.rudder.max);
+  x[kIdxFin] = std::clamp(x[kIdxFin], -m.fin.max, m.fin.max);
+  return nis;
+}
+
+// The model a re-initialisation starts from: with the sea estimated, its estimate's waves.
+EstimatorModel WithEstimatedSea(const EstimatorModel& m, const EstimatorState& s) {
+  EstimatorModel out = m;
+  if (m.sea.enabled && s.sea_initialised) out.waves = EstimatedWaveFilter(m, s);
+  return out;
+}
+
+}  // namespace
+
+void PredictEstimator(const EstimatorModel& m, EstimatorState& state, double t_s,
+                      const Vec2& command) {
+  const double remaining = t_s - state.t_s;
+  state.command = command;
+  if (!(remaining > 0)) return;
+  bool ok;
+  if (m.sea.enabled) {
+    if (!state.sea_initialised) InitSea(m.sea, state);
+    JointVector x;
+    JointMatrix P;
+    Join(state, x, P);
+    ok = PredictOver<kJointStates>(m, state.cache, x, P, remaining, command);
+    if (ok) Split(x, P, state);
+  } else {
+    ok = PredictOver<kEstStates>(m, state.cache, state.x, state.P, remaining, command);
+  }
+  if (!ok) {
+    // No square root of P (or a non-finite result): start again from the prior around the
+    // last estimate's measured channels (the sea estimate keeps its mean and spread).
+    Measurement none;
+    state.x = state.x.allFinite() ? state.x : EstVector::Zero();
+    state.P = PriorCovariance(WithEstimatedSea(m, state), none);
+    state.sea_cross.setZero();
+    if (m.sea.enabled && !(state.sea.allFinite() && state.sea_P.allFinite())) {
+      InitSea(m.sea, state);
     }
   }
   state.t_s = t_s;
@@ -263,41 +491,34 @@ UpdateReport UpdateEstimator(const EstimatorModel& m, EstimatorState& state,
   UpdateReport report;
   if (!state.initialised || t_s - state.t_s > kMaxPredictGapS) {
     const bool reset = state.initialised;
-    EstimatorState fresh = InitEstimator(m, meas, t_s);
+    EstimatorState fresh = InitEstimator(WithEstimatedSea(m, state), meas, t_s);
     fresh.updates = state.updates;
     fresh.gated = state.gated;
     fresh.resets = state.resets + (reset ? 1 : 0);
     fresh.cache = state.cache;
     fresh.command = command;
+    // The sea did not change with the gap: its estimate stays, uncorrelated with the new state.
+    fresh.sea_initialised = state.sea_initialised;
+    fresh.sea = state.sea;
+    fresh.sea_P = state.sea_P;
     state = fresh;
     report.reinitialised = reset;
   } else {
     PredictEstimator(m, state, t_s, command);
   }
+  if (m.sea.enabled && !state.sea_initialised) InitSea(m.sea, state);
 
-  MeasurementChannel channels[7];
-  const int n = MeasurementChannels(m, meas, channels);
-  double nis = 0;
-  int used = 0, gated = 0;
-  for (int i = 0; i < n; ++i) {
-    const MeasurementChannel& c = channels[i];
-    EstVector h = EstVector::Zero();
-    h[c.state] = c.scale;
-    const double R = c.sigma * c.sigma;
-    double y = c.value - c.scale * state.x[c.state];
-    if (c.angle) y = WrapInnovation(y);
-    const double S = c.scale * c.scale * state.P(c.state, c.state) + R;
-    if (!(std::abs(y) <= m.sensors.gate_sigma * std::sqrt(S))) {
-      ++gated;
-      continue;
-    }
-    nis += ScalarUpdate<kEstStates>(state.x, state.P, h, R, y);
-    ++used;
-    const double b = 1.0 / std::max(m.tuning.innovation_memory, 1.0);
-    state.innovation_mean[c.state] += b * (y / std::sqrt(S) - state.innovation_mean[c.state]);
+  int present = 0, used = 0, gated = 0;
+  double nis;
+  if (m.sea.enabled) {
+    JointVector x;
+    JointMatrix P;
+    Join(state, x, P);
+    nis = UpdateChannels<kJointStates>(m, state, x, P, meas, present, used, gated);
+    Split(x, P, state);
+  } else {
+    nis = UpdateChannels<kEstStates>(m, state, state.x, state.P, meas, present, used, gated);
   }
-  state.x[kIdxDelta] = std::clamp(state.x[kIdxDelta], -m.rudder.max, m.rudder.max);
-  state.x[kIdxFin] = std::clamp(state.x[kIdxFin], -m.fin.max, m.fin.max);
 
   report.channels_used = used;
   report.channels_gated = gated;
@@ -314,11 +535,36 @@ UpdateReport UpdateEstimator(const EstimatorModel& m, EstimatorState& state,
     const double inside = nis >= band.lo && nis <= band.hi ? 1.0 : 0.0;
     state.nis_inside += a * (inside - state.nis_inside);
   }
-  if (n > 0) {
-    state.gate_fraction += a * (static_cast<double>(gated) / n - state.gate_fraction);
+  if (present > 0) {
+    state.gate_fraction += a * (static_cast<double>(gated) / present - state.gate_fraction);
   }
   UpdateStatus(m, state);
   return report;
+}
+
+SeaReading ReadSea(const EstimatorModel& m, const EstimatorState& state) {
+  SeaReading r;
+  r.waves = m.waves;
+  if (!m.sea.enabled || !state.sea_initialised) return r;
+  r.theta = state.sea;
+  r.sd = state.sea_P.diagonal().cwiseMax(0.0).cwiseSqrt();
+  JointVector x = JointVector::Zero();
+  x.tail<kSeaParams>() = state.sea;
+  const SeaValues q = SeaOf<kJointStates>(m, x);
+  r.waves.omega0_rad_s = q.w0;
+  r.waves.kw_fin = q.kw_fin;
+  r.waves.kw_rudder = q.kw_rudder;
+  // Stationary RMS of a channel's output K_w z2: K_w / (2 sqrt(lambda w0)).
+  const double root = 2.0 * std::sqrt(m.waves.lambda * q.w0);
+  r.waves.sigma_fin_n = q.kw_fin / root;
+  r.waves.sigma_rudder_rad = q.kw_rudder / root;
+  r.roll_restoring_scale = 1.0 + q.c;
+  r.roll_damping_scale = 1.0 + q.d;
+  return r;
+}
+
+WaveFilterParams EstimatedWaveFilter(const EstimatorModel& m, const EstimatorState& state) {
+  return ReadSea(m, state).waves;
 }
 
 EstVector EstimatorStdDev(const EstimatorState& state) {

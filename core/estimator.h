@@ -37,6 +37,43 @@ inline constexpr int kEstStates = 11;
 using EstVector = Eigen::Matrix<double, kEstStates, 1>;
 using EstMatrix = Eigen::Matrix<double, kEstStates, kEstStates>;
 
+// The sea and the roll mode, estimated with the state when EstimatorModel::sea.enabled
+// (docs/estimator.md "The sea"): five parameters augment the 11 states,
+//
+//   theta = [ ln(w0 / w0_prior), ln(K_w,fin / prior), ln(K_w,rud / prior), ln s_c, ln s_d ]
+//
+// w0 the wave filters' centre (encounter) frequency, K_w the two channels' gains (the prior:
+// EstimatorModel::waves), and s_c, s_d the roll mode's scales: the nominal model's roll
+// restoring moment times s_c and its roll damping moment times s_d, as a plant with those
+// coefficients scaled (core/ship_model.h ScaledVesselParams) would have. Logarithms keep every
+// one positive (a roll mode without damping cannot explain the roll without waves). Each is a
+// random walk of its own small density.
+inline constexpr int kSeaParams = 5;
+enum SeaParam { kSeaLnOmega0 = 0, kSeaLnKwFin, kSeaLnKwRudder, kSeaRollRestoring, kSeaRollDamping };
+inline constexpr std::string_view kSeaParamNames[] = {"ln_omega0", "ln_kw_fin", "ln_kw_rudder",
+                                                      "ln_roll_restoring", "ln_roll_damping"};
+inline constexpr int kJointStates = kEstStates + kSeaParams;
+using SeaVector = Eigen::Matrix<double, kSeaParams, 1>;
+using SeaMatrix = Eigen::Matrix<double, kSeaParams, kSeaParams>;
+using SeaCross = Eigen::Matrix<double, kEstStates, kSeaParams>;
+using JointVector = Eigen::Matrix<double, kJointStates, 1>;
+using JointMatrix = Eigen::Matrix<double, kJointStates, kJointStates>;
+
+// The sea estimate's prior and drift. A prior standard deviation of 0 keeps that parameter at
+// its prior (e.g. roll_mode off: the model's roll mode is taken as known).
+struct SeaTuning {
+  bool enabled = false;
+  double prior_sd_ln_omega0 = 0.3;
+  double prior_sd_ln_kw_fin = 0.7;
+  double prior_sd_ln_kw_rudder = 0.7;
+  double prior_sd_roll_restoring = 0.25;
+  double prior_sd_roll_damping = 0.25;
+  // Random-walk densities [1/s]: 1e-6 lets a parameter drift by about 2.5 % in 10 minutes.
+  double q_ln_omega0 = 1e-6;
+  double q_ln_kw = 1e-6;
+  double q_roll = 1e-7;
+};
+
 // none: a simulated twin. converging: since the first measurement, until the covariance has
 // settled; tracking: the normalised innovations are consistent with the model; degraded: they
 // are not (a bias, a mismatch, outliers); stale: no measurement for sensors.stale_after_s.
@@ -85,6 +122,7 @@ struct EstimatorModel {
   SensorConfig sensors;
   double max_step_s = 0.02;  // RK4 sub-steps of the prediction
   EstimatorTuning tuning;
+  SeaTuning sea;  // `waves` is the sea's prior when sea.enabled
 };
 
 // Why one item of a measurement was not applied (each reason is counted by the server).
@@ -101,6 +139,15 @@ struct EstimatorCache {
   };
   Entry entries[3];
   int next = 0;
+  // The same for the joint (state + sea) filter, keyed also by the sea parameters rounded to
+  // 0.01 (the process noise is computed with the rounded values).
+  struct JointEntry {
+    double key[14] = {};
+    JointMatrix Qd = JointMatrix::Zero();
+    bool valid = false;
+  };
+  JointEntry joint[2];
+  int joint_next = 0;
 };
 
 // The filter's state: copy it to snapshot or fork. Times are the twin's (ship time minus the
@@ -126,6 +173,13 @@ struct EstimatorState {
   // EWMA of the normalised innovation y / sqrt(S) of the channel measuring each state (the
   // fin angle and fin force channels share x6).
   EstVector innovation_mean = EstVector::Zero();
+  // The sea estimate (EstimatorModel::sea.enabled): its mean, covariance and cross-covariance
+  // with x. It outlives a re-initialisation after a gap (the sea did not change with it); the
+  // cross-covariance starts again from 0.
+  bool sea_initialised = false;
+  SeaVector sea = SeaVector::Zero();
+  SeaMatrix sea_P = SeaMatrix::Zero();
+  SeaCross sea_cross = SeaCross::Zero();
   EstimatorCache cache;  // not visited: recomputed when absent
 
   template <class Self, class V>
@@ -146,6 +200,12 @@ struct EstimatorState {
     v(s.gate_fraction, {.name = "gate_fraction"});
     v(s.innovation_mean, {.name = "innovation_mean",
                           .description = "EWMA of the normalised innovation, by state measured"});
+    v(s.sea_initialised, {.name = "sea_initialised", .added_later = true});
+    v(s.sea, {.name = "sea", .description = "theta, named by kSeaParamNames", .added_later = true});
+    v(s.sea_P, {.name = "sea_P", .description = "its covariance, row-major", .added_later = true});
+    v(s.sea_cross, {.name = "sea_cross",
+                    .description = "cross-covariance of x and theta, row-major",
+                    .added_later = true});
   }
 };
 
@@ -209,6 +269,19 @@ ChiSquareBand NisBand95(int dof);
 
 // Standard deviations sqrt(diag(P)).
 EstVector EstimatorStdDev(const EstimatorState& state);
+
+// The sea and roll mode an estimate stands for (the prior when the sea is not estimated).
+struct SeaReading {
+  WaveFilterParams waves;  // the prior's, with w0 and both K_w (and sigmas) estimated
+  SeaVector theta = SeaVector::Zero();
+  SeaVector sd = SeaVector::Zero();  // standard deviations of theta
+  double roll_restoring_scale = 1;   // 1 + c
+  double roll_damping_scale = 1;     // 1 + d
+};
+SeaReading ReadSea(const EstimatorModel& m, const EstimatorState& state);
+// The filter's model with the sea's mean: the wave filter of ReadSea (the roll-mode
+// corrections stay in the joint filter).
+WaveFilterParams EstimatedWaveFilter(const EstimatorModel& m, const EstimatorState& state);
 
 // The wave outputs w_H = [K_w,rud z2_rud, K_w,fin z2_fin] of an estimate.
 Vec2 EstimatedWaveInput(const EstimatorModel& m, const EstVector& x);

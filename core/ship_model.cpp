@@ -102,6 +102,14 @@ Vec5 ShipModel::Derivative(const Vec5& x, const Vec2& u_total) const {
   return dx;
 }
 
+double ShipModel::RollRestoringMoment(double phi) const {
+  return drift_.k_phi3_mg * phi * phi * phi - drift_.k_restoring * phi;
+}
+
+double ShipModel::RollDampingMoment(double p) const {
+  return drift_.k_up_au * p + params_.k_pp * p * std::abs(p) + params_.k_p * p;
+}
+
 double ShipModel::HeadingRate(const Vec5& x) const {
   return params_.variant == ModelVariant::kMss ? x[kR] : x[kR] * std::cos(x[kPhi]);
 }

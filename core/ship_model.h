@@ -49,6 +49,12 @@ class ShipModel {
   double RudderLiftPerRad() const { return gamma_rud_; }
   // Fin normal force per rad of fin angle at this speed: K_fin (U/U_ref)^2 (docs/model.md §2.2).
   double FinForcePerRad() const { return fin_k_; }
+  // The roll moment's restoring part K_phiphiphi m g phi^3 - rho g GM V phi and damping part
+  // (K_up |U| + K_p) p + K_pp p |p| [N m], as DriftAccel sums them: the parts a mismatch of
+  // roll restoring and roll damping scales (ScaledVesselParams), which the estimator's roll-mode
+  // corrections scale too (core/estimator.h).
+  double RollRestoringMoment(double phi) const;
+  double RollDampingMoment(double p) const;
 
  private:
   VesselParams params_;

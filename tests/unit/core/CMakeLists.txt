@@ -7,6 +7,6 @@ shiptwin_add_gtest(core_tests
 # The estimator's accuracy targets against simulated twins (about 10 s of CPU in release,
 # several times that under the sanitizers): labelled slow so a run can leave it out (-LE slow).
 shiptwin_add_gtest(core_accuracy_tests
-  SOURCES tracking_accuracy_test.cpp
+  SOURCES tracking_accuracy_test.cpp sea_estimation_test.cpp
   LIBS shiptwin_core
   LABELS unit core slow)
