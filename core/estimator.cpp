@@ -151,21 +151,22 @@ const JointMatrix& JointProcessNoise(const EstimatorModel& m, EstimatorCache& ca
   const EstimatorTuning& t = m.tuning;
   SeaVector rounded;
   for (int i = 0; i < kSeaParams; ++i) rounded[i] = std::round(theta[i] * 100.0) / 100.0;
-  const double key[15] = {dt,
-                          m.model->speed_mps(),
-                          m.waves.omega0_rad_s,
-                          m.waves.lambda,
-                          m.waves.kw_rudder,
-                          m.waves.kw_fin,
-                          m.rudder.time_constant_s + 1e3 * m.fin.time_constant_s,
-                          t.q_p + t.q_v + t.q_r + t.q_phi + t.q_psi,
-                          t.q_delta + t.q_fin + (m.model->params().variant == ModelVariant::kMss),
-                          m.sea.q_ln_omega0 + 1e3 * m.sea.q_ln_kw + 1e6 * m.sea.q_roll,
-                          rounded[0],
-                          rounded[1],
-                          rounded[2],
-                          rounded[3],
-                          rounded[4]};
+  const double key[EstimatorCache::kJointKeys] = {
+      dt,
+      m.model->speed_mps(),
+      m.waves.omega0_rad_s,
+      m.waves.lambda,
+      m.waves.kw_rudder,
+      m.waves.kw_fin,
+      m.rudder.time_constant_s + 1e3 * m.fin.time_constant_s,
+      t.q_p + t.q_v + t.q_r + t.q_phi + t.q_psi,
+      t.q_delta + t.q_fin + (m.model->params().variant == ModelVariant::kMss),
+      m.sea.q_ln_omega0 + 1e3 * m.sea.q_ln_kw + 1e6 * m.sea.q_roll,
+      rounded[0],
+      rounded[1],
+      rounded[2],
+      rounded[3],
+      rounded[4]};
   for (const EstimatorCache::JointEntry& e : cache.joint) {
     if (e.valid && std::equal(std::begin(key), std::end(key), std::begin(e.key))) return e.Qd;
   }

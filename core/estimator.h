@@ -141,8 +141,9 @@ struct EstimatorCache {
   int next = 0;
   // The same for the joint (state + sea) filter, keyed also by the sea parameters rounded to
   // 0.01 (the process noise is computed with the rounded values).
+  static constexpr int kJointKeys = 15;
   struct JointEntry {
-    double key[14] = {};
+    double key[kJointKeys] = {};
     JointMatrix Qd = JointMatrix::Zero();
     bool valid = false;
   };

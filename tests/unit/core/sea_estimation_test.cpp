@@ -28,11 +28,8 @@ SeaTuning FrozenSea() {
 }
 
 // Every parameter frozen at its prior: the 16-state filter carries the 11 states as the plain
-// filter does (its sigma points spread as far; the frozen parameters' points sit on the mean),
-// to a few 1e-3 of a standard deviation. (Not exactly: the covariances part by 2e-6 at the first
-// prediction and 1e-3 after a minute, the means by 1e-16 at first; not the process noise, the
-// frozen variance or a failed Cholesky factor — to be explained. The sigma spread of sqrt(16)
-// made 24 %.)
+// filter does (its sigma points spread as far, the frozen parameters' points sit on the mean,
+// the process noise is the same block), to rounding (3.5e-14 of a standard deviation).
 TEST(SeaEstimation, FrozenParametersGiveThePlainFilter) {
   TwinConfig config;
   config.sea.sea_state = 3;
@@ -55,11 +52,11 @@ TEST(SeaEstimation, FrozenParametersGiveThePlainFilter) {
     const EstVector sd = EstimatorStdDev(a);
     for (int i = 0; i < kEstStates; ++i) {
       worst = std::max(worst, std::abs(a.x[i] - b.x[i]) / sd[i]);
-      ASSERT_NEAR(std::sqrt(b.P(i, i)), sd[i], 5e-3 * sd[i]) << i;
+      ASSERT_NEAR(std::sqrt(b.P(i, i)), sd[i], 1e-9 * sd[i]) << i;
     }
   }
   std::printf("largest difference of the estimates: %.2g standard deviations\n", worst);
-  EXPECT_LT(worst, 5e-3);
+  EXPECT_LT(worst, 1e-9);
 }
 
 struct SeaCase {
