@@ -64,6 +64,12 @@ ColumnVector<N> DerivativeOf(const EstimatorModel& m, const ColumnVector<N>& x,
         q.c * m.model->RollRestoringMoment(x[kIdxPhi]) + q.d * m.model->RollDampingMoment(x[kIdxP]);
     dx.template head<3>() += m.model->MassMatrixInverse().col(1) * extra;
     dx.template tail<kSeaParams>().setZero();
+    // The roll mode's scales revert to the nominal model with time constant roll_revert_s
+    // (an Ornstein-Uhlenbeck process whose stationary spread is their prior's).
+    if (m.sea.roll_revert_s > 0) {
+      dx[kEstStates + kSeaRollRestoring] = -x[kEstStates + kSeaRollRestoring] / m.sea.roll_revert_s;
+      dx[kEstStates + kSeaRollDamping] = -x[kEstStates + kSeaRollDamping] / m.sea.roll_revert_s;
+    }
   }
   dx[kIdxDelta] = ActuatorRate(command[kRudder], x[kIdxDelta], m.rudder);
   dx[kIdxFin] = ActuatorRate(command[kFin], x[kIdxFin], m.fin);
@@ -184,8 +190,16 @@ const JointMatrix& JointProcessNoise(const EstimatorModel& m, EstimatorCache& ca
   VanLoan<kEstStates>(A, EstimatorProcessNoise(m, true), dt, Phi, Qd);
   e.Qd.setZero();
   e.Qd.topLeftCorner<kEstStates, kEstStates>() = Qd;
-  const double q[kSeaParams] = {m.sea.q_ln_omega0, m.sea.q_ln_kw, m.sea.q_ln_kw, m.sea.q_roll,
-                                m.sea.q_roll};
+  const double q_restoring = m.sea.roll_revert_s > 0
+                                 ? 2.0 * m.sea.prior_sd_roll_restoring *
+                                       m.sea.prior_sd_roll_restoring / m.sea.roll_revert_s
+                                 : m.sea.q_roll;
+  const double q_damping =
+      m.sea.roll_revert_s > 0
+          ? 2.0 * m.sea.prior_sd_roll_damping * m.sea.prior_sd_roll_damping / m.sea.roll_revert_s
+          : m.sea.q_roll;
+  const double q[kSeaParams] = {m.sea.q_ln_omega0, m.sea.q_ln_kw, m.sea.q_ln_kw, q_restoring,
+                                q_damping};
   for (int i = 0; i < kSeaParams; ++i) e.Qd(kEstStates + i, kEstStates + i) = q[i] * dt;
   std::copy(std::begin(key), std::end(key), std::begin(e.key));
   e.valid = true;

@@ -72,6 +72,9 @@ struct SeaTuning {
   double q_ln_omega0 = 1e-6;
   double q_ln_kw = 1e-6;
   double q_roll = 1e-7;
+  // > 0: the roll-mode scales are instead mean-reverting (time constant [s], stationary spread
+  // their prior's), so the information that pins them to the nominal model does not fade.
+  double roll_revert_s = 0;
 };
 
 // none: a simulated twin. converging: since the first measurement, until the covariance has
