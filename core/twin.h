@@ -248,6 +248,9 @@ struct StepResult {
   bool advanced = false;       // a tick was taken (false when paused or faulted)
   bool telemetry_due = false;  // a telemetry frame (new seq) is due at the new time
   bool faulted = false;        // the twin faulted during this tick
+  // The tick's metrics sample (when advanced): what the twin's own tracker added, so a caller
+  // can gather statistics over an interval of its choosing (polar cells, forecast horizons).
+  MetricsSample sample{};
 };
 
 // What Twin::Measure did with one item. `applied`: the item entered the estimator (false when
@@ -295,6 +298,9 @@ class Twin {
   // x[0..10] = the estimate, the shadow = the plant, t_s / seq / position / metrics continue,
   // the wave noise from `seed`; the controller takes over bumplessly from the actuators.
   Twin ForkSimulated(uint64_t seed) const;
+  // The same from another estimated state (an ensemble member's draw from the posterior,
+  // core/ensemble.h): x[0..10] = start, the shadow = its plant.
+  Twin ForkSimulated(uint64_t seed, const EstVector& start) const;
   // Ship time of t_s = 0 (NaN before the first item, and on a simulated twin).
   double time_origin_s() const { return state_.time_origin_s; }
   // The estimator's model for the twin's current configuration (nominal model, limits, the
@@ -306,6 +312,9 @@ class Twin {
   void SetSea(const SeaConfig& sea);
   void SetController(const ControllerConfig& controller);  // bumpless
   void SetSpeed(double speed_mps);
+  // Restarts the wave-noise generator from `seed` (config.seed becomes it): from the next tick
+  // the waves are that seed's realisation; the state, the wave filters' states included, is kept.
+  void Reseed(uint64_t seed);
   void SetTelemetryHz(double hz);
   void SetTimeScale(double time_scale);
   void SetPaused(bool paused);  // no effect on a faulted twin

@@ -18,6 +18,8 @@
 //   4. once the windowed RSR(φ) of the VSC is established, switches the controller off with
 //      the mode button and sees the windowed RSR read-out fall (checked against the server's
 //      metrics);
+//   4b. asks "What if…?" for the shortest horizon: the page sends an ensemble of 20 and shows,
+//      for every metric row, the mean and the 10-90 % band of the server's answer;
 //   5. saves a screenshot;
 //   6. creates a twin with the custom form (a field of each configuration object, inside its
 //      range and off its default; fields the document marks for measured twins only are hidden
@@ -27,7 +29,17 @@
 //      tracking status appears coloured with the NIS and its dof, the roll and heading charts
 //      show the measured values (equal to the server's phi_meas_deg / psi_meas_deg) over the
 //      estimate with its ±2 sd band, and the rudder and fin charts the advice; a second
-//      screenshot. It fails on any browser console error or page exception.
+//      screenshot;
+//   8. the roll polar of the preset twin: the form carries PolarRequest's ranges, defaults,
+//      criteria and controllers; a polar with the form's defaults is started and cancelled (the server says
+//      cancelled); then a small one (4 courses × 2 speeds, 60 s, 1 seed, roll RMS ≤ 1°) runs to done, its
+//      progress carried by the stream's job messages; the plot holds exactly the numbers of the
+//      server's GET /jobs/{id} (every cell's roll RMS mean, the recommended cell), the progress
+//      bar reached 100 %, the canvas shows each cell in its colour, hovering a cell shows its
+//      numbers and a click runs a forecast whose request carries its course and speed; a third
+//      screenshot (polar.png); watched again (after another twin, and in the page reloaded) the
+//      twin shows that polar, and with the stream's job messages withheld from the page a polar
+//      is followed to done by GET alone. It fails on any browser console error or page exception.
 // Exit codes: 0 pass, 1 fail, 77 skip (only when no Chromium executable exists).
 //
 // usage: node dashboard_e2e.js --server BIN [--static-dir DIR] [--screenshot PNG] [--time-scale X]
@@ -38,7 +50,7 @@ const fs = require('fs');
 const path = require('path');
 
 const SKIP = 77;
-const TOTAL_TIMEOUT_MS = 150000;
+const TOTAL_TIMEOUT_MS = 240000;
 const CHROMIUM_ARGS = ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
   '--disable-background-networking', '--disable-component-update', '--disable-sync'];
 
@@ -237,8 +249,11 @@ async function followWithMeasuredTwin(page, api, id, forms, opt) {
     if (b.panel && trackingEnum.includes(b.text)) seen.add(b.text);
     return b.panel && trackingEnum.includes(b.text) && b.text !== 'none' && b.cls.includes(`tracking-${b.text}`) && /^\d+\.\d\d \(\d+ dof\)$/.test(b.nis) ? b : null;
   }, 20000, 150);
-  const frames = itemsOf(await getJson(`${api}/twins/${mid}/telemetry?last_s=600`));
-  if (frames.length < 20) throw new Error(`the measured twin has ${frames.length} telemetry frames`);
+  // the badge can show within a few frames of the twin's start: wait for 20 frames to compare
+  const frames = await until('20 telemetry frames of the measured twin', async () => {
+    const f = itemsOf(await getJson(`${api}/twins/${mid}/telemetry?last_s=600`));
+    return f.length >= 20 ? f : null;
+  }, 10000, 100);
   const serverStatuses = new Set(frames.map(f => f.tracking));
   if (!serverStatuses.has(badge.text)) throw new Error(`the page says ${badge.text}, the server's frames say ${[...serverStatuses]}`);
   log(`tracking: "${badge.text}" (class ${badge.cls.trim()}), NIS ${badge.nis}; the server's frames had ${[...serverStatuses].join(', ')}`);
@@ -284,6 +299,236 @@ async function followWithMeasuredTwin(page, api, id, forms, opt) {
   const shot = opt.screenshot.replace(/(\.png)?$/, '-measured.png');
   await page.screenshot({ path: shot, fullPage: true });
   log(`screenshot: ${shot}`);
+}
+
+// Step 8: the roll polar of twin `id`, run from the dashboard.
+async function runPolar(page, api, id, forms, opt) {
+  const doc = forms.doc;
+  const deref = x => { while (x && x.$ref) x = x.$ref.slice(2).split('/').reduce((o, k) => o[k], doc); return x; };
+  if (!doc.paths['/api/v1/twins/{id}/polar'] || !doc.components.schemas.PolarRequest) throw new Error('the served document has no polar route or PolarRequest schema');
+  const req = deref(doc.components.schemas.PolarRequest).properties;
+  const P = k => deref(req[k]);
+  const crit = deref(P('criteria').properties.roll_rms_deg);
+  // the job messages the page's stream receives (the socket opens when the twin is watched)
+  const jobFrames = [];
+  page.on('websocket', ws => ws.on('framereceived', f => {
+    if (typeof f.payload !== 'string' || !f.payload.includes('"job"')) return;
+    try { const m = JSON.parse(f.payload); if (m.type === 'job') jobFrames.push(m); } catch { /* a binary or partial frame */ }
+  }));
+  await page.click(`#fleet-body tr[data-twin="${id}"]`);
+  await until(`${id} to be watched again`, () => page.evaluate(w => window.shiptwin.watchedId() === w && window.shiptwin.polar().twin === w, id), 10000);
+  await until('the polar Start button', () => page.isEnabled('#polar-start'), 5000);
+
+  // the form is the document's
+  const problems = [];
+  const attr = (sel, a) => page.getAttribute(sel, a);
+  for (const [sel, sch] of [['#polar-step', P('heading_step_deg')], ['#polar-horizon', P('horizon_s')], ['#polar-seeds', P('seeds')], ['#polar-roll-rms', crit]]) {
+    const [min, max, ph] = [await attr(sel, 'min'), await attr(sel, 'max'), await attr(sel, 'placeholder')];
+    if (min !== bound(sch.minimum) || max !== bound(sch.maximum)) problems.push(`${sel}: min ${min} max ${max}, the document says ${sch.minimum} / ${sch.maximum}`);
+    if (sch.default !== undefined && ph !== String(sch.default)) problems.push(`${sel}: placeholder ${ph}, the document's default ${sch.default}`);
+  }
+  const ctl = await page.$$eval('#polar-controller option', os => os.map(o => o.value));
+  if (ctl.join() !== P('controller').enum.join()) problems.push(`controllers ${ctl}, the document's ${P('controller').enum}`);
+  if (ctl.includes('off')) problems.push('the controller list offers off, which cannot hold a course');
+  // no default roll limit in the document: the page starts with a value inside its range (the
+  // user's choice, docs/dashboard.md); with one, the empty input shows it
+  const rollStart = await page.inputValue('#polar-roll-rms');
+  if (crit.default === undefined && !(Number(rollStart) > crit.minimum && Number(rollStart) <= crit.maximum)) problems.push(`#polar-roll-rms starts at "${rollStart}"`);
+  const others = Object.keys(deref(P('criteria')).properties).filter(k => k !== 'roll_rms_deg');
+  for (const k of others) if (!(await page.$(`#polar-criteria [data-pointer="/criteria/${k}"]`))) problems.push(`no input for /criteria/${k}`);
+  const speedsPh = await attr('#polar-speeds', 'placeholder');
+  if (Array.isArray(P('speeds_mps').default) && speedsPh !== P('speeds_mps').default.join(', ')) problems.push(`#polar-speeds placeholder ${speedsPh}`);
+  if (problems.length) throw new Error(`the polar form is not the document's:\n  ${problems.join('\n  ')}`);
+  log(`polar form: ranges and defaults of PolarRequest (roll RMS limit ${crit.default !== undefined ? `default ${crit.default}` : `no default, the form starts at ${rollStart}`}°, other limits ${others.join(', ')}), controllers ${ctl.join(', ')}`);
+
+  // a polar of the defaults (hundreds of cells), cancelled
+  const posted = () => page.waitForRequest(r => /\/polar$/.test(r.url()) && r.method() === 'POST', { timeout: 10000 });
+  let post = posted();
+  await page.click('#polar-start');
+  const bigBody = (await post).postDataJSON();
+  if (Object.keys(bigBody).some(k => k !== 'controller' && k !== 'criteria') || JSON.stringify(bigBody.criteria) !== JSON.stringify({ roll_rms_deg: Number(rollStart) })) throw new Error(`an untouched form sent ${JSON.stringify(bigBody)}`);
+  const big = await until('the first job to be shown', () => page.evaluate(() => window.shiptwin.polar().job), 10000, 100);
+  await until('Cancel to be enabled', () => page.isEnabled('#polar-cancel'), 5000, 100);
+  await page.click('#polar-cancel');
+  await until(`job ${big.id} cancelled on the server and on the page`, async () => {
+    const v = await getJson(`${api}/jobs/${big.id}`);
+    const snap = await page.evaluate(() => window.shiptwin.polar());
+    return v.status === 'cancelled' && snap.job.status === 'cancelled' && snap.bar.text.includes('cancelled') ? v : null;
+  }, 15000);
+  log(`polar: a default polar (${big.progress ? big.progress.cells_total : '?'} cells) started and cancelled from the page`);
+
+  // a small polar, run to the end
+  const courses = [0, 90, 180, 270], speeds = [4, 8];
+  await page.fill('#polar-headings', courses.join(', '));
+  if (!(await page.isDisabled('#polar-step'))) throw new Error('a list of courses left the course step enabled');
+  await page.fill('#polar-speeds', speeds.join(' '));
+  await page.fill('#polar-horizon', '60');
+  await page.fill('#polar-seeds', '1');
+  await page.selectOption('#polar-controller', 'vsc');
+  // a strict roll limit, so that beam-sea cells of this SS5 twin break it (the hatching and the
+  // boundary are drawn) while head and following seas keep it
+  const limit = 1;
+  await page.fill('#polar-roll-rms', String(limit));
+  post = posted();
+  await page.click('#polar-start');
+  const body = (await post).postDataJSON();
+  const want = { headings_deg: courses, speeds_mps: speeds, horizon_s: 60, seeds: 1, criteria: { roll_rms_deg: limit }, controller: 'vsc' };
+  if (JSON.stringify(body) !== JSON.stringify(want)) throw new Error(`the page sent ${JSON.stringify(body)}, expected ${JSON.stringify(want)}`);
+  const job = await until('the job to be shown', () => page.evaluate(b => { const j = window.shiptwin.polar().job; return j && j.id !== b ? j : null; }, big.id), 10000, 50);
+  const bars = [];
+  const snap = await until(`job ${job.id} to be done and drawn`, async () => {
+    const x = await page.evaluate(() => window.shiptwin.polar());
+    if (x.bar.value !== null) bars.push(x.bar.value);
+    return x.job && x.job.status === 'done' && x.drawn && x.drawn.job === job.id ? x : null;
+  }, 90000, 100);
+  const view = await getJson(`${api}/jobs/${job.id}`);
+  if (view.status !== 'done' || !view.result) throw new Error(`GET /jobs/${job.id}: ${view.status}`);
+  const res = view.result;
+  // the plot holds exactly the server's numbers
+  const drawn = snap.drawn;
+  if (drawn.cells.length !== res.cells.length || res.cells.length !== courses.length * speeds.length) throw new Error(`${drawn.cells.length} cells drawn, the server's result has ${res.cells.length}`);
+  res.cells.forEach((c, k) => {
+    const d = drawn.cells[k];
+    if (d.index !== k || d.course_deg !== c.course_deg || d.speed_mps !== c.speed_mps || d.roll_rms_mean !== c.roll_rms_deg.mean || d.feasible !== c.feasible) {
+      throw new Error(`cell ${k}: drawn ${JSON.stringify(d)}, the server's ${JSON.stringify({ course_deg: c.course_deg, speed_mps: c.speed_mps, roll_rms_mean: c.roll_rms_deg.mean, feasible: c.feasible })}`);
+    }
+  });
+  if (JSON.stringify(drawn.recommended) !== JSON.stringify(res.recommended)) throw new Error(`recommended drawn ${JSON.stringify(drawn.recommended)}, the server's ${JSON.stringify(res.recommended)}`);
+  if (drawn.wave_direction_deg !== res.wave_direction_deg || JSON.stringify(drawn.current) !== JSON.stringify(res.current)) throw new Error('the wave direction or the current course drawn is not the server\'s');
+  if (res.recommended && (!drawn.recommendedAt || !Number.isFinite(drawn.recommendedAt.x))) throw new Error('no recommended marker drawn');
+  // the progress bar reached 100 % with the server's count, from the stream's job messages
+  const mine = jobFrames.filter(m => m.job === job.id);
+  if (snap.bar.value !== 1 || !snap.bar.text.includes(`${res.cells.length} / ${res.cells.length} cells`) || view.progress.cells_done !== view.progress.cells_total) {
+    throw new Error(`the progress bar ended at ${snap.bar.value} ("${snap.bar.text}"), the server's progress ${JSON.stringify(view.progress)}`);
+  }
+  if (!mine.length || mine[mine.length - 1].status !== 'done') throw new Error(`the page's stream carried ${mine.length} job messages for ${job.id} (last ${mine.length ? mine[mine.length - 1].status : '-'})`);
+  // the canvas: each cell meeting the criteria in its colour at its probe point, and more than one colour
+  const px = await page.evaluate(() => {
+    const c = document.getElementById('polar-canvas');
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    const at = (x, y) => { const i = (Math.round(y) * c.width + Math.round(x)) * 4; return [d[i], d[i + 1], d[i + 2], d[i + 3]]; };
+    const colours = new Set();
+    for (let i = 0; i < d.length; i += 4) if (d[i + 3] === 255) colours.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
+    const s = window.shiptwin.polar().drawn;
+    return { colours: colours.size, probes: s.cells.map(k => at(k.probe.x * s.dpr, k.probe.y * s.dpr)), dataset: c.dataset.job };
+  });
+  if (px.colours < 2) throw new Error(`the polar canvas has ${px.colours} colour(s)`);
+  if (px.dataset !== job.id) throw new Error(`the canvas says job ${px.dataset}`);
+  let probed = 0;
+  drawn.cells.forEach((d, k) => {
+    const cur = drawn.currentAt;
+    if (!d.feasible || (cur && Math.hypot(cur.x - d.probe.x, cur.y - d.probe.y) < 14)) return;
+    const p = px.probes[k];
+    if (p[3] !== 255 || d.rgb.some((v, j) => Math.abs(v - p[j]) > 2)) throw new Error(`cell ${k} (${d.course_deg}°, ${d.speed_mps} m/s, roll RMS ${d.roll_rms_mean}°) is drawn rgba(${p}), its colour is rgb(${d.rgb})`);
+    probed++;
+  });
+  const distinct = new Set(drawn.cells.map(d => d.rgb.join())).size;
+  log(`polar: job ${job.id} done (${view.progress.simulated_s} s simulated); the plot holds the server's ${res.cells.length} cells (roll RMS ${res.cells.map(c => c.roll_rms_deg.mean.toFixed(2)).join(', ')}°; ${res.cells.filter(c => c.feasible).length} meet the criteria) and its recommended ${JSON.stringify(res.recommended)}; ${mine.length} job messages on the stream, the bar went through ${new Set(bars).size} values to 100 %; ${px.colours} colours on the canvas, ${probed} cells checked at their pixels, ${distinct} distinct cell colours`);
+  if (!probed) throw new Error('no cell that meets the criteria could be checked at its pixel');
+
+  // hover a cell: its numbers; click it: a forecast of its course and speed
+  const k = drawn.cells.findIndex(d => d.course_deg === 90 && d.speed_mps === 8);
+  const target = drawn.cells[k], cell = res.cells[k];
+  const box = await page.locator('#polar-canvas').boundingBox();
+  await page.mouse.move(box.x + target.probe.x, box.y + target.probe.y);
+  const text = await until('the hovered cell\'s numbers', async () => {
+    const t = await page.textContent('#polar-cell');
+    return t.includes('Cell:') && t.includes('course 90° · 8 m/s') ? t : null;
+  }, 5000, 100);
+  for (const want2 of [`roll RMS ${cell.roll_rms_deg.mean.toFixed(2)}`, `max ${cell.roll_max_deg.mean.toFixed(2)}°`, `encounter angle χ ${Math.round(cell.encounter_angle_deg)}°`]) {
+    if (!text.includes(want2)) throw new Error(`hover text "${text}" lacks "${want2}"`);
+  }
+  const fcReq = page.waitForRequest(r => /\/forecast$/.test(r.url()) && r.method() === 'POST', { timeout: 10000 });
+  await page.mouse.click(box.x + target.probe.x, box.y + target.probe.y);
+  const fc = (await fcReq).postDataJSON();
+  const sp = fc.changes && fc.changes.heading && fc.changes.heading.setpoint_deg;
+  if (!Number.isFinite(sp) || wrap360(sp) !== cell.course_deg || fc.changes.speed_mps !== cell.speed_mps) throw new Error(`a click on the ${cell.course_deg}° ${cell.speed_mps} m/s cell sent the forecast ${JSON.stringify(fc)}`);
+  await until('the forecast of that course', async () => {
+    const shown = await page.evaluate(() => !document.getElementById('fc-table').classList.contains('hidden') && document.getElementById('fc-col').textContent);
+    return shown && shown.includes('course 90°') ? shown : null;
+  }, 20000, 100);
+  log(`polar: hover shows "${text.slice(0, 80)}…"; a click ran the forecast ${JSON.stringify(fc.changes)}`);
+  await page.mouse.move(box.x + target.probe.x, box.y + target.probe.y);
+  const shot = path.join(path.dirname(opt.screenshot), 'polar.png');
+  await page.locator('#polar').screenshot({ path: shot });
+  log(`screenshot: ${shot}`);
+
+  // watched again, the twin shows its last polar (GET /jobs): after another twin, and in a page
+  // loaded anew whose stream has the job messages withheld; a polar started there is followed
+  // by GET /jobs/{id} alone
+  await page.click('#fleet-body tr[data-twin="e2e-custom"]');
+  await until('e2e-custom to be watched', () => page.evaluate(() => window.shiptwin.watchedId() === 'e2e-custom' && window.shiptwin.polar().twin === 'e2e-custom'), 10000);
+  if ((await page.evaluate(() => window.shiptwin.polar())).drawn) throw new Error('the polar of another twin is shown for e2e-custom');
+  await page.click(`#fleet-body tr[data-twin="${id}"]`);
+  await until(`${id}'s last polar ${job.id} to be shown again`, () => page.evaluate(j => { const x = window.shiptwin.polar(); return x.drawn && x.drawn.job === j; }, job.id), 10000);
+  let withheld = 0;
+  await page.routeWebSocket(/\/api\/v1\/twins\/[^/]+\/stream/, ws => {
+    const server = ws.connectToServer();
+    server.onMessage(m => {
+      if (typeof m === 'string' && m.includes('"job"') && (() => { try { return JSON.parse(m).type === 'job'; } catch { return false; } })()) withheld++;
+      else ws.send(m);
+    });
+  });
+  await page.reload({ waitUntil: 'load', timeout: 15000 });   // the route applies to sockets of a new page
+  await until(`${id} watched after the reload, with its last polar ${job.id}`, () => page.evaluate(([w, j]) => {
+    const x = window.shiptwin && window.shiptwin.polar && window.shiptwin.polar();
+    return x && x.twin === w && x.drawn && x.drawn.job === j;
+  }, [id, job.id]), 20000);
+  const gets = [];
+  page.on('request', r => { if (r.method() === 'GET' && /\/api\/v1\/jobs\/[^/?]+$/.test(r.url())) gets.push(r.url()); });
+  await page.fill('#polar-headings', '0, 180');
+  await page.fill('#polar-speeds', '6');
+  await page.click('#polar-start');
+  const quiet = await until('the third job to be shown', () => page.evaluate(j => { const x = window.shiptwin.polar().job; return x && x.id !== j ? x : null; }, job.id), 10000, 50);
+  const after = await until(`job ${quiet.id} to be done and drawn without job messages`, async () => {
+    const x = await page.evaluate(() => window.shiptwin.polar());
+    return x.job.status === 'done' && x.drawn && x.drawn.job === quiet.id ? x : null;
+  }, 60000, 100);
+  const qv = await getJson(`${api}/jobs/${quiet.id}`);
+  if (after.drawn.cells.map(c => c.roll_rms_mean).join() !== qv.result.cells.map(c => c.roll_rms_deg.mean).join()) throw new Error(`job ${quiet.id}: drawn ${after.drawn.cells.map(c => c.roll_rms_mean)}, the server's ${qv.result.cells.map(c => c.roll_rms_deg.mean)}`);
+  const polled = gets.filter(u => u.endsWith(`/jobs/${quiet.id}`)).length;
+  if (!polled || after.bar.value !== 1) throw new Error(`job ${quiet.id} followed with ${polled} GETs, bar ${after.bar.value}`);
+  if (!withheld) throw new Error('no job message was withheld from the page: the fallback was not what followed the job');
+  log(`polar: watched again (after another twin, and after a reload) ${id} showed its last polar ${job.id}; with ${withheld} job messages withheld, job ${quiet.id} was followed by ${polled} GET(s) to done, the plot equal to the server's`);
+}
+
+// "What if…?" at the shortest horizon offered: the request carries "ensemble": 20 and each row
+// of the table shows the answer's ensemble mean and its p10 – p90 band, as the server sent them.
+async function forecastShowsTheBand(page) {
+  const horizons = await page.evaluate(() => [...document.querySelectorAll('#fc-horizon option')].map(o => Number(o.value)));
+  const horizon = Math.min(...horizons);
+  await page.selectOption('#fc-horizon', String(horizon));
+  const answered = page.waitForResponse(r => r.url().endsWith('/forecast') && r.request().method() === 'POST', { timeout: 60000 });
+  await page.click('#fc-run');
+  const response = await answered;
+  const sent = JSON.parse(response.request().postData() || '{}');
+  if (sent.ensemble !== 20) throw new Error(`the forecast request asked for ensemble ${sent.ensemble}, expected 20`);
+  if (response.status() !== 200) throw new Error(`forecast answered ${response.status()}: ${await response.text()}`);
+  const data = await response.json();
+  if (!data.ensemble || data.ensemble.n !== 20 || data.ensemble.seeds.length !== 20) throw new Error(`the answer has no 20-member ensemble: ${JSON.stringify(data.ensemble).slice(0, 200)}`);
+  await until('the forecast table with its band column', () => page.evaluate(() =>
+    !document.getElementById('fc-table').classList.contains('hidden') && !document.getElementById('fc-band-col').classList.contains('hidden')), 10000, 100);
+  const rows = await page.evaluate(() => [...document.querySelectorAll('#fc-body tr')].map(tr => [...tr.children].map(td => td.textContent)));
+  const label = await page.textContent('#fc-band-col');
+  if (!/10–90 % of 20/.test(label)) throw new Error(`band column header "${label}"`);
+  // the rows whose metric is shown in degrees with two decimals: mean and band as the server's
+  const checks = { 'RMS roll': 'rms_roll_deg', 'RMS roll, no control': 'rms_roll_shadow_deg', 'heading error RMS': 'heading_error_rms_deg' };
+  const f2 = v => `${v.toFixed(2)}°`;
+  let checked = 0;
+  for (const r of rows) {
+    if (r.length !== 4 || !/ – /.test(r[3])) throw new Error(`forecast row without a band: ${JSON.stringify(r)}`);
+    const name = checks[r[0]];
+    if (!name) continue;
+    const s = data.ensemble.metrics[name];
+    if (r[2] !== f2(s.mean) || r[3] !== `${f2(s.p10)} – ${f2(s.p90)}`) {
+      throw new Error(`${r[0]}: the page shows mean ${r[2]}, band ${r[3]}; the server's ensemble has mean ${s.mean}, p10 ${s.p10}, p90 ${s.p90}`);
+    }
+    checked++;
+  }
+  if (checked !== 3) throw new Error(`only ${checked} forecast rows checked`);
+  const roll = data.ensemble.metrics.rms_roll_deg;
+  if (!(roll.p90 > roll.p10)) throw new Error(`the ensemble has no spread in RMS roll: ${JSON.stringify(roll)}`);
+  log(`what-if: ${horizon} s ahead, ensemble of ${data.ensemble.n}; ${rows.length} rows with a band, RMS roll mean ${roll.mean.toFixed(2)}° (10–90 % ${roll.p10.toFixed(2)}–${roll.p90.toFixed(2)}°) as the server's`);
 }
 
 async function main() {
@@ -485,6 +730,9 @@ async function main() {
     if (!(srvRsr < on.r - 20)) throw new Error(`server's window RSR ${srvRsr} % did not fall from ${on.r} %`);
     log(`controller off: RSR(φ) read-out fell from ${on.r} % to ${off} % (server window metrics now ${srvRsr.toFixed(1)} %)`);
 
+    // 4b. the what-if forecast: an ensemble, its mean and 10-90 % band on every row
+    await forecastShowsTheBand(page);
+
     // 5. screenshot with the 5-min window (back-filled from the history), so it shows the VSC
     // period, the heading step and the roll growing after the switch-off; no console errors
     await page.click('#window-seg button[data-window="300"]');
@@ -538,6 +786,9 @@ async function main() {
 
     // 7. a measured twin following the preset twin
     await followWithMeasuredTwin(page, api, id, forms, opt);
+
+    // 8. the roll polar of the preset twin
+    await runPolar(page, api, id, forms, opt);
 
     const canvases = await page.evaluate(() => document.querySelectorAll('canvas').length);
     if (canvases < 5) throw new Error(`${canvases} chart canvases, expected 5`);

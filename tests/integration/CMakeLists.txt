@@ -1,16 +1,8 @@
 # Integration tests: the real shiptwin-server binary on a free loopback port (--port 0), driven by
 # /usr/bin/python3 (http.client + Debian's python3-websockets). Each test bounds its own waits.
-set(_py /usr/bin/python3)
-set(_env
-  "SHIPTWIN_SERVER_BIN=$<TARGET_FILE:shiptwin-server>"
-  "SHIPTWIN_STATIC_DIR=${PROJECT_SOURCE_DIR}/web_static"
-  "SHIPTWIN_SANITIZER=${SHIPTWIN_SANITIZER}"
-  "PYTHONDONTWRITEBYTECODE=1")
-
 function(shiptwin_add_integration name script timeout)
-  add_test(NAME integration.${name} COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/${script})
-  set_tests_properties(integration.${name} PROPERTIES
-    LABELS "integration;server" ENVIRONMENT "${_env}" TIMEOUT ${timeout} ${ARGN})
+  shiptwin_add_server_script(integration.${name} ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${timeout}
+    LABELS integration server PROPERTIES ${ARGN})
 endfunction()
 
 shiptwin_add_integration(rest test_rest.py 180)
@@ -18,8 +10,12 @@ shiptwin_add_integration(stream test_stream.py 240 RUN_SERIAL TRUE)
 # The binary telemetry subprotocol shiptwin.bin.v1 (values against JSON, resume, fleet, 1008).
 shiptwin_add_integration(stream_binary test_stream_binary.py 180)
 shiptwin_add_integration(forecast test_forecast.py 240)
+# Polar jobs: 202 + Location, progress on the stream, cells equal to forecasts, cancel, 429.
+# Every test that runs polar jobs runs alone (RUN_SERIAL): job threads are SCHED_IDLE
+# (server/jobs.h), so beside another CPU-bound test they would get almost no CPU.
+shiptwin_add_integration(polar test_polar.py 240 RUN_SERIAL TRUE)
 shiptwin_add_integration(lifecycle test_lifecycle.py 180)
-shiptwin_add_integration(readme test_readme.py 180)
+shiptwin_add_integration(readme test_readme.py 180 RUN_SERIAL TRUE)
 shiptwin_add_integration(fleet_load test_fleet_load.py 240 RUN_SERIAL TRUE)
 # A stalled reader (queue cap, drops, 1008, RSS, the others' rate), the edge policy
 # (keys, origins, CORS, rate limit, limits), hostile requests to a paused twin over real sockets,
@@ -30,7 +26,7 @@ shiptwin_add_integration(restore test_restore.py 240)
 shiptwin_add_integration(golden_state test_golden_state.py 120)
 # Every answer of a scripted session (REST and stream messages) against the served OpenAPI
 # document, with python3-jsonschema and additionalProperties: false on the response schemas.
-shiptwin_add_integration(contract test_contract.py 180)
+shiptwin_add_integration(contract test_contract.py 180 RUN_SERIAL TRUE)
 # NMEA 0183 out: the HTTP stream and --nmea-port, every sentence through Debian's python3-nmea2
 # (pynmea2) with its checksum check, signs, rates, refusals, keys, stall, deletion, shutdown.
 shiptwin_add_integration(nmea test_nmea.py 240)
