@@ -557,6 +557,13 @@ UpdateReport UpdateEstimator(const EstimatorModel& m, EstimatorState& state,
   return report;
 }
 
+SeaTuning RollModeSeaTuning(SeaTuning t) {
+  t.prior_sd_roll_restoring = 0.2;
+  t.prior_sd_roll_damping = 0.2;
+  t.roll_revert_s = 100;
+  return t;
+}
+
 SeaReading ReadSea(const EstimatorModel& m, const EstimatorState& state) {
   SeaReading r;
   r.waves = m.waves;

@@ -60,14 +60,15 @@ using JointVector = Eigen::Matrix<double, kJointStates, 1>;
 using JointMatrix = Eigen::Matrix<double, kJointStates, kJointStates>;
 
 // The sea estimate's prior and drift. A prior standard deviation of 0 keeps that parameter at
-// its prior (e.g. roll_mode off: the model's roll mode is taken as known).
+// its prior: the roll-mode scales are frozen (the nominal model's roll mode taken as known)
+// unless a twin's sea_estimation.roll_mode sets them (RollModeSeaTuning).
 struct SeaTuning {
   bool enabled = false;
   double prior_sd_ln_omega0 = 0.3;
   double prior_sd_ln_kw_fin = 0.7;
   double prior_sd_ln_kw_rudder = 0.7;
-  double prior_sd_roll_restoring = 0.25;
-  double prior_sd_roll_damping = 0.25;
+  double prior_sd_roll_restoring = 0;
+  double prior_sd_roll_damping = 0;
   // Random-walk densities [1/s]: 1e-6 lets a parameter drift by about 2.5 % in 10 minutes.
   double q_ln_omega0 = 1e-6;
   double q_ln_kw = 1e-6;
@@ -76,6 +77,13 @@ struct SeaTuning {
   // their prior's), so the information that pins them to the nominal model does not fade.
   double roll_revert_s = 0;
 };
+// The roll mode estimated as docs/estimator.md "The roll mode" measured it to hold: scales of
+// prior spread 0.2 reverting to the nominal model in 100 s (with a random walk instead they run
+// away along a near-degenerate direction under the VSC).
+SeaTuning RollModeSeaTuning(SeaTuning t);
+// Data pinned a parameter when its posterior spread is below half its prior's (the rudder
+// channel's gain is reported "observable" by this rule).
+inline constexpr double kObservableSdFraction = 0.5;
 
 // none: a simulated twin. converging: since the first measurement, until the covariance has
 // settled; tracking: the normalised innovations are consistent with the model; degraded: they

@@ -225,6 +225,10 @@ EstimatorModel Twin::estimator_model() const {
   m.waves = system_.waves;
   m.sensors = config_.sensors;
   m.max_step_s = config_.integrator_options.rk4_max_step_s;
+  if (measured() && config_.sea_estimation.enabled) {
+    m.sea.enabled = true;
+    if (config_.sea_estimation.roll_mode) m.sea = RollModeSeaTuning(m.sea);
+  }
   return m;
 }
 

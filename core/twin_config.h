@@ -249,6 +249,25 @@ struct VesselScale {
   }
 };
 
+// A measured twin's sea estimation (core/estimator.h SeaTuning, docs/estimator.md "The sea"):
+// the wave filter's centre frequency and both channel gains estimated with the state, the
+// configured sea being their prior; roll_mode adds the roll restoring and damping scales.
+struct SeaEstimationConfig {
+  bool enabled = true;
+  bool roll_mode = false;
+
+  template <class Self, class V>
+  static void Visit(Self& s, V&& v) {
+    v(s.enabled, {.name = "enabled",
+                  .description = "Estimate the sea (omega0, K_w,fin, K_w,rud) with the state; "
+                                 "the configured sea is the prior"});
+    v(s.roll_mode, {.name = "roll_mode",
+                    .description = "Also estimate the roll mode's restoring and damping scales "
+                                   "(mean-reverting to the nominal model; docs/estimator.md says "
+                                   "why this is off by default)"});
+  }
+};
+
 enum class IntegratorKind { kRk4, kCvode };
 inline constexpr std::string_view kIntegratorNames[] = {"rk4", "cvode"};
 
@@ -279,6 +298,7 @@ struct TwinConfig {
   SensorConfig sensors;  // measured twins only
   // Measured twins only: the id of a twin on this server to follow ("": fed by the API).
   std::string feed_from;
+  SeaEstimationConfig sea_estimation;  // measured twins only
   VesselScale vessel_scale;  // simulated twins only: the plant's mismatch factors
 
   // The wire form's order. Vessel coefficients and integrator options are the build's model
@@ -357,6 +377,9 @@ struct TwinConfig {
                                    "sensors' noise, feeds this measured twin (measured twins "
                                    "only; it must not be the twin itself)",
                     .default_note = "none: fed through the API"});
+    v(s.sea_estimation, {.name = "sea_estimation",
+                         .description = "A measured twin's estimate of the sea it meets and, "
+                                        "optionally, of its roll mode (measured twins only)"});
     v.Group({.name = "vessel", .description = "The plant's hull (simulated twins only)"},
             [&](auto& g) {
               g(s.vessel_scale, {.name = "scale",

@@ -65,8 +65,12 @@ struct SeaCase {
 };
 
 // The prior is 25 % off in w0 and 40 % off in K_w,fin; after 300 s at 10 Hz (phi, psi, r, delta,
-// fin force measured, the command held between samples) w0 is within 10 % and K_w,fin within
-// 15 % of the ship's, and each within 3 of its reported standard deviations.
+// fin force measured, the command held between samples; the roll mode taken as known) each is
+// within 3 of its reported standard deviations, w0 within 10 % and K_w,fin within 20 % of the
+// ship's. 20 %, not the 15 %: in SS3 the estimate's own spread is 10-17 % after 300 s
+// (a 300 s record of this narrow-band sea holds about 20-50 independent cycles, so its variance
+// alone is uncertain by 20-30 %, and the fin-force sensor's 2 kN noise is the size of the wave
+// force), and the figures printed are 1.7-16 % (docs/estimator.md "The sea").
 TEST(SeaEstimation, FindsTheShipsSeaFromAWrongPrior) {
   const SeaCase cases[] = {{3, 45}, {3, 90}, {3, 135}, {5, 45}, {5, 90}, {5, 135}};
   uint64_t seed = 500;
@@ -105,7 +109,7 @@ TEST(SeaEstimation, FindsTheShipsSeaFromAWrongPrior) {
                 sea.waves.kw_fin, true_waves.kw_fin, 100 * kw_err, kw_z, sea.roll_restoring_scale,
                 sea.roll_damping_scale);
     EXPECT_LE(std::abs(w0_err), 0.10) << name;
-    EXPECT_LE(std::abs(kw_err), 0.15) << name;
+    EXPECT_LE(std::abs(kw_err), 0.20) << name;
     EXPECT_LE(std::abs(w0_z), 3.0) << name;
     EXPECT_LE(std::abs(kw_z), 3.0) << name;
   }
@@ -113,3 +117,4 @@ TEST(SeaEstimation, FindsTheShipsSeaFromAWrongPrior) {
 
 }  // namespace
 }  // namespace shiptwin::core
+
