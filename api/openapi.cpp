@@ -321,6 +321,9 @@ void AddTelemetrySchemas(json& schemas) {
                  {"omega0_rad_s", NumberProp("omega0_rad_s", "Wave filter centre frequency.")},
                  {"wave_rudder_sigma_deg", NumberProp("wave_rudder_sigma_deg", "")},
                  {"wave_fin_sigma_n", NumberProp("wave_fin_sigma_n", "")},
+                 {"kw_fin", NumberProp("kw_fin", "Fin-channel gain K_w,fin. Unit: N s^0.5.")},
+                 {"kw_rudder",
+                  NumberProp("kw_rudder", "Rudder-channel gain K_w,rud. Unit: rad s^0.5.")},
                  {"note", {{"type", "string"}, {"nullable", true}}}};
   seaeff["hs_m"]["description"] = "Significant wave height in use. Unit: m.";
   schemas["SeaEffective"] = {{"type", "object"},
@@ -328,6 +331,73 @@ void AddTelemetrySchemas(json& schemas) {
                              {"properties", seaeff}};
 
   // Measurements (POST /twins/{id}/measurements, the stream's measure op).
+}
+
+// A measured twin's estimate of the sea (api/views.h AppendEstimateSeaJson).
+void AddSeaEstimateSchemas(json& schemas) {
+  const json boolean = {{"type", "boolean"}};
+  const json roll = {
+      {"estimated", {{"type", "boolean"}, {"description", "sea_estimation.roll_mode"}}},
+      {"restoring_scale", NumberProp("restoring_scale", "Factor on the roll restoring moment.")},
+      {"restoring_scale_sd", NumberProp("restoring_scale_sd", "")},
+      {"damping_scale", NumberProp("damping_scale", "Factor on the roll damping moment.")},
+      {"damping_scale_sd", NumberProp("damping_scale_sd", "")},
+      {"natural_frequency_rad_s",
+       NumberProp("natural_frequency_rad_s", "Of the roll mode with these scales.")},
+      {"damping_ratio", NumberProp("damping_ratio", "")}};
+  const json prior = {{"omega0_rad_s", NumberProp("omega0_rad_s", "")},
+                      {"kw_fin", NumberProp("kw_fin", "Unit: N s^0.5.")},
+                      {"kw_rudder", NumberProp("kw_rudder", "Unit: rad s^0.5.")},
+                      {"hs_m", NumberProp("hs_m", "")},
+                      {"t1_s", NumberProp("t1_s", "")}};
+  const json branch = {
+      {"omega_wave_rad_s", NumberProp("omega_wave_rad_s", "The wave frequency of this branch.")},
+      {"t1_s", NumberProp("t1_s", "")},
+      {"t1_sd_s", NumberProp("t1_sd_s", "Null when not finite (the tangent point).")},
+      {"hs_m", NumberProp("hs_m", "")},
+      {"hs_sd_m", NumberProp("hs_sd_m", "")},
+      {"preset", {{"type", "integer"}, {"minimum", 0}, {"maximum", 6}}},
+      {"in_calibration", boolean},
+      {"overtaking", boolean}};
+  schemas["SeaBranch"] = {{"type", "object"},
+                          {"description",
+                           "One wave frequency that meets the ship at the estimated encounter "
+                           "frequency, as Hs and T1"},
+                          {"required", RequiredAll(branch)},
+                          {"properties", branch}};
+  const json props = {
+      {"omega0_rad_s", NumberProp("omega0_rad_s", "Estimated wave filter centre (encounter).")},
+      {"omega0_sd_rad_s", NumberProp("omega0_sd_rad_s", "")},
+      {"kw_fin", NumberProp("kw_fin", "Estimated fin-channel gain. Unit: N s^0.5.")},
+      {"kw_fin_sd", NumberProp("kw_fin_sd", "Unit: N s^0.5.")},
+      {"wave_fin_sigma_n", NumberProp("wave_fin_sigma_n", "Its stationary RMS output.")},
+      {"kw_rudder", NumberProp("kw_rudder", "Estimated rudder-channel gain. Unit: rad s^0.5.")},
+      {"kw_rudder_sd", NumberProp("kw_rudder_sd", "Unit: rad s^0.5.")},
+      {"rudder_observable",
+       {{"type", "boolean"},
+        {"description", "The data pinned K_w,rud: its spread is below half its prior's"}}},
+      {"roll_mode",
+       {{"type", "object"}, {"required", RequiredAll(roll)}, {"properties", roll}}},
+      {"prior",
+       {{"type", "object"},
+        {"description", "The configured sea's"},
+        {"required", RequiredAll(prior)},
+        {"properties", prior}}},
+      {"hs_m", NumberProp("hs_m", "The chosen branch's.")},
+      {"hs_sd_m", NumberProp("hs_sd_m", "")},
+      {"t1_s", NumberProp("t1_s", "The chosen branch's.")},
+      {"t1_sd_s", NumberProp("t1_sd_s", "")},
+      {"branch",
+       {{"type", "integer"}, {"nullable", true}, {"minimum", 0}, {"description", "Index chosen"}}},
+      {"branch_rule", {{"type", "string"}, {"enum", {"nearest_prior_t1"}}}},
+      {"branches", {{"type", "array"}, {"maxItems", 3}, {"items", Ref("SeaBranch")}}},
+      {"note", {{"type", "string"}, {"nullable", true}}}};
+  schemas["SeaEstimate"] = {{"type", "object"},
+                            {"description",
+                             "The sea a measured twin estimates (sea_estimation.enabled): "
+                             "docs/api.md \"Sea estimation\""},
+                            {"required", RequiredAll(props)},
+                            {"properties", props}};
 }
 
 // Measurements in, their acks and the estimate.
@@ -428,6 +498,8 @@ void AddMeasurementSchemas(json& schemas) {
                          {"description", "A measured twin's estimator (measured twins only)"},
                          {"required", RequiredAll(estimate_props)},
                          {"properties", estimate_props}};
+  schemas["Estimate"]["properties"]["sea"] = Ref("SeaEstimate");
+  AddSeaEstimateSchemas(schemas);
 }
 
 // The twin's views, lists, events, forecasts and the server's own documents.

@@ -361,9 +361,16 @@ EnsembleMember PrepareEnsembleMember(const core::Twin& live, const RuntimeChange
   if (k == 0) return {live.ForkSimulated(own), std::move(member), seed};
   const core::EstimatorModel limits = live.estimator_model();
   std::mt19937_64 draw(core::DeriveSeed(seed, 1));
-  const core::EstVector start =
-      core::DrawEstimate(live.state().x.head<core::kEstStates>(), live.state().estimator.P,
-                         limits.rudder, limits.fin, draw);
+  const core::EstimatorState& estimate = live.state().estimator;
+  if (limits.sea.enabled && estimate.sea_initialised) {
+    // The state and the sea drawn together (their cross-covariance kept).
+    const core::JointVector joint = core::DrawJointEstimate(
+        live.state().x.head<core::kEstStates>(), estimate, limits.rudder, limits.fin, draw);
+    return {live.ForkSimulated(own, joint.head<core::kEstStates>(), joint.tail<core::kSeaParams>()),
+            std::move(member), seed};
+  }
+  const core::EstVector start = core::DrawEstimate(live.state().x.head<core::kEstStates>(),
+                                                   estimate.P, limits.rudder, limits.fin, draw);
   return {live.ForkSimulated(own, start), std::move(member), seed};
 }
 

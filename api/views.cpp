@@ -9,6 +9,7 @@
 
 #include "api/units.h"
 #include "core/ensemble.h"
+#include "core/sea_inversion.h"
 #include "core/waves.h"
 
 namespace shiptwin::api {
@@ -139,6 +140,10 @@ void AppendSeaEffectiveJson(std::string& out, const core::Twin& twin) {
   AppendJsonNumber(out, RadToDeg(w.sigma_rudder_rad));
   out += ",\"wave_fin_sigma_n\":";
   AppendJsonNumber(out, w.sigma_fin_n);
+  out += ",\"kw_fin\":";
+  AppendJsonNumber(out, w.kw_fin);
+  out += ",\"kw_rudder\":";
+  AppendJsonNumber(out, w.kw_rudder);
   out += ",\"note\":";
   if (w.note.empty()) {
     out += "null";
@@ -285,8 +290,11 @@ void AppendTwinViewJson(std::string& out, const TwinSpec& identity, const core::
   AppendSeaEffectiveJson(out, twin);
   if (twin.measured()) {
     out += ",\"estimate\":";
-    AppendEstimateJson(out, twin.state().estimator, twin.time_origin_s(), twin.wave_filter(),
-                       clock != nullptr ? *clock : EstimateClock{});
+    std::string sea;
+    AppendEstimateSeaJson(sea, twin);
+    AppendEstimateJson(out, twin.state().estimator, twin.time_origin_s(),
+                       core::EstimatedWaveFilter(twin.estimator_model(), twin.state().estimator),
+                       clock != nullptr ? *clock : EstimateClock{}, sea);
   }
   AppendJsonMembers(out, extra);
   out.push_back('}');
@@ -307,8 +315,119 @@ std::span<const std::string_view> EstimateSdNames() {
   return kNames;
 }
 
+namespace {
+
+void Member(std::string& out, std::string_view key, double value) {
+  out.push_back(',');
+  AppendJsonKey(out, key);
+  AppendJsonNumber(out, value);
+}
+
+}  // namespace
+
+void AppendEstimateSeaJson(std::string& out, const core::Twin& twin) {
+  const core::EstimatorModel m = twin.estimator_model();
+  if (!m.sea.enabled) return;
+  const core::EstimatorState& e = twin.state().estimator;
+  const bool known = e.sea_initialised && e.initialised;
+  const core::SeaReading r = core::ReadSea(m, e);
+  const auto v = [&](double x) { return known ? x : NAN; };
+  using core::kSeaLnKwFin, core::kSeaLnKwRudder, core::kSeaLnOmega0;
+  // Standard deviations of the parameters themselves from those of their logarithms (the
+  // delta method: sd(e^t) = e^t sd(t)).
+  out += "{\"omega0_rad_s\":";
+  AppendJsonNumber(out, v(r.waves.omega0_rad_s));
+  Member(out, "omega0_sd_rad_s", v(r.waves.omega0_rad_s * r.sd[kSeaLnOmega0]));
+  Member(out, "kw_fin", v(r.waves.kw_fin));
+  Member(out, "kw_fin_sd", v(r.waves.kw_fin * r.sd[kSeaLnKwFin]));
+  Member(out, "wave_fin_sigma_n", v(r.waves.sigma_fin_n));
+  Member(out, "kw_rudder", v(r.waves.kw_rudder));
+  Member(out, "kw_rudder_sd", v(r.waves.kw_rudder * r.sd[kSeaLnKwRudder]));
+  out += ",\"rudder_observable\":";
+  out += known && r.sd[kSeaLnKwRudder] <
+                      core::kObservableSdFraction * m.sea.prior_sd_ln_kw_rudder
+             ? "true"
+             : "false";
+  const bool roll = m.sea.prior_sd_roll_restoring > 0 || m.sea.prior_sd_roll_damping > 0;
+  const core::RollMode mode =
+      core::RollModeOf(*m.model, r.roll_restoring_scale, r.roll_damping_scale);
+  out += ",\"roll_mode\":{\"estimated\":";
+  out += roll ? "true" : "false";
+  Member(out, "restoring_scale", r.roll_restoring_scale);
+  Member(out, "restoring_scale_sd",
+         roll ? v(r.roll_restoring_scale * r.sd[core::kSeaRollRestoring]) : 0.0);
+  Member(out, "damping_scale", r.roll_damping_scale);
+  Member(out, "damping_scale_sd",
+         roll ? v(r.roll_damping_scale * r.sd[core::kSeaRollDamping]) : 0.0);
+  Member(out, "natural_frequency_rad_s", mode.natural_frequency_rad_s);
+  Member(out, "damping_ratio", mode.damping_ratio);
+  out += "}";
+  const core::SeaConfig& sea = twin.config().sea;
+  const core::SeaStatePreset prior = sea.custom ? core::SeaStatePreset{sea.hs_m, sea.t1_s}
+                                                : core::SeaStatePresetFor(sea.sea_state);
+  out += ",\"prior\":{\"omega0_rad_s\":";
+  AppendJsonNumber(out, m.waves.omega0_rad_s);
+  Member(out, "kw_fin", m.waves.kw_fin);
+  Member(out, "kw_rudder", m.waves.kw_rudder);
+  Member(out, "hs_m", prior.hs_m);
+  Member(out, "t1_s", prior.t1_s);
+  out += "}";
+  // The sea in the user's terms (core/sea_inversion.h): every branch, the chosen one by the
+  // prior's T1.
+  core::SeaInversion inv;
+  if (known) {
+    inv = core::InvertSea(r.waves.omega0_rad_s, r.waves.kw_fin, e.sea_P(kSeaLnOmega0, kSeaLnOmega0),
+                          e.sea_P(kSeaLnKwFin, kSeaLnKwFin), e.sea_P(kSeaLnOmega0, kSeaLnKwFin),
+                          m.waves.encounter_angle_rad, twin.config().speed_mps, prior.t1_s);
+  }
+  const bool chosen = inv.chosen >= 0 && inv.chosen < inv.count;
+  const core::SeaBranch none{.omega_wave_rad_s = NAN, .t1_s = NAN, .t1_sd_s = NAN, .hs_m = NAN,
+                             .hs_sd_m = NAN};
+  const core::SeaBranch& c = chosen ? inv.branches[inv.chosen] : none;
+  Member(out, "hs_m", c.hs_m);
+  Member(out, "hs_sd_m", c.hs_sd_m);
+  Member(out, "t1_s", c.t1_s);
+  Member(out, "t1_sd_s", c.t1_sd_s);
+  out += ",\"branch\":";
+  if (chosen) {
+    AppendJsonInteger(out, inv.chosen);
+  } else {
+    out += "null";
+  }
+  out += ",\"branch_rule\":\"nearest_prior_t1\",\"branches\":[";
+  for (int i = 0; i < inv.count; ++i) {
+    const core::SeaBranch& b = inv.branches[i];
+    if (i) out.push_back(',');
+    out += "{\"omega_wave_rad_s\":";
+    AppendJsonNumber(out, b.omega_wave_rad_s);
+    Member(out, "t1_s", b.t1_s);
+    Member(out, "t1_sd_s", b.t1_sd_s);
+    Member(out, "hs_m", b.hs_m);
+    Member(out, "hs_sd_m", b.hs_sd_m);
+    out += ",\"preset\":";
+    AppendJsonInteger(out, b.preset);
+    out += ",\"in_calibration\":";
+    out += b.in_calibration ? "true" : "false";
+    out += ",\"overtaking\":";
+    out += b.overtaking ? "true" : "false";
+    out += "}";
+  }
+  out += "],\"note\":";
+  if (inv.at_floor) {
+    AppendJsonString(out,
+                     "the encounter frequency is at the wave filter's 0.20 rad/s floor: T1 is "
+                     "not determined by the motion (the prior's T1 is used)");
+  } else if (!known) {
+    AppendJsonString(out, "no measurement yet");
+  } else {
+    out += "null";
+  }
+  out += "}";
+}
+
 void AppendEstimateJson(std::string& out, const core::EstimatorState& estimate, double origin_s,
-                        const core::WaveFilterParams& waves, const EstimateClock& clock) {
+                        const core::WaveFilterParams& waves, const EstimateClock& clock,
+                        std::string_view sea) {
   out += "{\"tracking\":";
   const size_t status = static_cast<size_t>(estimate.status);
   AppendJsonString(
@@ -353,7 +472,12 @@ void AppendEstimateJson(std::string& out, const core::EstimatorState& estimate, 
     AppendJsonKey(out, EstimateSdNames()[i]);
     AppendJsonNumber(out, values[i]);
   }
-  out += "}}";
+  out += "}";
+  if (!sea.empty()) {
+    out += ",\"sea\":";
+    out += sea;
+  }
+  out += "}";
 }
 
 void AppendMeasureRejectionJson(std::string& out, size_t index, std::string_view pointer,

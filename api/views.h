@@ -111,8 +111,15 @@ std::span<const std::string_view> EstimateSdNames();
 // "gated", "resets", "origin_s" (ship time of t_s = 0; null before the first item),
 // "clock_offset_s", "last_item_age_s", "sd": {...}} (sd members null before the first item).
 // `waves` is the assumed sea's filter (its gains turn the wave states into wave inputs).
+// `sea`, when not empty, is the "sea" member's JSON (AppendEstimateSeaJson).
 void AppendEstimateJson(std::string& out, const core::EstimatorState& estimate, double origin_s,
-                        const core::WaveFilterParams& waves, const EstimateClock& clock);
+                        const core::WaveFilterParams& waves, const EstimateClock& clock,
+                        std::string_view sea = {});
+// A measured twin's `estimate.sea` when its sea is estimated (nothing otherwise; docs/api.md
+// "Sea estimation"): the wave filter's omega0 and gains with standard deviations, whether the
+// rudder channel's gain is observable (core::kObservableSdFraction), the roll mode, the prior,
+// and the sea as Hs and T1 with every branch of core::InvertSea and the chosen one.
+void AppendEstimateSeaJson(std::string& out, const core::Twin& twin);
 
 // The answer to a batch of measurements: the 202 body of POST /twins/{id}/measurements
 // {"accepted", "rejected": [{"index", "pointer", "reason", "detail"}], "ignored", "t_s",

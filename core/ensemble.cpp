@@ -12,36 +12,59 @@
 
 namespace shiptwin::core {
 
-EstVector DrawEstimate(const EstVector& mean, const EstMatrix& P, const ActuatorLimits& rudder,
-                       const ActuatorLimits& fin, std::mt19937_64& rng) {
+namespace {
+
+template <int N>
+Eigen::Matrix<double, N, 1> Draw(const Eigen::Matrix<double, N, 1>& mean,
+                                 const Eigen::Matrix<double, N, N>& P, const ActuatorLimits& rudder,
+                                 const ActuatorLimits& fin, std::mt19937_64& rng) {
+  using Vector = Eigen::Matrix<double, N, 1>;
+  using Matrix = Eigen::Matrix<double, N, N>;
   // P = D C D: the correlation matrix C is of order one whatever the states' units.
-  EstVector d = EstVector::Zero();
-  for (int i = 0; i < kEstStates; ++i) {
+  Vector d = Vector::Zero();
+  for (int i = 0; i < N; ++i) {
     const double v = P(i, i);
     d[i] = std::isfinite(v) && v > 0 ? std::sqrt(v) : 0.0;
   }
-  EstMatrix c = EstMatrix::Identity();
-  for (int i = 0; i < kEstStates; ++i) {
-    for (int j = 0; j < kEstStates; ++j) {
+  Matrix c = Matrix::Identity();
+  for (int i = 0; i < N; ++i) {
+    for (int j = 0; j < N; ++j) {
       if (i != j && d[i] > 0 && d[j] > 0) c(i, j) = 0.5 * (P(i, j) + P(j, i)) / (d[i] * d[j]);
     }
   }
-  const Eigen::SelfAdjointEigenSolver<EstMatrix> eig(c);
-  EstMatrix root = EstMatrix::Zero();  // D V sqrt(L): root root^T = P
+  const Eigen::SelfAdjointEigenSolver<Matrix> eig(c);
+  Matrix root = Matrix::Zero();  // D V sqrt(L): root root^T = P
   if (eig.info() == Eigen::Success) {
-    const EstVector lambda = eig.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+    const Vector lambda = eig.eigenvalues().cwiseMax(0.0).cwiseSqrt();
     root = d.asDiagonal() * eig.eigenvectors() * lambda.asDiagonal();
   }
-  EstVector z;
-  for (int i = 0; i < kEstStates; i += 2) {
+  Vector z;
+  for (int i = 0; i < N; i += 2) {
     const NormalPair n = DrawNormalPair(rng);
     z[i] = n.rudder;
-    if (i + 1 < kEstStates) z[i + 1] = n.fin;
+    if (i + 1 < N) z[i + 1] = n.fin;
   }
-  EstVector x = mean + root * z;
+  Vector x = mean + root * z;
   x[kActRudder] = std::clamp(x[kActRudder], -rudder.max, rudder.max);
   x[kActFin] = std::clamp(x[kActFin], -fin.max, fin.max);
   return x;
+}
+
+}  // namespace
+
+EstVector DrawEstimate(const EstVector& mean, const EstMatrix& P, const ActuatorLimits& rudder,
+                       const ActuatorLimits& fin, std::mt19937_64& rng) {
+  return Draw<kEstStates>(mean, P, rudder, fin, rng);
+}
+
+JointVector DrawJointEstimate(const EstVector& mean_x, const EstimatorState& estimate,
+                              const ActuatorLimits& rudder, const ActuatorLimits& fin,
+                              std::mt19937_64& rng) {
+  JointVector mean;
+  mean << mean_x, estimate.sea;
+  JointMatrix P;
+  P << estimate.P, estimate.sea_cross, estimate.sea_cross.transpose(), estimate.sea_P;
+  return Draw<kJointStates>(mean, P, rudder, fin, rng);
 }
 
 double SortedQuantile(std::span<const double> sorted, double q) {

@@ -22,6 +22,13 @@ namespace shiptwin::core {
 EstVector DrawEstimate(const EstVector& mean, const EstMatrix& P, const ActuatorLimits& rudder,
                        const ActuatorLimits& fin, std::mt19937_64& rng);
 
+// The same over the states and the sea parameters of an estimate whose sea is estimated
+// (core/estimator.h kJointStates: x[0..10] around mean_x, then theta around estimate.sea), from
+// their joint covariance.
+JointVector DrawJointEstimate(const EstVector& mean_x, const EstimatorState& estimate,
+                              const ActuatorLimits& rudder, const ActuatorLimits& fin,
+                              std::mt19937_64& rng);
+
 // The statistics an ensemble answers for each metric: the mean, the sample standard deviation
 // (divisor N - 1; 0 when N = 1) and the 10 % and 90 % percentiles by linear interpolation
 // between order statistics (numpy's default, "linear"; Hyndman & Fan 1996, definition 7): with

@@ -585,6 +585,27 @@ SeaReading ReadSea(const EstimatorModel& m, const EstimatorState& state) {
   return r;
 }
 
+RollMode RollModeOf(const ShipModel& model, double restoring_scale, double damping_scale) {
+  // Central differences of the roll rate's derivative in phi and p, with the scaled parts'
+  // extra moment as DerivativeOf adds it.
+  const auto roll_accel = [&](double phi, double p) {
+    Vec5 x = Vec5::Zero();
+    x[kIdxPhi] = phi;
+    x[kIdxP] = p;
+    const double extra = (restoring_scale - 1.0) * model.RollRestoringMoment(phi) +
+                         (damping_scale - 1.0) * model.RollDampingMoment(p);
+    return model.Derivative(x, Vec2::Zero())[kIdxP] + model.MassMatrixInverse()(1, 1) * extra;
+  };
+  const double h = 1e-6;
+  const double a_phi = (roll_accel(h, 0) - roll_accel(-h, 0)) / (2 * h);
+  const double a_p = (roll_accel(0, h) - roll_accel(0, -h)) / (2 * h);
+  RollMode r;
+  if (!(a_phi < 0)) return {NAN, NAN};
+  r.natural_frequency_rad_s = std::sqrt(-a_phi);
+  r.damping_ratio = -a_p / (2.0 * r.natural_frequency_rad_s);
+  return r;
+}
+
 WaveFilterParams EstimatedWaveFilter(const EstimatorModel& m, const EstimatorState& state) {
   return ReadSea(m, state).waves;
 }

@@ -291,6 +291,15 @@ struct SeaReading {
   double roll_damping_scale = 1;     // 1 + d
 };
 SeaReading ReadSea(const EstimatorModel& m, const EstimatorState& state);
+// The roll mode of the model with roll restoring and damping scaled (ReadSea's scales): the
+// natural frequency sqrt(-a_phi) and damping ratio -a_p / (2 w_n) of the roll rate's
+// linearisation p_dot = a_p p + a_phi phi + ... about the upright ship at the model's speed
+// (sway and yaw held at 0; NaN when the linearisation is not oscillatory).
+struct RollMode {
+  double natural_frequency_rad_s = 0;
+  double damping_ratio = 0;
+};
+RollMode RollModeOf(const ShipModel& model, double restoring_scale, double damping_scale);
 // The filter's model with the sea's mean: the wave filter of ReadSea (the roll-mode
 // corrections stay in the joint filter).
 WaveFilterParams EstimatedWaveFilter(const EstimatorModel& m, const EstimatorState& state);

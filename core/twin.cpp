@@ -1,4 +1,5 @@
 #include "core/twin.h"
+#include "core/sea_inversion.h"
 
 #include <algorithm>
 #include <cmath>
@@ -422,15 +423,47 @@ void Twin::SetStale(bool stale) {
 void Twin::SetSensors(const SensorConfig& sensors) { config_.sensors = sensors; }
 
 Twin Twin::ForkSimulated(uint64_t seed) const {
-  return ForkSimulated(seed, state_.x.head<kEstStates>());
+  return ForkSimulated(seed, state_.x.head<kEstStates>(), state_.estimator.sea);
 }
 
 Twin Twin::ForkSimulated(uint64_t seed, const EstVector& start) const {
+  return ForkSimulated(seed, start, state_.estimator.sea);
+}
+
+Twin Twin::ForkSimulated(uint64_t seed, const EstVector& start, const SeaVector& theta) const {
   TwinConfig cfg = config_;
   cfg.source = TwinSource::kSimulated;
   cfg.sensors = SensorConfig{};
   cfg.feed_from.clear();
+  cfg.sea_estimation = SeaEstimationConfig{};
   cfg.seed = seed;
+  const EstimatorModel m = estimator_model();
+  if (measured() && m.sea.enabled && state_.estimator.sea_initialised && theta.allFinite()) {
+    EstimatorState at = state_.estimator;
+    at.sea = theta;
+    const SeaReading r = ReadSea(m, at);
+    const EstimatorState& e = state_.estimator;
+    const SeaStatePreset prior = config_.sea.custom
+                                     ? SeaStatePreset{config_.sea.hs_m, config_.sea.t1_s}
+                                     : SeaStatePresetFor(config_.sea.sea_state);
+    const SeaInversion inv =
+        InvertSea(r.waves.omega0_rad_s, r.waves.kw_fin, e.sea_P(kSeaLnOmega0, kSeaLnOmega0),
+                  e.sea_P(kSeaLnKwFin, kSeaLnKwFin), e.sea_P(kSeaLnOmega0, kSeaLnKwFin),
+                  m.waves.encounter_angle_rad, config_.speed_mps, prior.t1_s);
+    // A calm prior (Hs 0) has no gains to scale: the fork keeps it.
+    if (inv.chosen >= 0 && prior.hs_m > 0) {
+      const SeaBranch& b = inv.branches[inv.chosen];
+      // The wire's ranges (core/twin_config.h SeaConfig), so the fork's configuration
+      // validates (a fork is a twin of its own and may be snapshotted).
+      cfg.sea.custom = true;
+      cfg.sea.hs_m = std::clamp(b.hs_m, 1e-3, 14.0);
+      cfg.sea.t1_s = std::clamp(b.t1_s, 2.0, 20.0);
+    }
+    if (config_.sea_estimation.roll_mode) {
+      cfg.vessel_scale.roll_restoring = std::clamp(r.roll_restoring_scale, 0.5, 2.0);
+      cfg.vessel_scale.roll_damping = std::clamp(r.roll_damping_scale, 0.5, 2.0);
+    }
+  }
   Twin fork(cfg);
   TwinState& s = fork.state_;
   s.x.head<kEstStates>() = start;

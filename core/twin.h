@@ -301,6 +301,12 @@ class Twin {
   // The same from another estimated state (an ensemble member's draw from the posterior,
   // core/ensemble.h): x[0..10] = start, the shadow = its plant.
   Twin ForkSimulated(uint64_t seed, const EstVector& start) const;
+  // With the sea estimated (config.sea_estimation), a fork's sea is the estimate's: `theta`
+  // (the estimate's mean, or a member's draw) as the custom Hs and T1 of core::InvertSea's
+  // chosen branch, whose calibrated wave filter has theta's omega0 and K_w,fin; with the roll
+  // mode estimated, its scales as the plant's vessel_scale (within [0.5, 2]). Without sea
+  // estimation the configured sea.
+  Twin ForkSimulated(uint64_t seed, const EstVector& start, const SeaVector& theta) const;
   // Ship time of t_s = 0 (NaN before the first item, and on a simulated twin).
   double time_origin_s() const { return state_.time_origin_s; }
   // The estimator's model for the twin's current configuration (nominal model, limits, the

@@ -149,15 +149,8 @@ void AppendTwinView(std::string& out, const ViewCapture& capture, bool include_s
   api::AppendJsonNumber(lateness, capture.tick_lateness_max_s);
   std::vector<api::JsonMember> members{{"real_time_factor", rtf},
                                        {"tick_lateness_max_s", lateness}};
-  // A measured twin's estimate, with what the server knows of its feed (its clock).
-  std::string estimate;
-  if (capture.twin.measured()) {
-    const core::Twin& twin = capture.twin;
-    api::AppendEstimateJson(estimate, twin.state().estimator, twin.time_origin_s(),
-                            twin.estimator_model().waves,
-                            {capture.clock_offset_s, capture.last_item_age_s});
-    members.push_back({"estimate", estimate});
-  }
+  // A measured twin's estimate comes with what the server knows of its feed (its clock):
+  // AppendTwinViewJson writes it once.
   members.insert(members.end(), extra.begin(), extra.end());
   const api::EstimateClock clock{capture.clock_offset_s, capture.last_item_age_s};
   api::AppendTwinViewJson(out, capture.identity, capture.twin, include_state, members, &clock);

@@ -367,6 +367,41 @@ TEST(TwinMeasured, ForkSimulatedContinuesFromTheEstimate) {
   EXPECT_EQ(Bytes(again.state()), Bytes(twin.state()));
 }
 
+// With the sea estimated (the default), a fork's sea is the estimate's: a custom Hs and T1
+// whose calibrated wave filter has the estimate's omega0 and K_w,fin (core::InvertSea is exact
+// on its chosen branch), and a member's draw of theta moves the fork's sea with it. With
+// sea_estimation off the fork keeps the configured sea.
+TEST(TwinMeasured, ForkCarriesTheEstimatedSea) {
+  TwinConfig truth = TruthConfig();
+  truth.sea.sea_state = 6;  // the measured twin's prior stays SS5
+  Twin twin(MeasuredConfig());
+  ASSERT_TRUE(twin.estimator_model().sea.enabled);
+  ShipFeed feed(truth, 10, 8);
+  Feed(twin, feed, 1500);
+  const SeaReading sea = ReadSea(twin.estimator_model(), twin.state().estimator);
+  ASSERT_TRUE(twin.state().estimator.sea_initialised);
+  // 150 s of SS6 pulled K_w,fin above the SS5 prior's.
+  EXPECT_GT(sea.waves.kw_fin, 1.2 * twin.wave_filter().kw_fin);
+  const Twin fork = twin.ForkSimulated(77);
+  EXPECT_TRUE(fork.config().sea.custom);
+  EXPECT_NEAR(fork.wave_filter().omega0_rad_s, sea.waves.omega0_rad_s,
+              1e-9 * sea.waves.omega0_rad_s);
+  EXPECT_NEAR(fork.wave_filter().kw_fin, sea.waves.kw_fin, 1e-9 * sea.waves.kw_fin);
+  EXPECT_EQ(fork.config().vessel_scale.roll_damping, 1.0);  // roll_mode off
+  SeaVector theta = twin.state().estimator.sea;
+  theta[kSeaLnKwFin] += 0.1;
+  const Twin moved = twin.ForkSimulated(77, twin.state().estimator.x, theta);
+  EXPECT_NEAR(moved.wave_filter().kw_fin / fork.wave_filter().kw_fin, std::exp(0.1), 1e-9);
+  TwinConfig off = MeasuredConfig();
+  off.sea_estimation.enabled = false;
+  Twin plain(off);
+  ShipFeed feed2(truth, 10, 8);
+  Feed(plain, feed2, 200);
+  EXPECT_FALSE(plain.estimator_model().sea.enabled);
+  EXPECT_FALSE(plain.ForkSimulated(77).config().sea.custom);
+  EXPECT_EQ(plain.ForkSimulated(77).wave_filter().kw_fin, plain.wave_filter().kw_fin);
+}
+
 TEST(TwinMeasured, ResetClearsTheEstimateAndTheOrigin) {
   Twin twin(MeasuredConfig());
   ShipFeed feed(TruthConfig(), 10, 9);
