@@ -2,6 +2,7 @@
 add_library(shiptwin_core
   ship_model.cpp
   waves.cpp
+  sea_inversion.cpp
   wave_calibration_table.cpp
   controllers.cpp
   zero_dynamics.cpp
