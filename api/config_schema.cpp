@@ -193,6 +193,10 @@ struct TableBuilder {
       row.min = 1;
       row.max = 36;
       if (!member.empty()) row.default_json = Keep(json(member).dump());
+    } else if constexpr (std::is_same_v<T, bool>) {
+      leaf.kind = LeafKind::kBool;
+      row.type = kBool;
+      row.default_json = Keep(member ? "true" : "false");
     } else if constexpr (std::is_same_v<T, int>) {
       leaf.kind = LeafKind::kInteger;
       row.type = kInt;
@@ -370,6 +374,8 @@ json ConfigLeaf::Get(const core::TwinConfig& config) const {
       return load(int{});
     case LeafKind::kUnsigned:
       return load(uint64_t{});
+    case LeafKind::kBool:
+      return load(bool{});
     case LeafKind::kEnum:
       return row
           ->enum_values[std::min(static_cast<size_t>(load(int{})), row->enum_values.size() - 1)];
@@ -397,6 +403,8 @@ void ConfigLeaf::Set(core::TwinConfig& config, const json& value) const {
     case LeafKind::kUnsigned:  // validated: an integer in range, possibly written as 3.0
       return store(value.is_number_float() ? static_cast<uint64_t>(value.get<double>())
                                            : value.get<uint64_t>());
+    case LeafKind::kBool:
+      return store(value.get<bool>());
     case LeafKind::kEnum: {
       const std::string& name = value.get_ref<const std::string&>();
       const auto& names = row->enum_values;

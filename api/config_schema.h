@@ -56,7 +56,7 @@ std::span<const FieldSpec> TwinConfigFields();
 
 // Where each leaf row of TwinConfigFields() (other than id and name) lives in a
 // core::TwinConfig, and its conversion: the one binding of every configuration field.
-enum class LeafKind { kNumber, kDegrees, kInteger, kUnsigned, kEnum, kString };
+enum class LeafKind { kNumber, kDegrees, kInteger, kUnsigned, kEnum, kString, kBool };
 struct ConfigLeaf {
   const FieldSpec* row = nullptr;
   LeafKind kind = LeafKind::kNumber;

@@ -143,7 +143,9 @@ struct StateWriter {
       return o;
     } else if constexpr (std::is_same_v<T, core::Vec2>) {
       return json::array({DoubleJson(m[0]), DoubleJson(m[1])});
-    } else if constexpr (std::is_same_v<T, core::EstVector> || std::is_same_v<T, core::EstMatrix>) {
+    } else if constexpr (std::is_same_v<T, core::EstVector> || std::is_same_v<T, core::EstMatrix> ||
+                         std::is_same_v<T, core::SeaVector> || std::is_same_v<T, core::SeaMatrix> ||
+                         std::is_same_v<T, core::SeaCross>) {
       // A vector by index, a matrix row by row (row-major).
       json a = json::array();
       for (Eigen::Index r = 0; r < m.rows(); ++r) {
@@ -228,7 +230,9 @@ struct StateReader {
     } else if constexpr (std::is_same_v<T, core::Vec2>) {
       if (!j.is_array() || j.size() != 2) return Fail(where, "not an array of 2 numbers");
       return Read(j[0], m[0], f, where + "/0") && Read(j[1], m[1], f, where + "/1");
-    } else if constexpr (std::is_same_v<T, core::EstVector> || std::is_same_v<T, core::EstMatrix>) {
+    } else if constexpr (std::is_same_v<T, core::EstVector> || std::is_same_v<T, core::EstMatrix> ||
+                         std::is_same_v<T, core::SeaVector> || std::is_same_v<T, core::SeaMatrix> ||
+                         std::is_same_v<T, core::SeaCross>) {
       const size_t n = static_cast<size_t>(m.rows() * m.cols());
       if (!j.is_array() || j.size() != n) {
         return Fail(where, "not an array of " + std::to_string(n) + " numbers");
