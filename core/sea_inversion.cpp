@@ -132,7 +132,7 @@ SeaInversion InvertSea(double omega0_rad_s, double kw_fin, double var_ln_omega0,
   // w - a w^2 = omega0. The smaller root in the form 2 omega0 / (1 + sqrt(D)), D = 1 - 4 a omega0:
   // exact for a = 0 (w = omega0), no cancellation as a -> 0 of either sign; for a <= 0 (beam and
   // head seas) it is the only positive root. Its slope 1 - 2 a w is +sqrt(D).
-  double d = 1.0 - 4.0 * a * w0;
+  const double d = 1.0 - 4.0 * a * w0;
   if (a <= 0.0) {
     const double s = std::sqrt(d);
     Push(out, MakeBranch(in, 2.0 * w0 / (1.0 + s), s, false));

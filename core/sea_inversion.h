@@ -2,9 +2,9 @@
 // and fin-channel gain K_w,fin turned back into a significant wave height Hs and a mean period
 // T1, by inverting the forward map of CalibratedWaveFilter (core/waves.cpp;
 // docs/wave-calibration/README.md, rules 1-3):
-//   w_p = IttcPeakFrequency(T1),  omega0 = max(|w_e(w_p)|, 0.20),  w_e(w) = w - a w^2,
-//   a = U cos(chi) / g,  K_w,fin = CalibratedFinSigma(preset, chi, U) (Hs / Hs_preset) 2
-//   sqrt(lambda omega0)
+//   w_p = IttcPeakFrequency(T1),  omega0 = max(|w_e(w_p)|, 0.20),
+//   w_e(w) = w - a w^2,  a = U cos(chi) / g,
+//   K_w,fin = CalibratedFinSigma(preset, chi, U) * (Hs / Hs_preset) * 2 sqrt(lambda omega0),
 // with the preset of the nearest T1. In following seas (a > 0) w_e is not monotonic in w: up to
 // three wave frequencies meet the ship at the same |w_e| (the rising and the falling side of the
 // parabola, and the waves the ship overtakes, w_e < 0), so the inversion returns every branch
@@ -45,9 +45,9 @@ struct SeaInversion {
                           // T1, and no T1 with |w_e| <= 0.20 is preferred over another.
 };
 
-// omega0, kw_fin: the estimate; var_ln_omega0, var_ln_kw, cov_ln: covariance of (ln omega0, ln
-// kw_fin); chi_rad any angle (folded like CalibratedWaveFilter), speed_mps as CalibratedWaveFilter
-// takes it.
+// omega0, kw_fin: the estimate; var_ln_omega0, var_ln_kw, cov_ln: covariance of
+// (ln omega0, ln kw_fin); chi_rad any angle (folded like CalibratedWaveFilter), speed_mps as
+// CalibratedWaveFilter takes it.
 //
 // Uncertainty by the delta method within a branch (its preset held fixed): T1 = c / w_p with
 // d w_p / d omega0 = 1 / |1 - 2 a w_p|, so sd(T1) = T1 sd(ln omega0) omega0 / (w_p |1 - 2 a w_p|);
@@ -55,8 +55,9 @@ struct SeaInversion {
 // var(ln Hs) = var_ln_kw + 0.25 var_ln_omega0 - cov_ln and hs_sd_m = Hs sqrt(var(ln Hs)).
 // At the tangent point w_p = 1 / (2a) (the top of the parabola, where the rising and falling
 // branches meet and are reported as one) T1 is to first order unobservable: t1_sd_s = +inf
-// (the wire writes JSON null for a non-finite number). An omega0 that is not finite and
-// positive, or a negative or non-finite kw_fin, gives no branch (count 0, chosen -1).
+// (nlohmann::json dumps a non-finite number as null, the contract's "not known").
+// An omega0 that is not finite and positive, or a negative or non-finite kw_fin, gives no
+// branch (count 0, chosen -1); so does the floor with a prior T1 that is not finite and positive.
 SeaInversion InvertSea(double omega0_rad_s, double kw_fin, double var_ln_omega0, double var_ln_kw,
                        double cov_ln, double chi_rad, double speed_mps, double prior_t1_s);
 

@@ -379,6 +379,13 @@ TEST(SeaInversion, InvalidEstimateGivesNoBranch) {
   }
   EXPECT_EQ(InvertSea(0.6, -1.0, 0, 0, 0, 1.0, 7.0, 7.5).count, 0);
   EXPECT_EQ(InvertSea(0.6, nan, 0, 0, 0, 1.0, 7.0, 7.5).count, 0);
+  // At the floor the T1 is the prior's: without one there is no branch.
+  for (const double prior : {0.0, nan}) {
+    const SeaInversion floor = InvertSea(0.2, 1e4, 0, 0, 0, 0.0, 7.0, prior);
+    EXPECT_TRUE(floor.at_floor);
+    EXPECT_EQ(floor.count, 0);
+    EXPECT_EQ(floor.chosen, -1);
+  }
   // No waves: K_w = 0 is Hs = 0 on every branch.
   const SeaInversion calm = InvertSea(0.6, 0.0, 1e-4, 1e-4, 0, 2.5, 7.0, 7.5);  // bow seas
   ASSERT_EQ(calm.count, 1);
