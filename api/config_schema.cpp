@@ -113,8 +113,10 @@ std::string_view RouteOf(std::string_view top) {
 // plant (vessel.scale). Rows at or below these pointers carry the source's name.
 std::string_view SourceOnly(std::string_view pointer) {
   static constexpr std::pair<std::string_view, std::string_view> kOnly[] = {
-      {"/sensors", "measured"}, {"/feed_from", "measured"},
-      {"/sea_estimation", "measured"}, {"/vessel", "simulated"}};
+      {"/sensors", "measured"},
+      {"/feed_from", "measured"},
+      {"/sea_estimation", "measured"},
+      {"/vessel", "simulated"}};
   for (const auto& [top, source] : kOnly) {
     if (pointer == top || (pointer.starts_with(top) && pointer.substr(top.size()).starts_with("/")))
       return source;

@@ -305,26 +305,26 @@ void AddTelemetrySchemas(json& schemas) {
                        {"description", "Effective actuator limits at the current speed"},
                        {"required", RequiredAll(lprops)},
                        {"properties", lprops}};
-  json seaeff = {{"encounter_angle_deg",
-                  NumberProp("encounter_angle_deg",
-                             "Encounter angle chi(t) now, in (-180, 180] (0 following seas, 180 "
-                             "head seas; the wave filter uses |chi|). Unit: deg.")},
-                 {"wave_direction_deg",
-                  {{"type", "number"},
-                   {"nullable", true},
-                   {"description",
-                    "Wave direction beta in [0, 360): where the waves travel to, clockwise "
-                    "from north (chi = beta - psi); null when encounter_mode is fixed (the sea "
-                    "turns with the ship). Unit: deg."}}},
-                 {"hs_m", NumberProp("hs_m", "Unit: m.")},
-                 {"t1_s", NumberProp("t1_s", "")},
-                 {"omega0_rad_s", NumberProp("omega0_rad_s", "Wave filter centre frequency.")},
-                 {"wave_rudder_sigma_deg", NumberProp("wave_rudder_sigma_deg", "")},
-                 {"wave_fin_sigma_n", NumberProp("wave_fin_sigma_n", "")},
-                 {"kw_fin", NumberProp("kw_fin", "Fin-channel gain K_w,fin. Unit: N s^0.5.")},
-                 {"kw_rudder",
-                  NumberProp("kw_rudder", "Rudder-channel gain K_w,rud. Unit: rad s^0.5.")},
-                 {"note", {{"type", "string"}, {"nullable", true}}}};
+  json seaeff = {
+      {"encounter_angle_deg",
+       NumberProp("encounter_angle_deg",
+                  "Encounter angle chi(t) now, in (-180, 180] (0 following seas, 180 "
+                  "head seas; the wave filter uses |chi|). Unit: deg.")},
+      {"wave_direction_deg",
+       {{"type", "number"},
+        {"nullable", true},
+        {"description",
+         "Wave direction beta in [0, 360): where the waves travel to, clockwise "
+         "from north (chi = beta - psi); null when encounter_mode is fixed (the sea "
+         "turns with the ship). Unit: deg."}}},
+      {"hs_m", NumberProp("hs_m", "Unit: m.")},
+      {"t1_s", NumberProp("t1_s", "")},
+      {"omega0_rad_s", NumberProp("omega0_rad_s", "Wave filter centre frequency.")},
+      {"wave_rudder_sigma_deg", NumberProp("wave_rudder_sigma_deg", "")},
+      {"wave_fin_sigma_n", NumberProp("wave_fin_sigma_n", "")},
+      {"kw_fin", NumberProp("kw_fin", "Fin-channel gain K_w,fin. Unit: N s^0.5.")},
+      {"kw_rudder", NumberProp("kw_rudder", "Rudder-channel gain K_w,rud. Unit: rad s^0.5.")},
+      {"note", {{"type", "string"}, {"nullable", true}}}};
   seaeff["hs_m"]["description"] = "Significant wave height in use. Unit: m.";
   schemas["SeaEffective"] = {{"type", "object"},
                              {"description", "The sea in use and its calibrated wave filter"},
@@ -376,8 +376,7 @@ void AddSeaEstimateSchemas(json& schemas) {
       {"rudder_observable",
        {{"type", "boolean"},
         {"description", "The data pinned K_w,rud: its spread is below half its prior's"}}},
-      {"roll_mode",
-       {{"type", "object"}, {"required", RequiredAll(roll)}, {"properties", roll}}},
+      {"roll_mode", {{"type", "object"}, {"required", RequiredAll(roll)}, {"properties", roll}}},
       {"prior",
        {{"type", "object"},
         {"description", "The configured sea's"},

@@ -344,8 +344,7 @@ void AppendEstimateSeaJson(std::string& out, const core::Twin& twin) {
   Member(out, "kw_rudder", v(r.waves.kw_rudder));
   Member(out, "kw_rudder_sd", v(r.waves.kw_rudder * r.sd[kSeaLnKwRudder]));
   out += ",\"rudder_observable\":";
-  out += known && r.sd[kSeaLnKwRudder] <
-                      core::kObservableSdFraction * m.sea.prior_sd_ln_kw_rudder
+  out += known && r.sd[kSeaLnKwRudder] < core::kObservableSdFraction * m.sea.prior_sd_ln_kw_rudder
              ? "true"
              : "false";
   const bool roll = m.sea.prior_sd_roll_restoring > 0 || m.sea.prior_sd_roll_damping > 0;
@@ -381,8 +380,8 @@ void AppendEstimateSeaJson(std::string& out, const core::Twin& twin) {
                           m.waves.encounter_angle_rad, twin.config().speed_mps, prior.t1_s);
   }
   const bool chosen = inv.chosen >= 0 && inv.chosen < inv.count;
-  const core::SeaBranch none{.omega_wave_rad_s = NAN, .t1_s = NAN, .t1_sd_s = NAN, .hs_m = NAN,
-                             .hs_sd_m = NAN};
+  const core::SeaBranch none{
+      .omega_wave_rad_s = NAN, .t1_s = NAN, .t1_sd_s = NAN, .hs_m = NAN, .hs_sd_m = NAN};
   const core::SeaBranch& c = chosen ? inv.branches[inv.chosen] : none;
   Member(out, "hs_m", c.hs_m);
   Member(out, "hs_sd_m", c.hs_sd_m);

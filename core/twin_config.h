@@ -299,7 +299,7 @@ struct TwinConfig {
   // Measured twins only: the id of a twin on this server to follow ("": fed by the API).
   std::string feed_from;
   SeaEstimationConfig sea_estimation;  // measured twins only
-  VesselScale vessel_scale;  // simulated twins only: the plant's mismatch factors
+  VesselScale vessel_scale;            // simulated twins only: the plant's mismatch factors
 
   // The wire form's order. Vessel coefficients and integrator options are the build's model
   // (only the variant is chosen), so they are not fields.

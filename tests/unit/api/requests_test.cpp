@@ -653,6 +653,42 @@ TEST(Requests, MeasuredEnsembleStartsSampleThePosterior) {
     EXPECT_NE(out.members[k].rms_roll_rad, out.members[0].rms_roll_rad);
 }
 
+// With the sea estimated, each member's sea is drawn with its state: over 100 members the
+// spread of ln K_w,fin and ln omega0 of the members' wave filters is the estimate's (sample sd
+// within [0.75, 1.3] of the reported one: a sample sd of 99 degrees of freedom is within
+// [0.83, 1.17] with probability 0.99), around the mean's sea, which member 0 has.
+TEST(Requests, MeasuredEnsembleDrawsTheSea) {
+  core::TwinConfig truth = EnsembleConfig(5);
+  truth.sea.encounter_angle_rad = 90 * core::kDegToRad;
+  core::TwinConfig cfg = truth;
+  cfg.source = core::TwinSource::kMeasured;
+  cfg.seed = 9;
+  core::Twin live(cfg);
+  core::testing::ShipFeed feed(truth, 10, 8);
+  for (int i = 0; i < 600; ++i) ASSERT_TRUE(live.Measure(feed.Next()).applied);
+  const core::SeaReading sea = core::ReadSea(live.estimator_model(), live.state().estimator);
+  const EnsembleMember zero = PrepareEnsembleMember(live, {}, 0);
+  EXPECT_NEAR(zero.start.wave_filter().kw_fin, sea.waves.kw_fin, 1e-9 * sea.waves.kw_fin);
+  EXPECT_NEAR(zero.start.wave_filter().omega0_rad_s, sea.waves.omega0_rad_s, 1e-12);
+  double sk = 0, sw = 0, mk = 0;
+  const int n = 100;
+  for (int k = 1; k <= n; ++k) {
+    const core::Twin& m = PrepareEnsembleMember(live, {}, static_cast<uint64_t>(k)).start;
+    const double lk = std::log(m.wave_filter().kw_fin / sea.waves.kw_fin);
+    const double lw = std::log(m.wave_filter().omega0_rad_s / sea.waves.omega0_rad_s);
+    sk += lk * lk / n;
+    sw += lw * lw / n;
+    mk += lk / n;
+  }
+  std::printf("members' sd of ln K_w,fin %.4f (estimate %.4f), of ln omega0 %.4f (%.4f)\n",
+              std::sqrt(sk), sea.sd[core::kSeaLnKwFin], std::sqrt(sw), sea.sd[core::kSeaLnOmega0]);
+  EXPECT_GT(std::sqrt(sk) / sea.sd[core::kSeaLnKwFin], 0.75);
+  EXPECT_LT(std::sqrt(sk) / sea.sd[core::kSeaLnKwFin], 1.3);
+  EXPECT_GT(std::sqrt(sw) / sea.sd[core::kSeaLnOmega0], 0.75);
+  EXPECT_LT(std::sqrt(sw) / sea.sd[core::kSeaLnOmega0], 1.3);
+  EXPECT_LT(std::abs(mk), 4 * sea.sd[core::kSeaLnKwFin] / std::sqrt(n));
+}
+
 // A measured twin's ensemble is calibrated against the ship it follows when the model is the
 // ship's: over 30 trials (a truth ship with its VSC on, SS5 beam seas, its own seed, measured at
 // 10 Hz for 60 s), the truth's realised RMS roll over the next 30 s lies inside the 20 members'

@@ -352,7 +352,8 @@ TEST(OpenApi, MeasurementsRouteAndSchemas) {
   }
   EXPECT_EQ(est, (std::set<std::string>{"tracking", "nis", "nis_dof", "nis_inside", "updates",
                                         "gated", "resets", "origin_s", "clock_offset_s",
-                                        "last_item_age_s", "sd"}));
+                                        "last_item_age_s", "sd", "sea"}));
+  EXPECT_EQ(schemas["Estimate"]["properties"]["sea"]["$ref"], "#/components/schemas/SeaEstimate");
   std::set<std::string> sd;
   for (std::string_view n : EstimateSdNames()) sd.insert(std::string(n));
   std::set<std::string> sd_doc;

@@ -133,7 +133,7 @@ TEST(TwinCodec, TableDefaultsAreTheEffectiveDefaults) {
     EXPECT_EQ(effective[ptr], want) << f.pointer;
     ++checked;
   }
-  EXPECT_EQ(checked, 53);  // every row with a literal default (the measured ones included)
+  EXPECT_EQ(checked, 55);  // every row with a literal default (the measured ones included)
 }
 
 TEST(TwinCodec, ContractDefaultsAndRanges) {

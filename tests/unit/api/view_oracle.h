@@ -172,6 +172,8 @@ inline json SeaEffectiveJson(const core::Twin& twin) {
           {"omega0_rad_s", Number(w.omega0_rad_s)},
           {"wave_rudder_sigma_deg", Number(api::RadToDeg(w.sigma_rudder_rad))},
           {"wave_fin_sigma_n", Number(w.sigma_fin_n)},
+          {"kw_fin", Number(w.kw_fin)},
+          {"kw_rudder", Number(w.kw_rudder)},
           {"note", w.note.empty() ? json(nullptr) : json(w.note)}};
 }
 

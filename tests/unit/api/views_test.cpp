@@ -14,10 +14,13 @@
 #include <vector>
 
 #include "api/json_text.h"
+#include "api/openapi.h"
 #include "api/units.h"
+#include "core/sea_inversion.h"
 #include "tests/unit/api/json_oracle.h"
 #include "tests/unit/api/telemetry_sample.h"
 #include "tests/unit/api/view_oracle.h"
+#include "tests/unit/core/measured_feed.h"
 
 namespace shiptwin::api {
 namespace {
@@ -234,6 +237,103 @@ TEST(Views, EstimatorTelemetryFields) {
           << csv;
     }
   }
+}
+
+// The members of an object against an OpenAPI schema's properties, recursively through
+// objects, arrays of objects and $refs: the same names, nothing missing, nothing extra.
+void ExpectSameMembers(const json& value, const json& schema, const json& schemas,
+                       const std::string& at) {
+  const json& s =
+      schema.contains("$ref")
+          ? schemas[std::string(schema["$ref"]).substr(std::string("#/components/schemas/").size())]
+          : schema;
+  if (value.is_array() && s.contains("items")) {
+    for (const json& e : value) ExpectSameMembers(e, s["items"], schemas, at + "/*");
+    return;
+  }
+  if (!value.is_object() || !s.contains("properties")) return;
+  std::set<std::string> have, want;
+  for (auto it = value.begin(); it != value.end(); ++it) have.insert(it.key());
+  for (auto it = s["properties"].begin(); it != s["properties"].end(); ++it) want.insert(it.key());
+  EXPECT_EQ(have, want) << at;
+  for (auto it = value.begin(); it != value.end(); ++it) {
+    if (s["properties"].contains(it.key())) {
+      ExpectSameMembers(*it, s["properties"][it.key()], schemas, at + "/" + it.key());
+    }
+  }
+}
+
+// A measured twin's estimate.sea: nulls before the first item (with the prior), then the
+// estimate with its spreads, every branch of the inversion in following seas and the chosen
+// one by the prior's T1; the members are the OpenAPI document's SeaEstimate. Off, or on a
+// simulated twin, there is no sea member.
+TEST(Views, EstimateSeaObject) {
+  core::TwinConfig truth;
+  truth.seed = 4;
+  truth.sea.sea_state = 5;
+  truth.sea.encounter_angle_rad = 45 * core::kDegToRad;  // following seas: three branches
+  core::TwinConfig cfg = truth;
+  cfg.source = core::TwinSource::kMeasured;
+  core::Twin twin(cfg);
+  const json schemas = OpenApiDocument()["components"]["schemas"];
+  auto sea_of = [](const core::Twin& t) {
+    std::string text;
+    AppendEstimateSeaJson(text, t);
+    return text.empty() ? json() : json::parse(text);
+  };
+  const json before = sea_of(twin);
+  ExpectSameMembers(before, schemas["SeaEstimate"], schemas, "");
+  EXPECT_TRUE(before["omega0_rad_s"].is_null());
+  EXPECT_TRUE(before["hs_m"].is_null());
+  EXPECT_TRUE(before["branch"].is_null());
+  EXPECT_TRUE(before["branches"].empty());
+  EXPECT_EQ(before["note"], "no measurement yet");
+  EXPECT_EQ(before["prior"]["hs_m"], 2.5);
+  EXPECT_EQ(before["prior"]["t1_s"], 7.5);
+  EXPECT_EQ(before["prior"]["kw_fin"].get<double>(), twin.wave_filter().kw_fin);
+  EXPECT_EQ(before["roll_mode"]["estimated"], false);
+
+  core::testing::ShipFeed feed(truth, 10, 8);
+  for (int i = 0; i < 600; ++i) ASSERT_TRUE(twin.Measure(feed.Next()).applied);
+  const json j = sea_of(twin);
+  ExpectSameMembers(j, schemas["SeaEstimate"], schemas, "");
+  const core::EstimatorState& e = twin.state().estimator;
+  const core::SeaReading r = core::ReadSea(twin.estimator_model(), e);
+  EXPECT_EQ(j["omega0_rad_s"].get<double>(), r.waves.omega0_rad_s);
+  EXPECT_DOUBLE_EQ(j["kw_fin_sd"].get<double>(), r.waves.kw_fin * r.sd[core::kSeaLnKwFin]);
+  EXPECT_EQ(j["kw_rudder"].get<double>(), r.waves.kw_rudder);
+  EXPECT_TRUE(j["note"].is_null());
+  // 45 deg at 7 m/s: the rising and falling sides of w_e(w) and the overtaking waves.
+  ASSERT_EQ(j["branches"].size(), 3u);
+  const core::SeaInversion inv = core::InvertSea(
+      r.waves.omega0_rad_s, r.waves.kw_fin, e.sea_P(0, 0), e.sea_P(1, 1), e.sea_P(0, 1),
+      twin.wave_filter().encounter_angle_rad, twin.config().speed_mps, 7.5);
+  ASSERT_EQ(inv.count, 3);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(j["branches"][i]["t1_s"].get<double>(), inv.branches[i].t1_s);
+    EXPECT_EQ(j["branches"][i]["overtaking"], inv.branches[i].overtaking);
+  }
+  EXPECT_TRUE(j["branches"][2]["overtaking"].get<bool>());
+  const int chosen = j["branch"].get<int>();
+  EXPECT_EQ(chosen, inv.chosen);
+  EXPECT_EQ(j["hs_m"], j["branches"][chosen]["hs_m"]);
+  EXPECT_EQ(j["t1_s"], j["branches"][chosen]["t1_s"]);
+  for (const json& b : j["branches"]) {
+    EXPECT_GE(std::abs(b["t1_s"].get<double>() - 7.5), std::abs(j["t1_s"].get<double>() - 7.5));
+  }
+  // The twin view carries it as estimate.sea; the estimate's wave-input spread uses its gains.
+  const json view = json::parse(TwinViewText({"m1", "", cfg}, twin, false));
+  EXPECT_EQ(view["estimate"]["sea"], j);
+  EXPECT_EQ(view["config"]["sea_estimation"], json({{"enabled", true}, {"roll_mode", false}}));
+  EXPECT_EQ(view["sea_effective"]["kw_fin"].get<double>(), twin.wave_filter().kw_fin);
+
+  core::TwinConfig off = cfg;
+  off.sea_estimation.enabled = false;
+  EXPECT_TRUE(sea_of(core::Twin(off)).is_null());
+  EXPECT_FALSE(
+      json::parse(TwinViewText({"m2", "", off}, core::Twin(off), false))["estimate"].contains(
+          "sea"));
+  EXPECT_TRUE(sea_of(core::Twin(truth)).is_null());
 }
 
 // A measured twin's estimate object: every member, sd in wire units (degrees where the name

@@ -117,4 +117,3 @@ TEST(SeaEstimation, FindsTheShipsSeaFromAWrongPrior) {
 
 }  // namespace
 }  // namespace shiptwin::core
-

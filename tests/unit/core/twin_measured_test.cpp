@@ -377,11 +377,20 @@ TEST(TwinMeasured, ForkCarriesTheEstimatedSea) {
   Twin twin(MeasuredConfig());
   ASSERT_TRUE(twin.estimator_model().sea.enabled);
   ShipFeed feed(truth, 10, 8);
-  Feed(twin, feed, 1500);
+  Feed(twin, feed, 3000);
   const SeaReading sea = ReadSea(twin.estimator_model(), twin.state().estimator);
   ASSERT_TRUE(twin.state().estimator.sea_initialised);
-  // 150 s of SS6 pulled K_w,fin above the SS5 prior's.
-  EXPECT_GT(sea.waves.kw_fin, 1.2 * twin.wave_filter().kw_fin);
+  // 300 s of SS6 pulled omega0 and K_w,fin from the SS5 prior's most of the way to the ship's.
+  const WaveFilterParams ship = Twin(truth).wave_filter();
+  const WaveFilterParams prior = twin.wave_filter();
+  std::printf(
+      "omega0 prior %.4f estimate %.4f ship %.4f; K_w,fin prior %.0f estimate %.0f ship %.0f\n",
+      prior.omega0_rad_s, sea.waves.omega0_rad_s, ship.omega0_rad_s, prior.kw_fin, sea.waves.kw_fin,
+      ship.kw_fin);
+  EXPECT_LT(std::abs(std::log(sea.waves.omega0_rad_s / ship.omega0_rad_s)),
+            0.5 * std::abs(std::log(prior.omega0_rad_s / ship.omega0_rad_s)));
+  EXPECT_LT(std::abs(std::log(sea.waves.kw_fin / ship.kw_fin)),
+            0.5 * std::abs(std::log(prior.kw_fin / ship.kw_fin)));
   const Twin fork = twin.ForkSimulated(77);
   EXPECT_TRUE(fork.config().sea.custom);
   EXPECT_NEAR(fork.wave_filter().omega0_rad_s, sea.waves.omega0_rad_s,
