@@ -358,7 +358,12 @@ void AddSeaEstimateSchemas(json& schemas) {
       {"hs_sd_m", NumberProp("hs_sd_m", "")},
       {"preset", {{"type", "integer"}, {"minimum", 0}, {"maximum", 6}}},
       {"in_calibration", boolean},
-      {"overtaking", boolean}};
+      {"overtaking", boolean},
+      {"beyond_peak",
+       {{"type", "boolean"},
+        {"description",
+         "The estimate is above the highest encounter frequency of these following seas, "
+         "within 2 sd: the branch is that peak"}}}};
   schemas["SeaBranch"] = {{"type", "object"},
                           {"description",
                            "One wave frequency that meets the ship at the estimated encounter "

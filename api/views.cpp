@@ -409,6 +409,8 @@ void AppendEstimateSeaJson(std::string& out, const core::Twin& twin) {
     out += b.in_calibration ? "true" : "false";
     out += ",\"overtaking\":";
     out += b.overtaking ? "true" : "false";
+    out += ",\"beyond_peak\":";
+    out += b.beyond_peak ? "true" : "false";
     out += "}";
   }
   out += "],\"note\":";

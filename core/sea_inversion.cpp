@@ -137,6 +137,11 @@ SeaInversion InvertSea(double omega0_rad_s, double kw_fin, double var_ln_omega0,
     const double s = std::sqrt(d);
     Push(out, MakeBranch(in, 2.0 * w0 / (1.0 + s), s, false));
   } else {
+    if (d < -kTangentTolerance && std::log(4.0 * a * w0) <= 2.0 * in.sd_ln_omega0) {
+      SeaBranch top = MakeBranch(in, 0.5 / a, 0.0, false);
+      top.beyond_peak = true;
+      Push(out, top);
+    }
     if (d >= -kTangentTolerance) {
       if (d <= kTangentTolerance) {
         // The tangent point w = 1 / (2a): one double root, where the sides meet.

@@ -20,6 +20,11 @@ struct SeaBranch {
   int preset = 0;               // the calibration preset used (nearest T1)
   bool in_calibration = false;  // T1 within [presets' min T1, max T1]
   bool overtaking = false;      // w_e(w_p) < 0: the ship outruns the waves (following seas)
+  // The estimate lies above the highest encounter frequency these following seas can give,
+  // 1 / (4a), but within 2 of its standard deviations: this branch is the top of the parabola
+  // (w_p = 1 / (2a), t1_sd_s infinite), the nearest wave frequency the data allow. It maps back
+  // to omega0 = 1 / (4a), not to the estimate.
+  bool beyond_peak = false;
 };
 
 inline constexpr int kMaxSeaBranches = 3;

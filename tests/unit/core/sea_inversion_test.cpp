@@ -269,9 +269,22 @@ TEST(SeaInversion, TangentPointHasInfiniteT1Sd) {
   ASSERT_EQ(below.count, 3);
   EXPECT_GT(below.branches[0].t1_sd_s, 10.0);
   EXPECT_TRUE(std::isfinite(below.branches[1].t1_sd_s));
+  // Just above, within 2 sd (sd of ln omega0 0.01): the top of the parabola as a branch of its
+  // own (beyond_peak) besides the overtaking one, and it is the one the prior's T1 chooses.
   const SeaInversion over = InvertSea(top * (1 + 1e-6), 1e4, 1e-4, 0, 0, 0, u, t1);
-  ASSERT_EQ(over.count, 1);
-  EXPECT_TRUE(over.branches[0].overtaking);
+  ASSERT_EQ(over.count, 2);
+  EXPECT_TRUE(over.branches[0].beyond_peak);
+  EXPECT_FALSE(over.branches[0].overtaking);
+  EXPECT_NEAR(over.branches[0].t1_s, t1, 1e-12 * t1);
+  EXPECT_TRUE(std::isinf(over.branches[0].t1_sd_s));
+  EXPECT_EQ(over.chosen, 0);
+  EXPECT_TRUE(over.branches[1].overtaking);
+  EXPECT_FALSE(over.branches[1].beyond_peak);
+  // 1.9 sd above it still; 2.1 sd above only the overtaking branch is left.
+  EXPECT_EQ(InvertSea(top * std::exp(0.019), 1e4, 1e-4, 0, 0, 0, u, t1).count, 2);
+  const SeaInversion far = InvertSea(top * std::exp(0.021), 1e4, 1e-4, 0, 0, 0, u, t1);
+  ASSERT_EQ(far.count, 1);
+  EXPECT_TRUE(far.branches[0].overtaking);
 }
 
 // The cases for the uncertainty checks: three following-sea branches, a head sea, a quartering
