@@ -9,6 +9,7 @@ import { TelemetryBuffer } from './series.js';
 import { fmtClock } from './charts.js';
 import { $, fmt, fmtPct, fmtKn, seaLabel, modeLabel, setText, short } from './format.js';
 import { MeasuredPanel, isMeasured } from './measured.js';
+import { SeaPanel } from './sea.js';
 
 const POLL_MS = 1000;
 const LIVE_MS = 100;
@@ -33,6 +34,7 @@ export class Watch {
     this.backfilledS = 0;
     this.generation = 0;
     this.measuredPanel = new MeasuredPanel();
+    this.seaPanel = new SeaPanel();
   }
 
   get windowS() { return this.charts.windowS; }
@@ -93,6 +95,7 @@ export class Watch {
     this.backfilledS = 0;
     this.charts.setMeasured(false);
     this.measuredPanel.update(null, null);
+    this.seaPanel.update(null);
     this.app.onSocketState('watch', { state: 'idle' });
   }
 
@@ -261,6 +264,8 @@ export class Watch {
     this.charts.setMeasured(isMeasured(this.view));
     this.charts.setLimits(limitsOf(this.view));
     this.app.onViewChanged(this.view);
+    // the estimated sea changes with the view (polled every POLL_MS), not with the frames
+    this.seaPanel.update(this.view);
     this.renderMetrics();
     this.renderLive();
   }
