@@ -47,30 +47,30 @@ export function valueText(value, { digits = 2, unit = '', scale = 1 } = {}) {
 // A row without an sd member shows the value alone; without a prior member the prior cell is
 // empty (the configured sea does not give one), while a prior member that is null shows "—".
 const SEA_ROWS = [
-  ['omega0', 'ω0 encounter frequency', 'The wave filter\'s centre: the frequency at which the waves meet the ship',
+  ['omega0', 'ω0 encounter', 'The wave filter\'s centre: the frequency at which the waves meet the ship (the encounter frequency)',
     'omega0_rad_s', 'omega0_sd_rad_s', 'omega0_rad_s', { digits: 3, unit: 'rad/s' }],
-  ['kw_fin', 'K_w,fin fin-channel gain', 'The gain of the wave input that rolls the ship through the fins\' column (N√s)',
+  ['kw_fin', 'K_w,fin gain', 'The gain of the wave input that rolls the ship through the fins\' column (N√s)',
     'kw_fin', 'kw_fin_sd', 'kw_fin', { digits: 1, unit: 'kN√s', scale: 1000 }],
-  ['wave_fin_sigma', 'σ fin channel', 'The fin-channel wave input\'s stationary RMS: a force, beside the fin force it asks of the fins',
+  ['wave_fin_sigma', 'σ fin channel', 'The fin-channel wave input\'s stationary RMS output: a force on the roll, as the fins\' force is',
     'wave_fin_sigma_n', null, null, { digits: 1, unit: 'kN', scale: 1000 }],
-  ['hs', 'Hs significant height', 'The significant wave height of the chosen branch',
+  ['hs', 'Hs', 'The significant wave height of the chosen branch',
     'hs_m', 'hs_sd_m', 'hs_m', { digits: 2, unit: 'm' }],
-  ['t1', 'T1 mean period', 'The mean wave period of the chosen branch',
+  ['t1', 'T1', 'The mean wave period of the chosen branch',
     't1_s', 't1_sd_s', 't1_s', { digits: 1, unit: 's' }],
-  ['kw_rudder', 'K_w,rudder rudder-channel gain', 'The gain of the wave input on the yaw through the rudder\'s column (rad√s)',
+  ['kw_rudder', 'K_w,rudder gain', 'The gain of the wave input on the yaw through the rudder\'s column (rad√s)',
     'kw_rudder', 'kw_rudder_sd', 'kw_rudder', { sig: 3, unit: 'rad√s' }],
 ];
 
 // The roll mode: scales on the configured (nominal) model's roll restoring and damping, whose
 // configured value is therefore 1, and the natural frequency and damping ratio they give.
 const ROLL_ROWS = [
-  ['restoring_scale', 'Roll restoring scale', 'Factor on the model\'s roll restoring (GM, K_φφφ) that the measurements point to',
+  ['restoring_scale', 'restoring scale', 'Factor on the model\'s roll restoring (GM, K_φφφ) that the measurements point to',
     'restoring_scale', 'restoring_scale_sd', { digits: 2 }],
-  ['damping_scale', 'Roll damping scale', 'Factor on the model\'s roll damping that the measurements point to',
+  ['damping_scale', 'damping scale', 'Factor on the model\'s roll damping that the measurements point to',
     'damping_scale', 'damping_scale_sd', { digits: 2 }],
-  ['natural_frequency', 'Roll natural frequency', 'The roll mode\'s undamped natural frequency with these scales',
+  ['natural_frequency', 'natural freq. ω_n', 'The roll mode\'s undamped natural frequency with these scales',
     'natural_frequency_rad_s', null, { digits: 3, unit: 'rad/s' }],
-  ['damping_ratio', 'Roll damping ratio ζ', 'The roll mode\'s damping ratio with these scales',
+  ['damping_ratio', 'damping ratio ζ', 'The roll mode\'s damping ratio with these scales',
     'damping_ratio', null, { digits: 3 }],
 ];
 const NOMINAL = '1 (the model\'s)';
@@ -81,7 +81,8 @@ export const BRANCH_RULE_WORDS = {
 };
 
 // {key, label, title, value, prior} of every row of the sea and roll-mode tables for
-// `estimate.sea` (an object; null fields render as "—").
+// `estimate.sea` (an object; null fields render as "—"); a row whose value comes with a warning
+// also has `flag` (its value is then "flag (numbers)").
 export function seaRows(sea) {
   const s = sea && typeof sea === 'object' ? sea : {};
   const prior = s.prior && typeof s.prior === 'object' ? s.prior : {};
@@ -93,12 +94,14 @@ export function seaRows(sea) {
       f.digits = decimalsFor(finite(prior[pk]) ?? finite(s[vk]), f.sig);
       delete f.sig;
     }
-    let value = sdk ? pmText(s[vk], s[sdk], f) : valueText(s[vk], f);
+    const shown = sdk ? pmText(s[vk], s[sdk], f) : valueText(s[vk], f);
+    const row = { key, label, title, value: shown, prior: pk ? valueText(prior[pk], f) : '' };
     if (key === 'kw_rudder' && s.rudder_observable === false) {
       // the data did not pin it (its sd stayed above half the prior's): say so first
-      value = `not observable (${value})`;
+      row.flag = 'not observable';
+      row.value = `${row.flag} (${shown})`;
     }
-    rows.push({ key, label, title, value, prior: pk ? valueText(prior[pk], f) : '' });
+    rows.push(row);
   }
   return rows;
 }
@@ -226,7 +229,13 @@ function fillRows(body, rows) {
     tr.dataset.key = r.key;
     for (const [i, text] of [r.label, r.value, r.prior].entries()) {
       const td = document.createElement(i === 0 ? 'th' : 'td');
-      td.textContent = text;
+      if (i === 1 && r.flag && text.startsWith(`${r.flag} `)) {
+        // the warning on a line of its own, the numbers after it (the text stays r.value)
+        const flag = document.createElement('span');
+        flag.className = 'sea-flag';
+        flag.textContent = r.flag;
+        td.append(flag, document.createTextNode(text.slice(r.flag.length)));
+      } else td.textContent = text;
       if (i === 0) { td.title = r.title; td.scope = 'row'; }
       tr.append(td);
     }

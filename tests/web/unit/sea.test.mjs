@@ -85,8 +85,10 @@ test('the sea rows: every quantity with ± 2 sd and the configured prior beside 
 test('the rudder gain the data did not pin says "not observable", keeping its numbers', () => {
   const r = byKey(seaRows(sea()));
   assert.equal(r.kw_rudder.value, 'not observable (0.00410 ± 0.00420 rad√s)');
+  assert.equal(r.kw_rudder.flag, 'not observable');
   assert.equal(r.kw_rudder.prior, '0.00500 rad√s');
   assert.doesNotMatch(byKey(seaRows(sea({ rudder_observable: true }))).kw_rudder.value, /not observable/);
+  assert.equal(byKey(seaRows(sea({ rudder_observable: true }))).kw_rudder.flag, undefined);
   assert.doesNotMatch(byKey(seaRows(sea({ rudder_observable: null }))).kw_rudder.value, /not observable/, 'null: not known yet, not false');
   // not observable and not known yet
   assert.equal(byKey(seaRows(sea({ kw_rudder: null, kw_rudder_sd: null }))).kw_rudder.value, 'not observable (—)');
