@@ -39,7 +39,14 @@
 //      numbers and a click runs a forecast whose request carries its course and speed; a third
 //      screenshot (polar.png); watched again (after another twin, and in the page reloaded) the
 //      twin shows that polar, and with the stream's job messages withheld from the page a polar
-//      is followed to done by GET alone. It fails on any browser console error or page exception.
+//      is followed to done by GET alone;
+//   9. the estimated sea: a twin from the SS5 45° preset (following quartering seas, so one
+//      encounter frequency has several wave frequencies) and, by Follow, a measured twin fed by
+//      it; once its view's estimate.sea is non-null the panel "Sea (estimated)" shows the
+//      server's Hs and T1 with ± 2 sd beside the configured ones, every branch with the chosen
+//      one marked and the rule named, and "not observable" on the rudder gain when the server
+//      says so; "What if…?" on the measured twin shows the ensemble band; a fourth screenshot.
+//      It fails on any browser console error or page exception.
 // Exit codes: 0 pass, 1 fail, 77 skip (only when no Chromium executable exists).
 //
 // usage: node dashboard_e2e.js --server BIN [--static-dir DIR] [--screenshot PNG] [--time-scale X]
@@ -229,6 +236,7 @@ async function followWithMeasuredTwin(page, api, id, forms, opt) {
   const shownOnSim = simSeries.filter(s => s.show).map(s => s.label);
   if (shownOnSim.some(l => /measured|sd/.test(l))) throw new Error(`a simulated twin's roll chart shows ${shownOnSim}`);
   if (!(await page.evaluate(() => document.getElementById('measured-panel').classList.contains('hidden')))) throw new Error('the estimator panel is shown for a simulated twin');
+  if (!(await page.evaluate(() => document.getElementById('sea-panel').classList.contains('hidden')))) throw new Error('the estimated sea panel is shown for a simulated twin');
   await until('the Follow button', async () => page.isEnabled('#b-follow'), 5000);
   await page.click('#b-follow');
   const mid = await until('the measured twin to be watched', () => page.evaluate(w => { const x = window.shiptwin.watchedId(); return x && x !== w ? x : null; }, id), 10000);
@@ -490,6 +498,104 @@ async function runPolar(page, api, id, forms, opt) {
   if (!polled || after.bar.value !== 1) throw new Error(`job ${quiet.id} followed with ${polled} GETs, bar ${after.bar.value}`);
   if (!withheld) throw new Error('no job message was withheld from the page: the fallback was not what followed the job');
   log(`polar: watched again (after another twin, and after a reload) ${id} showed its last polar ${job.id}; with ${withheld} job messages withheld, job ${quiet.id} was followed by ${polled} GET(s) to done, the plot equal to the server's`);
+}
+
+// Step 9: the estimated sea of a measured twin that follows a twin in following quartering seas.
+async function estimatedSea(page, api, opt) {
+  await page.click('button[data-preset="ss5-45"]');
+  const before = await page.evaluate(() => window.shiptwin.watchedId());
+  const sim = await until('the SS5 45° twin to be watched', async () => {
+    const w = await page.evaluate(() => window.shiptwin.watchedId());
+    if (!w) return null;
+    const v = await getJson(`${api}/twins/${w}`);
+    return v.config.source !== 'measured' && v.config.sea.sea_state === 5 && v.config.sea.encounter_angle_deg === 45 ? w : null;
+  }, 10000);
+  if (!(await page.evaluate(() => document.getElementById('sea-panel').classList.contains('hidden')))) throw new Error('the estimated sea panel is shown for a simulated twin');
+  // the twin view answers the page receives (it polls them every second): the panel is checked
+  // against what the page was given, not against a later GET of the test's own
+  const views = [];
+  page.on('response', async r => {
+    if (r.request().method() !== 'GET' || !/\/api\/v1\/twins\/[^/?]+$/.test(r.url()) || !r.ok()) return;
+    try { views.push(await r.json()); } catch { /* a page navigated away */ }
+    if (views.length > 20) views.splice(0, views.length - 20);
+  });
+  await until('the Follow button', async () => page.isEnabled('#b-follow'), 5000);
+  await page.click('#b-follow');
+  const mid = await until('the measured twin to be watched', () => page.evaluate(([a, b]) => { const x = window.shiptwin.watchedId(); return x && x !== a && x !== b ? x : null; }, [sim, before]), 10000);
+  const first = await getJson(`${api}/twins/${mid}`);
+  if (first.config.source !== 'measured' || first.config.feed_from !== sim) throw new Error(`${mid} is not a measured twin fed by ${sim}`);
+  if (!first.estimate || !Object.prototype.hasOwnProperty.call(first.estimate, 'sea')) throw new Error(`the measured twin's view has no estimate.sea: ${JSON.stringify(first.estimate).slice(0, 300)}`);
+  // estimate.sea non-null, with an Hs and a T1, and in these following seas more than one branch
+  const est = await until('estimate.sea with Hs, T1 and several branches', async () => {
+    const v = await getJson(`${api}/twins/${mid}`);
+    const sea = v.estimate.sea;
+    return sea && Number.isFinite(sea.hs_m) && Number.isFinite(sea.t1_s) && Array.isArray(sea.branches) && sea.branches.length >= 2 ? v : null;
+  }, 30000, 250).catch(async e => {
+    const v = await getJson(`${api}/twins/${mid}`);
+    throw new Error(`${e.message}: the last estimate.sea ${JSON.stringify(v.estimate.sea)}`);
+  });
+  log(`estimated sea: ${mid} follows ${sim} (SS5 45°); at t=${est.t_s.toFixed(1)} s estimate.sea has Hs ${est.estimate.sea.hs_m.toFixed(2)} m, T1 ${est.estimate.sea.t1_s.toFixed(2)} s, ${est.estimate.sea.branches.length} branches`);
+
+  // what the page must show for a view, written here from the contract (not from js/sea.js)
+  const f = (v, d) => v.toFixed(d).replace(/^-(0\.?0*)$/, '$1');
+  const pm = (v, sd, d, unit) => (!Number.isFinite(v) ? '—' : Number.isFinite(sd) && sd >= 0 ? `${f(v, d)} ± ${f(2 * sd, d)} ${unit}` : `${f(v, d)} ${unit} ± —`);
+  const expected = sea => ({
+    hs: pm(sea.hs_m, sea.hs_sd_m, 2, 'm'), t1: pm(sea.t1_s, sea.t1_sd_s, 1, 's'),
+    hsPrior: sea.prior && Number.isFinite(sea.prior.hs_m) ? `${f(sea.prior.hs_m, 2)} m` : '—',
+    t1Prior: sea.prior && Number.isFinite(sea.prior.t1_s) ? `${f(sea.prior.t1_s, 1)} s` : '—',
+    branches: sea.branches.map((b, i) => ({ n: String(i + 1), t1: pm(b.t1_s, b.t1_sd_s, 1, 's'), hs: pm(b.hs_m, b.hs_sd_m, 2, 'm'), chosen: i === sea.branch })),
+    rule: Number.isInteger(sea.branch) ? `Chosen: ${sea.branch + 1}, by the rule ${sea.branch_rule}` : 'none is chosen',
+    count: `${sea.branches.length} branches`,
+    rudder: sea.rudder_observable === false,
+  });
+  const shown = () => page.evaluate(() => {
+    const cell = (key, i) => { const tr = document.querySelector(`#sea-body tr[data-key="${key}"]`); return tr ? tr.children[i].textContent : null; };
+    return {
+      visible: !document.getElementById('sea-panel').classList.contains('hidden') && !document.getElementById('sea-tables').classList.contains('hidden'),
+      hs: cell('hs', 1), t1: cell('t1', 1), hsPrior: cell('hs', 2), t1Prior: cell('t1', 2), rudder: cell('kw_rudder', 1),
+      omega0: cell('omega0', 1), kwFin: cell('kw_fin', 1),
+      roll: [...document.querySelectorAll('#sea-roll-body tr')].map(tr => tr.children[1].textContent),
+      summary: document.getElementById('sea-branch-text').textContent,
+      table: !document.getElementById('sea-branches').classList.contains('hidden'),
+      branches: [...document.querySelectorAll('#sea-branches-body tr')].map(tr => ({ n: tr.children[0].textContent, t1: tr.children[2].textContent, hs: tr.children[3].textContent, chosen: tr.classList.contains('chosen'), mark: tr.children[5].textContent })),
+    };
+  });
+  const differences = (x, want) => {
+    const d = [];
+    if (!x.visible) d.push('the panel is hidden');
+    for (const k of ['hs', 't1', 'hsPrior', 't1Prior']) if (x[k] !== want[k]) d.push(`${k} "${x[k]}", expected "${want[k]}"`);
+    if (!x.table) d.push('the branch table is hidden');
+    if (x.branches.length !== want.branches.length) d.push(`${x.branches.length} branch rows, the server's ${want.branches.length}`);
+    want.branches.forEach((b, i) => {
+      const r = x.branches[i];
+      if (!r) return;
+      if (r.n !== b.n || r.t1 !== b.t1 || r.hs !== b.hs || r.chosen !== b.chosen || (r.mark === '◀ chosen') !== b.chosen) d.push(`branch ${i}: ${JSON.stringify(r)}, expected ${JSON.stringify(b)}`);
+    });
+    if (!x.summary.startsWith(want.count) || !x.summary.includes(want.rule)) d.push(`the sentence "${x.summary}" lacks "${want.count}" or "${want.rule}"`);
+    if (want.rudder !== /^not observable/.test(x.rudder || '')) d.push(`the rudder gain "${x.rudder}", rudder_observable ${!want.rudder}`);
+    return d;
+  };
+  let last = null;
+  const match = await until('the panel to show the estimated sea of a view the page received', async () => {
+    const x = await shown();
+    const recent = views.filter(v => v.id === mid && v.estimate && v.estimate.sea && Number.isFinite(v.estimate.sea.hs_m)).slice(-3);
+    for (const v of recent.reverse()) {
+      const d = differences(x, expected(v.estimate.sea));
+      if (!d.length) return { x, v };
+      last = d;
+    }
+    return null;
+  }, 15000, 200).catch(e => { throw new Error(`${e.message}: ${last ? last.join('; ') : 'no view with an estimated sea reached the page'}`); });
+  const sea = match.v.estimate.sea;
+  const truth = (await getJson(`${api}/twins/${sim}`)).sea_effective;
+  log(`sea panel: Hs ${match.x.hs} (configured ${match.x.hsPrior}), T1 ${match.x.t1} (configured ${match.x.t1Prior}), ω0 ${match.x.omega0}, K_w,fin ${match.x.kwFin}; ${sea.branches.length} branches (${match.x.branches.map(b => `${b.n}: T1 ${b.t1}${b.chosen ? ' chosen' : ''}`).join(', ')}), rule ${sea.branch_rule}; rudder gain "${match.x.rudder}"; roll mode ${match.x.roll.join(' / ')}; the truth's sea_effective: Hs ${truth.hs_m} m, T1 ${truth.t1_s} s, ω0 ${Number(truth.omega0_rad_s).toFixed(3)} rad/s`);
+
+  // the ensemble band on the what-if forecast of the measured twin
+  await forecastShowsTheBand(page);
+  await sleep(500);
+  const shot = opt.screenshot.replace(/(\.png)?$/, '-sea.png');
+  await page.screenshot({ path: shot, fullPage: true });
+  log(`screenshot: ${shot}`);
 }
 
 // "What if…?" at the shortest horizon offered: the request carries "ensemble": 20 and each row
@@ -789,6 +895,9 @@ async function main() {
 
     // 8. the roll polar of the preset twin
     await runPolar(page, api, id, forms, opt);
+
+    // 9. the estimated sea of a measured twin in following quartering seas
+    await estimatedSea(page, api, opt);
 
     const canvases = await page.evaluate(() => document.querySelectorAll('canvas').length);
     if (canvases < 5) throw new Error(`${canvases} chart canvases, expected 5`);
