@@ -579,10 +579,12 @@ async function estimatedSea(page, api, opt) {
   const match = await until('the panel to show the estimated sea of a view the page received', async () => {
     const x = await shown();
     const recent = views.filter(v => v.id === mid && v.estimate && v.estimate.sea && Number.isFinite(v.estimate.sea.hs_m)).slice(-3);
+    // the newest first; a failure reports the newest's differences
+    last = null;
     for (const v of recent.reverse()) {
       const d = differences(x, expected(v.estimate.sea));
       if (!d.length) return { x, v };
-      last = d;
+      if (!last) last = d;
     }
     return null;
   }, 15000, 200).catch(e => { throw new Error(`${e.message}: ${last ? last.join('; ') : 'no view with an estimated sea reached the page'}`); });
