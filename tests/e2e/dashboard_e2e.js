@@ -502,6 +502,7 @@ async function runPolar(page, api, id, forms, opt) {
 
 // Step 9: the estimated sea of a measured twin that follows a twin in following quartering seas.
 async function estimatedSea(page, api, opt) {
+  await page.fill('#new-time-scale', String(opt.timeScale));   // the page was reloaded in step 8
   await page.click('button[data-preset="ss5-45"]');
   const before = await page.evaluate(() => window.shiptwin.watchedId());
   const sim = await until('the SS5 45° twin to be watched', async () => {
@@ -525,16 +526,20 @@ async function estimatedSea(page, api, opt) {
   const first = await getJson(`${api}/twins/${mid}`);
   if (first.config.source !== 'measured' || first.config.feed_from !== sim) throw new Error(`${mid} is not a measured twin fed by ${sim}`);
   if (!first.estimate || !Object.prototype.hasOwnProperty.call(first.estimate, 'sea')) throw new Error(`the measured twin's view has no estimate.sea: ${JSON.stringify(first.estimate).slice(0, 300)}`);
-  // estimate.sea non-null, with an Hs and a T1, and in these following seas more than one branch
-  const est = await until('estimate.sea with Hs, T1 and several branches', async () => {
+  // estimate.sea non-null, with an Hs and a T1, and in these following seas more than one branch;
+  // and a minute of ship time (3 s at time scale 20), so the estimate has moved from its prior
+  // and the charts of the screenshot have a record
+  let sawNull = false;
+  const est = await until('estimate.sea with Hs, T1 and several branches, at t >= 60 s', async () => {
     const v = await getJson(`${api}/twins/${mid}`);
     const sea = v.estimate.sea;
-    return sea && Number.isFinite(sea.hs_m) && Number.isFinite(sea.t1_s) && Array.isArray(sea.branches) && sea.branches.length >= 2 ? v : null;
+    if (sea === null) sawNull = true;
+    return v.t_s >= 60 && sea && Number.isFinite(sea.hs_m) && Number.isFinite(sea.t1_s) && Array.isArray(sea.branches) && sea.branches.length >= 2 ? v : null;
   }, 30000, 250).catch(async e => {
     const v = await getJson(`${api}/twins/${mid}`);
     throw new Error(`${e.message}: the last estimate.sea ${JSON.stringify(v.estimate.sea)}`);
   });
-  log(`estimated sea: ${mid} follows ${sim} (SS5 45°); at t=${est.t_s.toFixed(1)} s estimate.sea has Hs ${est.estimate.sea.hs_m.toFixed(2)} m, T1 ${est.estimate.sea.t1_s.toFixed(2)} s, ${est.estimate.sea.branches.length} branches`);
+  log(`estimated sea: ${mid} follows ${sim} (SS5 45°)${sawNull ? ', estimate.sea null at first' : ''}; at t=${est.t_s.toFixed(1)} s estimate.sea has Hs ${est.estimate.sea.hs_m.toFixed(2)} m, T1 ${est.estimate.sea.t1_s.toFixed(2)} s, ${est.estimate.sea.branches.length} branches`);
 
   // what the page must show for a view, written here from the contract (not from js/sea.js)
   const f = (v, d) => v.toFixed(d).replace(/^-(0\.?0*)$/, '$1');
