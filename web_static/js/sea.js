@@ -16,7 +16,7 @@ import { BAND_SD, isMeasured } from './measured.js';
 
 const finite = v => (typeof v === 'number' && Number.isFinite(v) ? v : null);
 
-// Decimals that show `ref` with `sig` significant digits (0.004 -> 4 for 3 digits: "0.00400");
+// Decimals that show `ref` with `sig` significant digits (0.004 with 3 digits: 5, "0.00400");
 // `fallback` when `ref` is not a finite non-zero number.
 export function decimalsFor(ref, sig = 3, fallback = 3) {
   const r = finite(ref);
