@@ -548,7 +548,7 @@ async function estimatedSea(page, api, opt) {
     hs: pm(sea.hs_m, sea.hs_sd_m, 2, 'm'), t1: pm(sea.t1_s, sea.t1_sd_s, 1, 's'),
     hsPrior: sea.prior && Number.isFinite(sea.prior.hs_m) ? `${f(sea.prior.hs_m, 2)} m` : '—',
     t1Prior: sea.prior && Number.isFinite(sea.prior.t1_s) ? `${f(sea.prior.t1_s, 1)} s` : '—',
-    branches: sea.branches.map((b, i) => ({ n: String(i + 1), t1: pm(b.t1_s, b.t1_sd_s, 1, 's'), hs: pm(b.hs_m, b.hs_sd_m, 2, 'm'), chosen: i === sea.branch })),
+    branches: sea.branches.map((b, i) => ({ n: String(i + 1), t1: pm(b.t1_s, b.t1_sd_s, 1, 's'), hs: pm(b.hs_m, b.hs_sd_m, 2, 'm'), chosen: i === sea.branch, overtaking: b.overtaking === true })),
     rule: Number.isInteger(sea.branch) ? `Chosen: ${sea.branch + 1}, by the rule ${sea.branch_rule}` : 'none is chosen',
     count: `${sea.branches.length} branches`,
     rudder: sea.rudder_observable === false,
@@ -562,19 +562,21 @@ async function estimatedSea(page, api, opt) {
       roll: [...document.querySelectorAll('#sea-roll-body tr')].map(tr => tr.children[1].textContent),
       summary: document.getElementById('sea-branch-text').textContent,
       table: !document.getElementById('sea-branches').classList.contains('hidden'),
-      branches: [...document.querySelectorAll('#sea-branches-body tr')].map(tr => ({ n: tr.children[0].textContent, t1: tr.children[2].textContent, hs: tr.children[3].textContent, chosen: tr.classList.contains('chosen'), mark: tr.children[5].textContent })),
+      branches: [...document.querySelectorAll('#sea-branches-body tr')].map(tr => ({ n: tr.children[0].textContent, omega: tr.children[1].textContent, t1: tr.children[2].textContent, hs: tr.children[3].textContent, chosen: tr.classList.contains('chosen'), mark: tr.children[5].textContent })),
+      title: document.querySelector('#sea-panel h2').textContent,
     };
   });
   const differences = (x, want) => {
     const d = [];
     if (!x.visible) d.push('the panel is hidden');
+    if (x.title !== 'Sea (estimated)') d.push(`the panel's title "${x.title}"`);
     for (const k of ['hs', 't1', 'hsPrior', 't1Prior']) if (x[k] !== want[k]) d.push(`${k} "${x[k]}", expected "${want[k]}"`);
-    if (!x.table) d.push('the branch table is hidden');
+    if (x.table !== (want.branches.length >= 2)) d.push(`the branch table is ${x.table ? 'shown' : 'hidden'} for ${want.branches.length} branch(es)`);
     if (x.branches.length !== want.branches.length) d.push(`${x.branches.length} branch rows, the server's ${want.branches.length}`);
     want.branches.forEach((b, i) => {
       const r = x.branches[i];
       if (!r) return;
-      if (r.n !== b.n || r.t1 !== b.t1 || r.hs !== b.hs || r.chosen !== b.chosen || (r.mark === '◀ chosen') !== b.chosen) d.push(`branch ${i}: ${JSON.stringify(r)}, expected ${JSON.stringify(b)}`);
+      if (r.n !== b.n || r.t1 !== b.t1 || r.hs !== b.hs || r.chosen !== b.chosen || (r.mark === '◀ chosen') !== b.chosen || /, overtaking$/.test(r.omega) !== b.overtaking) d.push(`branch ${i}: ${JSON.stringify(r)}, expected ${JSON.stringify(b)}`);
     });
     if (!x.summary.startsWith(want.count) || !x.summary.includes(want.rule)) d.push(`the sentence "${x.summary}" lacks "${want.count}" or "${want.rule}"`);
     if (want.rudder !== /^not observable/.test(x.rudder || '')) d.push(`the rudder gain "${x.rudder}", rudder_observable ${!want.rudder}`);
@@ -583,7 +585,10 @@ async function estimatedSea(page, api, opt) {
   let last = null;
   const match = await until('the panel to show the estimated sea of a view the page received', async () => {
     const x = await shown();
-    const recent = views.filter(v => v.id === mid && v.estimate && v.estimate.sea && Number.isFinite(v.estimate.sea.hs_m)).slice(-3);
+    // views with several branches (ω0 may for a while lie above the peak of ω_e(ω), where only
+    // the overtaking branch is left): the panel must then list them
+    const recent = views.filter(v => v.id === mid && v.estimate && v.estimate.sea && Number.isFinite(v.estimate.sea.hs_m)).slice(-3)
+      .filter(v => v.estimate.sea.branches.length >= 2);
     // the newest first; a failure reports the newest's differences
     last = null;
     for (const v of recent.reverse()) {
@@ -592,7 +597,7 @@ async function estimatedSea(page, api, opt) {
       if (!last) last = d;
     }
     return null;
-  }, 15000, 200).catch(e => { throw new Error(`${e.message}: ${last ? last.join('; ') : 'no view with an estimated sea reached the page'}`); });
+  }, 30000, 200).catch(e => { throw new Error(`${e.message}: ${last ? last.join('; ') : 'no view with an estimated sea and several branches reached the page'}`); });
   const sea = match.v.estimate.sea;
   const truth = (await getJson(`${api}/twins/${sim}`)).sea_effective;
   log(`sea panel: Hs ${match.x.hs} (configured ${match.x.hsPrior}), T1 ${match.x.t1} (configured ${match.x.t1Prior}), ω0 ${match.x.omega0}, K_w,fin ${match.x.kwFin}; ${sea.branches.length} branches (${match.x.branches.map(b => `${b.n}: T1 ${b.t1}${b.chosen ? ' chosen' : ''}`).join(', ')}), rule ${sea.branch_rule}; rudder gain "${match.x.rudder}"; roll mode ${match.x.roll.join(' / ')}; the truth's sea_effective: Hs ${truth.hs_m} m, T1 ${truth.t1_s} s, ω0 ${Number(truth.omega0_rad_s).toFixed(3)} rad/s`);

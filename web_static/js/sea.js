@@ -6,10 +6,11 @@
 // (the rising and falling sides of ω_e(ω) = ω − ω² U cos χ / g, and the ship overtaking the
 // waves), so each branch is listed with the one the server's rule chose marked.
 //
-// Every value comes from documented members of `estimate.sea` (JSON null where not known yet;
-// a standard deviation that is null has no finite value) and is shown as it is, in the units
-// the labels name: no physics of the page's own. The functions down to SeaPanel are pure (no
-// DOM; tests/web/unit/sea.test.mjs).
+// Every value comes from documented members of `estimate.sea` (the served document's
+// SeaEstimate and SeaBranch; JSON null where not known yet, and a standard deviation that is null
+// has no finite value, as T1's at the tangent point where two branches meet) and is shown as it
+// is, in the units the labels name: no physics of the page's own. The functions down to SeaPanel
+// are pure (no DOM; tests/web/unit/sea.test.mjs).
 
 import { $, fmt, setText } from './format.js';
 import { BAND_SD, isMeasured } from './measured.js';
@@ -125,19 +126,20 @@ export function chosenBranch(sea) {
   return Number.isInteger(b) && b >= 0 && b < n ? b : null;
 }
 
-// One row per branch: {index, chosen, cells: [number, ω wave, T1 ± 2 sd, Hs ± 2 sd, calibration,
-// mark]}; the number counts from 1.
+// One row per branch: {index, chosen, cells: [number, ω wave (", overtaking" where the ship
+// outruns the waves: `overtaking`), T1 ± 2 sd, Hs ± 2 sd, calibration, mark]}; the number counts
+// from 1.
 export function branchRows(sea) {
   if (!sea || !Array.isArray(sea.branches)) return [];
   const chosen = chosenBranch(sea);
   return sea.branches.map((b, i) => {
     const x = b && typeof b === 'object' ? b : {};
-    const preset = Number.isInteger(x.preset) ? `SS${x.preset} table` : '—';
-    const cal = x.in_calibration === true ? 'in range' : x.in_calibration === false ? 'T1 outside the tables' : '—';
+    const preset = Number.isInteger(x.preset) ? `SS${x.preset}` : '—';
+    const cal = x.in_calibration === true ? 'T1 inside' : x.in_calibration === false ? 'T1 outside' : '—';
     return {
       index: i,
       chosen: i === chosen,
-      cells: [String(i + 1), valueText(x.omega_wave_rad_s, { digits: 3, unit: 'rad/s' }),
+      cells: [String(i + 1), `${valueText(x.omega_wave_rad_s, { digits: 3, unit: 'rad/s' })}${x.overtaking === true ? ', overtaking' : ''}`,
         pmText(x.t1_s, x.t1_sd_s, { digits: 1, unit: 's' }), pmText(x.hs_m, x.hs_sd_m, { digits: 2, unit: 'm' }),
         `${preset} · ${cal}`, i === chosen ? '◀ chosen' : ''],
     };

@@ -142,7 +142,7 @@ const three = over => sea({
   branches: [
     { omega_wave_rad_s: 0.6472, t1_s: 7.49, t1_sd_s: 0.2, hs_m: 2.4, hs_sd_m: 0.2, preset: 5, in_calibration: true },
     { omega_wave_rad_s: 1.3341, t1_s: 3.63, t1_sd_s: 0.11, hs_m: 0.92, hs_sd_m: null, preset: 2, in_calibration: true },
-    { omega_wave_rad_s: 2.35, t1_s: 2.06, t1_sd_s: 0.05, hs_m: 0.3, hs_sd_m: 0.04, preset: 1, in_calibration: false },
+    { omega_wave_rad_s: 2.35, t1_s: 2.06, t1_sd_s: 0.05, hs_m: 0.3, hs_sd_m: 0.04, preset: 1, in_calibration: false, overtaking: true },
   ],
   ...over,
 });
@@ -152,9 +152,11 @@ test('every branch is listed, the chosen one marked', () => {
   assert.equal(rows.length, 3);
   assert.deepEqual(rows.map(r => r.chosen), [false, true, false]);
   assert.deepEqual(rows.map(r => r.index), [0, 1, 2]);
-  assert.deepEqual(rows[0].cells, ['1', '0.647 rad/s', '7.5 ± 0.4 s', '2.40 ± 0.40 m', 'SS5 table · in range', '']);
-  assert.deepEqual(rows[1].cells, ['2', '1.334 rad/s', '3.6 ± 0.2 s', '0.92 m ± —', 'SS2 table · in range', '◀ chosen']);
-  assert.equal(rows[2].cells[4], 'SS1 table · T1 outside the tables');
+  assert.deepEqual(rows[0].cells, ['1', '0.647 rad/s', '7.5 ± 0.4 s', '2.40 ± 0.40 m', 'SS5 · T1 inside', '']);
+  assert.deepEqual(rows[1].cells, ['2', '1.334 rad/s', '3.6 ± 0.2 s', '0.92 m ± —', 'SS2 · T1 inside', '◀ chosen']);
+  assert.equal(rows[2].cells[4], 'SS1 · T1 outside');
+  assert.equal(rows[2].cells[1], '2.350 rad/s, overtaking', 'the ship outruns these waves');
+  assert.equal(branchRows(three({ branches: [{ ...three().branches[0], overtaking: false }] }))[0].cells[1], '0.647 rad/s');
   assert.deepEqual(branchRows(three({ branch: null })).map(r => r.chosen), [false, false, false], 'none chosen');
   assert.deepEqual(branchRows(three({ branch: 3 })).map(r => r.chosen), [false, false, false], 'an index outside the list');
   assert.equal(chosenBranch(three({ branch: 1.5 })), null);
