@@ -139,7 +139,7 @@ export function branchRows(sea) {
     return {
       index: i,
       chosen: i === chosen,
-      cells: [String(i + 1), `${valueText(x.omega_wave_rad_s, { digits: 3, unit: 'rad/s' })}${x.overtaking === true ? ', overtaking' : ''}`,
+      cells: [String(i + 1), `${valueText(x.omega_wave_rad_s, { digits: 3, unit: 'rad/s' })}${x.overtaking === true ? ', overtaking' : ''}${x.beyond_peak === true ? ', the peak (the estimate lies above it)' : ''}`,
         pmText(x.t1_s, x.t1_sd_s, { digits: 1, unit: 's' }), pmText(x.hs_m, x.hs_sd_m, { digits: 2, unit: 'm' }),
         `${preset} · ${cal}`, i === chosen ? '◀ chosen' : ''],
     };

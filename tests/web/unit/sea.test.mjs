@@ -157,6 +157,8 @@ test('every branch is listed, the chosen one marked', () => {
   assert.equal(rows[2].cells[4], 'SS1 · T1 outside');
   assert.equal(rows[2].cells[1], '2.350 rad/s, overtaking', 'the ship outruns these waves');
   assert.equal(branchRows(three({ branches: [{ ...three().branches[0], overtaking: false }] }))[0].cells[1], '0.647 rad/s');
+  assert.equal(branchRows(three({ branches: [{ ...three().branches[0], beyond_peak: true }] }))[0].cells[1],
+    '0.647 rad/s, the peak (the estimate lies above it)', 'an estimate above the peak of following seas');
   assert.deepEqual(branchRows(three({ branch: null })).map(r => r.chosen), [false, false, false], 'none chosen');
   assert.deepEqual(branchRows(three({ branch: 3 })).map(r => r.chosen), [false, false, false], 'an index outside the list');
   assert.equal(chosenBranch(three({ branch: 1.5 })), null);
