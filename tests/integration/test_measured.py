@@ -382,6 +382,57 @@ class Feed(unittest.TestCase):
                      == "stale", 10, "stale without its source")
 
 
+class SeaEstimation(unittest.TestCase):
+    def test_the_sea_is_estimated_and_forks_take_it(self):
+        # A ship in SS6 quartering seas (10x real time); the follower's prior is SS5.
+        with Server("--no-demo") as s:
+            ship = s.create({"id": "ss6", "seed": 15, "telemetry_hz": 10, "time_scale": 10,
+                             "sea": {"sea_state": 6, "encounter_angle_deg": 60}})
+            twin = s.create({"id": "sea-follower", "source": "measured", "feed_from": "ss6",
+                             "telemetry_hz": 10,
+                             "sea": {"sea_state": 5, "encounter_angle_deg": 60}})
+            self.assertEqual(twin["config"]["sea_estimation"],
+                             {"enabled": True, "roll_mode": False})
+            self.assertNotIn("sea_estimation", ship["config"])
+            timeout = 600 if SANITIZED else 120
+            wait_for(lambda: s.json("GET", "/api/v1/twins/sea-follower")[2]["t_s"] > 200,
+                     timeout, "200 s of ship time")
+            view = s.json("GET", "/api/v1/twins/sea-follower")[2]
+            sea = view["estimate"]["sea"]
+            truth = s.json("GET", "/api/v1/twins/ss6")[2]["sea_effective"]
+            print(f"sea: omega0 {sea['omega0_rad_s']:.4f} (prior {sea['prior']['omega0_rad_s']:.4f},"
+                  f" ship {truth['omega0_rad_s']:.4f}), K_w,fin {sea['kw_fin']:.0f} (prior "
+                  f"{sea['prior']['kw_fin']:.0f}, ship {truth['kw_fin']:.0f}), Hs {sea['hs_m']:.2f}"
+                  f" m, T1 {sea['t1_s']:.2f} s, {len(sea['branches'])} branches",
+                  file=sys.stderr)
+            # Nearer the ship's sea than the prior is, in both.
+            for key in ("omega0_rad_s", "kw_fin"):
+                self.assertLess(abs(math.log(sea[key] / truth[key])),
+                                abs(math.log(sea["prior"][key] / truth[key])), key)
+            self.assertGreaterEqual(len(sea["branches"]), 2)  # following seas
+            self.assertEqual(sea["hs_m"], sea["branches"][sea["branch"]]["hs_m"])
+            self.assertEqual(sea["branch_rule"], "nearest_prior_t1")
+            # The fork's sea is the estimate's, as a custom Hs/T1 (the estimate moves on
+            # between the two requests: a few per cent).
+            status, _, body = s.request("POST", "/api/v1/twins/sea-follower/fork", "{}",
+                                        {"Content-Type": "application/json"})
+            self.assertEqual(status, 201, body)
+            fork = json.loads(body)
+            self.assertNotIn("sea_estimation", fork["config"])
+            self.assertAlmostEqual(fork["config"]["sea"]["hs_m"] / sea["hs_m"], 1, delta=0.05)
+            self.assertAlmostEqual(fork["sea_effective"]["omega0_rad_s"] / sea["omega0_rad_s"],
+                                   1, delta=0.05)
+            # The estimated sea is off when asked, and refused on a simulated twin.
+            off = s.create({"id": "no-sea", "source": "measured",
+                            "sea_estimation": {"enabled": False}})
+            self.assertNotIn("sea", off["estimate"])
+            status, _, body = s.request("POST", "/api/v1/twins",
+                                        json.dumps({"sea_estimation": {"enabled": True}}),
+                                        {"Content-Type": "application/json"})
+            self.assertEqual(status, 422, body)
+            self.assertIn("/sea_estimation", body.decode())
+
+
 class Restore(unittest.TestCase):
     def test_a_measured_twin_survives_a_restart(self):
         folder = tempfile.mkdtemp(prefix="shiptwin-measured-")
