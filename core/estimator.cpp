@@ -50,11 +50,13 @@ SeaValues SeaOf(const EstimatorModel& m, const ColumnVector<N>& x) {
 
 // The derivative of the 11 states (EstimatorDerivative) or of the 16 (the parameters are
 // constant between updates; their random walk is process noise).
+// `q` is SeaOf(m, x): the parameters' exponentials, which an RK4 step takes once from its start
+// (w0 and both K_w are constant over the step; the roll-mode scales, when they revert, move by
+// h / roll_revert_s ~ 2e-4 of themselves over it).
 template <int N>
-ColumnVector<N> DerivativeOf(const EstimatorModel& m, const ColumnVector<N>& x,
-                             const Vec2& command) {
+ColumnVector<N> DerivativeOf(const EstimatorModel& m, const ColumnVector<N>& x, const Vec2& command,
+                             const SeaValues& q) {
   ColumnVector<N> dx;
-  const SeaValues q = SeaOf<N>(m, x);
   const Vec2 w(q.kw_rudder * x[kIdxRudZ2], q.kw_fin * x[kIdxFinZ2]);
   const Vec2 actuators(x[kIdxDelta], x[kIdxFin]);
   const Vec5 plant = x.template head<5>();
@@ -82,14 +84,21 @@ ColumnVector<N> DerivativeOf(const EstimatorModel& m, const ColumnVector<N>& x,
   return dx;
 }
 
+template <int N>
+ColumnVector<N> DerivativeOf(const EstimatorModel& m, const ColumnVector<N>& x,
+                             const Vec2& command) {
+  return DerivativeOf<N>(m, x, command, SeaOf<N>(m, x));
+}
+
 // One RK4 step of h, actuators clamped after it (as the twin integrates).
 template <int N>
 ColumnVector<N> Rk4Step(const EstimatorModel& m, const ColumnVector<N>& x, const Vec2& u,
                         double h) {
-  const ColumnVector<N> k1 = DerivativeOf<N>(m, x, u);
-  const ColumnVector<N> k2 = DerivativeOf<N>(m, x + (0.5 * h) * k1, u);
-  const ColumnVector<N> k3 = DerivativeOf<N>(m, x + (0.5 * h) * k2, u);
-  const ColumnVector<N> k4 = DerivativeOf<N>(m, x + h * k3, u);
+  const SeaValues q = SeaOf<N>(m, x);
+  const ColumnVector<N> k1 = DerivativeOf<N>(m, x, u, q);
+  const ColumnVector<N> k2 = DerivativeOf<N>(m, x + (0.5 * h) * k1, u, q);
+  const ColumnVector<N> k3 = DerivativeOf<N>(m, x + (0.5 * h) * k2, u, q);
+  const ColumnVector<N> k4 = DerivativeOf<N>(m, x + h * k3, u, q);
   ColumnVector<N> y = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
   y[kIdxDelta] = std::clamp(y[kIdxDelta], -m.rudder.max, m.rudder.max);
   y[kIdxFin] = std::clamp(y[kIdxFin], -m.fin.max, m.fin.max);
@@ -150,13 +159,16 @@ const EstMatrix& ProcessNoise(const EstimatorModel& m, EstimatorCache& cache, do
   return e.Qd;
 }
 
-// The joint filter's: the same, linearised with the sea parameters rounded to 0.01 (so a
-// slowly moving estimate reuses it), the parameters' random walk beside it.
+// The joint filter's: the same, linearised with the sea parameters rounded to 0.05 (so a
+// slowly moving estimate reuses it: rounded to 0.01 the Van Loan exponential was recomputed so
+// often while the sea converged that it took a third of the update's cost; the estimates of
+// tests/unit/core/sea_estimation_test.cpp agree to 0.1 % either way), the parameters' random
+// walk beside it.
 const JointMatrix& JointProcessNoise(const EstimatorModel& m, EstimatorCache& cache, double dt,
                                      const SeaVector& theta) {
   const EstimatorTuning& t = m.tuning;
   SeaVector rounded;
-  for (int i = 0; i < kSeaParams; ++i) rounded[i] = std::round(theta[i] * 100.0) / 100.0;
+  for (int i = 0; i < kSeaParams; ++i) rounded[i] = std::round(theta[i] * 20.0) / 20.0;
   const double key[EstimatorCache::kJointKeys] = {
       dt,
       m.model->speed_mps(),

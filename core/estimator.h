@@ -151,7 +151,7 @@ struct EstimatorCache {
   Entry entries[3];
   int next = 0;
   // The same for the joint (state + sea) filter, keyed also by the sea parameters rounded to
-  // 0.01 (the process noise is computed with the rounded values).
+  // 0.05 (the process noise is computed with the rounded values).
   static constexpr int kJointKeys = 15;
   struct JointEntry {
     double key[kJointKeys] = {};

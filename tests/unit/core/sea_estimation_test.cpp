@@ -4,6 +4,7 @@
 // that covers the truth; with every prior spread 0 the joint filter is the 11-state one.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 
@@ -74,6 +75,7 @@ struct SeaCase {
 TEST(SeaEstimation, FindsTheShipsSeaFromAWrongPrior) {
   const SeaCase cases[] = {{3, 45}, {3, 90}, {3, 135}, {5, 45}, {5, 90}, {5, 135}};
   uint64_t seed = 500;
+  double us_per_update = 0;
   std::printf("%-8s %8s %8s %6s %6s | %9s %9s %6s %6s\n", "case", "w0", "true", "err%", "z",
               "kw_fin", "true", "err%", "z");
   for (const SeaCase& c : cases) {
@@ -92,8 +94,16 @@ TEST(SeaEstimation, FindsTheShipsSeaFromAWrongPrior) {
     run.duration_s = 300;
     run.predict_each_tick = false;
     run.sensor_seed = seed * 7;
-    run.observe = [&](const Twin&, const EstimatorState& s, const UpdateReport&) { last = s; };
+    int updates = 0;
+    run.observe = [&](const Twin&, const EstimatorState& s, const UpdateReport&) {
+      last = s;
+      ++updates;
+    };
+    const auto start = std::chrono::steady_clock::now();
     RunTracking(truth, m, Channels{}, run);
+    const std::chrono::duration<double, std::micro> took = std::chrono::steady_clock::now() - start;
+    // The truth's 5 ticks per sample are included (about 2 us).
+    us_per_update = std::max(us_per_update, took.count() / std::max(updates, 1));
     const SeaReading sea = ReadSea(m, last);
     const double w0_err = sea.waves.omega0_rad_s / true_waves.omega0_rad_s - 1;
     const double kw_err = sea.waves.kw_fin / true_waves.kw_fin - 1;
@@ -113,6 +123,8 @@ TEST(SeaEstimation, FindsTheShipsSeaFromAWrongPrior) {
     EXPECT_LE(std::abs(w0_z), 3.0) << name;
     EXPECT_LE(std::abs(kw_z), 3.0) << name;
   }
+  std::printf("cost: at most %.1f us per 10 Hz update (16 states, 33 sigma points)\n",
+              us_per_update);
 }
 
 }  // namespace
