@@ -59,6 +59,12 @@ class Readme(unittest.TestCase):
             # The measured twin's batches: 2 JSON items, then 1 NMEA sample, all applied.
             self.assertIn('"accepted":2,"rejected":[]', out)
             self.assertIn('"accepted":1,"rejected":[]', out)
+            # Its estimated sea: Hs, T1 and the number of branches (the default sea is head seas:
+            # one branch).
+            sea = [l.split() for l in out.splitlines() if re.fullmatch(r"[\d.]+ [\d.]+ \d", l)]
+            self.assertEqual(len(sea), 1, out[-2000:])
+            self.assertGreater(float(sea[0][0]), 0)
+            self.assertEqual(sea[0][2], "1")
             # The examples clean up after themselves.
             self.assertEqual(s.request("GET", "/api/v1/twins/my-ship")[0], 404)
             self.assertEqual(s.request("GET", "/api/v1/twins/my-ship-fork")[0], 404)

@@ -82,6 +82,48 @@ class SeaEffective(_Model):
     omega0_rad_s: Optional[float] = None
     wave_rudder_sigma_deg: Optional[float] = None
     wave_fin_sigma_n: Optional[float] = None
+    kw_fin: Optional[float] = None
+    kw_rudder: Optional[float] = None
+    note: Optional[str] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class SeaBranch(_Model):
+    """One wave frequency that meets the ship at the estimated encounter frequency."""
+    omega_wave_rad_s: Optional[float] = None
+    t1_s: Optional[float] = None
+    t1_sd_s: Optional[float] = None
+    hs_m: Optional[float] = None
+    hs_sd_m: Optional[float] = None
+    preset: Optional[int] = None
+    in_calibration: Optional[bool] = None
+    overtaking: Optional[bool] = None
+    beyond_peak: Optional[bool] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class SeaEstimate(_Model):
+    """A measured twin's estimated sea (docs/api.md "Sea estimation"): `hs_m`, `t1_s` are the
+    chosen branch's (`branches[branch]`, by `branch_rule`)."""
+    omega0_rad_s: Optional[float] = None
+    omega0_sd_rad_s: Optional[float] = None
+    kw_fin: Optional[float] = None
+    kw_fin_sd: Optional[float] = None
+    wave_fin_sigma_n: Optional[float] = None
+    kw_rudder: Optional[float] = None
+    kw_rudder_sd: Optional[float] = None
+    rudder_observable: Optional[bool] = None
+    roll_mode: Optional[Dict[str, Any]] = None
+    prior: Optional[Dict[str, Any]] = None
+    hs_m: Optional[float] = None
+    hs_sd_m: Optional[float] = None
+    t1_s: Optional[float] = None
+    t1_sd_s: Optional[float] = None
+    branch: Optional[int] = None
+    branch_rule: Optional[str] = None
+    branches: Optional[List[SeaBranch]] = None
     note: Optional[str] = None
     extra: Dict[str, Any] = field(default_factory=dict, repr=False)
 
@@ -99,6 +141,7 @@ class Estimate(_Model):
     clock_offset_s: Optional[float] = None
     last_item_age_s: Optional[float] = None
     sd: Optional[Dict[str, Any]] = None
+    sea: Optional[SeaEstimate] = None
     extra: Dict[str, Any] = field(default_factory=dict, repr=False)
 
 
@@ -276,6 +319,8 @@ SCHEMAS = {
     Limits: "Limits",
     SeaEffective: "SeaEffective",
     Estimate: "Estimate",
+    SeaEstimate: "SeaEstimate",
+    SeaBranch: "SeaBranch",
     Metrics: "Metrics",
     MetricsBlock: "MetricsBlock",
     ForecastResult: "ForecastResult",
