@@ -1,8 +1,9 @@
 #include "core/twin.h"
-#include "core/sea_inversion.h"
 
 #include <algorithm>
 #include <cmath>
+
+#include "core/sea_inversion.h"
 
 namespace shiptwin::core {
 
