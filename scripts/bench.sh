@@ -9,12 +9,20 @@
 #   scripts/bench.sh measured [ARGS]     bench/measured_bench.py instead (2,000 measured twins fed at
 #                                        10 Hz over their streams; --batch-s 0.5: 5 items per message;
 #                                        builds only shiptwin-server; ~2 min)
+#   scripts/bench.sh experiment [ARGS]   bench/twin_experiment.py instead (issue 15's twin experiment:
+#                                        truth ships fed, corrupted, into measured twins that estimate
+#                                        the sea; builds only shiptwin-server; ~27 min, --quick ~7 min)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 targets=(shiptwin-server shiptwin-sim core_bench shiptwin-loadgen)
 measured=0
+experiment=0
 if [[ ${1:-} == measured ]]; then
   measured=1
+  shift
+  targets=(shiptwin-server)
+elif [[ ${1:-} == experiment ]]; then
+  experiment=1
   shift
   targets=(shiptwin-server)
 fi
@@ -33,7 +41,7 @@ fi
 ulimit -Hn 65536 2>/dev/null || true
 ulimit -n "$(ulimit -Hn)"
 
-if ((!measured)) && ! command -v hey >/dev/null 2>&1; then
+if ((!measured && !experiment)) && ! command -v hey >/dev/null 2>&1; then
   if [[ $(id -u) -eq 0 ]]; then
     apt-get install -y -q hey >/dev/null 2>&1 || { apt-get update -q >/dev/null 2>&1; apt-get install -y -q hey >/dev/null 2>&1; } || true
   elif command -v sudo >/dev/null 2>&1; then
@@ -44,5 +52,8 @@ fi
 echo "bench: build $build, open files $(ulimit -n), load average $(cut -d' ' -f1-3 /proc/loadavg)" >&2
 if ((measured)); then
   exec /usr/bin/python3 bench/measured_bench.py --build "$build" "$@"
+fi
+if ((experiment)); then
+  exec /usr/bin/python3 bench/twin_experiment.py --build "$build" "$@"
 fi
 exec /usr/bin/python3 bench/suite.py --build "$build" "$@"
