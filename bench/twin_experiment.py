@@ -62,6 +62,7 @@ Usage: /usr/bin/python3 bench/twin_experiment.py [--server-bin BIN | --url http:
 import argparse
 import array
 import asyncio
+import base64
 import bisect
 import collections
 import concurrent.futures
@@ -70,6 +71,7 @@ import json
 import math
 import os
 import random
+import socket
 import struct
 import sys
 import time
@@ -151,6 +153,217 @@ class Api:
 
 
 # ------------------------------------------------------------------------------------------------
+# the truth's stream: a minimal RFC 6455 client on a non-blocking socket, read every --pace-s.
+# A message costs python3-websockets (and any asyncio reader) a wake-up of the event loop, and the
+# server writes each twin's frame on its own (the twins tick at their own phases): 60 truths at
+# 50 Hz would be 3,000 wake-ups a second. Read on a timer instead, one recv brings every frame
+# the kernel gathered meanwhile. The measured twins' streams (10 messages a second each, sent on
+# time) keep python3-websockets.
+
+BIN_PROTOCOL = "shiptwin.bin.v1"
+
+
+def ws_frame(payload, opcode):
+    """A client frame: FIN, masked with the all-zero key (XOR with it changes nothing)."""
+    n = len(payload)
+    if n < 126:
+        head = struct.pack("!BB", 0x80 | opcode, 0x80 | n)
+    elif n < 65536:
+        head = struct.pack("!BBH", 0x80 | opcode, 0x80 | 126, n)
+    else:
+        head = struct.pack("!BBQ", 0x80 | opcode, 0x80 | 127, n)
+    return head + b"\0\0\0\0" + bytes(payload)
+
+
+class RawWs:
+    def __init__(self, host, port, path, protocol, timeout=20):
+        """The upgrade (blocking: run it on a thread); the socket is non-blocking afterwards."""
+        sock = socket.create_connection((host, port), timeout=timeout)
+        key = base64.b64encode(os.urandom(16)).decode()
+        sock.sendall((f"GET {path} HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\n"
+                      f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+                      f"Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: {protocol}\r\n"
+                      "\r\n").encode())
+        buf = b""
+        while b"\r\n\r\n" not in buf:
+            chunk = sock.recv(65536)
+            if not chunk or len(buf) > 65536:
+                sock.close()
+                raise ConnectionError(f"{path}: closed during the upgrade")
+            buf += chunk
+        head, rest = buf.split(b"\r\n\r\n", 1)
+        lines = head.decode(errors="replace").split("\r\n")
+        chosen = [ln.split(":", 1)[1].strip() for ln in lines
+                  if ln.lower().startswith("sec-websocket-protocol:")]
+        if not lines[0].startswith("HTTP/1.1 101") or chosen != [protocol]:
+            sock.close()
+            raise ConnectionError(f"{path}: {lines[0]}, subprotocol {chosen}")
+        sock.setblocking(False)
+        self.sock, self.rbuf, self.wbuf = sock, bytearray(rest), bytearray()
+        self.frag_op, self.frag = None, None
+        self.closed = False
+
+    def send(self, payload, opcode=0x1):
+        self.wbuf += ws_frame(payload, opcode)
+        self.flush()
+
+    def flush(self):
+        while self.wbuf:
+            try:
+                k = self.sock.send(self.wbuf)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:
+                self.closed = True
+                return
+            del self.wbuf[:k]
+
+    def poll(self, counts):
+        """Every whole message the socket holds now: [(opcode, payload)]; self.closed once the
+        server closed (or the socket failed)."""
+        while True:
+            try:
+                chunk = self.sock.recv(1 << 20)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                self.closed = True
+                break
+            counts["reads"] += 1
+            if not chunk:
+                self.closed = True
+                break
+            self.rbuf += chunk
+        out, buf, pos, end = [], self.rbuf, 0, len(self.rbuf)
+        while end - pos >= 2:
+            b0, b1 = buf[pos], buf[pos + 1]
+            n, h = b1 & 0x7F, 2
+            if n == 126:
+                if end - pos < 4:
+                    break
+                n, h = int.from_bytes(buf[pos + 2:pos + 4], "big"), 4
+            elif n == 127:
+                if end - pos < 10:
+                    break
+                n, h = int.from_bytes(buf[pos + 2:pos + 10], "big"), 10
+            if end - pos < h + n:
+                break
+            payload = bytes(buf[pos + h:pos + h + n])
+            pos += h + n
+            op, fin = b0 & 0x0F, b0 & 0x80
+            if op == 0x8:
+                self.closed = True
+                break
+            if op == 0x9:
+                self.send(payload[:125], 0xA)
+            elif op == 0x0 and self.frag is not None:
+                self.frag += payload
+                if fin:
+                    out.append((self.frag_op, bytes(self.frag)))
+                    self.frag = None
+            elif op in (0x1, 0x2):
+                if fin:
+                    out.append((op, payload))
+                else:
+                    self.frag_op, self.frag = op, bytearray(payload)
+        del buf[:pos]
+        self.flush()
+        return out
+
+    def close(self):
+        try:
+            self.sock.send(ws_frame(struct.pack("!H", 1000), 0x8))
+        except OSError:
+            pass
+        self.sock.close()
+        self.closed = True
+
+
+class TruthFeed:
+    """Every truth's telemetry on one fleet stream (GET /api/v1/stream?hz=50, shiptwin.bin.v1),
+    read every pace_s (RawWs). A trial is followed (`subscribe`) once its truth exists; frames go
+    to it by the id they carry. After a drop the stream is opened again (at most 5 times) and
+    each truth resumed from its last seq (frames seen twice are skipped by seq)."""
+
+    def __init__(self, host, port, pace_s):
+        self.host, self.port, self.pace_s = host, port, pace_s
+        self.trials = {}
+        self.ws = None
+        self.ready = asyncio.Event()
+        self.stopped = False
+        self.counts = {"frames": 0, "reads": 0, "reconnects": 0, "unknown_twin_frames": 0}
+        self.errors = []
+
+    def error(self, text):
+        if len(self.errors) < 10:
+            self.errors.append(text[:300])
+            log("truth feed: " + text[:300])
+
+    def send(self, obj):
+        if self.ws is not None:
+            self.ws.send(json.dumps(obj).encode())
+
+    async def follow(self, trial):
+        self.trials[trial.tid] = trial
+        await asyncio.wait_for(self.ready.wait(), 60)
+        self.send({"op": "subscribe", "twins": [trial.tid]})
+
+    def unfollow(self, trial):
+        if self.trials.pop(trial.tid, None) is not None:
+            self.send({"op": "unsubscribe", "twins": [trial.tid]})
+
+    async def run(self):
+        loop = asyncio.get_running_loop()
+        for attempt in range(6):
+            try:
+                ws = await loop.run_in_executor(None, RawWs, self.host, self.port,
+                                                f"/api/v1/stream?hz={TELEMETRY_HZ}", BIN_PROTOCOL)
+            except OSError as e:
+                self.counts["reconnects"] += 1
+                self.error(f"{e!r}")
+                await asyncio.sleep(1.0)
+                continue
+            self.ws = ws
+            for tid, tr in list(self.trials.items()):  # after a drop
+                self.send({"op": "subscribe", "twins": [tid]})
+                if tr.last_seq is not None:
+                    self.send({"op": "resume", "since_seq": tr.last_seq, "twin": tid})
+                await asyncio.sleep(0.12)  # within the stream's 20 client messages a second
+            self.ready.set()
+            while not ws.closed and not self.stopped:
+                await asyncio.sleep(self.pace_s)
+                for op, payload in ws.poll(self.counts):
+                    if op == 0x2:
+                        if payload[0] != 0x53 or payload[1] != 1 or payload[2] != 1:
+                            continue
+                        self.counts["frames"] += 1
+                        tr = self.trials.get(payload[7:7 + payload[6]].decode())
+                        if tr is None:
+                            self.counts["unknown_twin_frames"] += 1
+                        else:
+                            tr.on_binary(payload)
+                    elif op == 0x1 and (b'"type":"gap"' in payload or
+                                        b'"type":"error"' in payload):
+                        self.error(payload[:300].decode(errors="replace"))
+            self.ready.clear()
+            self.ws = None
+            if self.stopped:
+                ws.close()
+                return
+            ws.close()
+            self.counts["reconnects"] += 1
+            self.error("the server closed the fleet stream")
+            await asyncio.sleep(1.0)
+        self.error("gave up")
+        for tr in list(self.trials.values()):
+            tr.error("truth feed: gave up")
+            tr.done.set()
+
+    def stop(self):
+        self.stopped = True
+
+
+# ------------------------------------------------------------------------------------------------
 # a trial
 
 
@@ -206,8 +419,7 @@ class Trial:
         self.change_at = args.estimate_at + args.horizon
         self.end_at = None
         self.counts = {"samples": 0, "dropped": 0, "sent": 0, "accepted": 0, "rejected": 0,
-                       "messages": 0, "acks": 0, "errors": 0, "truth_frames": 0, "gap_samples": 0,
-                       "truth_reconnects": 0}
+                       "messages": 0, "acks": 0, "errors": 0, "truth_frames": 0, "gap_samples": 0}
         self.rejected_reasons = {}
         self.first_errors = []
         self.result = {"kind": "nominal" if kind == "n" else "mismatch", "case": f"SS{ss}/{angle}",
@@ -253,7 +465,7 @@ class Trial:
                 self.counts["dropped"] += 1
                 continue
             near = min(self.recent, key=lambda g: abs(g[2] - tau))
-            if abs(near[2] - tau) > 0.1:  # frames missing (a stream gap): no sample
+            if abs(near[2] - tau) > 1.5 / TELEMETRY_HZ:  # frames missing: no sample
                 self.counts["dropped"] += 1
                 self.counts["gap_samples"] += 1
                 continue
@@ -311,43 +523,14 @@ class Trial:
             elif '"type":"error"' in msg:
                 self.error("measured stream: " + msg[:300])
 
-    async def truth_reader(self, url):
-        """The truth's frames (50 Hz), resumed after a drop (at most 5 times) by since_seq."""
-        for attempt in range(6):
-            q = f"?hz={TELEMETRY_HZ}" + (f"&since_seq={self.last_seq}"
-                                         if self.last_seq is not None else "")
-            try:
-                async with websockets.connect(url + q, max_size=2 ** 22, ping_interval=None,
-                                              open_timeout=20, close_timeout=2,
-                                              subprotocols=["shiptwin.bin.v1"]) as ws:
-                    if ws.subprotocol != "shiptwin.bin.v1":
-                        raise RuntimeError("the server did not select shiptwin.bin.v1")
-                    async for msg in ws:
-                        if not isinstance(msg, bytes):
-                            if '"type":"gap"' in msg:
-                                self.error("truth stream: " + msg[:200])
-                            continue
-                        if msg[0] != 0x53 or msg[1] != 1 or msg[2] != 1:
-                            continue
-                        f = BIN_VALUES.unpack_from(msg, (7 + msg[6] + 7) // 8 * 8)
-                        if self.last_seq is not None and f[0] <= self.last_seq:
-                            continue
-                        self.last_seq = f[0]
-                        self.on_truth_frame(f)
-                        self.milestones(f[2])
-                        if self.done.is_set():
-                            return
-            except (OSError, RuntimeError, websockets.exceptions.WebSocketException) as e:
-                if self.done.is_set():
-                    return
-                self.counts["truth_reconnects"] += 1
-                self.error(f"truth stream: {e!r}")
-                await asyncio.sleep(1.0)
-                continue
-            if self.done.is_set():
-                return
-        self.error("truth stream: gave up")
-        self.done.set()
+    def on_binary(self, payload):
+        """A shiptwin.bin.v1 telemetry frame of the truth (from the TruthFeed)."""
+        f = BIN_VALUES.unpack_from(payload, (7 + payload[6] + 7) // 8 * 8)
+        if self.last_seq is not None and f[0] <= self.last_seq:
+            return  # a frame again after a resume
+        self.last_seq = f[0]
+        self.on_truth_frame(f)
+        self.milestones(f[2])
 
     # ----------------------------------------------------------------------------- the milestones
 
@@ -493,8 +676,8 @@ class Trial:
             body["sea_estimation"] = {"enabled": True, "roll_mode": False}
         return body
 
-    async def run(self, api, ws_base, start_delay):
-        self.api = api
+    async def run(self, api, ws_base, feed, start_delay):
+        self.api, self.feed = api, feed
         await asyncio.sleep(start_delay)
         for tid in (self.mid, self.tid):  # a --url server may hold a previous run's
             await api.call("DELETE", f"/api/v1/twins/{tid}")
@@ -506,8 +689,7 @@ class Trial:
         self.created = time.monotonic()
         reader = asyncio.ensure_future(self.measured_reader(mws))
         sender = asyncio.ensure_future(self.sender(mws))
-        truth = asyncio.ensure_future(
-            self.truth_reader(f"{ws_base}/api/v1/twins/{self.tid}/stream"))
+        await self.feed.follow(self)
         limit = (self.args.estimate_at + 2 * self.args.horizon + 4 * self.args.forecast_wait_s
                  + 300)
         try:
@@ -520,12 +702,12 @@ class Trial:
                 await asyncio.wait_for(task, 180)
             except Exception as e:  # noqa: BLE001
                 self.error(f"milestone: {e!r}")
+        self.feed.unfollow(self)
         self.send_event.set()
-        for task in (sender, truth):
-            try:
-                await asyncio.wait_for(task, 10)
-            except (asyncio.TimeoutError, Exception):  # noqa: BLE001
-                task.cancel()
+        try:
+            await asyncio.wait_for(sender, 10)
+        except (asyncio.TimeoutError, Exception):  # noqa: BLE001
+            sender.cancel()
         await mws.close()
         reader.cancel()
         try:  # where the truth's sea ended (after the course change: chi turned by the turn)
@@ -786,10 +968,18 @@ async def run_all(args, host, port):
     trials = make_trials(args)
     log(f"{len(trials)} trials, started {args.stagger_s:g} s apart")
     t0 = time.monotonic()
+    feed = TruthFeed(host, port, args.pace_s)
+    feed_task = asyncio.ensure_future(feed.run())
     progress = asyncio.ensure_future(report_progress(trials, t0))
-    results = await asyncio.gather(*(tr.run(api, ws_base, i * args.stagger_s)
+    results = await asyncio.gather(*(tr.run(api, ws_base, feed, i * args.stagger_s)
                                      for i, tr in enumerate(trials)), return_exceptions=True)
     progress.cancel()
+    feed.stop()
+    try:
+        await asyncio.wait_for(feed_task, 5)
+    except (asyncio.TimeoutError, Exception):  # noqa: BLE001
+        feed_task.cancel()
+    log(f"truth feed: {feed.counts}")
     out = []
     for tr, r in zip(trials, results):
         if isinstance(r, BaseException):
@@ -800,7 +990,7 @@ async def run_all(args, host, port):
         else:
             out.append(r)
     api.pool.shutdown(wait=False)
-    return out, time.monotonic() - t0, trials
+    return out, time.monotonic() - t0, trials, feed
 
 
 async def report_progress(trials, t0):
@@ -836,6 +1026,8 @@ def main():
     ap.add_argument("--jitter-s", type=float, default=0.01)
     ap.add_argument("--dropout", type=float, default=0.02)
     ap.add_argument("--latency-s", type=float, default=0.1)
+    ap.add_argument("--pace-s", type=float, default=0.02,
+                    help="the truths' fleet stream is read this often")
     ap.add_argument("--stagger-s", type=float, default=1.5, help="between trial starts")
     ap.add_argument("--forecast-wait-s", type=float, default=120.0,
                     help="how long a forecast is asked again after 429s")
@@ -873,7 +1065,7 @@ def main():
                                  *args.server_arg])
         host, port = "127.0.0.1", server.port
     try:
-        results, wall, trials = asyncio.run(run_all(args, host, port))
+        results, wall, trials, feed = asyncio.run(run_all(args, host, port))
     finally:
         if server is not None:
             server.stop()
@@ -888,6 +1080,7 @@ def main():
             "rejected_reasons": dict(sum((collections.Counter(tr.rejected_reasons)
                                           for tr in trials), collections.Counter())),
             "client_cpu_s": round(time.process_time(), 1),
+            "truth_feed": {**feed.counts, "errors": feed.errors},
             "args": vars(args)}
     print_tables(args, meta, summary, results)
     print(f"client CPU {meta['client_cpu_s']} s over {wall:.0f} s of wall time")
