@@ -14,7 +14,8 @@ do not all arrive at once:
   measured  a measured twin (`source: measured`) whose configured sea, the estimate's PRIOR, is
             the neighbouring preset (SS3 -> SS4, SS5 -> SS4, SS6 -> SS5; same angle and speed),
             its `sensors` sigmas the white noise below; sea estimation is on by the contract's
-            default (`--no-roll-mode` sends `sea_estimation.roll_mode: false`).
+            default (`--roll-mode on|off` sends `sea_estimation.roll_mode`; the twin's effective
+            `sea_estimation` is recorded with each estimate).
 
 The script reads the truth's telemetry over its WebSocket stream (50 Hz, binary frames of
 shiptwin.bin.v1: the cheapest to decode) and makes the ship's sensors of it: a 10 Hz sample
@@ -672,8 +673,8 @@ class Trial:
                         "encounter_mode": "fixed"},
                 "controller": {"mode": "vsc"},
                 "sensors": {SENSOR_NAME[c]: SIGMA[c] for c in self.channels}}
-        if a.no_roll_mode:
-            body["sea_estimation"] = {"enabled": True, "roll_mode": False}
+        if a.roll_mode != "default":
+            body["sea_estimation"] = {"enabled": True, "roll_mode": a.roll_mode == "on"}
         return body
 
     async def run(self, api, ws_base, feed, start_delay):
@@ -726,7 +727,8 @@ def score_estimate(mv, tv, truth_t):
     """The measured twin's estimate.sea against the truth's sea_effective."""
     truth = tv["sea_effective"]
     est = (mv.get("estimate") or {}).get("sea")
-    out = {"truth_t_s": truth_t, "truth": {"omega0_rad_s": truth.get("omega0_rad_s"),
+    out = {"truth_t_s": truth_t, "sea_estimation": mv["config"].get("sea_estimation"),
+           "truth": {"omega0_rad_s": truth.get("omega0_rad_s"),
                                            "kw_fin": kw_fin_of(truth),
                                            "kw_fin_from_view": truth.get("kw_fin") is not None,
                                            "hs_m": truth.get("hs_m"), "t1_s": truth.get("t1_s")},
@@ -1014,8 +1016,8 @@ def main():
                     "at SS5 90 deg ... and 120 s phases (a smoke run, ~7 min)")
     ap.add_argument("--mismatch-all", action="store_true", help="the mismatch set in every case")
     ap.add_argument("--no-mismatch", action="store_true")
-    ap.add_argument("--no-roll-mode", action="store_true",
-                    help="sea_estimation.roll_mode false on the measured twins")
+    ap.add_argument("--roll-mode", choices=["default", "on", "off"], default="default",
+                    help="sea_estimation.roll_mode of the measured twins (default: the server's)")
     ap.add_argument("--speed", type=float, default=7.0)
     ap.add_argument("--estimate-at", type=float, help="truth seconds (300; quick 120)")
     ap.add_argument("--horizon", type=float, help="forecast seconds (600; quick 120)")
