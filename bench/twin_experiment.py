@@ -13,12 +13,12 @@ do not all arrive at once:
             a `vessel.scale` of roll damping, restoring and inertia at 0.8 / 1.2;
   measured  a measured twin (`source: measured`) whose configured sea, the estimate's PRIOR, is
             the neighbouring preset (SS3 -> SS4, SS5 -> SS4, SS6 -> SS5; same angle and speed),
-            its `sensors` sigmas the white noise below; sea estimation is on by the contract's
-            default (`--roll-mode on|off` sends `sea_estimation.roll_mode`; the twin's effective
+            its `sensors` sigmas the white noise below; sea estimation on by the server's default
+            (`--roll-mode on|off` sends `sea_estimation.roll_mode`; the twin's effective
             `sea_estimation` is recorded with each estimate).
 
-The script reads the truth's telemetry over its WebSocket stream (50 Hz, binary frames of
-shiptwin.bin.v1: the cheapest to decode) and makes the ship's sensors of it: a 10 Hz sample
+The script reads every truth's telemetry over one fleet stream (50 Hz, binary frames of
+shiptwin.bin.v1, read on a timer: TruthFeed) and makes the ship's sensors of it: a 10 Hz sample
 clock whose instants are jittered by ±--jitter-s (uniform), each sample the truth frame nearest
 to its instant (at 50 Hz and ±10 ms that is the nominal frame: the jitter acts as a stamp error
 of up to 10 ms) stamped with its jittered instant; white noise of the sensors' sigmas; a
@@ -54,8 +54,9 @@ calibration (in the p10-p90 band 65-95 % of >= 30 trials, MAE <= 12 %), course c
 ensemble's MAE below persistence's), mismatch (worst |error| per pattern <= 15 % / 25 %), each
 with PASS or FAIL. Exit status 0 when the run completed (whatever the targets say), 1 when not.
 
-The client is one process, asyncio and python3-websockets (Debian), the REST calls on a pool of
-threads (http.client); everything on 127.0.0.1 or --url, every wait bounded, the twins deleted
+The client is one process: asyncio, python3-websockets (Debian) for the measured twins' streams,
+a minimal RFC 6455 reader for the truths' fleet stream, the REST calls on a pool of threads
+(http.client); about 10 % of a core for the 60 trials of the full run; everything on 127.0.0.1 or --url, every wait bounded, the twins deleted
 and the server stopped at the end.
 Usage: /usr/bin/python3 bench/twin_experiment.py [--server-bin BIN | --url http://HOST:PORT]
        [--seeds 4] [--seed 1] [--quick] [--json out.json] [--server-arg=--flag ...]
