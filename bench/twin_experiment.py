@@ -56,8 +56,8 @@ with PASS or FAIL. Exit status 0 when the run completed (whatever the targets sa
 
 The client is one process: asyncio, python3-websockets (Debian) for the measured twins' streams,
 a minimal RFC 6455 reader for the truths' fleet stream, the REST calls on a pool of threads
-(http.client); about 10 % of a core for the 60 trials of the full run; everything on 127.0.0.1 or --url, every wait bounded, the twins deleted
-and the server stopped at the end.
+(http.client); about 10 % of a core for the 60 trials of the full run. Everything on
+127.0.0.1 or --url, every wait bounded, the twins deleted and the server stopped at the end.
 Usage: /usr/bin/python3 bench/twin_experiment.py [--server-bin BIN | --url http://HOST:PORT]
        [--seeds 4] [--seed 1] [--quick] [--json out.json] [--server-arg=--flag ...]
 """
