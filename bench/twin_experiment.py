@@ -788,6 +788,18 @@ def summarise(args, results):
                          "pass": (len(got) == len(rs) and
                                   all(abs(e["error_pct"]) <= limit for e in got))}
         row["pass"] = row["omega0_rad_s"]["pass"] and row["kw_fin"]["pass"]
+        # the sea in the user's terms (the chosen branch's Hs and T1; no target): error in %
+        for name in ("hs_m", "t1_s"):
+            got = []
+            for r in rs:
+                e = r.get("estimate") or {}
+                v, t = (e.get("sea") or {}).get(name), (e.get("truth") or {}).get(name)
+                got.append(None if v is None or not t else 100.0 * (v - t) / t)
+            row[name] = {"errors_pct": got}
+        row["branches"] = [len(((r.get("estimate") or {}).get("sea") or {}).get("branches")
+                               or ()) for r in rs]
+        row["rudder_observable"] = [((r.get("estimate") or {}).get("sea") or {}).get(
+            "rudder_observable") for r in rs]
         cases.append(row)
     summary["cases"] = cases
     summary["targets"]["estimate_every_case"] = bool(cases) and all(c["pass"] for c in cases)
@@ -893,6 +905,17 @@ def print_tables(args, meta, summary, results):
         p(f"  {c['case']:9} {c['prior']:5} {o[0]} {o[1]} {k[0]} {k[1]} "
           f"{verdict(c['omega0_rad_s']['pass'])}/{verdict(c['kw_fin']['pass'])}")
     p(f"  every case: {verdict(summary['targets']['estimate_every_case'])}")
+    p("\nthe sea in the user's terms (the chosen branch's Hs and T1 against the truth's preset; "
+      "no target)")
+    p(f"  {'case':9} {'Hs err % per trial':32} {'T1 err % per trial':32} branches  "
+      "rudder observable")
+    for c in summary["cases"]:
+        if "hs_m" not in c:
+            continue
+        p(f"  {c['case']:9} {' '.join(fmt(x) for x in c['hs_m']['errors_pct']):32} "
+          f"{' '.join(fmt(x) for x in c['t1_s']['errors_pct']):32} "
+          f"{' '.join(str(b) for b in c['branches']):9} "
+          f"{' '.join('-' if o is None else 'yes' if o else 'no' for o in c['rudder_observable'])}")
     cv = summary["coverage"]
     level = 100 * math.erf(cv["z"] / math.sqrt(2))
     p(f"\ncoverage (the reported sd; PASS on |z| <= {cv['z']:g}, the ~{level:.0f} % interval;"
@@ -1014,7 +1037,7 @@ def main():
     ap.add_argument("--seed", type=int, default=1, help="every draw derives from it")
     ap.add_argument("--seeds", type=int, default=4, help="trials per nominal case")
     ap.add_argument("--quick", action="store_true", help="1 seed, 3 cases, 3 mismatch patterns "
-                    "at SS5 90 deg ... and 120 s phases (a smoke run, ~7 min)")
+                    "at SS5 90 deg, 120 s phases (a smoke run, ~6 min)")
     ap.add_argument("--mismatch-all", action="store_true", help="the mismatch set in every case")
     ap.add_argument("--no-mismatch", action="store_true")
     ap.add_argument("--roll-mode", choices=["default", "on", "off"], default="default",
@@ -1044,7 +1067,23 @@ def main():
     ap.add_argument("--band-hi", type=float, default=95.0)
     ap.add_argument("--mae-pct", type=float, default=12.0)
     ap.add_argument("--json")
+    ap.add_argument("--tables-from", metavar="JSON", help="print the tables of a saved run "
+                    "(its --json) again, with this version's summary, and run nothing")
     args = ap.parse_args()
+    if args.tables_from:
+        with open(args.tables_from) as f:
+            saved = json.load(f)
+        for k, v in saved["meta"]["args"].items():
+            if k not in ("tables_from", "json"):
+                setattr(args, k, v)
+        summary = summarise(args, saved["trials"])
+        print_tables(args, saved["meta"], summary, saved["trials"])
+        print(f"client CPU {saved['meta']['client_cpu_s']} s over {saved['meta']['wall_s']:.0f} "
+              "s of wall time")
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump({**saved, "summary": summary}, f, indent=1)
+        return 0
     if args.estimate_at is None:
         args.estimate_at = 120.0 if args.quick else 300.0
     if args.horizon is None:

@@ -11,7 +11,7 @@
 #                                        builds only shiptwin-server; ~2 min)
 #   scripts/bench.sh experiment [ARGS]   bench/twin_experiment.py instead (issue 15's twin experiment:
 #                                        truth ships fed, corrupted, into measured twins that estimate
-#                                        the sea; builds only shiptwin-server; ~27 min, --quick ~7 min)
+#                                        the sea; builds only shiptwin-server; ~27 min, --quick ~6 min)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 targets=(shiptwin-server shiptwin-sim core_bench shiptwin-loadgen)
