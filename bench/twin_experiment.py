@@ -402,6 +402,7 @@ class Trial:
                                                  "scale d%.1f k%.1f i%.1f" % scale)
         self.tid, self.mid = f"x{args.seed % 10000}-{tag}-t", f"x{args.seed % 10000}-{tag}-m"
         self.rng = random.Random(f"twin-experiment:{args.seed}:{tag}")
+        self.retry_rng = random.Random(f"twin-experiment-retry:{args.seed}:{tag}")
         self.truth_seed = self.rng.getrandbits(53)
         self.meas_seed = self.rng.getrandbits(53)
         self.channels = [c for c in ("phi_deg", "p_deg_s", "r_deg_s", "psi_deg", "delta_deg",
@@ -589,8 +590,12 @@ class Trial:
             self.stage = "final-wait"
             return
         pers, span = rms_between(self.t, self.phi, t_change - a.horizon, t_change)
-        mv = await api.json("GET", f"/api/v1/twins/{self.mid}")
-        m_setpoint = mv["config"]["heading"]["setpoint_deg"] + a.turn_deg
+        try:
+            mv = await api.json("GET", f"/api/v1/twins/{self.mid}")
+            m_setpoint = mv["config"]["heading"]["setpoint_deg"] + a.turn_deg
+        except (OSError, RuntimeError) as e:
+            self.error(f"course change, the measured twin: {e!r}")
+            m_setpoint = setpoint
         f = await self.forecast({"horizon_s": a.horizon, "ensemble": a.ensemble,
                                  "changes": {"heading": {"setpoint_deg": m_setpoint},
                                              "sea": {"encounter_mode": "follows_heading"}}})
@@ -611,19 +616,27 @@ class Trial:
         while True:
             tries += 1
             w0 = time.monotonic()
-            status, doc, retry = await self.api.call("POST", f"/api/v1/twins/{self.mid}/forecast",
-                                                     body, timeout=120)
+            try:
+                status, doc, retry = await self.api.call(
+                    "POST", f"/api/v1/twins/{self.mid}/forecast", body, timeout=120)
+            except OSError as e:
+                self.error(f"forecast {json.dumps(body)}: {e!r}")
+                return None
             if status == 200:
                 break
             if status in (429, 503) and time.monotonic() < deadline:
-                await asyncio.sleep(float(retry or 1.0) * (0.5 + self.rng.random()))
+                # its own generator: the corruption's draws do not depend on the server's load
+                await asyncio.sleep(float(retry or 1.0) * (0.5 + self.retry_rng.random()))
                 continue
             self.error(f"forecast {json.dumps(body)}: {status} {json.dumps(doc)[:300]}")
             return None
         origin = self.origin_s
         if origin is None:
-            view = await self.api.json("GET", f"/api/v1/twins/{self.mid}")
-            origin = self.origin_s = (view.get("estimate") or {}).get("origin_s")
+            try:
+                view = await self.api.json("GET", f"/api/v1/twins/{self.mid}")
+                origin = self.origin_s = (view.get("estimate") or {}).get("origin_s")
+            except (OSError, RuntimeError) as e:
+                self.error(f"the measured twin's origin_s: {e!r}")
         ens = (doc.get("ensemble") or {}).get("metrics", {}).get("rms_roll_deg")
         return {"request": body, "from_t_s": doc.get("from_t_s"),
                 "truth_from_t_s": doc.get("from_t_s", 0.0) + (origin or 0.0),
