@@ -69,9 +69,12 @@ struct SeaTuning {
   double prior_sd_ln_kw_rudder = 0.7;
   double prior_sd_roll_restoring = 0;
   double prior_sd_roll_damping = 0;
-  // Random-walk densities [1/s]: 1e-6 lets a parameter drift by about 2.5 % in 10 minutes.
-  double q_ln_omega0 = 1e-6;
-  double q_ln_kw = 1e-6;
+  // Random-walk densities [1/s]: 1e-5 lets a parameter drift by about 8 % in 10 minutes. With
+  // 1e-6 the twin experiment (docs/estimator.md) found the reported spreads too small by 1.6x
+  // (RMS of error / sd over 36 trials), the sensors' biases and time-stamp errors being what
+  // the model leaves out; 1e-5 costs nothing in accuracy in sea_estimation_test.
+  double q_ln_omega0 = 1e-5;
+  double q_ln_kw = 1e-5;
   double q_roll = 1e-7;
   // > 0: the roll-mode scales are instead mean-reverting (time constant [s], stationary spread
   // their prior's), so the information that pins them to the nominal model does not fade.
