@@ -113,7 +113,10 @@ std::string_view RouteOf(std::string_view top) {
 // plant (vessel.scale). Rows at or below these pointers carry the source's name.
 std::string_view SourceOnly(std::string_view pointer) {
   static constexpr std::pair<std::string_view, std::string_view> kOnly[] = {
-      {"/sensors", "measured"}, {"/feed_from", "measured"}, {"/vessel", "simulated"}};
+      {"/sensors", "measured"},
+      {"/feed_from", "measured"},
+      {"/sea_estimation", "measured"},
+      {"/vessel", "simulated"}};
   for (const auto& [top, source] : kOnly) {
     if (pointer == top || (pointer.starts_with(top) && pointer.substr(top.size()).starts_with("/")))
       return source;
@@ -192,6 +195,10 @@ struct TableBuilder {
       row.min = 1;
       row.max = 36;
       if (!member.empty()) row.default_json = Keep(json(member).dump());
+    } else if constexpr (std::is_same_v<T, bool>) {
+      leaf.kind = LeafKind::kBool;
+      row.type = kBool;
+      row.default_json = Keep(member ? "true" : "false");
     } else if constexpr (std::is_same_v<T, int>) {
       leaf.kind = LeafKind::kInteger;
       row.type = kInt;
@@ -369,6 +376,8 @@ json ConfigLeaf::Get(const core::TwinConfig& config) const {
       return load(int{});
     case LeafKind::kUnsigned:
       return load(uint64_t{});
+    case LeafKind::kBool:
+      return load(bool{});
     case LeafKind::kEnum:
       return row
           ->enum_values[std::min(static_cast<size_t>(load(int{})), row->enum_values.size() - 1)];
@@ -396,6 +405,8 @@ void ConfigLeaf::Set(core::TwinConfig& config, const json& value) const {
     case LeafKind::kUnsigned:  // validated: an integer in range, possibly written as 3.0
       return store(value.is_number_float() ? static_cast<uint64_t>(value.get<double>())
                                            : value.get<uint64_t>());
+    case LeafKind::kBool:
+      return store(value.get<bool>());
     case LeafKind::kEnum: {
       const std::string& name = value.get_ref<const std::string&>();
       const auto& names = row->enum_values;
