@@ -19,6 +19,7 @@ import json
 import math
 import os
 import re
+import struct
 import subprocess
 import sys
 import threading
@@ -28,6 +29,20 @@ CLK_TCK = os.sysconf("SC_CLK_TCK")
 
 def log(msg):
     print(msg, file=sys.stderr, flush=True)
+
+
+
+def ws_frame(payload, opcode=0x1):
+    """A client WebSocket frame (RFC 6455 §5.2): FIN, `opcode`, masked with the all-zero key, so
+    the payload goes out unchanged. For the raw-socket clients that keep their CPU low."""
+    n = len(payload)
+    if n < 126:
+        head = struct.pack("!BB", 0x80 | opcode, 0x80 | n)
+    elif n < 65536:
+        head = struct.pack("!BBH", 0x80 | opcode, 0x80 | 126, n)
+    else:
+        head = struct.pack("!BBQ", 0x80 | opcode, 0x80 | 127, n)
+    return head + b"\0\0\0\0" + bytes(payload)
 
 
 def loadavg():

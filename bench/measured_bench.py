@@ -60,7 +60,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import benchlib  # noqa: E402
 from benchlib import (Server, by_label, fraction_at_most, histogram_quantile,  # noqa: E402
-                      histogram_window, loadavg, log, total)
+                      histogram_window, loadavg, log, total, ws_frame)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # Sensor noise of the target case (roll, heading, yaw rate), in the wire's units.
@@ -161,16 +161,6 @@ class Feed:
                 '"fin_force_n":%.1f}' % (1000.0 + r[0] - t0, r[1] + self.noise[0][j], psi,
                                          r[3] + self.noise[2][j], r[4], r[5]))
 
-
-def ws_frame(payload, opcode=0x1):
-    n = len(payload)
-    if n < 126:
-        head = struct.pack("!BB", 0x80 | opcode, 0x80 | n)
-    elif n < 65536:
-        head = struct.pack("!BBH", 0x80 | opcode, 0x80 | 126, n)
-    else:
-        head = struct.pack("!BBQ", 0x80 | opcode, 0x80 | 127, n)
-    return head + b"\0\0\0\0" + payload  # the all-zero masking key: the payload is unchanged
 
 
 def ws_connect(port, path, timeout=20):

@@ -82,7 +82,7 @@ import urllib.parse
 import websockets
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from benchlib import Server, loadavg, log  # noqa: E402
+from benchlib import Server, loadavg, log, ws_frame  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -164,17 +164,6 @@ class Api:
 
 BIN_PROTOCOL = "shiptwin.bin.v1"
 
-
-def ws_frame(payload, opcode):
-    """A client frame: FIN, masked with the all-zero key (XOR with it changes nothing)."""
-    n = len(payload)
-    if n < 126:
-        head = struct.pack("!BB", 0x80 | opcode, 0x80 | n)
-    elif n < 65536:
-        head = struct.pack("!BBH", 0x80 | opcode, 0x80 | 126, n)
-    else:
-        head = struct.pack("!BBQ", 0x80 | opcode, 0x80 | 127, n)
-    return head + b"\0\0\0\0" + bytes(payload)
 
 
 class RawWs:
