@@ -587,12 +587,9 @@ TEST(Requests, EnsembleStatisticsAgainstADirectComputation) {
   }
 }
 
-// A measured twin's members start from draws of its posterior: member 0 from the estimate's
-// mean (the plain forecast of today), the others from distinct states whose sample covariance
-// over N = 100 matches P: each variance within [0.5, 1.6] of P's (a sample variance of 99
-// degrees of freedom is within [0.56, 1.52] of the truth with probability 0.998) and each
-// correlation within 0.35 of P's (its standard error is at most 0.1).
-TEST(Requests, MeasuredEnsembleStartsSampleThePosterior) {
+// A measured twin (seed 9) after n samples at 10 Hz of a ship with its VSC on in SS5 beam seas
+// (EnsembleConfig(5) at 90 deg, sensor noise seed 8); every sample must be applied.
+core::Twin FollowBeamSeaShip(int n) {
   core::TwinConfig truth = EnsembleConfig(5);
   truth.sea.encounter_angle_rad = 90 * core::kDegToRad;
   core::TwinConfig cfg = truth;
@@ -600,7 +597,19 @@ TEST(Requests, MeasuredEnsembleStartsSampleThePosterior) {
   cfg.seed = 9;
   core::Twin live(cfg);
   core::testing::ShipFeed feed(truth, 10, 8);
-  for (int i = 0; i < 300; ++i) ASSERT_TRUE(live.Measure(feed.Next()).applied);
+  int applied = 0;
+  for (int i = 0; i < n; ++i) applied += live.Measure(feed.Next()).applied ? 1 : 0;
+  EXPECT_EQ(applied, n);
+  return live;
+}
+
+// A measured twin's members start from draws of its posterior: member 0 from the estimate's
+// mean (the plain forecast of today), the others from distinct states whose sample covariance
+// over N = 100 matches P: each variance within [0.5, 1.6] of P's (a sample variance of 99
+// degrees of freedom is within [0.56, 1.52] of the truth with probability 0.998) and each
+// correlation within 0.35 of P's (its standard error is at most 0.1).
+TEST(Requests, MeasuredEnsembleStartsSampleThePosterior) {
+  const core::Twin live = FollowBeamSeaShip(300);
   const core::EstVector mean = live.state().x.head<core::kEstStates>();
   const core::EstMatrix& p = live.state().estimator.P;
   const core::EstimatorModel limits = live.estimator_model();
@@ -658,14 +667,7 @@ TEST(Requests, MeasuredEnsembleStartsSampleThePosterior) {
 // within [0.75, 1.3] of the reported one: a sample sd of 99 degrees of freedom is within
 // [0.83, 1.17] with probability 0.99), around the mean's sea, which member 0 has.
 TEST(Requests, MeasuredEnsembleDrawsTheSea) {
-  core::TwinConfig truth = EnsembleConfig(5);
-  truth.sea.encounter_angle_rad = 90 * core::kDegToRad;
-  core::TwinConfig cfg = truth;
-  cfg.source = core::TwinSource::kMeasured;
-  cfg.seed = 9;
-  core::Twin live(cfg);
-  core::testing::ShipFeed feed(truth, 10, 8);
-  for (int i = 0; i < 600; ++i) ASSERT_TRUE(live.Measure(feed.Next()).applied);
+  const core::Twin live = FollowBeamSeaShip(600);
   const core::SeaReading sea = core::ReadSea(live.estimator_model(), live.state().estimator);
   const EnsembleMember zero = PrepareEnsembleMember(live, {}, 0);
   EXPECT_NEAR(zero.start.wave_filter().kw_fin, sea.waves.kw_fin, 1e-9 * sea.waves.kw_fin);
