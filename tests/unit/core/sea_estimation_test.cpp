@@ -68,10 +68,10 @@ struct SeaCase {
 // The prior is 25 % off in w0 and 40 % off in K_w,fin; after 300 s at 10 Hz (phi, psi, r, delta,
 // fin force measured, the command held between samples; the roll mode taken as known) each is
 // within 3 of its reported standard deviations, w0 within 10 % and K_w,fin within 20 % of the
-// ship's. 20 %, not the 15 %: in SS3 the estimate's own spread is 10-17 % after 300 s
+// ship's. 20 %, not the 15 %: in SS3 the estimate's own spread is 8-17 % after 300 s
 // (a 300 s record of this narrow-band sea holds about 20-50 independent cycles, so its variance
 // alone is uncertain by 20-30 %, and the fin-force sensor's 2 kN noise is the size of the wave
-// force), and the figures printed are 1.7-16 % (docs/estimator.md "The sea").
+// force), and the figures printed are 1.5-16 % (docs/estimator.md "The sea").
 TEST(SeaEstimation, FindsTheShipsSeaFromAWrongPrior) {
   const SeaCase cases[] = {{3, 45}, {3, 90}, {3, 135}, {5, 45}, {5, 90}, {5, 135}};
   uint64_t seed = 500;
