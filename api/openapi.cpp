@@ -345,11 +345,11 @@ void AddSeaEstimateSchemas(json& schemas) {
       {"natural_frequency_rad_s",
        NumberProp("natural_frequency_rad_s", "Of the roll mode with these scales.")},
       {"damping_ratio", NumberProp("damping_ratio", "")}};
-  const json prior = {{"omega0_rad_s", NumberProp("omega0_rad_s", "")},
-                      {"kw_fin", NumberProp("kw_fin", "Unit: N s^0.5.")},
-                      {"kw_rudder", NumberProp("kw_rudder", "Unit: rad s^0.5.")},
-                      {"hs_m", NumberProp("hs_m", "")},
-                      {"t1_s", NumberProp("t1_s", "")}};
+  // The prior is the configured sea's wave filter: those members of SeaEffective.
+  json prior = json::object();
+  for (const char* name : {"omega0_rad_s", "kw_fin", "kw_rudder", "hs_m", "t1_s"}) {
+    prior[name] = schemas.at("SeaEffective").at("properties").at(name);
+  }
   const json branch = {
       {"omega_wave_rad_s", NumberProp("omega_wave_rad_s", "The wave frequency of this branch.")},
       {"t1_s", NumberProp("t1_s", "")},
