@@ -53,9 +53,11 @@ core::Twin Ss5() {
 
 TEST(Jobs, ManySmallJobsOnManyThreadsEachGetTheirCells) {
   ServerMetrics metrics;
-  JobManager jobs(JobOptions{4, 64, 600, false}, metrics);
+  // Declared before the manager so that they outlive its threads: the last jobs' final
+  // progress message may still be published after WaitDone saw them done.
   std::mutex mutex;
   std::map<std::string, std::vector<json>> messages;
+  JobManager jobs(JobOptions{4, 64, 600, false}, metrics);
   jobs.SetPublisher([&](const std::string& twin, const std::string& text) {
     std::lock_guard lock(mutex);
     const json m = json::parse(text);
