@@ -2,8 +2,8 @@
 // must keep results bit-identical for the same seed. It runs a set of twins covering
 // both integrators, both model variants, both encounter modes, the three controller modes, other
 // speeds and rates, and runtime events (heading, sea, controller, speed, telemetry rate, reset),
-// and folds every tick's state vector, telemetry sample, metrics report (since reset and window)
-// and step result into one FNV-1a hash per twin, byte for byte.
+// and folds every tick's state vector, telemetry sample (the dead-reckoned position too), metrics
+// report (since reset and window) and step result into one FNV-1a hash per twin, byte for byte.
 //   core_fingerprint [TICKS]   (default 6000 = 120 s at 50 Hz) -> one "name hash" line per twin
 // Compare the output before and after a change: any difference is a change of results.
 #include <cstdint>
@@ -62,7 +62,9 @@ void HashTick(Fnv& f, const Twin& twin, const StepResult& r) {
        {t.t_s,         t.v_mps,         t.p_rad_s,        t.r_rad_s,      t.phi_rad,
         t.psi_rad,     t.psi_d_rad,     t.delta_cmd_rad,  t.delta_rad,    t.fin_force_cmd_n,
         t.fin_force_n, t.fin_angle_rad, t.w_rudder_rad,   t.w_fin_n,      t.s1,
-        t.s2,          t.eta,           t.phi_shadow_rad, t.rsr_roll_pct, t.rsr_roll_rate_pct}) {
+        t.s2,          t.eta,           t.phi_shadow_rad, t.rsr_roll_pct, t.rsr_roll_rate_pct,
+        t.rot_rad_s,   t.u_mps,         t.lat_rad,        t.lon_rad,      t.cog_rad,
+        t.sog_mps}) {
     f.Double(v);
   }
   f.U64(t.seq);
