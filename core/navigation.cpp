@@ -23,9 +23,14 @@ Vec2 GroundVelocity(double u_mps, double v_mps, double psi_rad) {
 
 GeoPosition MoveBy(const GeoPosition& p, double north_m, double east_m) {
   const double mid = p.lat_rad + 0.5 * north_m / MeridionalRadius(p.lat_rad);
-  double lat = p.lat_rad + north_m / MeridionalRadius(mid);
+  // MeridionalRadius(mid) and PrimeVerticalRadius(mid) written out on one sin(mid) (the same
+  // operations in the same order, so the same bits; one sincos instead of three calls: this
+  // runs on every control tick).
+  const double s = std::sin(mid), c = std::cos(mid);
+  const double w = 1.0 - kWgs84E2 * s * s;
+  double lat = p.lat_rad + north_m / (kWgs84A * (1.0 - kWgs84E2) / (w * std::sqrt(w)));
   // The east-west radius shrinks to 0 at a pole; keep the step finite there.
-  const double parallel = std::max(PrimeVerticalRadius(mid) * std::cos(mid), 1e-3);
+  const double parallel = std::max(kWgs84A / std::sqrt(w) * c, 1e-3);
   double lon = p.lon_rad + east_m / parallel;
   if (lat > kPi / 2) {
     lat = kPi - lat;
