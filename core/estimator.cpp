@@ -494,10 +494,10 @@ void PredictEstimator(const EstimatorModel& m, EstimatorState& state, double t_s
     JointVector x;
     JointMatrix P;
     Join(state, x, P);
-    ok = PredictOver<kJointStates>(m, state.cache, x, P, remaining, command);
+    ok = PredictOver<kJointStates>(m, state.cache.get(), x, P, remaining, command);
     if (ok) Split(x, P, state);
   } else {
-    ok = PredictOver<kEstStates>(m, state.cache, state.x, state.P, remaining, command);
+    ok = PredictOver<kEstStates>(m, state.cache.get(), state.x, state.P, remaining, command);
   }
   if (!ok) {
     // No square root of P (or a non-finite result): start again from the prior around the

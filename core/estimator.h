@@ -19,6 +19,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string_view>
 
 #include <Eigen/Core>
@@ -165,6 +166,29 @@ struct EstimatorCache {
   int joint_next = 0;
 };
 
+// The cache, on the heap and only once a filter runs: ~7 KB that a simulated twin (which
+// carries an EstimatorState it never updates) should not hold. Copies copy the contents.
+class EstimatorCacheBox {
+ public:
+  EstimatorCacheBox() = default;
+  EstimatorCacheBox(const EstimatorCacheBox& o)
+      : p_(o.p_ ? std::make_unique<EstimatorCache>(*o.p_) : nullptr) {}
+  EstimatorCacheBox(EstimatorCacheBox&&) noexcept = default;
+  EstimatorCacheBox& operator=(const EstimatorCacheBox& o) {
+    if (this != &o) p_ = o.p_ ? std::make_unique<EstimatorCache>(*o.p_) : nullptr;
+    return *this;
+  }
+  EstimatorCacheBox& operator=(EstimatorCacheBox&&) noexcept = default;
+  EstimatorCache& get() {
+    if (!p_) p_ = std::make_unique<EstimatorCache>();
+    return *p_;
+  }
+  bool allocated() const { return p_ != nullptr; }
+
+ private:
+  std::unique_ptr<EstimatorCache> p_;
+};
+
 // The filter's state: copy it to snapshot or fork. Times are the twin's (ship time minus the
 // origin set by the first item).
 struct EstimatorState {
@@ -195,7 +219,7 @@ struct EstimatorState {
   SeaVector sea = SeaVector::Zero();
   SeaMatrix sea_P = SeaMatrix::Zero();
   SeaCross sea_cross = SeaCross::Zero();
-  EstimatorCache cache;  // not visited: recomputed when absent
+  EstimatorCacheBox cache;  // not visited: recomputed when absent
 
   template <class Self, class V>
   static void Visit(Self& s, V&& v) {
