@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 
 #include "core/sea_inversion.h"
 
@@ -130,6 +131,29 @@ void Twin::InitState() {
   UpdateWaveFilter();
 }
 
+namespace {
+// Every cache line of [p, p + bytes): a read hint, kept in all cache levels.
+void PrefetchRange(const void* p, size_t bytes) {
+  const char* c = static_cast<const char*>(p);
+  for (size_t off = 0; off < bytes; off += 64) __builtin_prefetch(c + off, 0, 3);
+}
+}  // namespace
+
+void Twin::PrefetchForStep() const {
+  PrefetchRange(&config_, 64);
+  PrefetchRange(&config_.controller, sizeof config_.controller);
+  PrefetchRange(&config_.integrator, 64);
+  PrefetchRange(plant_model_ ? &*plant_model_ : &model_, sizeof(ShipModel));
+  if (plant_model_) PrefetchRange(&model_, sizeof(ShipModel));
+  PrefetchRange(&zero_dynamics_, sizeof zero_dynamics_);
+  PrefetchRange(&system_, sizeof system_);
+  const auto* head = reinterpret_cast<const char*>(&state_);
+  PrefetchRange(head, static_cast<size_t>(reinterpret_cast<const char*>(&state_.rng) - head));
+  PrefetchRange(&state_.metrics, 192);  // its counters and the totals
+  PrefetchRange(&state_.position, sizeof state_.position);
+  PrefetchRange(&ground_cache_, sizeof ground_cache_);
+}
+
 StepResult Twin::Step() {
   StepResult result;
   if (state_.status != TwinStatus::kRunning || measured()) return result;
@@ -176,7 +200,13 @@ StepResult Twin::Step() {
   system_.command = state_.command;
   system_.noise = state_.noise;
 
-  const Vec2 ground_before = GroundVelocity(config_.speed_mps, x[kV], x[kPsi]);
+  // The last tick's ground velocity after it is this one's before, unless something changed the
+  // state or the speed in between: reused only when its inputs are bit-equal.
+  const GroundCache& gc = ground_cache_;
+  const Vec2 ground_before =
+      gc.valid && gc.u_mps == config_.speed_mps && gc.v_mps == x[kV] && gc.psi_rad == x[kPsi]
+          ? gc.velocity
+          : GroundVelocity(config_.speed_mps, x[kV], x[kPsi]);
   IntegrationStatus status;
   if (config_.integrator == IntegratorKind::kCvode) {
     if (!cvode_) {
@@ -197,9 +227,9 @@ StepResult Twin::Step() {
   state_.t_s = static_cast<double>(state_.tick) * dt;
   const TwinVector& xs = state_.x;
   // Dead reckoning: the trapezoid of the ground velocity over the tick.
-  const Vec2 moved =
-      0.5 * dt *
-      (ground_before + GroundVelocity(config_.speed_mps, xs[kPlant + kV], xs[kPlant + kPsi]));
+  const Vec2 ground_after = GroundVelocity(config_.speed_mps, xs[kPlant + kV], xs[kPlant + kPsi]);
+  ground_cache_ = {true, config_.speed_mps, xs[kPlant + kV], xs[kPlant + kPsi], ground_after};
+  const Vec2 moved = 0.5 * dt * (ground_before + ground_after);
   state_.position = MoveBy(state_.position, moved[0], moved[1]);
   result.sample = {xs[kPlant + kPhi],
                    xs[kPlant + kP],

@@ -283,6 +283,11 @@ class Twin {
   // One control tick of a simulated twin. A measured twin does not advance on the clock:
   // {advanced = false, telemetry_due = false}.
   StepResult Step();
+  // A hint only (no effect on results): asks the CPU to bring the memory Step() reads first
+  // into the cache (the hull model, the closed loop, the state's head, the metrics totals, ~2 KB).
+  // A host stepping many twins in turn calls it for the next one while stepping this one, so
+  // that one twin's cache misses overlap another's arithmetic.
+  void PrefetchForStep() const;
 
   // A measured twin (config.source = measured; docs/physics.md "Measured twins").
   bool measured() const { return config_.source == TwinSource::kMeasured; }
@@ -362,6 +367,14 @@ class Twin {
   int rk4_steps_ = 1;
   TwinState state_;
   std::unique_ptr<CvodeIntegrator> cvode_;  // created on first use; never copied
+  // The ground velocity at the end of the last tick and what it was computed from (not state:
+  // Step() recomputes it whenever the inputs differ).
+  struct GroundCache {
+    bool valid = false;
+    double u_mps = 0, v_mps = 0, psi_rad = 0;
+    Vec2 velocity = Vec2::Zero();
+  };
+  GroundCache ground_cache_;
 };
 
 const char* ToString(TwinStatus status);

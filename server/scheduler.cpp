@@ -231,9 +231,17 @@ bool Shard::Pass(std::unique_lock<std::mutex>& lock, int64_t& next) {
   }
   size_t stepped = 0;
   int64_t chunk_start = now;
+  size_t ahead = 0;  // the next twin due after i, whose memory is prefetched while i steps
   for (size_t i = 0; i < twins_.size(); ++i) {
     if (due_[i] <= now) {
       TwinEntry& e = twins_[i];
+      // Entries are ~23 KB apart, so each twin's first reads miss the cache; asking for the next
+      // one's now overlaps those misses with this tick's arithmetic (docs/performance.md).
+      if (ahead <= i) {
+        ahead = i + 1;
+        while (ahead < twins_.size() && due_[ahead] > now) ++ahead;
+        if (ahead < twins_.size()) PrefetchForStep(twins_[ahead]);
+      }
       StepTwin(e, now);
       due_[i] = DueOf(e);
       now = SteadyNowNs();

@@ -48,6 +48,12 @@ int64_t DeadlineNs(int64_t anchor_ns, double ticks, double period_ns) {
   return static_cast<int64_t>(std::llround(t));
 }
 
+void PrefetchForStep(const TwinEntry& e) {
+  __builtin_prefetch(&e.anchor_ns, 0, 3);  // the pacing fields (one line)
+  __builtin_prefetch(&e.rtf_mark_ns, 0, 3);
+  e.twin.PrefetchForStep();
+}
+
 void Reanchor(TwinEntry& entry, int64_t now_ns) {
   entry.period_ns = TickPeriodNs(entry.twin.config());
   // The grid is (k + phase / kPacingPhases) * period from the steady clock's epoch; the first

@@ -86,6 +86,9 @@ struct TwinEntry {
   bool Runnable() const { return twin.state().status == core::TwinStatus::kRunning; }
 };
 
+// Hints the CPU to load what the entry's next tick reads first (no effect on results).
+void PrefetchForStep(const TwinEntry& entry);
+
 // Places the next tick on the twin's phase grid at or after `now_ns` for its current period
 // and restarts the timing window. Call after creation, resume, reset or a time_scale change.
 void Reanchor(TwinEntry& entry, int64_t now_ns);
