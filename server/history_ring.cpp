@@ -18,7 +18,7 @@ HistoryRing::HistoryRing(size_t capacity) : capacity_(capacity) {
 
 HistoryRecord& HistoryRing::Slot(size_t position) {
   auto& chunk = chunks_[position / kChunkRecords];
-  if (!chunk) chunk = std::make_unique<Chunk>();
+  if (!chunk) chunk.reset(static_cast<Chunk*>(::operator new(sizeof(Chunk))));
   return (*chunk)[position % kChunkRecords];
 }
 

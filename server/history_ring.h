@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <type_traits>
 #include <vector>
 
 #include "core/twin.h"
@@ -61,6 +62,16 @@ class HistoryRing {
 
  private:
   using Chunk = std::array<HistoryRecord, kChunkRecords>;
+  // A chunk is raw storage (HistoryRecord is an implicit-lifetime aggregate; a slot is read
+  // only after Push wrote it), so allocating one touches none of its 47 KB: the pages fault
+  // in one by one as frames arrive. Zeroing the chunk at allocation instead made every twin
+  // of a fleet created together pay 12 page faults and a 47 KB memset in the same second, the
+  // whole fleet's history crossing a chunk boundary at once (ticks late by tens of ms).
+  struct ChunkFree {
+    void operator()(Chunk* c) const { ::operator delete(c); }
+  };
+  static_assert(std::is_trivially_copyable_v<HistoryRecord> &&
+                std::is_trivially_destructible_v<HistoryRecord>);
   // Index of the first record with a seq after `seq` (size() when none).
   size_t FirstAfter(uint64_t seq) const;
   // Index of the oldest record of the last `last_s` seconds before the newest, stopping at a reset.
@@ -71,7 +82,7 @@ class HistoryRing {
   size_t capacity_ = 0;
   size_t size_ = 0;
   size_t start_ = 0;  // ring position of the oldest record
-  std::vector<std::unique_ptr<Chunk>> chunks_;
+  std::vector<std::unique_ptr<Chunk, ChunkFree>> chunks_;
 };
 
 // Frames a ring for `history_s` simulated seconds at `telemetry_hz` holds (at least 1; none
