@@ -26,13 +26,13 @@ Twin Twin::FromState(const TwinConfig& config, const TwinState& state) {
 Twin::Twin(const Twin& other)
     : config_(other.config_),
       model_(other.model_),
-      plant_model_(other.plant_model_),
+      plant_model_(other.plant_model_ ? std::make_unique<ShipModel>(*other.plant_model_) : nullptr),
       zero_dynamics_(other.zero_dynamics_),
       system_(other.system_),
       telemetry_stride_(other.telemetry_stride_),
       rk4_steps_(other.rk4_steps_),
       state_(other.state_) {
-  system_.model = plant_model_ ? &*plant_model_ : &model_;
+  system_.model = plant_model_ ? plant_model_.get() : &model_;
 }
 
 Twin& Twin::operator=(const Twin& other) {
@@ -53,7 +53,7 @@ Twin::Twin(Twin&& other) noexcept
       rk4_steps_(other.rk4_steps_),
       state_(std::move(other.state_)),
       cvode_(std::move(other.cvode_)) {
-  system_.model = plant_model_ ? &*plant_model_ : &model_;
+  system_.model = plant_model_ ? plant_model_.get() : &model_;
 }
 
 Twin& Twin::operator=(Twin&& other) noexcept {
@@ -62,7 +62,7 @@ Twin& Twin::operator=(Twin&& other) noexcept {
   plant_model_ = std::move(other.plant_model_);
   zero_dynamics_ = other.zero_dynamics_;
   system_ = other.system_;
-  system_.model = plant_model_ ? &*plant_model_ : &model_;
+  system_.model = plant_model_ ? plant_model_.get() : &model_;
   telemetry_stride_ = other.telemetry_stride_;
   rk4_steps_ = other.rk4_steps_;
   state_ = std::move(other.state_);
@@ -78,9 +78,9 @@ void Twin::Rebuild() {
   // Model mismatch: a simulated twin's plant (and shadow) integrate the scaled hull; the
   // controller, zero dynamics, actuator limits and wave calibration keep the nominal model.
   if (config_.source == TwinSource::kSimulated && !IsNominalScale(config_.vessel_scale)) {
-    plant_model_.emplace(ScaledVesselParams(config_.vessel, config_.vessel_scale),
-                         config_.speed_mps);
-    system_.model = &*plant_model_;
+    plant_model_ = std::make_unique<ShipModel>(
+        ScaledVesselParams(config_.vessel, config_.vessel_scale), config_.speed_mps);
+    system_.model = plant_model_.get();
     system_.actuator_gain = Vec2(1.0, plant_model_->FinForcePerRad() / model_.FinForcePerRad());
     system_.wave_gain = Vec2(model_.RudderLiftPerRad() / plant_model_->RudderLiftPerRad(), 1.0);
   } else {
@@ -143,7 +143,7 @@ void Twin::PrefetchForStep() const {
   PrefetchRange(&config_, 64);
   PrefetchRange(&config_.controller, sizeof config_.controller);
   PrefetchRange(&config_.integrator, 64);
-  PrefetchRange(plant_model_ ? &*plant_model_ : &model_, sizeof(ShipModel));
+  PrefetchRange(plant_model_ ? plant_model_.get() : &model_, sizeof(ShipModel));
   if (plant_model_) PrefetchRange(&model_, sizeof(ShipModel));
   PrefetchRange(&zero_dynamics_, sizeof zero_dynamics_);
   PrefetchRange(&system_, sizeof system_);

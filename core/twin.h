@@ -360,7 +360,9 @@ class Twin {
 
   TwinConfig config_;
   ShipModel model_;
-  std::optional<ShipModel> plant_model_;  // the scaled hull (model mismatch), when not nominal
+  // The scaled hull (model mismatch), when not nominal; on the heap, so that a nominal twin
+  // does not carry the empty 0.8 KB.
+  std::unique_ptr<ShipModel> plant_model_;
   ZeroDynamics zero_dynamics_;
   ClosedLoopSystem system_;
   uint64_t telemetry_stride_ = 5;
