@@ -1,8 +1,11 @@
 #include "server/history_ring.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cassert>
 #include <cmath>
+
+#include "server/thread_name.h"
 
 namespace shiptwin::server {
 
@@ -18,7 +21,11 @@ HistoryRing::HistoryRing(size_t capacity) : capacity_(capacity) {
 
 HistoryRecord& HistoryRing::Slot(size_t position) {
   auto& chunk = chunks_[position / kChunkRecords];
-  if (!chunk) chunk.reset(static_cast<Chunk*>(::operator new(sizeof(Chunk))));
+  if (!chunk) {
+    HistoryChunkPool* pool = HistoryChunkPool::Installed();
+    void* raw = pool ? pool->Take() : nullptr;
+    chunk.reset(static_cast<Chunk*>(raw ? raw : ::operator new(sizeof(Chunk))));
+  }
   return (*chunk)[position % kChunkRecords];
 }
 
@@ -135,6 +142,93 @@ std::vector<HistoryRecord> HistoryRing::Last(double last_s) const {
   out.reserve(size_ - i);
   for (size_t k = i; k < size_; ++k) out.push_back(at(k));
   return out;
+}
+
+namespace {
+std::atomic<HistoryChunkPool*> installed_pool{nullptr};
+constexpr size_t kPageBytes = 4096;
+}  // namespace
+
+HistoryChunkPool::HistoryChunkPool(size_t reserve) : reserve_(reserve) {}
+
+HistoryChunkPool::~HistoryChunkPool() {
+  HistoryChunkPool* self = this;
+  installed_pool.compare_exchange_strong(self, nullptr);
+  Stop();
+  for (void* p : ready_) ::operator delete(p);
+}
+
+size_t HistoryChunkPool::ChunkBytes() {
+  return sizeof(std::array<HistoryRecord, HistoryRing::kChunkRecords>);
+}
+
+void HistoryChunkPool::Install(HistoryChunkPool* pool) { installed_pool.store(pool); }
+
+HistoryChunkPool* HistoryChunkPool::Installed() {
+  return installed_pool.load(std::memory_order_acquire);
+}
+
+void HistoryChunkPool::Start() {
+  std::lock_guard lock(mutex_);
+  if (thread_.joinable() || reserve_ == 0) return;
+  stop_ = false;
+  // Normal priority on purpose: the refill runs the kernel's page-fault and heap code, whose
+  // locks the workers' own allocations and faults take too; at SCHED_IDLE it could be left
+  // off the CPU holding one while the workers keep both cores busy.
+  thread_ = std::thread([this] {
+    NameThisThread("history-pool");
+    Refill();
+  });
+}
+
+void HistoryChunkPool::Stop() {
+  {
+    std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  wake_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+void* HistoryChunkPool::Take() {
+  // Never wait: the refill thread runs at idle priority, and a worker blocked on a lock that
+  // thread holds would wait for the CPU it is itself keeping busy. Busy counts as empty.
+  std::unique_lock lock(mutex_, std::try_to_lock);
+  if (!lock.owns_lock() || ready_.empty()) return nullptr;
+  void* p = ready_.back();
+  ready_.pop_back();
+  ++taken_;
+  if (ready_.size() < reserve_ / 2) wake_.notify_one();
+  return p;
+}
+
+size_t HistoryChunkPool::ready() const {
+  std::lock_guard lock(mutex_);
+  return ready_.size();
+}
+
+uint64_t HistoryChunkPool::taken() const {
+  std::lock_guard lock(mutex_);
+  return taken_;
+}
+
+void HistoryChunkPool::Refill() {
+  const size_t bytes = ChunkBytes();
+  std::unique_lock lock(mutex_);
+  while (!stop_) {
+    while (!stop_ && ready_.size() < reserve_) {
+      lock.unlock();
+      // Fault every page in here, off the simulation workers (what the ring writes later is
+      // then a plain store to resident memory).
+      void* p = ::operator new(bytes);
+      auto* touch = static_cast<volatile unsigned char*>(p);
+      for (size_t off = 0; off < bytes; off += kPageBytes) touch[off] = 0;
+      touch[bytes - 1] = 0;
+      lock.lock();
+      ready_.push_back(p);
+    }
+    wake_.wait(lock, [&] { return stop_ || ready_.size() < reserve_ / 2; });
+  }
 }
 
 }  // namespace shiptwin::server

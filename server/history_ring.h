@@ -7,10 +7,13 @@
 #pragma once
 
 #include <array>
+#include <condition_variable>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <optional>
+#include <thread>
 #include <type_traits>
 #include <vector>
 
@@ -88,5 +91,44 @@ class HistoryRing {
 // Frames a ring for `history_s` simulated seconds at `telemetry_hz` holds (at least 1; none
 // when history_s is 0).
 size_t HistoryCapacity(double history_s, double telemetry_hz);
+
+// Chunks whose pages are already faulted in, so that a growing ring does not take its page
+// faults in the simulation worker that pushes the frame (docs/performance.md: ~20 us a fault
+// on the VMs measured, 17,000 a second at 20,000 twins filling their rings). A thread at idle
+// priority keeps `reserve` chunks ready, refilling when fewer than half are; a ring takes one
+// whenever it needs a chunk and allocates its own when none is ready, so an empty pool only
+// costs what no pool did. Rings take from the pool installed with Install(), process-wide (the
+// server installs one for its lifetime; unit tests run without). Thread-safe.
+inline constexpr size_t kHistoryPoolChunks = 64;  // the server's reserve (~5 MB)
+class HistoryChunkPool {
+ public:
+  explicit HistoryChunkPool(size_t reserve);
+  ~HistoryChunkPool();  // stops the thread, uninstalls itself, frees the chunks still ready
+  HistoryChunkPool(const HistoryChunkPool&) = delete;
+  HistoryChunkPool& operator=(const HistoryChunkPool&) = delete;
+
+  void Start();  // the refill thread (idempotent)
+  void Stop();
+  // Storage for one chunk (HistoryRing's, freed with ::operator delete), or nullptr (none
+  // ready, or the refill thread holds the lock this instant: Take never waits).
+  void* Take();
+  size_t ready() const;
+  uint64_t taken() const;  // chunks handed out since construction
+
+  static size_t ChunkBytes();
+  // Makes `pool` the one rings take from (nullptr: none). The pool must outlive its use.
+  static void Install(HistoryChunkPool* pool);
+  static HistoryChunkPool* Installed();
+
+ private:
+  void Refill();
+  const size_t reserve_;
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::vector<void*> ready_;
+  uint64_t taken_ = 0;
+  bool stop_ = false;
+  std::thread thread_;
+};
 
 }  // namespace shiptwin::server

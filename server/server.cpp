@@ -26,6 +26,7 @@
 
 #include "api/twin_codec.h"
 #include "api/version.h"
+#include "server/history_ring.h"
 #include "server/http_policy.h"
 #include "server/jobs.h"
 #include "server/listener.h"
@@ -115,6 +116,11 @@ int RunServer(const ServerConfig& config, std::ostream& out) {
 
   Logger log(config.log_level, config.log_format, std::cerr);
   ServerMetrics metrics;
+  // Pre-faulted history chunks for the rings (server/history_ring.h), declared before the
+  // scheduler so that it outlives the workers; none without history.
+  HistoryChunkPool history_pool(config.history_s > 0 ? kHistoryPoolChunks : 0);
+  HistoryChunkPool::Install(&history_pool);
+  history_pool.Start();
   Scheduler scheduler(config.sim_threads, metrics);
   scheduler.costs().Calibrate();  // admission weights for this machine (a few ms)
   RegistryOptions options;

@@ -51,6 +51,7 @@ int64_t DeadlineNs(int64_t anchor_ns, double ticks, double period_ns) {
 void PrefetchForStep(const TwinEntry& e) {
   __builtin_prefetch(&e.anchor_ns, 0, 3);  // the pacing fields (one line)
   __builtin_prefetch(&e.rtf_mark_ns, 0, 3);
+  __builtin_prefetch(&e.history, 0, 3);  // the ring's indices and chunk table pointer
   e.twin.PrefetchForStep();
 }
 

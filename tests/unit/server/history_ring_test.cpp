@@ -1,8 +1,11 @@
 // server/history_ring: bounded, oldest overwritten, chunks allocated on first use, replay by
-// seq (with strides), last_s windows that stop at a reset, capacity changes.
+// seq (with strides), last_s windows that stop at a reset, capacity changes; the pool of
+// pre-faulted chunks the rings take from.
 #include "server/history_ring.h"
 
+#include <chrono>
 #include <optional>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -136,6 +139,51 @@ TEST(HistoryRing, ResizeKeepsTheNewest) {
   ring.Push(Sample(11, 11), 0);
   EXPECT_EQ(ring.newest().sample.seq, 11u);
   EXPECT_EQ(ring.capacity(), 20u);
+}
+
+// Waits (bounded) until the pool's thread has `n` chunks ready.
+bool ReadyWithin(const HistoryChunkPool& pool, size_t n) {
+  for (int i = 0; i < 2000 && pool.ready() < n; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return pool.ready() >= n;
+}
+
+TEST(HistoryChunkPool, RingsTakeReadyChunksAndTheThreadRefills) {
+  {
+    HistoryChunkPool pool(4);
+    EXPECT_EQ(pool.Take(), nullptr);  // not started: nothing ready
+    pool.Start();
+    ASSERT_TRUE(ReadyWithin(pool, 4));
+    HistoryChunkPool::Install(&pool);
+    EXPECT_EQ(HistoryChunkPool::Installed(), &pool);
+    HistoryRing ring(3 * HistoryRing::kChunkRecords);
+    const uint64_t n = 2 * HistoryRing::kChunkRecords + 1;  // three chunks
+    for (uint64_t i = 1; i <= n; ++i) ring.Push(Sample(i, 0.1 * static_cast<double>(i)), 100);
+    EXPECT_EQ(pool.taken(), 3u);
+    EXPECT_EQ(ring.allocated_bytes(), 3 * HistoryChunkPool::ChunkBytes());
+    for (uint64_t i = 1; i <= n; ++i) ASSERT_EQ(ring.at(i - 1).sample.seq, i);
+    // Below half the reserve the thread fills it again.
+    EXPECT_TRUE(ReadyWithin(pool, 4));
+    pool.Stop();
+    // A stopped pool still hands out what is ready, then nothing; the ring allocates its own.
+    while (pool.Take() != nullptr) {
+    }
+    HistoryRing other(HistoryRing::kChunkRecords);
+    other.Push(Sample(1, 0.1), 100);
+    EXPECT_EQ(other.size(), 1u);
+    EXPECT_EQ(other.at(0).sample.seq, 1u);
+  }
+  // The destroyed pool uninstalled itself.
+  EXPECT_EQ(HistoryChunkPool::Installed(), nullptr);
+}
+
+TEST(HistoryChunkPool, ZeroReserveStartsNoThread) {
+  HistoryChunkPool pool(0);
+  pool.Start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  EXPECT_EQ(pool.ready(), 0u);
+  EXPECT_EQ(pool.Take(), nullptr);
 }
 
 }  // namespace
