@@ -39,7 +39,7 @@ import benchlib  # noqa: E402
 from benchlib import loadavg, log, proc_cpu_s, proc_rss_kib  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-HISTORY_RECORD_BYTES = 184  # server/history_ring.h: TelemetrySample + wall time
+HISTORY_RECORD_BYTES = 320  # server/history_ring.h: TelemetrySample + wall time
 HISTORY_CHUNK_RECORDS = 256
 TARGETS = {
     "capacity_no_subscribers": 10000,
@@ -780,7 +780,8 @@ def table(results):
         add(f"  history per twin: {hist} KiB measured holding "
             f"{m.get('history_measured_frames_per_twin')} frames "
             f"({m.get('history_measured_chunks_per_twin')} chunks of 256); full 300 s ring at 10 Hz "
-            f"= {m['history_full_300s_kib_per_twin']} KiB (12 chunks x 47 KB)")
+            f"= {m['history_full_300s_kib_per_twin']} KiB ({-(-3000 // HISTORY_CHUNK_RECORDS)} chunks x "
+            f"{HISTORY_CHUNK_RECORDS * HISTORY_RECORD_BYTES / 1000:.0f} KB)")
     f = results.get("fanout")
     if f:
         add(f"4 fan-out ({f['stream']})   target >= {f['target']} frames/s")

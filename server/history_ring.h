@@ -66,10 +66,11 @@ class HistoryRing {
  private:
   using Chunk = std::array<HistoryRecord, kChunkRecords>;
   // A chunk is raw storage (HistoryRecord is an implicit-lifetime aggregate; a slot is read
-  // only after Push wrote it), so allocating one touches none of its 47 KB: the pages fault
-  // in one by one as frames arrive. Zeroing the chunk at allocation instead made every twin
-  // of a fleet created together pay 12 page faults and a 47 KB memset in the same second, the
-  // whole fleet's history crossing a chunk boundary at once (ticks late by tens of ms).
+  // only after Push wrote it), so allocating one touches none of its 80 KB: the pages fault in
+  // one by one as frames arrive, or the HistoryChunkPool faulted them in. Zeroing the chunk at
+  // allocation instead made every twin of a fleet created together pay 20 page faults and an
+  // 80 KB memset in the same second, the whole fleet's history crossing a chunk boundary at
+  // once (ticks late by tens of ms).
   struct ChunkFree {
     void operator()(Chunk* c) const { ::operator delete(c); }
   };
