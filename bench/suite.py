@@ -390,8 +390,10 @@ def limits(twins, connections=0, subscribers_per_twin=0, hz=50):
 
 
 def capacity_rung(args, n, subscribers):
-    server = Server(args.server, limits(n, connections=n if subscribers else 0), args.logs,
-                    f"cap-{n}-{'subs' if subscribers else 'nosubs'}")
+    flags = limits(n, connections=n if subscribers else 0)
+    if args.capacity_history_s is not None:
+        flags += ["--history-s", str(args.capacity_history_s)]
+    server = Server(args.server, flags, args.logs, f"cap-{n}-{'subs' if subscribers else 'nosubs'}")
     lg = None
     try:
         rss0 = proc_rss_kib(server.pid)
@@ -835,6 +837,8 @@ def main():
     ap.add_argument("--quick", action="store_true", help="10 s windows and fewer rungs (a smoke run)")
     ap.add_argument("--seconds", type=float, default=30.0, help="capacity window per rung")
     ap.add_argument("--capacity-n", default="2000,5000,7500,10000,15000")
+    ap.add_argument("--capacity-history-s", type=float, default=None,
+                    help="--history-s of the capacity servers (default: the server's, 300)")
     ap.add_argument("--subs-n", default="1000,2000,3000,4000")
     ap.add_argument("--memory-n", type=int, default=10000)
     ap.add_argument("--restore-n", default="1000,10000")

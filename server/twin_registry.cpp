@@ -472,33 +472,44 @@ ScrapeFigures TwinRegistry::Scrape() {
   uint64_t paced = 0;  // running simulated twins
   for (size_t i = 0; i < scheduler_.shard_count(); ++i) {
     Shard& shard = scheduler_.shard(i);
-    auto lock = shard.Lock();
-    for (const TwinEntry& e : shard.twins()) {
-      switch (e.twin.state().status) {
-        case core::TwinStatus::kRunning:
-          ++f.twins.running;
-          // A measured twin has no real-time factor (it moves with its measurements).
-          if (!e.twin.measured()) {
-            ++paced;
-            rtf_sum += e.real_time_factor;
-            rtf_min = std::min(rtf_min, e.real_time_factor);
-          }
-          break;
-        case core::TwinStatus::kPaused:
-          ++f.twins.paused;
-          break;
-        case core::TwinStatus::kFaulted:
-          ++f.twins.faulted;
-          break;
-      }
-      if (e.twin.measured()) {
-        const auto status = static_cast<size_t>(e.twin.state().estimator.status);
-        if (status < f.measured_by_tracking.size()) ++f.measured_by_tracking[status];
-      }
-      f.history_frames += e.history.size();
-      f.subscriptions += e.subscribers.size();
-      for (const Subscription& sub : e.subscribers) {
-        f.stream_queue_depth_max = std::max<uint64_t>(f.stream_queue_depth_max, sub.sink->queued());
+    // kTwinsPerLock entries per lock, like the snapshot's copy: holding a shard's lock over all
+    // of its twins (a cold read or two each) kept its worker waiting for milliseconds at every
+    // scrape of a large fleet. A twin created or deleted between two chunks may be counted
+    // twice or missed by this one scrape.
+    for (size_t begin = 0;; begin += kTwinsPerLock) {
+      auto lock = shard.Lock();
+      const std::vector<TwinEntry>& twins = shard.twins();
+      if (begin >= twins.size()) break;
+      const size_t end = std::min(twins.size(), begin + kTwinsPerLock);
+      for (size_t k = begin; k < end; ++k) {
+        const TwinEntry& e = twins[k];
+        switch (e.twin.state().status) {
+          case core::TwinStatus::kRunning:
+            ++f.twins.running;
+            // A measured twin has no real-time factor (it moves with its measurements).
+            if (!e.twin.measured()) {
+              ++paced;
+              rtf_sum += e.real_time_factor;
+              rtf_min = std::min(rtf_min, e.real_time_factor);
+            }
+            break;
+          case core::TwinStatus::kPaused:
+            ++f.twins.paused;
+            break;
+          case core::TwinStatus::kFaulted:
+            ++f.twins.faulted;
+            break;
+        }
+        if (e.twin.measured()) {
+          const auto status = static_cast<size_t>(e.twin.state().estimator.status);
+          if (status < f.measured_by_tracking.size()) ++f.measured_by_tracking[status];
+        }
+        f.history_frames += e.history.size();
+        f.subscriptions += e.subscribers.size();
+        for (const Subscription& sub : e.subscribers) {
+          f.stream_queue_depth_max =
+              std::max<uint64_t>(f.stream_queue_depth_max, sub.sink->queued());
+        }
       }
     }
   }
