@@ -110,6 +110,21 @@ TEST(TwinMeasured, StepDoesNotAdvanceAMeasuredTwin) {
   EXPECT_FALSE(Twin(TruthConfig()).measured());
 }
 
+// The estimator's process-noise cache (~7 KB) exists only once a filter predicts: a simulated
+// twin never has one, a measured twin has one after its second item, and a copy keeps it.
+TEST(TwinMeasured, OnlyARunningFilterHoldsTheProcessNoiseCache) {
+  Twin simulated(TruthConfig());
+  for (int i = 0; i < 100; ++i) simulated.Step();
+  EXPECT_FALSE(simulated.state().estimator.cache.allocated());
+  Twin twin(MeasuredConfig());
+  ShipFeed feed(TruthConfig(), 10, 2, {}, {}, 1000.0);
+  ASSERT_TRUE(twin.Measure(feed.Sample()).applied);
+  ASSERT_TRUE(twin.Measure(feed.Next()).applied);
+  EXPECT_TRUE(twin.state().estimator.cache.allocated());
+  const Twin copy(twin);
+  EXPECT_TRUE(copy.state().estimator.cache.allocated());
+}
+
 TEST(TwinMeasured, MeasureAdvancesTimeFromTheFirstItem) {
   Twin twin(MeasuredConfig());
   EXPECT_TRUE(std::isnan(twin.time_origin_s()));
