@@ -167,8 +167,7 @@ TEST(HistoryChunkPool, RingsTakeReadyChunksAndTheThreadRefills) {
     EXPECT_TRUE(ReadyWithin(pool, 4));
     pool.Stop();
     // A stopped pool still hands out what is ready, then nothing; the ring allocates its own.
-    while (pool.Take() != nullptr) {
-    }
+    while (void* p = pool.Take()) ::operator delete(p);  // what a ring's chunk would do
     HistoryRing other(HistoryRing::kChunkRecords);
     other.Push(Sample(1, 0.1), 100);
     EXPECT_EQ(other.size(), 1u);
