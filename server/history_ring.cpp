@@ -191,8 +191,9 @@ void HistoryChunkPool::Stop() {
 }
 
 void* HistoryChunkPool::Take() {
-  // Never wait: the refill thread runs at idle priority, and a worker blocked on a lock that
-  // thread holds would wait for the CPU it is itself keeping busy. Busy counts as empty.
+  // Never wait: a simulation worker must not sit behind the refill thread's hold of the lock
+  // (it may be preempted holding it while the workers keep both cores busy). Busy counts as
+  // empty.
   std::unique_lock lock(mutex_, std::try_to_lock);
   if (!lock.owns_lock() || ready_.empty()) return nullptr;
   void* p = ready_.back();
