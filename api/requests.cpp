@@ -225,7 +225,7 @@ Result<TwinPatch> ParseTwinPatch(const json& body, const core::TwinConfig& curre
   }
 }
 
-void ApplyPatch(TwinSpec& identity, core::Twin& twin, const TwinPatch& patch) {
+void ApplyPatch(TwinIdentity& identity, core::Twin& twin, const TwinPatch& patch) {
   if (patch.name) {
     identity.name = *patch.name;
     identity.name_given = true;
@@ -238,7 +238,6 @@ void ApplyPatch(TwinSpec& identity, core::Twin& twin, const TwinPatch& patch) {
     for (const auto& [leaf, value] : patch.sensors) leaf->Set(merged, value);
     twin.SetSensors(merged.sensors);
   }
-  identity.config = twin.config();
 }
 
 Result<ForkRequest> ParseForkBody(const json& body, const core::TwinConfig& current) {

@@ -75,7 +75,7 @@ struct TwinPatch {
 Result<TwinPatch> ParseTwinPatch(const nlohmann::json& body, const core::TwinConfig& current);
 // Applies name to the identity and the rest through the Twin setters (sensors merged onto the
 // twin's and set with Twin::SetSensors).
-void ApplyPatch(TwinSpec& identity, core::Twin& twin, const TwinPatch& patch);
+void ApplyPatch(TwinIdentity& identity, core::Twin& twin, const TwinPatch& patch);
 
 // POST /twins/{id}/fork: {"id"?, "name"?, "changes"?}.
 struct ForkRequest {

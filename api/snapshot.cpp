@@ -130,7 +130,9 @@ struct StateWriter {
 
   template <class T>
   static json Value(const T& m, const FieldInfo& f) {
-    if constexpr (std::is_same_v<T, double>) {
+    if constexpr (core::kIsLazyBox<T>) {
+      return Value(m.get(), f);
+    } else if constexpr (std::is_same_v<T, double>) {
       return DoubleJson(m);
     } else if constexpr (std::is_enum_v<T>) {
       const auto i = static_cast<size_t>(m);
@@ -201,7 +203,9 @@ struct StateReader {
   }
   template <class T>
   bool Read(const json& j, T& m, const FieldInfo& f, const std::string& where) {
-    if constexpr (std::is_same_v<T, double>) {
+    if constexpr (core::kIsLazyBox<T>) {
+      return Read(j, m.mut(), f, where);
+    } else if constexpr (std::is_same_v<T, double>) {
       return ReadDouble(j, m) || Fail(where, "not a number");
     } else if constexpr (std::is_same_v<T, bool>) {
       if (!j.is_boolean()) return Fail(where, "not a boolean");
@@ -274,6 +278,7 @@ struct StateReader {
       core::MetricsTracker::Contents c;
       if (!Read(j, c, f, where)) return false;
       if (!c.InRange()) return Fail(where, "bucket indices out of range");
+      if (!c.CountsConsistent()) return Fail(where, "bucket tick counts inconsistent");
       m = core::MetricsTracker::FromContents(c);
     } else if constexpr (core::HasFields<T>) {
       if (!j.is_object()) return Fail(where, "not an object");
@@ -354,8 +359,8 @@ Result<DecodedRecord> ReadSnapshotPayloadV2(std::string_view payload) {
   config["name"] = name;
   Result<TwinSpec> spec = ParseTwinSpec(config);
   if (!spec.ok()) return MakeProblem(422, "configuration: " + FirstProblem(spec.problem()));
-  rec.spec = {spec->id,          spec->name,          spec->config,
-              rec.spec.id_given, rec.spec.name_given, rec.spec.seed_given};
+  rec.spec = {{spec->id, spec->name, rec.spec.id_given, rec.spec.name_given, rec.spec.seed_given},
+              spec->config};
   return rec;
 }
 
@@ -468,7 +473,7 @@ uint32_t Crc32(std::string_view bytes, uint32_t crc) {
   return ~crc;
 }
 
-std::string EncodeSnapshotRecord(const TwinSpec& identity, const core::TwinConfig& config,
+std::string EncodeSnapshotRecord(const TwinIdentity& identity, const core::TwinConfig& config,
                                  const core::TwinState& state, const json& extras) {
   const json rest = {{"name", identity.name},
                      {"id_given", identity.id_given},
@@ -490,7 +495,7 @@ std::string EncodeSnapshotRecord(const TwinSpec& identity, const core::TwinConfi
   return out += payload;
 }
 
-std::string EncodeSnapshotRecord(const TwinSpec& identity, const core::Twin& twin,
+std::string EncodeSnapshotRecord(const TwinIdentity& identity, const core::Twin& twin,
                                  const json& extras) {
   return EncodeSnapshotRecord(identity, twin.config(), twin.state(), extras);
 }

@@ -53,11 +53,11 @@ uint32_t Crc32(std::string_view bytes, uint32_t crc = 0);
 std::vector<uint64_t> EngineStateWords(const std::mt19937_64& rng);
 bool EngineFromStateWords(std::span<const uint64_t> words, std::mt19937_64& rng);
 
-// One framed schema-2 record of a twin: its identity (identity.config is not used), effective
+// One framed schema-2 record of a twin: its identity, effective
 // configuration and whole state; `extras` is what the server keeps besides (null = none).
-std::string EncodeSnapshotRecord(const TwinSpec& identity, const core::Twin& twin,
+std::string EncodeSnapshotRecord(const TwinIdentity& identity, const core::Twin& twin,
                                  const nlohmann::json& extras = nullptr);
-std::string EncodeSnapshotRecord(const TwinSpec& identity, const core::TwinConfig& config,
+std::string EncodeSnapshotRecord(const TwinIdentity& identity, const core::TwinConfig& config,
                                  const core::TwinState& state,
                                  const nlohmann::json& extras = nullptr);
 // The file: header + the framed records as given (each from EncodeSnapshotRecord).

@@ -132,6 +132,7 @@ void ReadState(Reader& r, core::TwinState& s) {
   if (r.U32("metrics buckets") != m.buckets.size()) r.Fail("metrics: not 60 buckets");
   for (size_t i = 0; i < m.buckets.size() && r.ok(); ++i) m.buckets[i] = ReadAccumulator(r);
   if (r.ok() && !m.InRange()) r.Fail("metrics: bucket indices out of range");
+  if (r.ok() && !m.CountsConsistent()) r.Fail("metrics: bucket tick counts inconsistent");
   if (r.ok()) s.metrics = core::MetricsTracker::FromContents(m);
   s.wave_direction_rad = r.F64("wave_direction_rad");
   // Not recorded: the heading at the end of the last tick (what the first release restored).

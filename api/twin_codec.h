@@ -24,13 +24,19 @@ namespace shiptwin::api {
 inline constexpr uint64_t kMaxSeed = (uint64_t{1} << 53) - 1;
 inline constexpr size_t kMaxNameLength = 64;  // code points
 
-struct TwinSpec {
+// Who a twin is: what the server keeps of a request beside the engine, which holds the live
+// configuration (a hosted twin keeps only this, not a second TwinConfig).
+struct TwinIdentity {
   std::string id;    // "" until the server makes one (see ResolveDefaults)
   std::string name;  // "" until resolved; defaults to the id
-  core::TwinConfig config;
   bool id_given = false;
   bool name_given = false;
   bool seed_given = false;  // false: the server draws one (ResolveDefaults) and echoes it back
+};
+
+// A request for a twin: its identity and the configuration asked for.
+struct TwinSpec : TwinIdentity {
+  core::TwinConfig config;
 };
 
 struct ParseOptions {

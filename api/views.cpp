@@ -266,7 +266,7 @@ void AppendMetricsJson(std::string& out, const core::MetricsReport& report,
   out.push_back('}');
 }
 
-void AppendTwinViewJson(std::string& out, const TwinSpec& identity, const core::Twin& twin,
+void AppendTwinViewJson(std::string& out, const TwinIdentity& identity, const core::Twin& twin,
                         bool include_state, std::span<const JsonMember> extra,
                         const EstimateClock* clock) {
   out += "{\"id\":";
@@ -275,9 +275,7 @@ void AppendTwinViewJson(std::string& out, const TwinSpec& identity, const core::
   AppendJsonString(out, identity.name.empty() ? identity.id : identity.name);
   AppendStatusMembers(out, twin.state());
   out += ",\"config\":";
-  TwinSpec current = identity;
-  current.config = twin.config();
-  AppendTwinConfigJson(out, current);
+  AppendTwinConfigJson(out, TwinSpec{identity, twin.config()});
   if (include_state) {
     out += ",\"state\":";
     AppendTelemetryStateJson(out, twin.Telemetry());
@@ -300,7 +298,7 @@ void AppendTwinViewJson(std::string& out, const TwinSpec& identity, const core::
   out.push_back('}');
 }
 
-std::string TwinViewText(const TwinSpec& identity, const core::Twin& twin, bool include_state,
+std::string TwinViewText(const TwinIdentity& identity, const core::Twin& twin, bool include_state,
                          std::span<const JsonMember> extra, const EstimateClock* clock) {
   std::string out;
   out.reserve(3072);

@@ -87,10 +87,10 @@ void AppendMetricsJson(std::string& out, const core::MetricsReport& report,
 // A measured twin's view adds "estimate" (AppendEstimateJson) after sea_effective, with the
 // server's `clock`.
 struct EstimateClock;
-void AppendTwinViewJson(std::string& out, const TwinSpec& identity, const core::Twin& twin,
+void AppendTwinViewJson(std::string& out, const TwinIdentity& identity, const core::Twin& twin,
                         bool include_state, std::span<const JsonMember> extra = {},
                         const EstimateClock* clock = nullptr);
-std::string TwinViewText(const TwinSpec& identity, const core::Twin& twin, bool include_state,
+std::string TwinViewText(const TwinIdentity& identity, const core::Twin& twin, bool include_state,
                          std::span<const JsonMember> extra = {},
                          const EstimateClock* clock = nullptr);
 const char* StatusWire(core::TwinStatus status);  // "running" | "paused" | "faulted"

@@ -45,7 +45,7 @@ TARGETS = {
     "capacity_no_subscribers": 10000,
     "capacity_with_subscribers": 2000,
     "paper_wall_s": 2.0,
-    "rss_per_twin_kib": 64.0,
+    "rss_per_twin_kib": 11.0,  # issue 18 (the first round asked <= 64)
     "fanout_frames_per_s": 100000,
     "rest_p99_ms": 5.0,
     "rest_offered_per_s": 10000,

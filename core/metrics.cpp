@@ -66,14 +66,17 @@ MetricsBlock Summarise(const MetricsAccumulator& acc, double dt_s) {
 void MetricsTracker::Configure(double dt_s, double window_s) {
   dt_ = dt_s;
   // kWindowBuckets - 1 whole buckets plus the current one cover the window.
-  const double ticks = std::max(1.0, std::round(window_s / dt_s / (kWindowBuckets - 1)));
+  const double ticks = std::clamp(std::round(window_s / dt_s / (kWindowBuckets - 1)), 1.0,
+                                  static_cast<double>(kMaxBucketTicks));
   bucket_ticks_ = static_cast<uint64_t>(ticks);
   Reset();
 }
 
 void MetricsTracker::Reset() {
   total_ = MetricsAccumulator{};
-  buckets_.fill(MetricsAccumulator{});
+  filling_ = MetricsAccumulator{};
+  done_.fill(Bucket{});
+  newest_ = 0;
   current_ = 0;
   filled_ = 0;
   ticks_in_current_ = 0;
@@ -81,12 +84,47 @@ void MetricsTracker::Reset() {
   ++window_version_;
 }
 
+MetricsTracker::Bucket MetricsTracker::Pack(const MetricsAccumulator& a) {
+  return {a.sum_phi2,
+          a.sum_p2,
+          a.sum_phi_shadow2,
+          a.sum_p_shadow2,
+          a.sum_delta2,
+          a.sum_fin2,
+          a.sum_heading2,
+          a.max_delta,
+          a.max_fin,
+          a.max_eta,
+          static_cast<uint32_t>(a.rudder_limited),
+          static_cast<uint32_t>(a.fin_limited)};
+}
+
+MetricsAccumulator MetricsTracker::Unpack(const Bucket& b) const {
+  MetricsAccumulator a;
+  a.sum_phi2 = b.sum_phi2;
+  a.sum_p2 = b.sum_p2;
+  a.sum_phi_shadow2 = b.sum_phi_shadow2;
+  a.sum_p_shadow2 = b.sum_p_shadow2;
+  a.sum_delta2 = b.sum_delta2;
+  a.sum_fin2 = b.sum_fin2;
+  a.sum_heading2 = b.sum_heading2;
+  a.max_delta = b.max_delta;
+  a.max_fin = b.max_fin;
+  a.max_eta = b.max_eta;
+  a.rudder_limited = b.rudder_limited;
+  a.fin_limited = b.fin_limited;
+  a.count = bucket_ticks_;
+  return a;
+}
+
 void MetricsTracker::Add(const MetricsSample& s) {
   total_.Add(s);
-  buckets_[static_cast<size_t>(current_)].Add(s);
+  filling_.Add(s);
   if (++ticks_in_current_ == bucket_ticks_) {
+    newest_ = (newest_ + 1) % kDone;
+    done_[static_cast<size_t>(newest_)] = Pack(filling_);
     current_ = (current_ + 1) % kWindowBuckets;
-    buckets_[static_cast<size_t>(current_)] = MetricsAccumulator{};
+    filling_ = MetricsAccumulator{};
     ticks_in_current_ = 0;
     filled_ = std::min(filled_ + 1, kWindowBuckets - 1);
     window_ = ComputeWindow();
@@ -96,22 +134,42 @@ void MetricsTracker::Add(const MetricsSample& s) {
 
 MetricsBlock MetricsTracker::Window() const { return filled_ == 0 ? ComputeWindow() : window_; }
 
+namespace {
+size_t Back(int current, int k) {
+  return static_cast<size_t>((current - k + MetricsTracker::kWindowBuckets) %
+                             MetricsTracker::kWindowBuckets);
+}
+}  // namespace
+
 MetricsBlock MetricsTracker::ComputeWindow() const {
   // The window is the last (kWindowBuckets - 1) completed buckets; the bucket being filled is
   // included only until the first bucket completes, so the window is never empty.
   MetricsAccumulator acc;
   if (filled_ == 0) {
-    acc = buckets_[static_cast<size_t>(current_)];
+    acc = filling_;
   } else {
-    for (int k = 1; k <= filled_; ++k) {
-      acc.Merge(buckets_[static_cast<size_t>((current_ - k + kWindowBuckets) % kWindowBuckets)]);
-    }
+    for (int k = 1; k <= filled_; ++k) acc.Merge(Unpack(done_[Done(k)]));
   }
   return Summarise(acc, dt_);
 }
 
+bool MetricsTracker::Contents::CountsConsistent() const {
+  for (int i = 0; i < kWindowBuckets; ++i) {
+    const MetricsAccumulator& b = buckets[static_cast<size_t>(i)];
+    const int back = (current - i + kWindowBuckets) % kWindowBuckets;  // 0: the one filling
+    const uint64_t expected = back == 0 ? ticks_in_current : back <= filled ? bucket_ticks : 0;
+    if (b.count != expected || b.rudder_limited > b.count || b.fin_limited > b.count) {
+      return false;
+    }
+  }
+  return true;
+}
+
 MetricsTracker::Contents MetricsTracker::contents() const {
-  return {dt_, bucket_ticks_, ticks_in_current_, current_, filled_, total_, buckets_};
+  Contents c{dt_, bucket_ticks_, ticks_in_current_, current_, filled_, total_, {}};
+  c.buckets[static_cast<size_t>(current_)] = filling_;
+  for (int k = 1; k <= filled_; ++k) c.buckets[Back(current_, k)] = Unpack(done_[Done(k)]);
+  return c;
 }
 
 MetricsTracker MetricsTracker::FromContents(const Contents& c) {
@@ -122,7 +180,8 @@ MetricsTracker MetricsTracker::FromContents(const Contents& c) {
   t.current_ = c.current;
   t.filled_ = c.filled;
   t.total_ = c.total;
-  t.buckets_ = c.buckets;
+  t.filling_ = c.buckets[static_cast<size_t>(c.current)];
+  for (int k = 1; k <= c.filled; ++k) t.done_[t.Done(k)] = Pack(c.buckets[Back(c.current, k)]);
   t.window_ = t.ComputeWindow();
   ++t.window_version_;
   return t;

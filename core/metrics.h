@@ -99,6 +99,9 @@ double Rsr(double rms_controlled, double rms_uncontrolled);
 class MetricsTracker {
  public:
   static constexpr int kWindowBuckets = 60;
+  // A bucket's tick counts are kept in 32 bits (the API's longest window at its fastest control
+  // rate is ~1.5e5 ticks a bucket).
+  static constexpr uint64_t kMaxBucketTicks = 0xffffffffu;
 
   // The tracker's whole content as plain data (for snapshots; api/ serialises it).
   struct Contents {
@@ -113,8 +116,14 @@ class MetricsTracker {
     // The indices a tracker may be built from (FromContents indexes its buckets with them).
     bool InRange() const {
       return current >= 0 && current < kWindowBuckets && filled >= 0 &&
-             filled <= kWindowBuckets - 1 && bucket_ticks >= 1 && ticks_in_current < bucket_ticks;
+             filled <= kWindowBuckets - 1 && bucket_ticks >= 1 && bucket_ticks <= kMaxBucketTicks &&
+             ticks_in_current < bucket_ticks;
     }
+    // Whether the buckets' tick counts are the ones a tracker leaves (InRange first): the one
+    // being filled holds ticks_in_current ticks, each completed one bucket_ticks, and no count
+    // of rate-limited ticks exceeds its bucket's. A tracker keeps completed buckets without
+    // their count, so FromContents needs this.
+    bool CountsConsistent() const;
     template <class Self, class V>
     static void Visit(Self& s, V&& v) {
       v(s.dt, {.name = "dt_s", .unit = "s"});
@@ -141,6 +150,7 @@ class MetricsTracker {
   uint64_t window_version() const { return window_version_; }
 
   Contents contents() const;
+  // c must be InRange() and CountsConsistent().
   static MetricsTracker FromContents(const Contents& c);
 
  private:
@@ -149,8 +159,26 @@ class MetricsTracker {
   uint64_t ticks_in_current_ = 0;
   int current_ = 0;
   int filled_ = 0;  // completed buckets held (<= kWindowBuckets - 1)
+  // A completed bucket: an accumulator without its tick count, which is bucket_ticks_ (88
+  // instead of 104 bytes: the 60-bucket ring is most of a twin's tracker).
+  struct Bucket {
+    double sum_phi2, sum_p2, sum_phi_shadow2, sum_p_shadow2, sum_delta2, sum_fin2, sum_heading2;
+    double max_delta, max_fin, max_eta;
+    uint32_t rudder_limited, fin_limited;
+  };
+  static Bucket Pack(const MetricsAccumulator& a);
+  MetricsAccumulator Unpack(const Bucket& b) const;
+
+  static constexpr int kDone = kWindowBuckets - 1;
+  // The k-th newest completed bucket's slot in done_ (k = 1 the newest).
+  size_t Done(int k) const { return static_cast<size_t>((newest_ - k + 1 + kDone) % kDone); }
+
   MetricsAccumulator total_;
-  std::array<MetricsAccumulator, kWindowBuckets> buckets_{};
+  MetricsAccumulator filling_;  // the bucket being filled (index current_ of the ring)
+  // The completed buckets (filled_ of them), a ring of their own whose newest is done_[newest_]
+  // (Contents lays them out at the window ring's indices current_ - 1, current_ - 2, ...).
+  std::array<Bucket, kDone> done_{};
+  int newest_ = 0;
   MetricsBlock window_;  // Window() over the completed buckets, valid when filled_ > 0
   uint64_t window_version_ = 0;
 

@@ -19,6 +19,12 @@ Twin Twin::FromState(const TwinConfig& config, const TwinState& state) {
   if (!std::isfinite(state.position.lat_rad) || !std::isfinite(state.position.lon_rad)) {
     twin.state_.position = config.position;  // a state file that predates positions
   }
+  // A decoded state holds an estimator and latest values whatever the source; a simulated twin
+  // never writes them and reads the defaults (what its state file holds), so it keeps neither.
+  if (!twin.measured()) {
+    twin.state_.estimator.reset();
+    twin.state_.last.reset();
+  }
   twin.DeriveWaveFilter();  // the filter the state's last tick ran with
   return twin;
 }
@@ -321,7 +327,7 @@ MeasureResult Twin::Measure(const Measurement& m) {
       result.reject = MeasureReject::kOutOfOrder;
       return result;
     }
-    if (m.t_s == state_.last_ship_t_s || t_twin <= state_.estimator.t_s) {
+    if (m.t_s == state_.last_ship_t_s || t_twin <= state_.estimator->t_s) {
       result.reject = MeasureReject::kDuplicate;
       return result;
     }
@@ -355,19 +361,20 @@ MeasureResult Twin::Measure(const Measurement& m) {
   // this item's: the measurement would enter twice, as the input and as the update).
   const Vec2 held = ServoCommand(state_.last, state_.advice, model_, system_.rudder, system_.fin);
   // An applied item ends staleness; the update derives the status again.
-  if (state_.estimator.status == TrackingStatus::kStale) {
-    state_.estimator.status = TrackingStatus::kConverging;
+  EstimatorState& estimator = state_.estimator.mut();
+  if (estimator.status == TrackingStatus::kStale) {
+    estimator.status = TrackingStatus::kConverging;
   }
-  if (!state_.estimator.initialised) {
-    state_.estimator = InitEstimator(em, m, t);
+  if (!estimator.initialised) {
+    estimator = InitEstimator(em, m, t);
     result.report.reinitialised = true;
   } else {
-    result.report = UpdateEstimator(em, state_.estimator, m, t, held);
+    result.report = UpdateEstimator(em, estimator, m, t, held);
   }
-  KeepLatest(state_.last, m);
+  KeepLatest(state_.last.mut(), m);
   state_.last_ship_t_s = m.t_s;
   state_.t_s = t;
-  const EstVector& est = state_.estimator.x;
+  const EstVector& est = estimator.x;
   if (!est.allFinite()) {
     Fault("non-finite estimate");
     return result;
@@ -445,20 +452,20 @@ MeasureResult Twin::Measure(const Measurement& m) {
 void Twin::SetStale(bool stale) {
   if (!measured()) return;
   if (stale) {
-    state_.estimator.status = TrackingStatus::kStale;
-  } else if (state_.estimator.status == TrackingStatus::kStale) {
-    state_.estimator.status = TrackingStatus::kConverging;
+    state_.estimator.mut().status = TrackingStatus::kStale;
+  } else if (state_.estimator->status == TrackingStatus::kStale) {
+    state_.estimator.mut().status = TrackingStatus::kConverging;
   }
 }
 
 void Twin::SetSensors(const SensorConfig& sensors) { config_.sensors = sensors; }
 
 Twin Twin::ForkSimulated(uint64_t seed) const {
-  return ForkSimulated(seed, state_.x.head<kEstStates>(), state_.estimator.sea);
+  return ForkSimulated(seed, state_.x.head<kEstStates>(), state_.estimator->sea);
 }
 
 Twin Twin::ForkSimulated(uint64_t seed, const EstVector& start) const {
-  return ForkSimulated(seed, start, state_.estimator.sea);
+  return ForkSimulated(seed, start, state_.estimator->sea);
 }
 
 Twin Twin::ForkSimulated(uint64_t seed, const EstVector& start, const SeaVector& theta) const {
@@ -469,8 +476,8 @@ Twin Twin::ForkSimulated(uint64_t seed, const EstVector& start, const SeaVector&
   cfg.sea_estimation = SeaEstimationConfig{};
   cfg.seed = seed;
   const EstimatorModel m = estimator_model();
-  if (measured() && m.sea.enabled && state_.estimator.sea_initialised && theta.allFinite()) {
-    EstimatorState at = state_.estimator;
+  if (measured() && m.sea.enabled && state_.estimator->sea_initialised && theta.allFinite()) {
+    EstimatorState at = state_.estimator.get();
     at.sea = theta;
     const SeaReading r = ReadSea(m, at);
     const EstimatorState& e = state_.estimator;
@@ -615,8 +622,8 @@ TelemetrySample Twin::Telemetry() const {
     t.sd_r_rad_s = sd[kPlant + kR];
     t.sd_phi_rad = sd[kPlant + kPhi];
     t.sd_psi_rad = sd[kPlant + kPsi];
-    t.phi_meas_rad = state_.last.phi_rad;
-    t.psi_meas_rad = state_.last.psi_rad;
+    t.phi_meas_rad = state_.last->phi_rad;
+    t.psi_meas_rad = state_.last->psi_rad;
   }
   t.advised_delta_rad = measured() ? state_.advice[kRudder] : state_.command[kRudder];
   t.advised_fin_force_n = measured() ? state_.advice[kFin] : state_.command[kFin];

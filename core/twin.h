@@ -19,6 +19,7 @@
 #include "core/controllers.h"
 #include "core/estimator.h"
 #include "core/integrator.h"
+#include "core/lazy_box.h"
 #include "core/measurement.h"
 #include "core/metrics.h"
 #include "core/navigation.h"
@@ -201,10 +202,12 @@ struct TwinState {
   // A measured twin (config.source = measured): the estimator's state, whose 11 states x[0..10]
   // mirror; the ship time of t_s = 0 and of the last applied item (NaN before the first); the
   // latest value of each measured channel; the controller's advice held as the servo command.
-  EstimatorState estimator;
+  // The estimator's ~2 KB and the latest values are on the heap once a measured twin writes
+  // them: a simulated twin reads the defaults (docs/performance.md, memory per twin).
+  LazyBox<EstimatorState> estimator;
   double time_origin_s = kAbsent;
   double last_ship_t_s = kAbsent;
-  Measurement last;
+  LazyBox<Measurement> last;
   Vec2 advice = Vec2::Zero();
 
   template <class Self, class V>

@@ -91,9 +91,9 @@ void ApplyMeasurements(TwinEntry& e, std::span<const api::MeasurementItem> items
     metrics.estimator_update.Observe(static_cast<double>(end - start) * 1e-9);
     metrics.measurement_latency.Observe(static_cast<double>(end - arrival_steady_ns) * 1e-9);
     if (item.m.t_s != stamp_t_s)
-      e.measured.clock.Observe(static_cast<double>(arrival_unix_ns) * 1e-9, item.m.t_s);
-    if (e.measured.stale) {
-      e.measured.stale = false;
+      e.measured.mut().clock.Observe(static_cast<double>(arrival_unix_ns) * 1e-9, item.m.t_s);
+    if (e.measured->stale) {
+      e.measured.mut().stale = false;
       e.twin.SetStale(false);
     }
     if (r.telemetry_due) {
@@ -102,13 +102,14 @@ void ApplyMeasurements(TwinEntry& e, std::span<const api::MeasurementItem> items
     }
   }
   if (accepted) {
-    e.measured.last_item_steady_ns = SteadyNowNs();
-    e.measured.last_item_unix_ns = WallNowNs();
+    MeasuredLink& link = e.measured.mut();
+    link.last_item_steady_ns = SteadyNowNs();
+    link.last_item_unix_ns = WallNowNs();
     metrics.measurements.Accepted(static_cast<size_t>(path), accepted);
   }
   out.accepted += accepted;
   out.t_s = e.twin.state().t_s;
-  out.tracking = e.twin.state().estimator.status;
+  out.tracking = e.twin.state().estimator->status;
   SortByIndex(out.rejected);
 }
 
@@ -116,7 +117,7 @@ namespace {
 // The status turns stale without a new sample: the frame that says so goes to the streams with
 // the current seq and is not recorded again in the history (which holds each seq once).
 void MarkStale(TwinEntry& e, ServerMetrics& metrics) {
-  e.measured.stale = true;
+  e.measured.mut().stale = true;
   e.twin.SetStale(true);
   PublishTelemetry(e, WallNowNs(), metrics, false);
 }
@@ -138,11 +139,11 @@ void CheckMeasuredTwin(TwinEntry& e, FeedHub* feeds, int64_t now, ServerMetrics&
         ApplyMeasurements(e, items, MeasurePath::kFeed, kAllTimed, inbox.oldest_steady_ns, metrics,
                           ignored);
       }
-      if (inbox.source_stopped && !e.measured.stale) return MarkStale(e, metrics);
+      if (inbox.source_stopped && !e.measured->stale) return MarkStale(e, metrics);
     }
   }
-  if (e.measured.stale) return;
-  const double quiet_s = static_cast<double>(now - e.measured.last_item_steady_ns) * 1e-9;
+  if (e.measured->stale) return;
+  const double quiet_s = static_cast<double>(now - e.measured->last_item_steady_ns) * 1e-9;
   if (quiet_s > e.twin.config().sensors.stale_after_s) MarkStale(e, metrics);
 }
 

@@ -556,8 +556,10 @@ HttpResponse Router::PauseResumeReset(const std::string& id, api::RouteId kind) 
       e.twin.Reset();
       if (status == core::TwinStatus::kPaused) e.twin.SetPaused(true);  // stays paused, at t 0
       // A measured twin starts again without an origin; its quiet time counts from now.
-      e.measured.stale = false;
-      e.measured.last_item_steady_ns = SteadyNowNs();
+      if (e.twin.measured()) {
+        e.measured.mut().stale = false;
+        e.measured.mut().last_item_steady_ns = SteadyNowNs();
+      }
       Reanchor(e, SteadyNowNs());
       shard.Refresh(e);
       EmitEvent(e, api::EventKind::kReset, json::object(), ctx_.metrics);
@@ -571,7 +573,7 @@ HttpResponse Router::PauseResumeReset(const std::string& id, api::RouteId kind) 
       EmitEvent(e, api::EventKind::kPaused, json::object(), ctx_.metrics);
     } else if (kind == api::RouteId::kResumeTwin && status == core::TwinStatus::kPaused) {
       e.twin.SetPaused(false);
-      e.measured.last_item_steady_ns = SteadyNowNs();
+      if (e.twin.measured()) e.measured.mut().last_item_steady_ns = SteadyNowNs();
       Reanchor(e, SteadyNowNs());
       shard.Refresh(e);
       EmitEvent(e, api::EventKind::kResumed, json::object(), ctx_.metrics);
@@ -589,7 +591,7 @@ HttpResponse Router::ForkTwin(const std::string& id, const HttpRequest& request)
   if (!body) return ProblemResponse(body.problem());
   std::optional<api::Problem> problem;
   std::optional<core::Twin> copy;
-  api::TwinSpec identity;
+  api::TwinIdentity identity;
   const bool found = ctx_.registry.WithTwin(id, [&](TwinEntry& e, Shard&) {
     auto fork = api::ParseForkBody(*body, e.twin.config());
     if (!fork) {

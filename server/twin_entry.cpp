@@ -28,7 +28,26 @@ uint64_t StreamStride(double telemetry_hz, double hz) {
   return s < 1 ? 1 : static_cast<uint64_t>(s);
 }
 
-TwinEntry::TwinEntry(uint64_t uid_in, api::TwinSpec identity_in, core::Twin twin_in,
+void EventLog::push_back(EventRecord record) {
+  if (size_ < slots_.size()) {
+    slots_[Slot(size_++)] = std::move(record);
+    return;
+  }
+  if (size_ == kEventLogCapacity) {  // full: the newest replaces the oldest
+    slots_[head_] = std::move(record);
+    head_ = head_ + 1 == slots_.size() ? 0 : head_ + 1;
+    return;
+  }
+  // Grow (1, 2, 4, ... up to the capacity), the oldest first in the new storage.
+  std::vector<EventRecord> grown(std::min(kEventLogCapacity, std::max<size_t>(1, 2 * size_)));
+  for (size_t i = 0; i < size_; ++i) grown[i] = std::move(slots_[Slot(i)]);
+  grown[size_] = std::move(record);
+  slots_ = std::move(grown);
+  head_ = 0;
+  ++size_;
+}
+
+TwinEntry::TwinEntry(uint64_t uid_in, api::TwinIdentity identity_in, core::Twin twin_in,
                      size_t history_capacity)
     : uid(uid_in),
       identity(std::move(identity_in)),
@@ -131,7 +150,6 @@ void EmitEventText(TwinEntry& entry, api::EventKind kind, std::string_view detai
                        ++entry.events_emitted, WallNowNs());
   auto shared = std::make_shared<const std::string>(std::move(text));
   entry.events.push_back({entry.events_emitted, shared});
-  while (entry.events.size() > kEventLogCapacity) entry.events.pop_front();
   metrics.events_total.fetch_add(1, std::memory_order_relaxed);
   for (const Subscription& s : entry.subscribers) s.sink->PushControl(shared);
 }
@@ -140,10 +158,11 @@ ViewCapture CaptureView(const TwinEntry& entry) {
   ViewCapture c{entry.identity, entry.twin, entry.Runnable() ? entry.real_time_factor : 0.0,
                 entry.tick_lateness_max_s};
   if (entry.twin.measured()) {
-    if (entry.measured.clock.known()) c.clock_offset_s = entry.measured.clock.offset_s();
-    if (entry.measured.last_item_unix_ns != 0) {
+    const MeasuredLink& link = entry.measured;
+    if (link.clock.known()) c.clock_offset_s = link.clock.offset_s();
+    if (link.last_item_unix_ns != 0) {
       c.last_item_age_s =
-          std::max(0.0, static_cast<double>(WallNowNs() - entry.measured.last_item_unix_ns) * 1e-9);
+          std::max(0.0, static_cast<double>(WallNowNs() - link.last_item_unix_ns) * 1e-9);
     }
   }
   return c;

@@ -12,7 +12,6 @@
 #pragma once
 
 #include <cstdint>
-#include <deque>
 #include <limits>
 #include <memory>
 #include <span>
@@ -24,6 +23,7 @@
 #include "api/json_text.h"
 #include "api/twin_codec.h"
 #include "api/views.h"
+#include "core/lazy_box.h"
 #include "core/twin.h"
 #include "server/history_ring.h"
 #include "server/measured.h"
@@ -52,14 +52,62 @@ struct EventRecord {
   SharedText json;        // the event message as streamed
 };
 
+// A twin's newest events, at most kEventLogCapacity (push_back drops the oldest), oldest first.
+// A ring in a vector that grows with the log: a std::deque allocates ~600 bytes for its first
+// element, and most twins hold one or two events (docs/performance.md, memory per twin).
+class EventLog {
+ public:
+  size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  const EventRecord& operator[](size_t i) const { return slots_[Slot(i)]; }
+  const EventRecord& front() const { return (*this)[0]; }
+  const EventRecord& back() const { return (*this)[size_ - 1]; }
+  void push_back(EventRecord record);
+
+  class const_iterator {
+   public:
+    using value_type = EventRecord;
+    using difference_type = std::ptrdiff_t;
+    const_iterator() = default;
+    const_iterator(const EventLog* log, size_t i) : log_(log), i_(i) {}
+    const EventRecord& operator*() const { return (*log_)[i_]; }
+    const EventRecord* operator->() const { return &(*log_)[i_]; }
+    const_iterator& operator++() {
+      ++i_;
+      return *this;
+    }
+    const_iterator operator++(int) {
+      const_iterator before = *this;
+      ++i_;
+      return before;
+    }
+    bool operator==(const const_iterator& o) const { return i_ == o.i_; }
+
+   private:
+    const EventLog* log_ = nullptr;
+    size_t i_ = 0;
+  };
+  const_iterator begin() const { return {this, 0}; }
+  const_iterator end() const { return {this, size_}; }
+
+ private:
+  size_t Slot(size_t i) const {
+    const size_t j = head_ + i;
+    return j < slots_.size() ? j : j - slots_.size();
+  }
+  std::vector<EventRecord> slots_;
+  size_t head_ = 0;  // the oldest record's slot
+  size_t size_ = 0;
+};
+
 struct TwinEntry {
-  TwinEntry(uint64_t uid, api::TwinSpec identity, core::Twin twin, size_t history_capacity);
+  TwinEntry(uint64_t uid, api::TwinIdentity identity, core::Twin twin, size_t history_capacity);
 
   uint64_t uid;
-  api::TwinSpec identity;  // id and name (the live configuration is twin.config())
+  api::TwinIdentity identity;  // id and name (the live configuration is twin.config())
   core::Twin twin;
   HistoryRing history;
-  std::deque<EventRecord> events;
+  EventLog events;
   uint64_t events_emitted = 0;
   std::vector<Subscription> subscribers;
 
@@ -80,8 +128,9 @@ struct TwinEntry {
   double charged_load = 0;           // what the registry counts for it against --max-sim-load
   int64_t last_tick_wall_unix_ns = 0;
 
-  // A measured twin's server-side state (clock offset, staleness); unused for simulated ones.
-  MeasuredLink measured;
+  // A measured twin's server-side state (clock offset, staleness), on the heap once written:
+  // simulated twins never write it.
+  core::LazyBox<MeasuredLink> measured;
 
   bool Runnable() const { return twin.state().status == core::TwinStatus::kRunning; }
 };
@@ -119,7 +168,7 @@ void EmitEventText(TwinEntry& entry, api::EventKind kind, std::string_view detai
 // ~0.1 us; the view itself costs tens of us), so the view is built after the lock is released
 // and the simulation worker is not kept waiting by REST reads.
 struct ViewCapture {
-  api::TwinSpec identity;
+  api::TwinIdentity identity;
   core::Twin twin;
   double real_time_factor = 0;  // 0 unless running
   double tick_lateness_max_s = 0;

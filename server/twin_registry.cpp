@@ -92,7 +92,7 @@ bool TwinRegistry::TryChangeLoad(double old_load, double new_load) {
 }
 
 api::Result<CreateOutcome> TwinRegistry::InsertLocked(
-    api::TwinSpec identity, core::Twin twin, bool check_limits,
+    api::TwinIdentity identity, core::Twin twin, bool check_limits,
     const std::function<void(TwinEntry&)>& prepare) {
   if (check_limits && static_cast<int64_t>(count_.load()) >= options_.max_twins) {
     return api::MakeProblem(429, "this server hosts at most " + std::to_string(options_.max_twins) +
@@ -126,7 +126,7 @@ api::Result<CreateOutcome> TwinRegistry::InsertLocked(
     TwinEntry entry(next_uid_.fetch_add(1), std::move(identity), std::move(twin), capacity);
     entry.charged_load = load;
     Reanchor(entry, SteadyNowNs());
-    entry.measured.last_item_steady_ns = SteadyNowNs();
+    if (entry.twin.measured()) entry.measured.mut().last_item_steady_ns = SteadyNowNs();
     if (prepare) prepare(entry);
     const core::TwinConfig& config = entry.twin.config();
     if (config.source == core::TwinSource::kMeasured && !config.feed_from.empty()) {
@@ -158,8 +158,7 @@ api::Result<CreateOutcome> TwinRegistry::Create(api::TwinSpec spec, CreateMode m
     auto shard_lock = shard.Lock();
     TwinEntry* e = shard.Find(spec.id);
     if (!e) return api::MakeProblem(500, "registry out of step for '" + spec.id + "'");
-    api::TwinSpec current = e->identity;
-    current.config = e->twin.config();
+    const api::TwinSpec current{e->identity, e->twin.config()};
     api::TwinSpec wanted = spec;
     if (!wanted.name_given) wanted.name = current.name;
     if (!wanted.seed_given) wanted.config.seed = current.config.seed;
@@ -180,7 +179,7 @@ api::Result<CreateOutcome> TwinRegistry::Create(api::TwinSpec spec, CreateMode m
   return InsertLocked(std::move(spec), std::move(twin), true);
 }
 
-api::Result<CreateOutcome> TwinRegistry::Adopt(api::TwinSpec identity, core::Twin twin,
+api::Result<CreateOutcome> TwinRegistry::Adopt(api::TwinIdentity identity, core::Twin twin,
                                                std::string_view routing_key) {
   std::unique_lock<std::shared_mutex> lock(map_mutex_);
   if (identity.id.empty()) {
@@ -199,7 +198,6 @@ api::Result<CreateOutcome> TwinRegistry::Adopt(api::TwinSpec identity, core::Twi
                             {{"/id", "id taken"}});
   }
   if (identity.name.empty()) identity.name = identity.id;
-  identity.config = twin.config();
   return InsertLocked(std::move(identity), std::move(twin), true);
 }
 
@@ -417,7 +415,7 @@ void TwinRegistry::CopyAll(size_t events_kept,
   }
 }
 
-api::Result<CreateOutcome> TwinRegistry::Restore(const api::TwinSpec& identity, core::Twin twin,
+api::Result<CreateOutcome> TwinRegistry::Restore(const api::TwinIdentity& identity, core::Twin twin,
                                                  const nlohmann::json& extras,
                                                  const nlohmann::json& details) {
   std::unique_lock<std::shared_mutex> lock(map_mutex_);
@@ -425,8 +423,7 @@ api::Result<CreateOutcome> TwinRegistry::Restore(const api::TwinSpec& identity, 
     return api::MakeProblem(409, "a twin with id '" + identity.id + "' exists",
                             {{"/id", "id taken"}});
   }
-  api::TwinSpec spec = identity;
-  spec.config = twin.config();
+  api::TwinIdentity spec = identity;
   if (spec.name.empty()) spec.name = spec.id;
   // The event log as it was: only texts that are JSON objects are taken back (the record's
   // checksum guards against damage, not against a forged file).
@@ -501,7 +498,7 @@ ScrapeFigures TwinRegistry::Scrape() {
             break;
         }
         if (e.twin.measured()) {
-          const auto status = static_cast<size_t>(e.twin.state().estimator.status);
+          const auto status = static_cast<size_t>(e.twin.state().estimator->status);
           if (status < f.measured_by_tracking.size()) ++f.measured_by_tracking[status];
         }
         f.history_frames += e.history.size();

@@ -43,7 +43,7 @@ struct RegistryOptions {
 // What the snapshot writer needs of one twin, copied under its shard lock (about a microsecond)
 // so the encoding runs outside it.
 struct TwinCopy {
-  api::TwinSpec identity;
+  api::TwinIdentity identity;
   core::TwinConfig config;
   core::TwinState state;
   uint64_t events_emitted = 0;
@@ -79,7 +79,7 @@ class TwinRegistry {
   // Hosts an already-built twin (fork): a copy continuing from another twin's exact state.
   // Without an id it gets `routing_key` + "--" + a random suffix when that fits (ForkId), so a
   // proxy that places twins by routing key (docker/nginx) sends its requests to this replica.
-  api::Result<CreateOutcome> Adopt(api::TwinSpec identity, core::Twin twin,
+  api::Result<CreateOutcome> Adopt(api::TwinIdentity identity, core::Twin twin,
                                    std::string_view routing_key = {});
 
   // Runs `fn` with the twin under its shard's lock; false when there is no such twin.
@@ -117,7 +117,7 @@ class TwinRegistry {
   // log from the record's extras ({"events_emitted", "events": [event JSON texts]}), then emits
   // `restored` with `details`. Limits do not apply (nothing is lost on restart); 409 when the id
   // is taken.
-  api::Result<CreateOutcome> Restore(const api::TwinSpec& identity, core::Twin twin,
+  api::Result<CreateOutcome> Restore(const api::TwinIdentity& identity, core::Twin twin,
                                      const nlohmann::json& extras, const nlohmann::json& details);
 
   // Streams. Queues the hello (and, with `since_seq`, a replay marker; the session keeps the
@@ -148,7 +148,7 @@ class TwinRegistry {
  private:
   // `check_limits` false for restored twins, which also take no view capture (nobody reads it).
   // `prepare` runs on the new entry under its shard lock before it is visible to anyone.
-  api::Result<CreateOutcome> InsertLocked(api::TwinSpec identity, core::Twin twin,
+  api::Result<CreateOutcome> InsertLocked(api::TwinIdentity identity, core::Twin twin,
                                           bool check_limits,
                                           const std::function<void(TwinEntry&)>& prepare = {});
   // feed_from of a new measured twin (map lock held): the source must be a simulated twin of

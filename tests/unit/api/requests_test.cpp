@@ -211,15 +211,14 @@ TEST(Requests, MergePatchOfSensorsAndCreationOnlyFields) {
   EXPECT_FALSE(p->empty());
   ASSERT_EQ(p->sensors.size(), 2u);
   core::Twin twin(measured);
-  TwinSpec identity;
+  TwinIdentity identity;
   identity.id = "m";
   identity.name = "m";
   ApplyPatch(identity, twin, p.value());
   EXPECT_EQ(twin.config().sensors.phi_sigma_rad, DegToRad(0.2));
   EXPECT_EQ(twin.config().sensors.gate_sigma, 4);
   EXPECT_EQ(twin.config().sensors.psi_sigma_rad, DegToRad(0.3));  // kept
-  EXPECT_EQ(identity.config.sensors.phi_sigma_rad, DegToRad(0.2));
-  EXPECT_EQ(TwinConfigJson(identity)["sensors"]["phi_sigma_deg"], 0.2);
+  EXPECT_EQ(TwinConfigJson(TwinSpec{identity, twin.config()})["sensors"]["phi_sigma_deg"], 0.2);
 
   const core::TwinConfig simulated;
   struct Bad {
@@ -611,7 +610,7 @@ core::Twin FollowBeamSeaShip(int n) {
 TEST(Requests, MeasuredEnsembleStartsSampleThePosterior) {
   const core::Twin live = FollowBeamSeaShip(300);
   const core::EstVector mean = live.state().x.head<core::kEstStates>();
-  const core::EstMatrix& p = live.state().estimator.P;
+  const core::EstMatrix& p = live.state().estimator->P;
   const core::EstimatorModel limits = live.estimator_model();
   ASSERT_LT(std::abs(mean[core::kActRudder]) + 5 * std::sqrt(p(5, 5)), limits.rudder.max);
   ASSERT_LT(std::abs(mean[core::kActFin]) + 5 * std::sqrt(p(6, 6)), limits.fin.max);

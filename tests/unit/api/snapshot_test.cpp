@@ -14,6 +14,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <unistd.h>
@@ -85,7 +86,7 @@ core::Twin RoundTrip(const TwinSpec& spec, const core::Twin& twin) {
   const DecodedRecord& rec = read.twins[0];
   EXPECT_EQ(rec.spec.id, spec.id);
   EXPECT_EQ(rec.spec.name, spec.name);
-  EXPECT_TRUE(SameConfiguration(rec.spec, TwinSpec{spec.id, spec.name, twin.config()}));
+  EXPECT_TRUE(SameConfiguration(rec.spec, TwinSpec{{spec.id, spec.name}, twin.config()}));
   return rec.Restore();
 }
 
@@ -315,7 +316,7 @@ TEST(Snapshot, CustomSeaAndEveryConfigurationFieldRoundTrip) {
   EXPECT_EQ(rec.spec.name, "ünïcode name ⛵");
   EXPECT_TRUE(rec.spec.id_given && rec.spec.name_given && rec.spec.seed_given);
   EXPECT_EQ(rec.spec.config.seed, 9007199254740991ull);
-  EXPECT_EQ(TwinConfigJson(rec.spec), TwinConfigJson(TwinSpec{spec.id, spec.name, config}));
+  EXPECT_EQ(TwinConfigJson(rec.spec), TwinConfigJson(TwinSpec{{spec.id, spec.name}, config}));
   EXPECT_EQ(read.created_unix_ns, 7);
   ExpectContinuesExactly(spec, twin, 500, "custom");
 }
@@ -585,14 +586,37 @@ TEST(Snapshot, MetricsIndicesOutOfRangeAreRefused) {
   StepN(twin, 10);
   const json record = RecordJson(EncodeSnapshotRecord(spec, twin));
   ASSERT_TRUE(DecodeSnapshotPayload(record.dump()).ok());
-  {  // An in-range value lands in the tracker.
-    json five = record;
-    five["state"]["metrics"]["filled"] = 5;
-    five["state"]["metrics"]["current"] = 7;
+  json five = record;  // in range, with the tick counts a tracker at those indices holds
+  json& m = five["state"]["metrics"];
+  m["filled"] = 5;
+  m["current"] = 7;
+  m["buckets"][7] = m["buckets"][0];  // the one being filled: ticks_in_current (10) ticks
+  const uint64_t bucket_ticks = m["bucket_ticks"];  // 51: 60 s over 59 buckets at 50 Hz
+  for (int k = 2; k <= 6; ++k) {                    // five completed, bucket_ticks each
+    m["buckets"][k] = m["buckets"][7];
+    m["buckets"][k]["count"] = bucket_ticks;
+  }
+  m["buckets"][0] = m["buckets"][8];  // an unused slot
+  {                                   // An in-range value lands in the tracker.
     const auto r = DecodeSnapshotPayload(five.dump());
     ASSERT_TRUE(r.ok()) << r.problem().detail;
     EXPECT_EQ(r->state.metrics.contents().filled, 5);
     EXPECT_EQ(r->state.metrics.contents().current, 7);
+    EXPECT_EQ(r->state.metrics.contents().buckets[3].count, bucket_ticks);
+    EXPECT_EQ(r->state.metrics.contents().buckets[7].count, 10u);
+  }
+  // Counts no tracker leaves: a completed bucket short of bucket_ticks, the filling one not at
+  // ticks_in_current, an unused slot with ticks, more rate-limited ticks than ticks.
+  for (const auto& [bucket, member, value] : {std::tuple<int, const char*, int64_t>{4, "count", 50},
+                                              {7, "count", 11},
+                                              {9, "count", 1},
+                                              {5, "rudder_limited", 52},
+                                              {5, "fin_limited", 52}}) {
+    json bad = five;
+    bad["state"]["metrics"]["buckets"][bucket][member] = value;
+    const auto r = DecodeSnapshotPayload(bad.dump());
+    ASSERT_FALSE(r.ok()) << bucket << " " << member << " " << value;
+    EXPECT_NE(r.problem().detail.find("metrics"), std::string::npos) << r.problem().detail;
   }
   for (const auto& [member, value] : {std::pair<const char*, int64_t>{"filled", 0x7FFFFFFF},
                                       {"filled", 60},
@@ -846,17 +870,17 @@ TEST(Snapshot, MeasuredTwinRestoresAndContinuesBitForBit) {
   const json st = RecordJson(EncodeSnapshotRecord(spec, twin))["state"];
   EXPECT_TRUE(st["last"]["p_rad_s"].is_null());
   EXPECT_TRUE(st["last"]["fin_angle_rad"].is_null());
-  EXPECT_EQ(st["last"]["phi_rad"], twin.state().last.phi_rad);
+  EXPECT_EQ(st["last"]["phi_rad"], twin.state().last->phi_rad);
   EXPECT_EQ(st["last"].size(), 9u);
   ASSERT_EQ(st["estimator"]["P"].size(), 121u);
-  EXPECT_EQ(st["estimator"]["P"][1], twin.state().estimator.P(0, 1));
-  EXPECT_EQ(st["estimator"]["P"][11], twin.state().estimator.P(1, 0));
+  EXPECT_EQ(st["estimator"]["P"][1], twin.state().estimator->P(0, 1));
+  EXPECT_EQ(st["estimator"]["P"][11], twin.state().estimator->P(1, 0));
   EXPECT_EQ(st["estimator"]["x"].size(), 11u);
   EXPECT_EQ(st["time_origin_s"], twin.time_origin_s());
   EXPECT_NEAR(twin.time_origin_s(), 1000.1, 1e-9);
   const core::Twin restored = RoundTrip(spec, twin);
-  EXPECT_TRUE(std::isnan(restored.state().last.p_rad_s));
-  EXPECT_EQ(restored.state().last.phi_rad, twin.state().last.phi_rad);
+  EXPECT_TRUE(std::isnan(restored.state().last->p_rad_s));
+  EXPECT_EQ(restored.state().last->phi_rad, twin.state().last->phi_rad);
 }
 
 // A state file of a build without measured twins (no estimator, origin, last item or advice)
@@ -878,7 +902,7 @@ TEST(Snapshot, StateFilesWithoutTheEstimatorMembersRestore) {
   StepN(twin, 50);
   StepN(restored, 50);
   ExpectSameTwin(twin, restored, "without the estimator members, 50 ticks on");
-  EXPECT_FALSE(restored.state().estimator.initialised);
+  EXPECT_FALSE(restored.state().estimator->initialised);
   EXPECT_TRUE(std::isnan(restored.state().time_origin_s));
   // Each member alone may be missing too.
   const json full = RecordJson(EncodeSnapshotRecord(sim, twin));

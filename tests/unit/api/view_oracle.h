@@ -177,10 +177,9 @@ inline json SeaEffectiveJson(const core::Twin& twin) {
           {"note", w.note.empty() ? json(nullptr) : json(w.note)}};
 }
 
-inline json TwinViewJson(const api::TwinSpec& identity, const core::Twin& twin,
+inline json TwinViewJson(const api::TwinIdentity& identity, const core::Twin& twin,
                          bool include_state) {
-  api::TwinSpec current = identity;
-  current.config = twin.config();
+  const api::TwinSpec current{identity, twin.config()};
   const core::TwinState& st = twin.state();
   json j = {{"id", identity.id},
             {"name", identity.name.empty() ? identity.id : identity.name},

@@ -322,7 +322,7 @@ TEST(Views, EstimateSeaObject) {
     EXPECT_GE(std::abs(b["t1_s"].get<double>() - 7.5), std::abs(j["t1_s"].get<double>() - 7.5));
   }
   // The twin view carries it as estimate.sea; the estimate's wave-input spread uses its gains.
-  const json view = json::parse(TwinViewText({"m1", "", cfg}, twin, false));
+  const json view = json::parse(TwinViewText({"m1", ""}, twin, false));
   EXPECT_EQ(view["estimate"]["sea"], j);
   EXPECT_EQ(view["config"]["sea_estimation"], json({{"enabled", true}, {"roll_mode", false}}));
   EXPECT_EQ(view["sea_effective"]["kw_fin"].get<double>(), twin.wave_filter().kw_fin);
@@ -331,8 +331,7 @@ TEST(Views, EstimateSeaObject) {
   off.sea_estimation.enabled = false;
   EXPECT_TRUE(sea_of(core::Twin(off)).is_null());
   EXPECT_FALSE(
-      json::parse(TwinViewText({"m2", "", off}, core::Twin(off), false))["estimate"].contains(
-          "sea"));
+      json::parse(TwinViewText({"m2", ""}, core::Twin(off), false))["estimate"].contains("sea"));
   EXPECT_TRUE(sea_of(core::Twin(truth)).is_null());
 }
 

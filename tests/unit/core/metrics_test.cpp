@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <deque>
+#include <random>
 
 namespace shiptwin::core {
 namespace {
@@ -55,6 +57,58 @@ TEST(Metrics, ContentsRoundTrip) {
   EXPECT_EQ(copy.Window().rms_roll_rad, t.Window().rms_roll_rad);
   EXPECT_EQ(copy.SinceReset().rms_roll_rad, t.SinceReset().rms_roll_rad);
   EXPECT_EQ(copy.contents().current, t.contents().current);
+}
+
+// The tracker keeps completed buckets without their tick count (docs/performance.md). Oracle: a
+// deque of plain accumulators, one per whole bucket, merged newest first like the tracker. The
+// window must be the same bit for bit at every tick, over several laps of the ring, with
+// rate-limited ticks, and through a contents() -> FromContents round trip at any tick.
+TEST(Metrics, WindowEqualsPlainAccumulatorsOverTheLastBuckets) {
+  constexpr int kBucketTicks = 7;
+  MetricsTracker t;
+  t.Configure(0.02, 0.02 * kBucketTicks * (MetricsTracker::kWindowBuckets - 1));
+  ASSERT_EQ(t.contents().bucket_ticks, uint64_t{kBucketTicks});
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::deque<MetricsAccumulator> done;
+  MetricsAccumulator filling;
+  for (int i = 0; i < kBucketTicks * MetricsTracker::kWindowBuckets * 3 + 3; ++i) {
+    const MetricsSample s{n(rng), n(rng), n(rng), n(rng),       n(rng),
+                          n(rng), n(rng), n(rng), n(rng) > 0.5, n(rng) > -0.5};
+    t.Add(s);
+    filling.Add(s);
+    if (filling.count == kBucketTicks) {
+      done.push_front(filling);
+      if (done.size() > MetricsTracker::kWindowBuckets - 1) done.pop_back();
+      filling = MetricsAccumulator{};
+    }
+    MetricsAccumulator acc = filling;
+    if (!done.empty()) {
+      acc = MetricsAccumulator{};
+      for (const MetricsAccumulator& b : done) acc.Merge(b);
+    }
+    const MetricsBlock want = Summarise(acc, 0.02);
+    const MetricsTracker copy = MetricsTracker::FromContents(t.contents());
+    ASSERT_TRUE(t.contents().InRange());
+    ASSERT_TRUE(t.contents().CountsConsistent()) << i;
+    for (const MetricsBlock& got : {t.Window(), copy.Window()}) {
+      ASSERT_EQ(got.rms_roll_rad, want.rms_roll_rad) << i;
+      ASSERT_EQ(got.rms_roll_rate_shadow_rad_s, want.rms_roll_rate_shadow_rad_s) << i;
+      ASSERT_EQ(got.rudder_max_rad, want.rudder_max_rad) << i;
+      ASSERT_EQ(got.fin_force_rms_n, want.fin_force_rms_n) << i;
+      ASSERT_EQ(got.heading_error_rms_rad, want.heading_error_rms_rad) << i;
+      ASSERT_EQ(got.eta_max, want.eta_max) << i;
+      ASSERT_EQ(got.rudder_rate_limited_pct, want.rudder_rate_limited_pct) << i;
+      ASSERT_EQ(got.fin_rate_limited_pct, want.fin_rate_limited_pct) << i;
+      ASSERT_EQ(got.duration_s, want.duration_s) << i;
+    }
+    const MetricsTracker::Contents a = t.contents(), b = copy.contents();
+    for (size_t k = 0; k < a.buckets.size(); ++k) {
+      ASSERT_EQ(a.buckets[k].count, b.buckets[k].count) << i << " " << k;
+      ASSERT_EQ(a.buckets[k].sum_p2, b.buckets[k].sum_p2) << i << " " << k;
+      ASSERT_EQ(a.buckets[k].fin_limited, b.buckets[k].fin_limited) << i << " " << k;
+    }
+  }
 }
 
 }  // namespace

@@ -27,7 +27,9 @@ struct StateBytes {
 
   template <class T>
   void Put(const T& m) {
-    if constexpr (std::is_same_v<T, double>) {
+    if constexpr (kIsLazyBox<T>) {
+      Put(m.get());
+    } else if constexpr (std::is_same_v<T, double>) {
       const auto bits = std::bit_cast<uint64_t>(m);
       out.append(reinterpret_cast<const char*>(&bits), sizeof bits);
     } else if constexpr (std::is_enum_v<T> || std::is_integral_v<T>) {
@@ -110,19 +112,32 @@ TEST(TwinMeasured, StepDoesNotAdvanceAMeasuredTwin) {
   EXPECT_FALSE(Twin(TruthConfig()).measured());
 }
 
-// The estimator's process-noise cache (~7 KB) exists only once a filter predicts: a simulated
-// twin never has one, a measured twin has one after its second item, and a copy keeps it.
-TEST(TwinMeasured, OnlyARunningFilterHoldsTheProcessNoiseCache) {
+// The estimator's state (~2 KB), the latest measured values and the process-noise cache
+// (~7 KB) are on the heap only once a filter runs: a simulated twin holds none of them (also
+// after a restore from its state), a measured twin holds the state and the values from its
+// first item and the cache after its second, and a copy keeps them.
+TEST(TwinMeasured, OnlyARunningFilterHoldsTheEstimatorAndItsCache) {
   Twin simulated(TruthConfig());
   for (int i = 0; i < 100; ++i) simulated.Step();
-  EXPECT_FALSE(simulated.state().estimator.cache.allocated());
+  EXPECT_FALSE(simulated.state().estimator.allocated());
+  EXPECT_FALSE(simulated.state().estimator->cache.allocated());
+  EXPECT_FALSE(simulated.state().last.allocated());
+  TwinState decoded = simulated.state();
+  decoded.estimator.mut();  // a decoder materialises every member it reads
+  EXPECT_FALSE(Twin::FromState(simulated.config(), decoded).state().estimator.allocated());
   Twin twin(MeasuredConfig());
+  EXPECT_FALSE(twin.state().estimator.allocated());
   ShipFeed feed(TruthConfig(), 10, 2, {}, {}, 1000.0);
   ASSERT_TRUE(twin.Measure(feed.Sample()).applied);
+  EXPECT_TRUE(twin.state().estimator.allocated());
+  EXPECT_TRUE(twin.state().last.allocated());
+  EXPECT_FALSE(twin.state().estimator->cache.allocated());
   ASSERT_TRUE(twin.Measure(feed.Next()).applied);
-  EXPECT_TRUE(twin.state().estimator.cache.allocated());
+  EXPECT_TRUE(twin.state().estimator->cache.allocated());
   const Twin copy(twin);
-  EXPECT_TRUE(copy.state().estimator.cache.allocated());
+  EXPECT_TRUE(copy.state().estimator.allocated());
+  EXPECT_TRUE(copy.state().estimator->cache.allocated());
+  EXPECT_TRUE(Twin::FromState(twin.config(), twin.state()).state().estimator.allocated());
 }
 
 TEST(TwinMeasured, MeasureAdvancesTimeFromTheFirstItem) {
@@ -145,8 +160,8 @@ TEST(TwinMeasured, MeasureAdvancesTimeFromTheFirstItem) {
       EXPECT_EQ(twin.state().t_s, m.t_s - t0);
       EXPECT_EQ(twin.state().last_ship_t_s, m.t_s);
       EXPECT_NEAR(twin.state().t_s, 0.1 * i, 1e-6);
-      EXPECT_EQ(twin.state().estimator.t_s, twin.state().t_s);
-      EXPECT_EQ(twin.state().estimator.updates > 0, true);
+      EXPECT_EQ(twin.state().estimator->t_s, twin.state().t_s);
+      EXPECT_EQ(twin.state().estimator->updates > 0, true);
     }
     EXPECT_EQ(twin.state().seq, seq0 + 51);
     EXPECT_EQ(twin.state().tick, 250u);  // control ticks of 50 Hz in 5 s
@@ -186,7 +201,7 @@ TEST(TwinMeasured, RejectedItemsLeaveTheWholeStateUnchanged) {
     EXPECT_FALSE(r.telemetry_due);
     EXPECT_EQ(Bytes(twin.state()), before) << dt;
   }
-  EXPECT_EQ(twin.state().last.phi_rad, last.phi_rad);
+  EXPECT_EQ(twin.state().last->phi_rad, last.phi_rad);
   const Measurement next = feed.Next();
   twin.Measure(next);
   control.Measure(next);
@@ -195,7 +210,7 @@ TEST(TwinMeasured, RejectedItemsLeaveTheWholeStateUnchanged) {
 
 ControlOutput AdviceOf(const Twin& twin) {
   return ComputeControl(twin.model(), twin.config().controller,
-                        twin.state().estimator.x.segment<5>(kPlant),
+                        twin.state().estimator->x.segment<5>(kPlant),
                         twin.config().heading_setpoint_rad);
 }
 
@@ -218,7 +233,7 @@ TEST(TwinMeasured, TheAdviceIsTheControllerOnTheEstimate) {
       EXPECT_EQ(t.advised_delta_rad, twin.state().advice[kRudder]);
       EXPECT_EQ(t.advised_fin_force_n, twin.state().advice[kFin]);
       // The mirror: x[0..10] is the estimate.
-      ASSERT_TRUE(twin.state().x.head<kEstStates>() == twin.state().estimator.x);
+      ASSERT_TRUE(twin.state().x.head<kEstStates>() == twin.state().estimator->x);
     }
     EXPECT_EQ(twin.state().advice.isZero(), mode == ControllerMode::kOff);
   }
@@ -301,7 +316,7 @@ TEST(TwinMeasured, TheEstimateFollowsTheShip) {
     const TelemetrySample t = twin.Telemetry();
     ASSERT_EQ(t.phi_meas_rad, m.phi_rad);
     ASSERT_EQ(t.psi_meas_rad, m.psi_rad);
-    ASSERT_EQ(t.phi_rad, twin.state().estimator.x[kPlant + kPhi]);
+    ASSERT_EQ(t.phi_rad, twin.state().estimator->x[kPlant + kPhi]);
   }
   const double rms_deg = std::sqrt(sum2 / n) * kRadToDeg;
   EXPECT_LT(rms_deg, 0.2);
@@ -349,7 +364,7 @@ TEST(TwinMeasured, ForkSimulatedContinuesFromTheEstimate) {
   EXPECT_FALSE(fork.measured());
   EXPECT_EQ(fork.config().seed, 77u);
   EXPECT_TRUE(fork.config().feed_from.empty());
-  EXPECT_TRUE(fork.state().x.head<kEstStates>() == twin.state().estimator.x);
+  EXPECT_TRUE(fork.state().x.head<kEstStates>() == twin.state().estimator->x);
   EXPECT_TRUE(fork.state().x.segment<5>(kShadow) == fork.state().x.segment<5>(kPlant));
   EXPECT_EQ(fork.state().t_s, twin.state().t_s);
   EXPECT_EQ(fork.state().seq, twin.state().seq);
@@ -394,7 +409,7 @@ TEST(TwinMeasured, ForkCarriesTheEstimatedSea) {
   ShipFeed feed(truth, 10, 8);
   Feed(twin, feed, 3000);
   const SeaReading sea = ReadSea(twin.estimator_model(), twin.state().estimator);
-  ASSERT_TRUE(twin.state().estimator.sea_initialised);
+  ASSERT_TRUE(twin.state().estimator->sea_initialised);
   // 300 s of SS6 pulled omega0 and K_w,fin from the SS5 prior's most of the way to the ship's.
   const WaveFilterParams ship = Twin(truth).wave_filter();
   const WaveFilterParams prior = twin.wave_filter();
@@ -412,9 +427,9 @@ TEST(TwinMeasured, ForkCarriesTheEstimatedSea) {
               1e-9 * sea.waves.omega0_rad_s);
   EXPECT_NEAR(fork.wave_filter().kw_fin, sea.waves.kw_fin, 1e-9 * sea.waves.kw_fin);
   EXPECT_EQ(fork.config().vessel_scale.roll_damping, 1.0);  // roll_mode off
-  SeaVector theta = twin.state().estimator.sea;
+  SeaVector theta = twin.state().estimator->sea;
   theta[kSeaLnKwFin] += 0.1;
-  const Twin moved = twin.ForkSimulated(77, twin.state().estimator.x, theta);
+  const Twin moved = twin.ForkSimulated(77, twin.state().estimator->x, theta);
   EXPECT_NEAR(moved.wave_filter().kw_fin / fork.wave_filter().kw_fin, std::exp(0.1), 1e-9);
   TwinConfig off = MeasuredConfig();
   off.sea_estimation.enabled = false;
@@ -432,10 +447,10 @@ TEST(TwinMeasured, ResetClearsTheEstimateAndTheOrigin) {
   Feed(twin, feed, 50);
   const uint64_t seq = twin.state().seq;
   twin.Reset();
-  EXPECT_FALSE(twin.state().estimator.initialised);
+  EXPECT_FALSE(twin.state().estimator->initialised);
   EXPECT_TRUE(std::isnan(twin.time_origin_s()));
   EXPECT_TRUE(std::isnan(twin.state().last_ship_t_s));
-  EXPECT_TRUE(std::isnan(twin.state().last.phi_rad));
+  EXPECT_TRUE(std::isnan(twin.state().last->phi_rad));
   EXPECT_EQ(twin.state().t_s, 0.0);
   EXPECT_EQ(twin.state().seq, seq);
   // An earlier ship time is welcome after a reset and sets the new origin.

@@ -1,9 +1,10 @@
 // server/twin_entry PublishTelemetry: one serialisation per format per frame, shared by every
 // subscriber in that format (JSON sinks get the JSON text, byte for byte the api's frame; binary
 // sinks the binary frame of the same sample), strides and resume points applied per subscriber
-// whatever the format, and a JSON-only twin never sees a binary frame.
+// whatever the format, and a JSON-only twin never sees a binary frame. The event log's ring.
 #include "server/twin_entry.h"
 
+#include <deque>
 #include <map>
 #include <memory>
 #include <string>
@@ -132,6 +133,32 @@ TEST(PublishTelemetry, ABinaryOnlyTwinSendsOnlyBinary) {
     const auto d = api::DecodeTelemetryFrameBinary(*item.text);
     ASSERT_TRUE(d);
     EXPECT_EQ(d->seq, item.seq);
+  }
+}
+
+// The event log keeps the newest kEventLogCapacity events oldest first, like the deque it
+// replaced: checked against a std::deque oracle at every push, through growth and many laps.
+TEST(EventLog, KeepsTheNewestEventsOldestFirst) {
+  EventLog log;
+  EXPECT_TRUE(log.empty());
+  std::deque<uint64_t> oracle;
+  for (uint64_t id = 1; id <= 3 * kEventLogCapacity + 7; ++id) {
+    log.push_back({id, std::make_shared<const std::string>(std::to_string(id))});
+    oracle.push_back(id);
+    if (oracle.size() > kEventLogCapacity) oracle.pop_front();
+    ASSERT_EQ(log.size(), oracle.size());
+    ASSERT_EQ(log.front().event_id, oracle.front());
+    ASSERT_EQ(log.back().event_id, id);
+    if (id % 97 == 0 || id < 40) {
+      size_t i = 0;
+      for (const EventRecord& r : log) {
+        ASSERT_EQ(r.event_id, oracle[i]) << id;
+        ASSERT_EQ(*r.json, std::to_string(oracle[i]));
+        ASSERT_EQ(log[i].event_id, oracle[i]);
+        ++i;
+      }
+      ASSERT_EQ(i, oracle.size());
+    }
   }
 }
 
