@@ -17,3 +17,8 @@ target_link_libraries(shiptwin-loadgen PRIVATE shiptwin_api Boost::headers
 # telemetry and metrics (run before and after a change and compare).
 add_executable(core_fingerprint core_fingerprint.cpp)
 target_link_libraries(core_fingerprint PRIVATE shiptwin_core shiptwin_flags)
+
+# The suite's allocation counter: LD_PRELOAD=libshiptwin_alloc_count.so with
+# SHIPTWIN_ALLOC_COUNT_FILE (allocations per delivered frame in the fan-out and stream rows).
+add_library(shiptwin_alloc_count SHARED alloc_count.cpp)
+target_link_libraries(shiptwin_alloc_count PRIVATE shiptwin_flags)

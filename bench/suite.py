@@ -29,6 +29,7 @@ import resource
 import select
 import shutil
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -90,13 +91,19 @@ class CpuWindow:
 
 
 class Server:
-    def __init__(self, binary, args, log_dir, name, ready_bound_s=120):
+    def __init__(self, binary, args, log_dir, name, ready_bound_s=120, alloc_lib=None):
         self.log_path = os.path.join(log_dir, f"server-{name}.log")
         self.stderr = open(self.log_path, "w")
         cmd = [binary, "--host", "127.0.0.1", "--port", "0", "--static-dir",
                os.path.join(ROOT, "web_static"), "--log-level", "warn"] + args
+        env = None
+        self.alloc_file = None
+        if alloc_lib:  # bench/alloc_count.cpp: the server's allocations, counted in a file
+            self.alloc_file = os.path.join(log_dir, f"allocs-{name}.bin")
+            env = dict(os.environ, LD_PRELOAD=alloc_lib, SHIPTWIN_ALLOC_COUNT_FILE=self.alloc_file)
         self.t_exec = time.monotonic()
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self.stderr, bufsize=0)
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self.stderr, bufsize=0,
+                                     env=env)
         self.pid = self.proc.pid
         self.port = None
         deadline = time.monotonic() + ready_bound_s  # with --state-dir it listens after restoring
@@ -163,6 +170,13 @@ class Server:
     def metrics(self):
         status, body = self.get("/metrics")
         return parse_prometheus(body.decode())
+
+    def allocs(self):
+        """Allocations the server has made so far (None unless started with the counter)."""
+        if not self.alloc_file:
+            return None
+        with open(self.alloc_file, "rb") as f:
+            return struct.unpack("<Q", f.read(8))[0]
 
     def twin_times(self):
         """{id: (t_s, real_time_factor, wall)} for every twin, page by page (500 a page)."""
@@ -261,6 +275,7 @@ class Sample:
         if start:
             self.twins = server.twin_times()
         self.metrics = server.metrics()
+        self.allocs = server.allocs()
         self.t_mono = time.monotonic()
         self.cpu = proc_cpu_s(server.pid)
         self.rss_kib = proc_rss_kib(server.pid)
@@ -393,7 +408,8 @@ def capacity_rung(args, n, subscribers):
     flags = limits(n, connections=n if subscribers else 0)
     if args.capacity_history_s is not None:
         flags += ["--history-s", str(args.capacity_history_s)]
-    server = Server(args.server, flags, args.logs, f"cap-{n}-{'subs' if subscribers else 'nosubs'}")
+    server = Server(args.server, flags, args.logs, f"cap-{n}-{'subs' if subscribers else 'nosubs'}",
+                    alloc_lib=args.alloc_lib if subscribers else None)
     lg = None
     try:
         rss0 = proc_rss_kib(server.pid)
@@ -425,6 +441,8 @@ def capacity_rung(args, n, subscribers):
         if stream:
             fig["stream"] = stream
             fig["loadgen_cores"] = stream.get("loadgen_cores")
+            fig.update(per_frame(s0.metrics, s1.metrics, s0.allocs, s1.allocs,
+                                 s1.cpu - s0.cpu))
         # p99 lateness < 10 ms, read exactly at the histogram's 10 ms bucket bound: at least 99 %
         # of the window's ticks ran within 10 ms of their deadline (the interpolated p99 shown
         # beside it is only as fine as the buckets: 2.5, 5, 10, 25 ms).
@@ -439,6 +457,19 @@ def capacity_rung(args, n, subscribers):
             lg.kill()
             lg.wait(10)
         server.stop()
+
+
+def per_frame(m0, m1, allocs0, allocs1, server_cpu_s):
+    """Server CPU and allocations per frame the server sent over a window (its
+    shiptwin_stream_frames_sent_total; allocations from bench/alloc_count.cpp when loaded)."""
+    key = "shiptwin_stream_frames_sent_total"
+    sent = m1.get(key, 0) - m0.get(key, 0)
+    out = {"frames_sent": sent,
+           "server_cpu_us_per_frame": round(server_cpu_s / sent * 1e6, 3) if sent else None}
+    if allocs0 is not None and allocs1 is not None and sent:
+        out["allocations"] = allocs1 - allocs0
+        out["allocations_per_frame"] = round((allocs1 - allocs0) / sent, 2)
+    return out
 
 
 def wait_marker(proc, marker, bound_s):
@@ -541,21 +572,31 @@ def fanout_row(args, k, binary):
     log(f"fanout: {k} clients x {t} twins at {hz} Hz telemetry ({k * t * hz} frames/s offered, "
         f"{fmt}) ...")
     server = Server(args.server, limits(t, connections=k, subscribers_per_twin=k, hz=hz),
-                    args.logs, f"fanout-{k}{'-binary' if binary else ''}")
+                    args.logs, f"fanout-{k}{'-binary' if binary else ''}",
+                    alloc_lib=args.alloc_lib)
+    lg = None
     try:
         body = '{"seed":{i},"control_hz":%d,"telemetry_hz":%d,"sea":{"sea_state":5}}' % (hz, hz)
         loadgen_create(args, server, t, prefix="f", body=body)
         m0 = server.metrics()
-        r = subprocess.run([args.loadgen, "stream", "--port", str(server.port), "--count",
-                            str(t), "--prefix", "f", "--mode", "fleet", "--fanout",
-                            "--conns", str(k), "--hz", str(hz), "--warmup-s", "3",
-                            "--seconds", str(args.fanout_seconds), "--server-pid",
-                            str(server.pid)] + (["--binary"] if binary else []),
-                           capture_output=True, text=True,
-                           timeout=args.fanout_seconds + 120)
+        lg = subprocess.Popen([args.loadgen, "stream", "--port", str(server.port), "--count",
+                               str(t), "--prefix", "f", "--mode", "fleet", "--fanout",
+                               "--conns", str(k), "--hz", str(hz), "--warmup-s", "3",
+                               "--seconds", str(args.fanout_seconds), "--server-pid",
+                               str(server.pid)] + (["--binary"] if binary else []),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, bufsize=0)
+        # The server's frames sent, CPU and allocations over the load generator's own window.
+        wait_marker(lg, "window-begin", 120)
+        w0 = (server.metrics(), server.allocs(), proc_cpu_s(server.pid))
+        wait_marker(lg, "window-end", args.fanout_seconds + 60)
+        w1 = (server.metrics(), server.allocs(), proc_cpu_s(server.pid))
+        out, _ = lg.communicate(timeout=120)
         m1 = server.metrics()
-        s = json.loads(r.stdout)
+        s = json.loads(out.decode())
     finally:
+        if lg is not None and lg.poll() is None:
+            lg.kill()
+            lg.wait(10)
         server.stop()
     row = {"clients": k, "twins": t, "telemetry_hz": hz, "format": fmt,
            "offered_per_s": k * t * hz,
@@ -573,6 +614,7 @@ def fanout_row(args, k, binary):
            "machine_busy_cores": s.get("machine_busy_cores"),
            "connect_failed": s["connect_failed"], "window_s": s["window_s"],
            "loadavg": loadavg()}
+    row.update(per_frame(w0[0], w1[0], w0[1], w1[1], w1[2] - w0[2]))
     if binary:
         row["malformed"] = s.get("malformed", 0)
         row["wrong_format"] = s.get("wrong_format", 0)
@@ -580,7 +622,8 @@ def fanout_row(args, k, binary):
             raise RuntimeError(f"binary fan-out: {s.get('first_error')!r}, "
                                f"{row['malformed']} malformed, {row['wrong_format']} in JSON")
     log(f"  -> {row['delivered_per_s']:.0f} frames/s, {row['bytes_per_frame']} bytes/frame, "
-        f"p99 {row['latency_p99_ms']} ms")
+        f"p99 {row['latency_p99_ms']} ms, {row['server_cpu_us_per_frame']} us and "
+        f"{row.get('allocations_per_frame')} allocations a frame")
     return row
 
 
@@ -766,6 +809,12 @@ def table(results):
                 f"{r['server_cpu_us_per_tick']:>11.3f}  {r['rss_kib_per_twin_incl_history']:>9.1f}  "
                 f"{(st.get('frames_per_s') or 0):>8.0f}  {(lat or 0) / 1e3:>9.3f}  "
                 f"{'yes' if r['pass'] else 'NO'}")
+        for r in cap["rungs"]:
+            if r.get("frames_sent"):
+                add(f"  {r['n']:>5} twins' streams: {r['frames_sent']} frames sent, "
+                    f"{r['server_cpu_us_per_frame']} us of server CPU and "
+                    f"{r.get('allocations_per_frame', '-')} allocations a frame (all of the "
+                    f"server's work over the window, ticks included)")
         add("  (* RSS growth per twin including ~the window's telemetry history; machine = busy "
             "cores of the whole machine, others' builds included)")
 
@@ -788,7 +837,7 @@ def table(results):
     if f:
         add(f"4 fan-out ({f['stream']})   target >= {f['target']} frames/s")
         add("  clients format twins  offered/s  delivered/s  fraction  B/frame  p50_ms  p99_ms  "
-            "gaps  dropped  server loadgen machine")
+            "gaps  dropped  server loadgen machine  us/frame  allocs/frame")
         for r in f["rows"]:
             add(f"  {r['clients']:>7} {r.get('format', 'json'):>6} {r['twins']:>5}  "
                 f"{r['offered_per_s']:>9}  "
@@ -796,7 +845,9 @@ def table(results):
                 f"{r.get('bytes_per_frame', 0):>7.0f}  "
                 f"{r['latency_p50_ms']:>6.2f}  {r['latency_p99_ms']:>6.2f}  {r['gaps']:>4}  "
                 f"{r['server_dropped']:>7.0f}  {(r['server_cores'] or 0):>6.2f} "
-                f"{(r['loadgen_cores'] or 0):>7.2f} {(r['machine_busy_cores'] or 0):>7.2f}")
+                f"{(r['loadgen_cores'] or 0):>7.2f} {(r['machine_busy_cores'] or 0):>7.2f}  "
+                f"{r.get('server_cpu_us_per_frame') or 0:>8.2f}  "
+                f"{r.get('allocations_per_frame', '-'):>12}")
     r = results.get("rest")
     if r:
         if "skipped" in r:
@@ -848,6 +899,8 @@ def main():
                     help="fan-out rows with the binary subprotocol shiptwin.bin.v1")
     ap.add_argument("--full-ladder", action="store_true", help="run rungs above a failing one too")
     ap.add_argument("--server-bin", help="use this shiptwin-server instead of the build's")
+    ap.add_argument("--no-alloc-count", action="store_true",
+                    help="do not load bench/alloc_count.cpp into the fan-out and stream servers")
     args = ap.parse_args()
     if args.quick:
         args.seconds = min(args.seconds, 10.0)
@@ -870,6 +923,11 @@ def main():
     args.sim = binary("shiptwin-sim")
     args.core_bench = binary("core_bench")
     args.loadgen = binary("shiptwin-loadgen")
+    args.alloc_lib = None
+    if not args.no_alloc_count:
+        libs = [os.path.join(d, "libshiptwin_alloc_count.so") for root in args.build.split(":")
+                for d, _, files in os.walk(root) if "libshiptwin_alloc_count.so" in files]
+        args.alloc_lib = os.path.abspath(libs[0]) if libs else None
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     args.logs = tempfile.mkdtemp(prefix="shiptwin-bench-logs-")
     commit = subprocess.run(["git", "-C", ROOT, "describe", "--always", "--dirty"],
