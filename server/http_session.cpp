@@ -105,7 +105,7 @@ std::string AllowWithHead(const std::string& allow) {
 
 class HttpSession : public std::enable_shared_from_this<HttpSession>, public Closable {
  public:
-  HttpSession(tcp::socket&& socket, ServerState& state)
+  HttpSession(StrandSocket&& socket, ServerState& state)
       : stream_(std::move(socket)), state_(state) {
     beast::error_code ec;
     const auto ep = stream_.socket().remote_endpoint(ec);
@@ -519,7 +519,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
     stream_.close();
   }
 
-  beast::tcp_stream stream_;
+  TcpStream stream_;
   ServerState& state_;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
@@ -541,7 +541,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Clo
 
 }  // namespace
 
-void StartHttpSession(tcp::socket&& socket, ServerState& state) {
+void StartHttpSession(StrandSocket&& socket, ServerState& state) {
   std::make_shared<HttpSession>(std::move(socket), state)->Run();
 }
 

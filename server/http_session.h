@@ -6,13 +6,12 @@
 // blocking pool and its answer is posted back to the connection's strand.
 #pragma once
 
-#include <boost/asio/ip/tcp.hpp>
-
+#include "server/net_types.h"
 #include "server/server_state.h"
 
 namespace shiptwin::server {
 
-void StartHttpSession(boost::asio::ip::tcp::socket&& socket, ServerState& state);
+void StartHttpSession(StrandSocket&& socket, ServerState& state);
 
 // A request id from the client's X-Request-Id when it is 1-128 characters of [A-Za-z0-9._:-],
 // else a fresh random 32-hex-digit one.

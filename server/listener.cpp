@@ -131,7 +131,7 @@ std::string RejectAnswer(int64_t limit) {
 void Listener::DoAccept() {
   acceptor_.async_accept(
       net::make_strand(ioc_),
-      [self = shared_from_this()](boost::system::error_code ec, tcp::socket socket) {
+      [self = shared_from_this()](boost::system::error_code ec, StrandSocket socket) {
         if (ec == net::error::operation_aborted || !self->acceptor_.is_open()) return;
         if (ec) {
           // Out of descriptors and similar: log, and retry after a pause instead of spinning.

@@ -95,7 +95,7 @@ std::string FilterDelta(const std::string& text, const sk::PathMask& mask) {
 
 class SignalKSession : public WsSessionBase<SignalKSession> {
  public:
-  SignalKSession(beast::tcp_stream&& stream, StreamTarget target, ServerState& state,
+  SignalKSession(TcpStream&& stream, StreamTarget target, ServerState& state,
                  std::string peer, std::string request_id)
       : WsSessionBase(std::move(stream), std::move(target), state, std::move(peer),
                       std::move(request_id), api::StreamFormat::kSignalK),
@@ -545,7 +545,7 @@ class SignalKSession : public WsSessionBase<SignalKSession> {
 
 }  // namespace
 
-void StartSignalKSession(beast::tcp_stream&& stream, http::request<http::string_body>&& request,
+void StartSignalKSession(TcpStream&& stream, http::request<http::string_body>&& request,
                          StreamTarget target, ServerState& state, std::string peer,
                          std::string request_id) {
   auto session = std::make_shared<SignalKSession>(std::move(stream), std::move(target), state,

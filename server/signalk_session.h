@@ -15,16 +15,16 @@
 
 #include <string>
 
-#include <boost/beast/core/tcp_stream.hpp>
 #include <boost/beast/http/message.hpp>
 #include <boost/beast/http/string_body.hpp>
 
+#include "server/net_types.h"
 #include "server/router.h"
 #include "server/server_state.h"
 
 namespace shiptwin::server {
 
-void StartSignalKSession(boost::beast::tcp_stream&& stream,
+void StartSignalKSession(TcpStream&& stream,
                          boost::beast::http::request<boost::beast::http::string_body>&& request,
                          StreamTarget target, ServerState& state, std::string peer,
                          std::string request_id);

@@ -1,12 +1,21 @@
-// Waking a connection from a simulation worker without allocating per frame.
+// Handler memory a connection owns, so that its steady-state operations do not allocate.
 //
-// asio::post() allocates its operation through the handler's associated allocator (Asio
-// "Custom memory allocation"); from a thread that is not running the io_context, the default
-// allocator falls back to operator new. A WebSocket session is woken at most once at a time
-// (StreamSink hands out one wake per idle -> busy transition), so one fixed block owned by the
-// session serves every wake: WakeSlot is that block, WakeAllocator hands it out, and
-// SlotHandler carries it as its associated allocator. If the block is ever busy or too small
-// the allocator falls back to operator new, so correctness never depends on the bound.
+// Asio allocates an operation (a post, a socket send) through the handler's associated
+// allocator (Asio "Custom memory allocation"), which Beast's composed operations pass up from the
+// final handler; with the default allocator that is operator new, or a small per-thread cache
+// that runs dry when many connections have an operation in flight at once. Where a connection
+// has at most one such operation at a time, one fixed block it owns serves them all:
+// HandlerSlot is that block, SlotAllocator hands it out, and SlotHandler carries it as its
+// associated allocator.
+//   - Waking (WakeSlot): a WebSocket session is woken from a simulation worker at most once at a
+//     time (StreamSink hands out one wake per idle -> busy transition); the post comes from a
+//     thread that is not running the io_context.
+//   - Writing (WriteSlot): a session has exactly one async_write in flight; its socket send
+//     operation wraps Beast's write operations around the completion handler, hence the larger
+//     block.
+// If the block is ever busy or too small the allocator falls back to operator new, so
+// correctness never depends on the bound (the fan-out rows count what is left:
+// docs/performance.md).
 #pragma once
 
 #include <atomic>
@@ -16,7 +25,8 @@
 
 namespace shiptwin::server {
 
-class WakeSlot {
+template <std::size_t Bytes>
+class HandlerSlot {
  public:
   void* Allocate(std::size_t bytes) {
     bool expected = false;
@@ -35,45 +45,61 @@ class WakeSlot {
   bool in_use() const { return in_use_.load(); }
 
  private:
-  alignas(std::max_align_t) unsigned char storage_[256];
+  alignas(std::max_align_t) unsigned char storage_[Bytes];
   std::atomic<bool> in_use_{false};
 };
 
-template <class T>
-class WakeAllocator {
+using WakeSlot = HandlerSlot<256>;
+using WriteSlot = HandlerSlot<2048>;
+
+template <class T, std::size_t Bytes = 256>
+class SlotAllocator {
  public:
   using value_type = T;
-  explicit WakeAllocator(WakeSlot* slot) noexcept : slot_(slot) {}
   template <class U>
-  WakeAllocator(const WakeAllocator<U>& other) noexcept : slot_(other.slot()) {}  // NOLINT
+  struct rebind {
+    using other = SlotAllocator<U, Bytes>;
+  };
+  explicit SlotAllocator(HandlerSlot<Bytes>* slot) noexcept : slot_(slot) {}
+  template <class U>
+  SlotAllocator(const SlotAllocator<U, Bytes>& other) noexcept : slot_(other.slot()) {}  // NOLINT
   T* allocate(std::size_t n) { return static_cast<T*>(slot_->Allocate(sizeof(T) * n)); }
   void deallocate(T* p, std::size_t) noexcept { slot_->Deallocate(p); }
-  WakeSlot* slot() const noexcept { return slot_; }
+  HandlerSlot<Bytes>* slot() const noexcept { return slot_; }
   template <class U>
-  bool operator==(const WakeAllocator<U>& o) const noexcept {
+  bool operator==(const SlotAllocator<U, Bytes>& o) const noexcept {
     return slot_ == o.slot();
   }
   template <class U>
-  bool operator!=(const WakeAllocator<U>& o) const noexcept {
+  bool operator!=(const SlotAllocator<U, Bytes>& o) const noexcept {
     return slot_ != o.slot();
   }
 
  private:
-  WakeSlot* slot_;
+  HandlerSlot<Bytes>* slot_;
 };
 
-// A nullary handler whose operation memory comes from `slot`.
-template <class Function>
+template <class T>
+using WakeAllocator = SlotAllocator<T, 256>;
+
+// A handler whose operation memory comes from `slot`; it forwards its arguments to `f`.
+template <class Function, std::size_t Bytes = 256>
 class SlotHandler {
  public:
-  using allocator_type = WakeAllocator<void>;
-  SlotHandler(WakeSlot* slot, Function f) : slot_(slot), f_(std::move(f)) {}
+  using allocator_type = SlotAllocator<void, Bytes>;
+  SlotHandler(HandlerSlot<Bytes>* slot, Function f) : slot_(slot), f_(std::move(f)) {}
   allocator_type get_allocator() const noexcept { return allocator_type(slot_); }
-  void operator()() { f_(); }
+  template <class... Args>
+  void operator()(Args&&... args) {
+    f_(std::forward<Args>(args)...);
+  }
 
  private:
-  WakeSlot* slot_;
+  HandlerSlot<Bytes>* slot_;
   Function f_;
 };
+
+template <class Function, std::size_t Bytes>
+SlotHandler(HandlerSlot<Bytes>*, Function) -> SlotHandler<Function, Bytes>;
 
 }  // namespace shiptwin::server

@@ -35,7 +35,7 @@ constexpr uint64_t kMaxServerReplayRecords = 500000;
 
 class WebSocketSession : public WsSessionBase<WebSocketSession> {
  public:
-  WebSocketSession(beast::tcp_stream&& stream, StreamTarget target, ServerState& state,
+  WebSocketSession(TcpStream&& stream, StreamTarget target, ServerState& state,
                    std::string peer, std::string request_id, api::StreamFormat format)
       : WsSessionBase(std::move(stream), std::move(target), state, std::move(peer),
                       std::move(request_id), format),
@@ -372,7 +372,7 @@ class WebSocketSession : public WsSessionBase<WebSocketSession> {
 
 }  // namespace
 
-void StartWebSocketSession(beast::tcp_stream&& stream, http::request<http::string_body>&& request,
+void StartWebSocketSession(TcpStream&& stream, http::request<http::string_body>&& request,
                            StreamTarget target, ServerState& state, std::string peer,
                            std::string request_id) {
   // Sec-WebSocket-Protocol may come as several header lines, each a token list.

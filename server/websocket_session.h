@@ -15,17 +15,17 @@
 #include <memory>
 #include <string>
 
-#include <boost/beast/core/tcp_stream.hpp>
 #include <boost/beast/http/message.hpp>
 #include <boost/beast/http/string_body.hpp>
 
+#include "server/net_types.h"
 #include "server/router.h"
 #include "server/server_state.h"
 
 namespace shiptwin::server {
 
 // Takes over an upgraded HTTP connection and runs the stream until it closes.
-void StartWebSocketSession(boost::beast::tcp_stream&& stream,
+void StartWebSocketSession(TcpStream&& stream,
                            boost::beast::http::request<boost::beast::http::string_body>&& request,
                            StreamTarget target, ServerState& state, std::string peer,
                            std::string request_id);

@@ -54,6 +54,7 @@
 
 #include "api/telemetry_binary.h"
 #include "server/http_policy.h"
+#include "server/net_types.h"
 #include "server/router.h"
 #include "server/server_state.h"
 #include "server/stream_sink.h"
@@ -128,7 +129,7 @@ class WsSessionBase : public std::enable_shared_from_this<Derived>, public Closa
 
  protected:
   // `format`: what the sink's telemetry frames are (the negotiated subprotocol, or Signal K).
-  WsSessionBase(boost::beast::tcp_stream&& stream, StreamTarget target, ServerState& state,
+  WsSessionBase(TcpStream&& stream, StreamTarget target, ServerState& state,
                 std::string peer, std::string request_id, api::StreamFormat format)
       : ws_(std::move(stream)),
         state_(state),
@@ -136,9 +137,7 @@ class WsSessionBase : public std::enable_shared_from_this<Derived>, public Closa
         peer_(std::move(peer)),
         request_id_(std::move(request_id)),
         sink_(std::make_shared<StreamSink>(&state.metrics.frames_dropped_total, format)),
-        io_executor_(static_cast<boost::asio::io_context&>(
-                         boost::asio::query(ws_.get_executor(), boost::asio::execution::context))
-                         .get_executor()),
+        io_executor_(ws_.get_executor().get_inner_executor()),
         close_timer_(ws_.get_executor()),
         stall_timer_(ws_.get_executor()) {
     state_.metrics.websocket_connections.fetch_add(1);
@@ -174,9 +173,12 @@ class WsSessionBase : public std::enable_shared_from_this<Derived>, public Closa
     writing_ = true;
     in_flight_ = std::move(next.text);
     ws_.binary(next.binary);
+    // The write's socket operation lives in write_slot_ (wake.h): one write is in flight at a
+    // time, so a delivered frame allocates no operation memory.
     ws_.async_write(
         boost::asio::buffer(*in_flight_),
-        boost::beast::bind_front_handler(&WsSessionBase::OnWrite, this->shared_from_this()));
+        SlotHandler(&write_slot_, boost::beast::bind_front_handler(&WsSessionBase::OnWrite,
+                                                                   this->shared_from_this())));
   }
 
   // The optional hooks (see the file comment); a session hides the ones it needs.
@@ -184,7 +186,7 @@ class WsSessionBase : public std::enable_shared_from_this<Derived>, public Closa
   void OnWritten() {}
   void OnShutdownClose() {}
 
-  boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
+  boost::beast::websocket::stream<TcpStream> ws_;
   ServerState& state_;
   StreamTarget target_;
   std::string peer_;
@@ -390,6 +392,7 @@ class WsSessionBase : public std::enable_shared_from_this<Derived>, public Closa
   boost::asio::steady_timer close_timer_;
   boost::asio::steady_timer stall_timer_;
   WakeSlot wake_slot_;
+  WriteSlot write_slot_;
   boost::beast::flat_buffer read_buffer_;
   SharedText in_flight_;
   uint64_t tracker_id_ = 0;
