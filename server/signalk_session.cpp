@@ -95,8 +95,8 @@ std::string FilterDelta(const std::string& text, const sk::PathMask& mask) {
 
 class SignalKSession : public WsSessionBase<SignalKSession> {
  public:
-  SignalKSession(TcpStream&& stream, StreamTarget target, ServerState& state,
-                 std::string peer, std::string request_id)
+  SignalKSession(TcpStream&& stream, StreamTarget target, ServerState& state, std::string peer,
+                 std::string request_id)
       : WsSessionBase(std::move(stream), std::move(target), state, std::move(peer),
                       std::move(request_id), api::StreamFormat::kSignalK),
         housekeeping_timer_(ws_.get_executor()),

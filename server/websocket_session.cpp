@@ -35,8 +35,8 @@ constexpr uint64_t kMaxServerReplayRecords = 500000;
 
 class WebSocketSession : public WsSessionBase<WebSocketSession> {
  public:
-  WebSocketSession(TcpStream&& stream, StreamTarget target, ServerState& state,
-                   std::string peer, std::string request_id, api::StreamFormat format)
+  WebSocketSession(TcpStream&& stream, StreamTarget target, ServerState& state, std::string peer,
+                   std::string request_id, api::StreamFormat format)
       : WsSessionBase(std::move(stream), std::move(target), state, std::move(peer),
                       std::move(request_id), format),
         binary_(format == api::StreamFormat::kBinary) {}

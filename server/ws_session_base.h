@@ -129,8 +129,8 @@ class WsSessionBase : public std::enable_shared_from_this<Derived>, public Closa
 
  protected:
   // `format`: what the sink's telemetry frames are (the negotiated subprotocol, or Signal K).
-  WsSessionBase(TcpStream&& stream, StreamTarget target, ServerState& state,
-                std::string peer, std::string request_id, api::StreamFormat format)
+  WsSessionBase(TcpStream&& stream, StreamTarget target, ServerState& state, std::string peer,
+                std::string request_id, api::StreamFormat format)
       : ws_(std::move(stream)),
         state_(state),
         target_(std::move(target)),
