@@ -213,7 +213,7 @@ void AppendTelemetryFrameJson(std::string& out, std::string_view twin_id,
 std::string TelemetryFrameJson(std::string_view twin_id, const TelemetrySample& sample,
                                int64_t tick_wall_unix_ns) {
   std::string out;
-  out.reserve(640);
+  out.reserve(1536);  // ~1.1 KB (the position and the estimator's fields included)
   AppendTelemetryFrameJson(out, twin_id, sample, tick_wall_unix_ns);
   return out;
 }

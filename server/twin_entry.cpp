@@ -7,6 +7,7 @@
 #include "api/nmea.h"
 #include "api/signalk.h"
 #include "api/telemetry_binary.h"
+#include "server/frame_pool.h"
 
 namespace shiptwin::server {
 
@@ -111,24 +112,24 @@ core::TelemetrySample PublishTelemetry(TwinEntry& entry, int64_t wall_unix_ns,
                         : format == api::StreamFormat::kSignalK ? signalk_frame
                         : format == api::StreamFormat::kNmea    ? nmea_frame
                                                                 : json_frame;
-    if (!frame) {
-      switch (format) {
-        case api::StreamFormat::kBinary:
-          frame = std::make_shared<const std::string>(
-              api::TelemetryFrameBinary(entry.identity.id, sample, wall_unix_ns));
-          break;
-        case api::StreamFormat::kSignalK:
-          frame = std::make_shared<const std::string>(api::signalk::DeltaJson(
-              {entry.identity.id, entry.identity.name, sample, entry.twin.config(), wall_unix_ns}));
-          break;
-        case api::StreamFormat::kNmea:
-          frame = std::make_shared<const std::string>(api::NmeaSentenceSet(sample, wall_unix_ns));
-          break;
-        case api::StreamFormat::kJson:
-          frame = std::make_shared<const std::string>(
-              api::TelemetryFrameJson(entry.identity.id, sample, wall_unix_ns));
-          break;
-      }
+    if (!frame) {  // in a recycled buffer (server/frame_pool.h)
+      frame = FramePool::Shared().Make([&](std::string& out) {
+        switch (format) {
+          case api::StreamFormat::kBinary:
+            api::AppendTelemetryFrameBinary(out, entry.identity.id, sample, wall_unix_ns);
+            break;
+          case api::StreamFormat::kSignalK:
+            out = api::signalk::DeltaJson({entry.identity.id, entry.identity.name, sample,
+                                           entry.twin.config(), wall_unix_ns});
+            break;
+          case api::StreamFormat::kNmea:
+            out = api::NmeaSentenceSet(sample, wall_unix_ns);
+            break;
+          case api::StreamFormat::kJson:
+            api::AppendTelemetryFrameJson(out, entry.identity.id, sample, wall_unix_ns);
+            break;
+        }
+      });
     }
     s.sink->PushTelemetry(frame, entry.uid, sample.seq);
   }
