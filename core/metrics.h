@@ -99,8 +99,8 @@ double Rsr(double rms_controlled, double rms_uncontrolled);
 class MetricsTracker {
  public:
   static constexpr int kWindowBuckets = 60;
-  // A bucket's tick counts are kept in 32 bits (the API's longest window at its fastest control
-  // rate is ~1.5e5 ticks a bucket).
+  // A bucket's tick counts are kept in 32 bits (the API's longest window, 3600 s, at its
+  // fastest control rate, 100 Hz, is ~6,100 ticks a bucket).
   static constexpr uint64_t kMaxBucketTicks = 0xffffffffu;
 
   // The tracker's whole content as plain data (for snapshots; api/ serialises it).
