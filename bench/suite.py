@@ -911,23 +911,22 @@ def main():
     args.fanout_clients = [int(x) for x in args.fanout_clients.split(",") if x]
     args.fanout_binary_clients = [int(x) for x in args.fanout_binary_clients.split(",") if x]
 
-    def binary(name):  # --build may list several dirs (a:b), searched in order, shallowest first
-        for root in args.build.split(":"):
+    def binary(name, required=True):  # --build may list several dirs (a:b), searched in order,
+        for root in args.build.split(":"):  # shallowest first
             found = [os.path.join(d, name) for d, _, files in os.walk(root)
                      if name in files and os.access(os.path.join(d, name), os.X_OK)]
             if found:
-                return min(found, key=lambda p: (p.count(os.sep), p))
-        sys.exit(f"no {name} in {args.build}")
+                return os.path.abspath(min(found, key=lambda p: (p.count(os.sep), p)))
+        if required:
+            sys.exit(f"no {name} in {args.build}")
+        return None
 
     args.server = args.server_bin or binary("shiptwin-server")
     args.sim = binary("shiptwin-sim")
     args.core_bench = binary("core_bench")
     args.loadgen = binary("shiptwin-loadgen")
-    args.alloc_lib = None
-    if not args.no_alloc_count:
-        libs = [os.path.join(d, "libshiptwin_alloc_count.so") for root in args.build.split(":")
-                for d, _, files in os.walk(root) if "libshiptwin_alloc_count.so" in files]
-        args.alloc_lib = os.path.abspath(libs[0]) if libs else None
+    # The allocation counter (bench/alloc_count.cpp) is optional: without it the rows omit counts.
+    args.alloc_lib = None if args.no_alloc_count else binary("libshiptwin_alloc_count.so", False)
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     args.logs = tempfile.mkdtemp(prefix="shiptwin-bench-logs-")
     commit = subprocess.run(["git", "-C", ROOT, "describe", "--always", "--dirty"],

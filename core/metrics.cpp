@@ -84,6 +84,11 @@ void MetricsTracker::Reset() {
   ++window_version_;
 }
 
+// Pack and Unpack copy every member of MetricsAccumulator by name: one added there must be added
+// to Bucket too (or its count derived like `count`).
+static_assert(sizeof(MetricsAccumulator) == 10 * sizeof(double) + 3 * sizeof(uint64_t),
+              "MetricsAccumulator changed: update MetricsTracker::Bucket, Pack and Unpack");
+
 MetricsTracker::Bucket MetricsTracker::Pack(const MetricsAccumulator& a) {
   return {a.sum_phi2,
           a.sum_p2,
