@@ -336,15 +336,15 @@ void AddTelemetrySchemas(json& schemas) {
 // A measured twin's estimate of the sea (api/views.h AppendEstimateSeaJson).
 void AddSeaEstimateSchemas(json& schemas) {
   const json boolean = {{"type", "boolean"}};
-  const json roll = {
-      {"estimated", {{"type", "boolean"}, {"description", "sea_estimation.roll_mode"}}},
-      {"restoring_scale", NumberProp("restoring_scale", "Factor on the roll restoring moment.")},
-      {"restoring_scale_sd", NumberProp("restoring_scale_sd", "")},
-      {"damping_scale", NumberProp("damping_scale", "Factor on the roll damping moment.")},
-      {"damping_scale_sd", NumberProp("damping_scale_sd", "")},
-      {"natural_frequency_rad_s",
-       NumberProp("natural_frequency_rad_s", "Of the roll mode with these scales.")},
-      {"damping_ratio", NumberProp("damping_ratio", "")}};
+  // The numbers listed once with the writer (api/views.h SeaEstimateNumbers).
+  const auto numbers = [](json& props, std::span<const SeaEstimateNumber> list) {
+    for (const SeaEstimateNumber& n : list)
+      props[std::string(n.name)] = NumberProp(n.name, n.description);
+  };
+  json roll = {{"estimated", {{"type", "boolean"}, {"description", "sea_estimation.roll_mode"}}}};
+  numbers(roll, SeaEstimateRollNumbers());
+  json steady = json::object();
+  numbers(steady, SeaEstimateSteadyNumbers());
   // The prior is the configured sea's wave filter: those members of SeaEffective.
   json prior = json::object();
   for (const char* name : {"omega0_rad_s", "kw_fin", "kw_rudder", "hs_m", "t1_s"}) {
@@ -370,18 +370,18 @@ void AddSeaEstimateSchemas(json& schemas) {
                            "frequency, as Hs and T1"},
                           {"required", RequiredAll(branch)},
                           {"properties", branch}};
-  const json props = {
-      {"omega0_rad_s", NumberProp("omega0_rad_s", "Estimated wave filter centre (encounter).")},
-      {"omega0_sd_rad_s", NumberProp("omega0_sd_rad_s", "")},
-      {"kw_fin", NumberProp("kw_fin", "Estimated fin-channel gain. Unit: N s^0.5.")},
-      {"kw_fin_sd", NumberProp("kw_fin_sd", "Unit: N s^0.5.")},
-      {"wave_fin_sigma_n", NumberProp("wave_fin_sigma_n", "Its stationary RMS output.")},
-      {"kw_rudder", NumberProp("kw_rudder", "Estimated rudder-channel gain. Unit: rad s^0.5.")},
-      {"kw_rudder_sd", NumberProp("kw_rudder_sd", "Unit: rad s^0.5.")},
+  json props = {
       {"rudder_observable",
        {{"type", "boolean"},
         {"description", "The data pinned K_w,rud: its spread is below half its prior's"}}},
       {"roll_mode", {{"type", "object"}, {"required", RequiredAll(roll)}, {"properties", roll}}},
+      {"steady",
+       {{"type", "object"},
+        {"description",
+         "The steady offsets estimated beside the sea (what the waves' filters, with no response "
+         "at frequency 0, cannot hold)"},
+        {"required", RequiredAll(steady)},
+        {"properties", steady}}},
       {"prior",
        {{"type", "object"},
         {"description", "The configured sea's"},
@@ -396,6 +396,7 @@ void AddSeaEstimateSchemas(json& schemas) {
       {"branch_rule", {{"type", "string"}, {"enum", {"nearest_prior_t1"}}}},
       {"branches", {{"type", "array"}, {"maxItems", 3}, {"items", Ref("SeaBranch")}}},
       {"note", {{"type", "string"}, {"nullable", true}}}};
+  numbers(props, SeaEstimateNumbers());
   schemas["SeaEstimate"] = {{"type", "object"},
                             {"description",
                              "The sea a measured twin estimates (sea_estimation.enabled): "

@@ -237,13 +237,31 @@ struct StateReader {
     } else if constexpr (std::is_same_v<T, core::EstVector> || std::is_same_v<T, core::EstMatrix> ||
                          std::is_same_v<T, core::SeaVector> || std::is_same_v<T, core::SeaMatrix> ||
                          std::is_same_v<T, core::SeaCross>) {
-      const size_t n = static_cast<size_t>(m.rows() * m.cols());
-      if (!j.is_array() || j.size() != n) {
-        return Fail(where, "not an array of " + std::to_string(n) + " numbers");
+      // The sea parameters' arrays of a state written before the steady offsets
+      // (core::kSeaParamsBeforeOffsets): the leading block, the rest 0 (the estimator gives
+      // a parameter of variance 0 its prior).
+      Eigen::Index rows = m.rows(), cols = m.cols();
+      if constexpr (std::is_same_v<T, core::SeaVector> || std::is_same_v<T, core::SeaMatrix>) {
+        if (j.is_array() &&
+            j.size() == static_cast<size_t>(core::kSeaParamsBeforeOffsets *
+                                            (m.cols() == 1 ? 1 : core::kSeaParamsBeforeOffsets))) {
+          rows = core::kSeaParamsBeforeOffsets;
+          cols = m.cols() == 1 ? 1 : core::kSeaParamsBeforeOffsets;
+        }
+      } else if constexpr (std::is_same_v<T, core::SeaCross>) {
+        if (j.is_array() &&
+            j.size() == static_cast<size_t>(m.rows() * core::kSeaParamsBeforeOffsets)) {
+          cols = core::kSeaParamsBeforeOffsets;
+        }
       }
-      for (Eigen::Index r = 0; r < m.rows(); ++r) {
-        for (Eigen::Index c = 0; c < m.cols(); ++c) {
-          const size_t i = static_cast<size_t>(r * m.cols() + c);
+      const size_t n = static_cast<size_t>(rows * cols);
+      if (!j.is_array() || j.size() != n) {
+        return Fail(where, "not an array of " + std::to_string(m.rows() * m.cols()) + " numbers");
+      }
+      m.setZero();
+      for (Eigen::Index r = 0; r < rows; ++r) {
+        for (Eigen::Index c = 0; c < cols; ++c) {
+          const size_t i = static_cast<size_t>(r * cols + c);
           if (!Read(j[i], m(r, c), f, where + "/" + std::to_string(i))) return false;
         }
       }

@@ -323,41 +323,116 @@ void Member(std::string& out, std::string_view key, double value) {
 
 }  // namespace
 
+namespace {
+
+// Standard deviations of the parameters themselves from those of their logarithms (the delta
+// method: sd(e^t) = e^t sd(t)); NaN before the estimate has started.
+double Known(const SeaEstimateInput& in, double x) { return in.known ? x : NAN; }
+
+constexpr SeaEstimateNumber kSeaNumbers[] = {
+    {"omega0_rad_s", "Estimated wave filter centre (encounter).",
+     [](const SeaEstimateInput& in) { return Known(in, in.reading.waves.omega0_rad_s); }},
+    {"omega0_sd_rad_s", "",
+     [](const SeaEstimateInput& in) {
+       return Known(in, in.reading.waves.omega0_rad_s * in.reading.sd[core::kSeaLnOmega0]);
+     }},
+    {"kw_fin", "Estimated fin-channel gain. Unit: N s^0.5.",
+     [](const SeaEstimateInput& in) { return Known(in, in.reading.waves.kw_fin); }},
+    {"kw_fin_sd", "Unit: N s^0.5.",
+     [](const SeaEstimateInput& in) {
+       return Known(in, in.reading.waves.kw_fin * in.reading.sd[core::kSeaLnKwFin]);
+     }},
+    {"wave_fin_sigma_n", "Its stationary RMS output.",
+     [](const SeaEstimateInput& in) { return Known(in, in.reading.waves.sigma_fin_n); }},
+    {"kw_rudder", "Estimated rudder-channel gain. Unit: rad s^0.5.",
+     [](const SeaEstimateInput& in) { return Known(in, in.reading.waves.kw_rudder); }},
+    {"kw_rudder_sd", "Unit: rad s^0.5.",
+     [](const SeaEstimateInput& in) {
+       return Known(in, in.reading.waves.kw_rudder * in.reading.sd[core::kSeaLnKwRudder]);
+     }},
+};
+
+// The scales' sds are 0 when the roll mode is not estimated (the nominal model, known).
+constexpr SeaEstimateNumber kSeaRollNumbers[] = {
+    {"restoring_scale", "Factor on the roll restoring moment.",
+     [](const SeaEstimateInput& in) { return in.reading.roll_restoring_scale; }},
+    {"restoring_scale_sd", "",
+     [](const SeaEstimateInput& in) {
+       return in.roll_estimated ? Known(in, in.reading.roll_restoring_scale *
+                                                in.reading.sd[core::kSeaRollRestoring])
+                                : 0.0;
+     }},
+    {"damping_scale", "Factor on the roll damping moment.",
+     [](const SeaEstimateInput& in) { return in.reading.roll_damping_scale; }},
+    {"damping_scale_sd", "",
+     [](const SeaEstimateInput& in) {
+       return in.roll_estimated
+                  ? Known(in, in.reading.roll_damping_scale * in.reading.sd[core::kSeaRollDamping])
+                  : 0.0;
+     }},
+    {"natural_frequency_rad_s", "Of the roll mode with these scales.",
+     [](const SeaEstimateInput& in) { return in.mode.natural_frequency_rad_s; }},
+    {"damping_ratio", "", [](const SeaEstimateInput& in) { return in.mode.damping_ratio; }},
+};
+
+constexpr SeaEstimateNumber kSeaSteadyNumbers[] = {
+    {"rudder_offset_deg",
+     "Steady input added to the rudder's: a constant yaw moment (wind, current) or a rudder "
+     "sensor's bias, as a rudder angle.",
+     [](const SeaEstimateInput& in) {
+       return Known(in, in.reading.theta[core::kSeaRudderOffset] * core::kRadToDeg);
+     }},
+    {"rudder_offset_sd_deg", "",
+     [](const SeaEstimateInput& in) {
+       return Known(in, in.reading.sd[core::kSeaRudderOffset] * core::kRadToDeg);
+     }},
+    {"fin_force_offset_n",
+     "Steady input added to the fins': a constant roll moment (wind, a list) or a roll or "
+     "fin-force sensor's bias, as a fin force.",
+     [](const SeaEstimateInput& in) { return Known(in, in.reading.theta[core::kSeaFinOffset]); }},
+    {"fin_force_offset_sd_n", "",
+     [](const SeaEstimateInput& in) { return Known(in, in.reading.sd[core::kSeaFinOffset]); }},
+};
+
+// The numbers of one table as members ("," before each, or before all but the first).
+void AppendSeaNumbers(std::string& out, std::span<const SeaEstimateNumber> numbers,
+                      const SeaEstimateInput& in, bool first) {
+  for (const SeaEstimateNumber& n : numbers) {
+    if (!first) out += ',';
+    first = false;
+    AppendJsonString(out, n.name);
+    out += ':';
+    AppendJsonNumber(out, n.value(in));
+  }
+}
+
+}  // namespace
+
+std::span<const SeaEstimateNumber> SeaEstimateNumbers() { return kSeaNumbers; }
+std::span<const SeaEstimateNumber> SeaEstimateRollNumbers() { return kSeaRollNumbers; }
+std::span<const SeaEstimateNumber> SeaEstimateSteadyNumbers() { return kSeaSteadyNumbers; }
+
 void AppendEstimateSeaJson(std::string& out, const core::Twin& twin) {
   const core::EstimatorModel m = twin.estimator_model();
   if (!m.sea.enabled) return;
   const core::EstimatorState& e = twin.state().estimator;
   const bool known = e.sea_initialised && e.initialised;
   const core::SeaReading r = core::ReadSea(m, e);
-  const auto v = [&](double x) { return known ? x : NAN; };
+  const bool roll = m.sea.prior_sd_roll_restoring > 0 || m.sea.prior_sd_roll_damping > 0;
+  const SeaEstimateInput in{
+      r, known, roll, core::RollModeOf(*m.model, r.roll_restoring_scale, r.roll_damping_scale)};
   using core::kSeaLnKwFin, core::kSeaLnKwRudder, core::kSeaLnOmega0;
-  // Standard deviations of the parameters themselves from those of their logarithms (the
-  // delta method: sd(e^t) = e^t sd(t)).
-  out += "{\"omega0_rad_s\":";
-  AppendJsonNumber(out, v(r.waves.omega0_rad_s));
-  Member(out, "omega0_sd_rad_s", v(r.waves.omega0_rad_s * r.sd[kSeaLnOmega0]));
-  Member(out, "kw_fin", v(r.waves.kw_fin));
-  Member(out, "kw_fin_sd", v(r.waves.kw_fin * r.sd[kSeaLnKwFin]));
-  Member(out, "wave_fin_sigma_n", v(r.waves.sigma_fin_n));
-  Member(out, "kw_rudder", v(r.waves.kw_rudder));
-  Member(out, "kw_rudder_sd", v(r.waves.kw_rudder * r.sd[kSeaLnKwRudder]));
+  out += '{';
+  AppendSeaNumbers(out, kSeaNumbers, in, true);
   out += ",\"rudder_observable\":";
   out += known && r.sd[kSeaLnKwRudder] < core::kObservableSdFraction * m.sea.prior_sd_ln_kw_rudder
              ? "true"
              : "false";
-  const bool roll = m.sea.prior_sd_roll_restoring > 0 || m.sea.prior_sd_roll_damping > 0;
-  const core::RollMode mode =
-      core::RollModeOf(*m.model, r.roll_restoring_scale, r.roll_damping_scale);
   out += ",\"roll_mode\":{\"estimated\":";
   out += roll ? "true" : "false";
-  Member(out, "restoring_scale", r.roll_restoring_scale);
-  Member(out, "restoring_scale_sd",
-         roll ? v(r.roll_restoring_scale * r.sd[core::kSeaRollRestoring]) : 0.0);
-  Member(out, "damping_scale", r.roll_damping_scale);
-  Member(out, "damping_scale_sd",
-         roll ? v(r.roll_damping_scale * r.sd[core::kSeaRollDamping]) : 0.0);
-  Member(out, "natural_frequency_rad_s", mode.natural_frequency_rad_s);
-  Member(out, "damping_ratio", mode.damping_ratio);
+  AppendSeaNumbers(out, kSeaRollNumbers, in, false);
+  out += "},\"steady\":{";
+  AppendSeaNumbers(out, kSeaSteadyNumbers, in, true);
   out += "}";
   const core::SeaConfig& sea = twin.config().sea;
   const core::SeaStatePreset prior = sea.custom ? core::SeaStatePreset{sea.hs_m, sea.t1_s}
@@ -373,8 +448,9 @@ void AppendEstimateSeaJson(std::string& out, const core::Twin& twin) {
   // prior's T1.
   core::SeaInversion inv;
   if (known) {
-    inv = core::InvertSea(r.waves.omega0_rad_s, r.waves.kw_fin, e.sea_P(kSeaLnOmega0, kSeaLnOmega0),
-                          e.sea_P(kSeaLnKwFin, kSeaLnKwFin), e.sea_P(kSeaLnOmega0, kSeaLnKwFin),
+    const core::SeaMatrix P = core::ReportedSea(e).P;
+    inv = core::InvertSea(r.waves.omega0_rad_s, r.waves.kw_fin, P(kSeaLnOmega0, kSeaLnOmega0),
+                          P(kSeaLnKwFin, kSeaLnKwFin), P(kSeaLnOmega0, kSeaLnKwFin),
                           m.waves.encounter_angle_rad, twin.config().speed_mps, prior.t1_s);
   }
   const bool chosen = inv.chosen >= 0 && inv.chosen < inv.count;

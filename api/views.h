@@ -120,6 +120,24 @@ void AppendEstimateJson(std::string& out, const core::EstimatorState& estimate, 
 // rudder channel's gain is observable (core::kObservableSdFraction), the roll mode, the prior,
 // and the sea as Hs and T1 with every branch of core::InvertSea and the chosen one.
 void AppendEstimateSeaJson(std::string& out, const core::Twin& twin);
+// The numbers of `estimate.sea`, listed once for the writer above and the OpenAPI document's
+// SeaEstimate (api/openapi.cpp): the top level's (before `rudder_observable`), `roll_mode`'s
+// (after `estimated`) and `steady`'s, each with its name, description and value (NaN prints
+// null: before the first item every estimate is null).
+struct SeaEstimateInput {
+  const core::SeaReading& reading;
+  bool known = false;           // the estimate has started (an item arrived)
+  bool roll_estimated = false;  // sea_estimation.roll_mode
+  core::RollMode mode;          // of the reading's scales
+};
+struct SeaEstimateNumber {
+  std::string_view name;
+  std::string_view description;
+  double (*value)(const SeaEstimateInput& in);
+};
+std::span<const SeaEstimateNumber> SeaEstimateNumbers();
+std::span<const SeaEstimateNumber> SeaEstimateRollNumbers();
+std::span<const SeaEstimateNumber> SeaEstimateSteadyNumbers();
 
 // The answer to a batch of measurements: the 202 body of POST /twins/{id}/measurements
 // {"accepted", "rejected": [{"index", "pointer", "reason", "detail"}], "ignored", "t_s",

@@ -60,10 +60,11 @@ EstVector DrawEstimate(const EstVector& mean, const EstMatrix& P, const Actuator
 JointVector DrawJointEstimate(const EstVector& mean_x, const EstimatorState& estimate,
                               const ActuatorLimits& rudder, const ActuatorLimits& fin,
                               std::mt19937_64& rng) {
+  const SeaPosterior sea = ReportedSea(estimate);
   JointVector mean;
-  mean << mean_x, estimate.sea;
+  mean << mean_x, sea.theta;
   JointMatrix P;
-  P << estimate.P, estimate.sea_cross, estimate.sea_cross.transpose(), estimate.sea_P;
+  P << estimate.P, sea.cross, sea.cross.transpose(), sea.P;
   return Draw<kJointStates>(mean, P, rudder, fin, rng);
 }
 

@@ -31,24 +31,26 @@ double WrapInnovation(double a) {
 }
 
 // The wave filter and roll mode a state vector stands for: the model's (the prior) for the 11
-// states, with the joint filter's parameters applied for the 16.
+// states, with the joint filter's parameters applied for the 18.
 struct SeaValues {
   double w0, kw_rudder, kw_fin, c, d;
+  Vec2 offset;  // [rad, N] added to the rudder and fin inputs
 };
 template <int N>
 SeaValues SeaOf(const EstimatorModel& m, const ColumnVector<N>& x) {
-  SeaValues q{m.waves.omega0_rad_s, m.waves.kw_rudder, m.waves.kw_fin, 0.0, 0.0};
+  SeaValues q{m.waves.omega0_rad_s, m.waves.kw_rudder, m.waves.kw_fin, 0.0, 0.0, Vec2::Zero()};
   if constexpr (N == kJointStates) {
     q.w0 *= std::exp(x[kEstStates + kSeaLnOmega0]);
     q.kw_fin *= std::exp(x[kEstStates + kSeaLnKwFin]);
     q.kw_rudder *= std::exp(x[kEstStates + kSeaLnKwRudder]);
     q.c = std::expm1(x[kEstStates + kSeaRollRestoring]);
     q.d = std::expm1(x[kEstStates + kSeaRollDamping]);
+    q.offset = Vec2(x[kEstStates + kSeaRudderOffset], x[kEstStates + kSeaFinOffset]);
   }
   return q;
 }
 
-// The derivative of the 11 states (EstimatorDerivative) or of the 16 (the parameters are
+// The derivative of the 11 states (EstimatorDerivative) or of the 18 (the parameters are
 // constant between updates; their random walk is process noise).
 // `q` is SeaOf(m, x): the parameters' exponentials, which an RK4 step takes once from its start
 // (w0 and both K_w are constant over the step; the roll-mode scales, when they revert, move by
@@ -57,7 +59,7 @@ template <int N>
 ColumnVector<N> DerivativeOf(const EstimatorModel& m, const ColumnVector<N>& x, const Vec2& command,
                              const SeaValues& q) {
   ColumnVector<N> dx;
-  const Vec2 w(q.kw_rudder * x[kIdxRudZ2], q.kw_fin * x[kIdxFinZ2]);
+  const Vec2 w = Vec2(q.kw_rudder * x[kIdxRudZ2], q.kw_fin * x[kIdxFinZ2]) + q.offset;
   const Vec2 actuators(x[kIdxDelta], x[kIdxFin]);
   const Vec5 plant = x.template head<5>();
   dx.template head<5>() = m.model->Derivative(plant, actuators + w);
@@ -108,9 +110,9 @@ ColumnVector<N> Rk4Step(const EstimatorModel& m, const ColumnVector<N>& x, const
 // Central-difference Jacobian, steps scaled to each state's natural size (error O(h^2)).
 template <int N>
 SquareMatrix<N> JacobianOf(const EstimatorModel& m, const ColumnVector<N>& x, const Vec2& command) {
-  const double scale[kJointStates] = {1.0, 0.1, 0.1, 0.1, 1.0, 0.1, std::max(m.fin.max, 1.0),
-                                      1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
-                                      1.0, 1.0};
+  const double scale[kJointStates] = {
+      1.0, 0.1, 0.1, 0.1, 1.0, 0.1, std::max(m.fin.max, 1.0), 1.0, 1.0, 1.0, 1.0,
+      1.0, 1.0, 1.0, 1.0, 1.0, 0.1, std::max(m.fin.max, 1.0)};
   SquareMatrix<N> J;
   for (int i = 0; i < N; ++i) {
     const double h = 1e-6 * scale[i];
@@ -169,6 +171,8 @@ const JointMatrix& JointProcessNoise(const EstimatorModel& m, EstimatorCache& ca
   const EstimatorTuning& t = m.tuning;
   SeaVector rounded;
   for (int i = 0; i < kSeaParams; ++i) rounded[i] = std::round(theta[i] * 20.0) / 20.0;
+  // Linearised without the offsets (additive inputs; their drift is its own block below).
+  rounded[kSeaRudderOffset] = rounded[kSeaFinOffset] = 0;
   const double key[EstimatorCache::kJointKeys] = {
       dt,
       m.model->speed_mps(),
@@ -179,7 +183,8 @@ const JointMatrix& JointProcessNoise(const EstimatorModel& m, EstimatorCache& ca
       m.rudder.time_constant_s + 1e3 * m.fin.time_constant_s,
       t.q_p + t.q_v + t.q_r + t.q_phi + t.q_psi,
       t.q_delta + t.q_fin + (m.model->params().variant == ModelVariant::kMss),
-      m.sea.q_ln_omega0 + 1e3 * m.sea.q_ln_kw + 1e6 * m.sea.q_roll,
+      m.sea.q_ln_omega0 + 1e3 * m.sea.q_ln_kw + 1e6 * m.sea.q_roll + 1e9 * m.sea.q_rudder_offset +
+          1e-6 * m.sea.q_fin_offset,
       rounded[0],
       rounded[1],
       rounded[2],
@@ -210,8 +215,9 @@ const JointMatrix& JointProcessNoise(const EstimatorModel& m, EstimatorCache& ca
       m.sea.roll_revert_s > 0
           ? 2.0 * m.sea.prior_sd_roll_damping * m.sea.prior_sd_roll_damping / m.sea.roll_revert_s
           : m.sea.q_roll;
-  const double q[kSeaParams] = {m.sea.q_ln_omega0, m.sea.q_ln_kw, m.sea.q_ln_kw, q_restoring,
-                                q_damping};
+  const double q[kSeaParams] = {m.sea.q_ln_omega0, m.sea.q_ln_kw, m.sea.q_ln_kw,
+                                q_restoring,       q_damping,     m.sea.q_rudder_offset,
+                                m.sea.q_fin_offset};
   for (int i = 0; i < kSeaParams; ++i) e.Qd(kEstStates + i, kEstStates + i) = q[i] * dt;
   std::copy(std::begin(key), std::end(key), std::begin(e.key));
   e.valid = true;
@@ -232,8 +238,12 @@ double SeaPriorSd(const SeaTuning& t, int i) {
       return t.prior_sd_ln_kw_rudder;
     case kSeaRollRestoring:
       return t.prior_sd_roll_restoring;
-    default:
+    case kSeaRollDamping:
       return t.prior_sd_roll_damping;
+    case kSeaRudderOffset:
+      return t.prior_sd_rudder_offset_rad;
+    default:
+      return t.prior_sd_fin_offset_n;
   }
 }
 
@@ -396,6 +406,8 @@ void Split(const JointVector& x, const JointMatrix& P, EstimatorState& s) {
 
 void InitSea(const SeaTuning& t, EstimatorState& s) {
   s.sea_initialised = true;
+  s.kw_weight_s = s.kw_weight2_s = s.kw_ratio_sum_s = 0;
+  s.kw_theta = s.kw_var = 0;
   s.sea.setZero();
   s.sea_P.setZero();
   s.sea_cross.setZero();
@@ -405,8 +417,26 @@ void InitSea(const SeaTuning& t, EstimatorState& s) {
   }
 }
 
+// Starts the sea estimate, or gives a parameter a state written before it existed (its
+// variance 0: the steady offsets of a state with kSeaParamsBeforeOffsets) its prior.
+void EnsureSea(const SeaTuning& t, EstimatorState& s) {
+  if (!s.sea_initialised) {
+    InitSea(t, s);
+    return;
+  }
+  for (int i = 0; i < kSeaParams; ++i) {
+    if (s.sea_P(i, i) != 0) continue;
+    const double sd = SeaPriorSd(t, i);
+    s.sea[i] = 0;
+    s.sea_P.row(i).setZero();
+    s.sea_P.col(i).setZero();
+    s.sea_cross.col(i).setZero();
+    s.sea_P(i, i) = sd > 0 ? sd * sd : kFrozenVariance;
+  }
+}
+
 // Unscented prediction over `remaining` seconds in chunks of at most kPredictChunkS, for the
-// 11 states or the 16. False when a step found no square root of P or a non-finite result.
+// 11 states or the 18. False when a step found no square root of P or a non-finite result.
 template <int N>
 bool PredictOver(const EstimatorModel& m, EstimatorCache& cache, ColumnVector<N>& x,
                  SquareMatrix<N>& P, double remaining, const Vec2& command) {
@@ -474,6 +504,71 @@ double UpdateChannels(const EstimatorModel& m, EstimatorState& state, ColumnVect
   return nis;
 }
 
+// K_w,fin by variance matching (SeaTuning::kw_fin_by_variance), after an update of the joint
+// filter that used a channel. The fin channel's wave output w = K z2 has the stationary
+// variance K^2 / (4 lambda w0); the filter's posterior gives E[w^2] = K^2 (z2_hat^2 + P_z2z2)
+// with the K it runs with (its own estimate), so each update adds the ratio
+// r = 4 lambda w0 (K / K_prior)^2 (z2_hat^2 + P_z2z2) to an exponentially weighted mean over
+// the record. The sample variance of this process over an effective length
+// T = (sum w dt)^2 / sum w^2 dt is uncertain by var(ln s^2) = 1 / (lambda w0 T): its
+// autocorrelation e^{-a|t|} (cos bt - (a/b) sin b|t|), a = lambda w0, b = w0 sqrt(1 -
+// lambda^2), integrates in square to exactly 1 / (2a). So ln(K / K_prior) = ln(mean r) / 2
+// with variance 1 / (4 lambda w0 T), combined with the prior by inverse variances. The filter
+// itself keeps running with its own K; this one is what is reported and forecast with
+// (ReportedSea).
+void MatchKwFinVariance(const EstimatorModel& m, EstimatorState& state, double dt) {
+  const double prior_sd = m.sea.prior_sd_ln_kw_fin;
+  if (!m.sea.kw_fin_by_variance || !(prior_sd > 0)) return;
+  const double lambda = m.waves.lambda;
+  const double w0 = m.waves.omega0_rad_s * std::exp(state.sea[kSeaLnOmega0]);
+  // The record starts once the filter's own K has settled: with a K far off, the filter
+  // attributes the motion to the waves in proportion to it (at a low signal-to-noise ratio
+  // most of all), and those ratios would pull the mean toward the prior.
+  const double settled = m.sea.kw_fin_settled_sd;
+  if (dt > 0 && state.sea_P(kSeaLnKwFin, kSeaLnKwFin) < settled * settled) {
+    const double decay = std::exp(-dt / std::max(m.sea.kw_fin_memory_s, 1.0));
+    const double z2 = state.x[kIdxFinZ2];
+    const double r = 4.0 * lambda * w0 * std::exp(2.0 * state.sea[kSeaLnKwFin]) *
+                     (z2 * z2 + state.P(kIdxFinZ2, kIdxFinZ2));
+    if (!std::isfinite(r)) return;
+    state.kw_weight_s = decay * state.kw_weight_s + dt;
+    state.kw_weight2_s = decay * decay * state.kw_weight2_s + dt;
+    state.kw_ratio_sum_s = decay * state.kw_ratio_sum_s + dt * r;
+  }
+  if (!(state.kw_weight_s > 0 && state.kw_weight2_s > 0 && state.kw_ratio_sum_s > 0)) return;
+  const double prior_var = prior_sd * prior_sd;
+  const double t_eff = state.kw_weight_s * state.kw_weight_s / state.kw_weight2_s;
+  const double var_data = 1.0 / (4.0 * lambda * w0 * t_eff);
+  const double theta_data = 0.5 * std::log(state.kw_ratio_sum_s / state.kw_weight_s);
+  const double var = 1.0 / (1.0 / prior_var + 1.0 / var_data);
+  const double theta = var * theta_data / var_data;
+  if (!std::isfinite(theta) || !(var > 0)) return;
+  state.kw_theta = theta;
+  state.kw_var = var;
+}
+
+// A state written before variance matching (its sums absent) whose K_w,fin the UKF had already
+// narrowed: the sums start as a uniform record of the length that gives the UKF's variance, at
+// its mean, so that the restored estimate is continued rather than restarted from the prior.
+void SeedKwFinVariance(const EstimatorModel& m, EstimatorState& state) {
+  const double prior_sd = m.sea.prior_sd_ln_kw_fin;
+  if (!state.sea_initialised || state.kw_weight_s >= 0) return;
+  state.kw_weight_s = state.kw_weight2_s = state.kw_ratio_sum_s = 0;
+  const double var = state.sea_P(kSeaLnKwFin, kSeaLnKwFin);
+  const double settled = m.sea.kw_fin_settled_sd;
+  if (!m.sea.kw_fin_by_variance || !(prior_sd > 0) || !(var > 0) || !(var < settled * settled) ||
+      !(settled < prior_sd)) {
+    return;
+  }
+  const double w0 = m.waves.omega0_rad_s * std::exp(state.sea[kSeaLnOmega0]);
+  const double data_var = 1.0 / (1.0 / var - 1.0 / (prior_sd * prior_sd));
+  const double t = 1.0 / (4.0 * m.waves.lambda * w0 * data_var);
+  if (!std::isfinite(t) || !(t > 0)) return;
+  state.kw_weight_s = state.kw_weight2_s = t;
+  // The mean that, combined with the prior, gives the stored theta.
+  state.kw_ratio_sum_s = t * std::exp(2.0 * state.sea[kSeaLnKwFin] * data_var / var);
+}
+
 // The model a re-initialisation starts from: with the sea estimated, its estimate's waves.
 EstimatorModel WithEstimatedSea(const EstimatorModel& m, const EstimatorState& s) {
   EstimatorModel out = m;
@@ -490,7 +585,7 @@ void PredictEstimator(const EstimatorModel& m, EstimatorState& state, double t_s
   if (!(remaining > 0)) return;
   bool ok;
   if (m.sea.enabled) {
-    if (!state.sea_initialised) InitSea(m.sea, state);
+    EnsureSea(m.sea, state);
     JointVector x;
     JointMatrix P;
     Join(state, x, P);
@@ -516,6 +611,9 @@ void PredictEstimator(const EstimatorModel& m, EstimatorState& state, double t_s
 UpdateReport UpdateEstimator(const EstimatorModel& m, EstimatorState& state,
                              const Measurement& meas, double t_s, const Vec2& command) {
   UpdateReport report;
+  // The interval this update stands for in the variance matching of K_w,fin (at most a second:
+  // across a gap the record resumes, it is not stretched).
+  const double since_last = state.initialised ? std::clamp(t_s - state.t_s, 0.0, 1.0) : 0.0;
   if (!state.initialised || t_s - state.t_s > kMaxPredictGapS) {
     const bool reset = state.initialised;
     EstimatorState fresh = InitEstimator(WithEstimatedSea(m, state), meas, t_s);
@@ -528,21 +626,28 @@ UpdateReport UpdateEstimator(const EstimatorModel& m, EstimatorState& state,
     fresh.sea_initialised = state.sea_initialised;
     fresh.sea = state.sea;
     fresh.sea_P = state.sea_P;
+    fresh.kw_weight_s = state.kw_weight_s;
+    fresh.kw_weight2_s = state.kw_weight2_s;
+    fresh.kw_ratio_sum_s = state.kw_ratio_sum_s;
+    fresh.kw_theta = state.kw_theta;
+    fresh.kw_var = state.kw_var;
     state = fresh;
     report.reinitialised = reset;
   } else {
     PredictEstimator(m, state, t_s, command);
   }
-  if (m.sea.enabled && !state.sea_initialised) InitSea(m.sea, state);
+  if (m.sea.enabled) EnsureSea(m.sea, state);
 
   int present = 0, used = 0, gated = 0;
   double nis;
   if (m.sea.enabled) {
+    SeedKwFinVariance(m, state);
     JointVector x;
     JointMatrix P;
     Join(state, x, P);
     nis = UpdateChannels<kJointStates>(m, state, x, P, meas, present, used, gated);
     Split(x, P, state);
+    MatchKwFinVariance(m, state, used > 0 ? since_last : 0.0);
   } else {
     nis = UpdateChannels<kEstStates>(m, state, state.x, state.P, meas, present, used, gated);
   }
@@ -569,6 +674,18 @@ UpdateReport UpdateEstimator(const EstimatorModel& m, EstimatorState& state,
   return report;
 }
 
+SeaPosterior ReportedSea(const EstimatorState& state) {
+  SeaPosterior p{state.sea, state.sea_P, state.sea_cross};
+  if (state.kw_var > 0 && std::isfinite(state.kw_theta)) {
+    p.theta[kSeaLnKwFin] = state.kw_theta;
+    p.P.row(kSeaLnKwFin).setZero();
+    p.P.col(kSeaLnKwFin).setZero();
+    p.P(kSeaLnKwFin, kSeaLnKwFin) = state.kw_var;
+    p.cross.col(kSeaLnKwFin).setZero();
+  }
+  return p;
+}
+
 SeaTuning RollModeSeaTuning(SeaTuning t) {
   t.prior_sd_roll_restoring = 0.2;
   t.prior_sd_roll_damping = 0.2;
@@ -580,10 +697,11 @@ SeaReading ReadSea(const EstimatorModel& m, const EstimatorState& state) {
   SeaReading r;
   r.waves = m.waves;
   if (!m.sea.enabled || !state.sea_initialised) return r;
-  r.theta = state.sea;
-  r.sd = state.sea_P.diagonal().cwiseMax(0.0).cwiseSqrt();
+  const SeaPosterior post = ReportedSea(state);
+  r.theta = post.theta;
+  r.sd = post.P.diagonal().cwiseMax(0.0).cwiseSqrt();
   JointVector x = JointVector::Zero();
-  x.tail<kSeaParams>() = state.sea;
+  x.tail<kSeaParams>() = post.theta;
   const SeaValues q = SeaOf<kJointStates>(m, x);
   r.waves.omega0_rad_s = q.w0;
   r.waves.kw_fin = q.kw_fin;

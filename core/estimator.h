@@ -48,11 +48,29 @@ using EstMatrix = Eigen::Matrix<double, kEstStates, kEstStates>;
 // restoring moment times s_c and its roll damping moment times s_d, as a plant with those
 // coefficients scaled (core/ship_model.h ScaledVesselParams) would have. Logarithms keep every
 // one positive (a roll mode without damping cannot explain the roll without waves). Each is a
-// random walk of its own small density.
-inline constexpr int kSeaParams = 5;
-enum SeaParam { kSeaLnOmega0 = 0, kSeaLnKwFin, kSeaLnKwRudder, kSeaRollRestoring, kSeaRollDamping };
-inline constexpr std::string_view kSeaParamNames[] = {"ln_omega0", "ln_kw_fin", "ln_kw_rudder",
-                                                      "ln_roll_restoring", "ln_roll_damping"};
+// random walk of its own small density. Two more, b_rud [rad] and b_fin [N], are the steady
+// inputs the waves' filters cannot hold (their response is 0 at frequency 0): constant offsets
+// added to the rudder and fin inputs beside the waves' — a steady yaw and roll moment (wind,
+// current, a list) or a biased rudder or fin sensor, which act alike. Without them the only way
+// the filter had to explain a steady moment was a slower sea: a rudder sensor off by 0.05 deg
+// lowered w0 by 3.6 % on average in the twin experiment's offline replica (Fossen 2011, ch.
+// 11, gives wave-filter observers the same bias states for the slowly varying environment).
+// A state written with the first five (api/snapshot.cpp) restores with the offsets at their
+// prior.
+inline constexpr int kSeaParams = 7;
+inline constexpr int kSeaParamsBeforeOffsets = 5;
+enum SeaParam {
+  kSeaLnOmega0 = 0,
+  kSeaLnKwFin,
+  kSeaLnKwRudder,
+  kSeaRollRestoring,
+  kSeaRollDamping,
+  kSeaRudderOffset,
+  kSeaFinOffset
+};
+inline constexpr std::string_view kSeaParamNames[] = {
+    "ln_omega0",       "ln_kw_fin",     "ln_kw_rudder",    "ln_roll_restoring",
+    "ln_roll_damping", "rudder_offset", "fin_force_offset"};
 inline constexpr int kJointStates = kEstStates + kSeaParams;
 using SeaVector = Eigen::Matrix<double, kSeaParams, 1>;
 using SeaMatrix = Eigen::Matrix<double, kSeaParams, kSeaParams>;
@@ -70,6 +88,8 @@ struct SeaTuning {
   double prior_sd_ln_kw_rudder = 0.7;
   double prior_sd_roll_restoring = 0;
   double prior_sd_roll_damping = 0;
+  double prior_sd_rudder_offset_rad = 2.0 * kDegToRad;
+  double prior_sd_fin_offset_n = 10000.0;
   // Random-walk densities [1/s]: 1e-5 lets a parameter drift by about 8 % in 10 minutes. With
   // 1e-6 the twin experiment (docs/estimator.md) found the reported spreads too small by 1.6x
   // (RMS of error / sd over 36 trials), the sensors' biases and time-stamp errors being what
@@ -77,9 +97,23 @@ struct SeaTuning {
   double q_ln_omega0 = 1e-5;
   double q_ln_kw = 1e-5;
   double q_roll = 1e-7;
+  // The offsets drift by about 0.05 deg and 500 N in 10 minutes.
+  double q_rudder_offset = 1.3e-9;  // rad^2 / s
+  double q_fin_offset = 400.0;      // N^2 / s
   // > 0: the roll-mode scales are instead mean-reverting (time constant [s], stationary spread
   // their prior's), so the information that pins them to the nominal model does not fade.
   double roll_revert_s = 0;
+  // The reported K_w,fin by variance matching, fed by the filter (docs/estimator.md "K_w,fin
+  // by variance matching"): the filter's own estimate of the fin-channel wave state gives
+  // E[w^2] = E[w_hat^2] + P_ww, and the wave filter's stationary variance K^2 / (4 lambda w0)
+  // then gives K. The UKF's own K (which the filter runs with) learns a gain that scales the
+  // process noise only through the filter's correlations; the twin experiment's offline
+  // replica measured it 7 % high on average, this rule 0.1 % low, with a spread as small.
+  // An exponential memory of this many seconds.
+  bool kw_fin_by_variance = true;
+  double kw_fin_memory_s = 900;
+  // ... whose record starts once the UKF's own sd of ln K_w,fin is below this.
+  double kw_fin_settled_sd = 0.12;
 };
 // The roll mode estimated as docs/estimator.md "The roll mode" measured it to hold: scales of
 // prior spread 0.2 reverting to the nominal model in 100 s (with a random walk instead they run
@@ -219,6 +253,17 @@ struct EstimatorState {
   SeaVector sea = SeaVector::Zero();
   SeaMatrix sea_P = SeaMatrix::Zero();
   SeaCross sea_cross = SeaCross::Zero();
+  // Variance matching of K_w,fin (SeaTuning::kw_fin_by_variance): exponentially weighted sums
+  // over the updates of w dt (weight), w^2 dt (for the effective record length) and w dt r,
+  // r = 4 lambda w0 K^2 (z2_hat^2 + P_z2z2) / K_prior^2 (mean, the ratio K^2 / K_prior^2).
+  // Negative: a state written before variance matching (the sums are then seeded from the
+  // UKF's estimate); InitSea starts them at 0.
+  double kw_weight_s = -1;
+  double kw_weight2_s = 0;
+  double kw_ratio_sum_s = 0;
+  // Its estimate of ln(K_w,fin / prior) and variance (0: none yet, the UKF's is reported).
+  double kw_theta = 0;
+  double kw_var = 0;
   EstimatorCacheBox cache;  // not visited: recomputed when absent
 
   template <class Self, class V>
@@ -245,6 +290,21 @@ struct EstimatorState {
     v(s.sea_cross, {.name = "sea_cross",
                     .description = "cross-covariance of x and theta, row-major",
                     .added_later = true});
+    v(s.kw_weight_s, {.name = "kw_weight_s",
+                      .description = "variance matching of K_w,fin: the sum of weights",
+                      .unit = "s",
+                      .added_later = true});
+    v(s.kw_weight2_s, {.name = "kw_weight2_s",
+                       .description = "the sum of squared weights",
+                       .unit = "s",
+                       .added_later = true});
+    v(s.kw_ratio_sum_s, {.name = "kw_ratio_sum_s",
+                         .description = "the weighted sum of (K_w,fin / prior)^2",
+                         .unit = "s",
+                         .added_later = true});
+    v(s.kw_theta,
+      {.name = "kw_theta", .description = "its ln(K_w,fin / prior)", .added_later = true});
+    v(s.kw_var, {.name = "kw_var", .description = "its variance", .added_later = true});
   }
 };
 
@@ -318,6 +378,15 @@ struct SeaReading {
   double roll_damping_scale = 1;     // 1 + d
 };
 SeaReading ReadSea(const EstimatorModel& m, const EstimatorState& state);
+// The sea's posterior as reported and forecast with: the joint filter's theta, covariance and
+// cross-covariance, with K_w,fin the variance matching's (its mean and variance, uncorrelated)
+// once it has one (SeaTuning::kw_fin_by_variance).
+struct SeaPosterior {
+  SeaVector theta;
+  SeaMatrix P;
+  SeaCross cross;
+};
+SeaPosterior ReportedSea(const EstimatorState& state);
 // The roll mode of the model with roll restoring and damping scaled (ReadSea's scales): the
 // natural frequency sqrt(-a_phi) and damping ratio -a_p / (2 w_n) of the roll rate's
 // linearisation p_dot = a_p p + a_phi phi + ... about the upright ship at the model's speed

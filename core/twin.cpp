@@ -461,11 +461,12 @@ void Twin::SetStale(bool stale) {
 void Twin::SetSensors(const SensorConfig& sensors) { config_.sensors = sensors; }
 
 Twin Twin::ForkSimulated(uint64_t seed) const {
-  return ForkSimulated(seed, state_.x.head<kEstStates>(), state_.estimator->sea);
+  return ForkSimulated(seed, state_.x.head<kEstStates>(),
+                       ReportedSea(state_.estimator.get()).theta);
 }
 
 Twin Twin::ForkSimulated(uint64_t seed, const EstVector& start) const {
-  return ForkSimulated(seed, start, state_.estimator->sea);
+  return ForkSimulated(seed, start, ReportedSea(state_.estimator.get()).theta);
 }
 
 Twin Twin::ForkSimulated(uint64_t seed, const EstVector& start, const SeaVector& theta) const {
@@ -479,14 +480,15 @@ Twin Twin::ForkSimulated(uint64_t seed, const EstVector& start, const SeaVector&
   if (measured() && m.sea.enabled && state_.estimator->sea_initialised && theta.allFinite()) {
     EstimatorState at = state_.estimator.get();
     at.sea = theta;
+    at.kw_var = 0;  // theta as given (ReadSea would report the variance matching's K_w,fin)
     const SeaReading r = ReadSea(m, at);
-    const EstimatorState& e = state_.estimator;
+    const SeaMatrix e = ReportedSea(state_.estimator.get()).P;
     const SeaStatePreset prior = config_.sea.custom
                                      ? SeaStatePreset{config_.sea.hs_m, config_.sea.t1_s}
                                      : SeaStatePresetFor(config_.sea.sea_state);
     const SeaInversion inv =
-        InvertSea(r.waves.omega0_rad_s, r.waves.kw_fin, e.sea_P(kSeaLnOmega0, kSeaLnOmega0),
-                  e.sea_P(kSeaLnKwFin, kSeaLnKwFin), e.sea_P(kSeaLnOmega0, kSeaLnKwFin),
+        InvertSea(r.waves.omega0_rad_s, r.waves.kw_fin, e(kSeaLnOmega0, kSeaLnOmega0),
+                  e(kSeaLnKwFin, kSeaLnKwFin), e(kSeaLnOmega0, kSeaLnKwFin),
                   m.waves.encounter_angle_rad, config_.speed_mps, prior.t1_s);
     // A calm prior (Hs 0) has no gains to scale: the fork keeps it.
     if (inv.chosen >= 0 && prior.hs_m > 0) {

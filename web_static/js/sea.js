@@ -62,6 +62,15 @@ const SEA_ROWS = [
     'kw_rudder', 'kw_rudder_sd', 'kw_rudder', { sig: 3, unit: 'rad√s' }],
 ];
 
+// The steady offsets (`steady`): what the waves' filters cannot hold, a constant moment or a
+// sensor's bias; the configured model has none, so their prior is 0.
+const STEADY_ROWS = [
+  ['rudder_offset', 'steady rudder offset', 'A constant yaw moment (wind, current) or a rudder sensor\'s bias, as a rudder angle added to the measured one',
+    'rudder_offset_deg', 'rudder_offset_sd_deg', { digits: 2, unit: '°' }],
+  ['fin_offset', 'steady fin offset', 'A constant roll moment (wind heel, a list) or a roll or fin-force sensor\'s bias, as a fin force added to the measured one',
+    'fin_force_offset_n', 'fin_force_offset_sd_n', { digits: 2, unit: 'kN', scale: 1000 }],
+];
+
 // The roll mode: scales on the configured (nominal) model's roll restoring and damping, whose
 // configured value is therefore 1, and the natural frequency and damping ratio they give.
 const ROLL_ROWS = [
@@ -103,6 +112,10 @@ export function seaRows(sea) {
       row.value = `${row.flag} (${shown})`;
     }
     rows.push(row);
+  }
+  const steady = s.steady && typeof s.steady === 'object' ? s.steady : {};
+  for (const [key, label, title, vk, sdk, f] of STEADY_ROWS) {
+    rows.push({ key, label, title, value: pmText(steady[vk], steady[sdk], f), prior: valueText(0, f) });
   }
   return rows;
 }

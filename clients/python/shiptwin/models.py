@@ -116,6 +116,7 @@ class SeaEstimate(_Model):
     kw_rudder_sd: Optional[float] = None
     rudder_observable: Optional[bool] = None
     roll_mode: Optional[Dict[str, Any]] = None
+    steady: Optional[Dict[str, Any]] = None
     prior: Optional[Dict[str, Any]] = None
     hs_m: Optional[float] = None
     hs_sd_m: Optional[float] = None

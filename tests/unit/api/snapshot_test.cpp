@@ -915,6 +915,66 @@ TEST(Snapshot, StateFilesWithoutTheEstimatorMembersRestore) {
   }
 }
 
+// A measured twin's state written before the steady offsets and the variance matching of
+// K_w,fin: the sea's arrays hold 5 parameters and the sums are absent. It restores with the
+// five as they were, the offsets at their prior from the next item, and the record of K_w,fin
+// seeded from the filter's own estimate, so the reported K_w,fin continues instead of falling
+// back to the prior.
+TEST(Snapshot, SeaEstimatesOfFiveParametersRestore) {
+  const TwinSpec spec = Spec("sea5", {{"source", "measured"}});
+  core::Twin twin(spec.config);
+  core::testing::ShipFeed feed(ShipConfig(), 10, 96);
+  for (int i = 0; i < 1500; ++i) ASSERT_TRUE(twin.Measure(feed.Next()).applied);
+  const core::EstimatorState& e = twin.state().estimator;
+  ASSERT_TRUE(e.sea_initialised);
+  // 150 s of SS5: the filter's own K_w,fin has settled, so an old file's estimate is seeded.
+  ASSERT_LT(e.sea_P(core::kSeaLnKwFin, core::kSeaLnKwFin), 0.12 * 0.12);
+  json j = RecordJson(EncodeSnapshotRecord(spec, twin));
+  json& est = j["state"]["estimator"];
+  const int n = core::kSeaParams, old = core::kSeaParamsBeforeOffsets;
+  json sea = json::array(), P = json::array(), cross = json::array();
+  for (int r = 0; r < old; ++r) {
+    sea.push_back(est["sea"][r]);
+    for (int c = 0; c < old; ++c) P.push_back(est["sea_P"][r * n + c]);
+  }
+  for (int r = 0; r < core::kEstStates; ++r) {
+    for (int c = 0; c < old; ++c) cross.push_back(est["sea_cross"][r * n + c]);
+  }
+  est["sea"] = sea;
+  est["sea_P"] = P;
+  est["sea_cross"] = cross;
+  for (const char* member :
+       {"kw_weight_s", "kw_weight2_s", "kw_ratio_sum_s", "kw_theta", "kw_var"}) {
+    ASSERT_TRUE(est.contains(member)) << member;
+    est.erase(member);
+  }
+  const SnapshotReadResult r = DecodeSnapshot(EncodeSnapshot(std::vector{Frame(j.dump())}, 0));
+  ASSERT_TRUE(r.problems.empty()) << r.problems[0].Text();
+  core::Twin restored = r.twins[0].Restore();
+  const core::EstimatorState& b = restored.state().estimator;
+  for (int i = 0; i < old; ++i) {
+    EXPECT_EQ(b.sea[i], e.sea[i]) << i;
+    for (int k = 0; k < old; ++k) EXPECT_EQ(b.sea_P(i, k), e.sea_P(i, k)) << i << "," << k;
+  }
+  EXPECT_EQ(b.sea_P(core::kSeaRudderOffset, core::kSeaRudderOffset), 0.0);
+  EXPECT_LT(b.kw_weight_s, 0);  // absent: to be seeded
+  const core::Measurement next = feed.Next();
+  ASSERT_TRUE(restored.Measure(next).applied);
+  ASSERT_TRUE(twin.Measure(next).applied);
+  const core::EstimatorModel m = restored.estimator_model();
+  // The offsets start again from their prior (the filter's update narrows them a little).
+  EXPECT_LE(b.sea_P(core::kSeaRudderOffset, core::kSeaRudderOffset),
+            std::pow(m.sea.prior_sd_rudder_offset_rad, 2));
+  EXPECT_GT(b.sea_P(core::kSeaRudderOffset, core::kSeaRudderOffset),
+            0.5 * std::pow(m.sea.prior_sd_rudder_offset_rad, 2));
+  // The record of K_w,fin was seeded from the filter's estimate and continues from it.
+  EXPECT_GT(b.kw_weight_s, 0);
+  EXPECT_GT(b.kw_var, 0);
+  const core::SeaReading was = core::ReadSea(m, e), is = core::ReadSea(m, b);
+  EXPECT_NEAR(std::log(is.waves.kw_fin / was.waves.kw_fin), 0, 0.1);
+  EXPECT_NEAR(is.sd[core::kSeaLnKwFin], was.sd[core::kSeaLnKwFin], 0.5 * was.sd[core::kSeaLnKwFin]);
+}
+
 // The new members are read strictly: wrong sizes, unknown or missing channels, a non-finite
 // estimate on a live twin, and an origin without a last item time are refused.
 TEST(Snapshot, BadEstimatorMembersAreRefused) {

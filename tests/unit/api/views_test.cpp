@@ -305,9 +305,10 @@ TEST(Views, EstimateSeaObject) {
   EXPECT_TRUE(j["note"].is_null());
   // 45 deg at 7 m/s: the rising and falling sides of w_e(w) and the overtaking waves.
   ASSERT_EQ(j["branches"].size(), 3u);
-  const core::SeaInversion inv = core::InvertSea(
-      r.waves.omega0_rad_s, r.waves.kw_fin, e.sea_P(0, 0), e.sea_P(1, 1), e.sea_P(0, 1),
-      twin.wave_filter().encounter_angle_rad, twin.config().speed_mps, 7.5);
+  const core::SeaInversion inv =
+      core::InvertSea(r.waves.omega0_rad_s, r.waves.kw_fin, core::ReportedSea(e).P(0, 0),
+                      core::ReportedSea(e).P(1, 1), core::ReportedSea(e).P(0, 1),
+                      twin.wave_filter().encounter_angle_rad, twin.config().speed_mps, 7.5);
   ASSERT_EQ(inv.count, 3);
   for (int i = 0; i < 3; ++i) {
     EXPECT_EQ(j["branches"][i]["t1_s"].get<double>(), inv.branches[i].t1_s);

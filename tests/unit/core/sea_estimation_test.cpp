@@ -11,6 +11,7 @@
 #include "core/estimator.h"
 #include "core/twin.h"
 #include "tests/unit/core/estimator_test_util.h"
+#include "tests/unit/core/measured_feed.h"
 
 namespace shiptwin::core {
 namespace {
@@ -25,6 +26,7 @@ SeaTuning FrozenSea() {
   t.enabled = true;
   t.prior_sd_ln_omega0 = t.prior_sd_ln_kw_fin = t.prior_sd_ln_kw_rudder = 0;
   t.prior_sd_roll_restoring = t.prior_sd_roll_damping = 0;
+  t.prior_sd_rudder_offset_rad = t.prior_sd_fin_offset_n = 0;
   return t;
 }
 
@@ -125,6 +127,119 @@ TEST(SeaEstimation, FindsTheShipsSeaFromAWrongPrior) {
   }
   std::printf("cost: at most %.1f us per 10 Hz update (16 states, 33 sigma points)\n",
               us_per_update);
+}
+
+// The closed form behind the variance matching's spread (core/estimator.cpp
+// MatchKwFinVariance): the output z2 of the wave filter s / (s^2 + 2 lambda w0 s + w0^2) driven
+// by unit white noise has variance 1 / (4 lambda w0), and its sample variance over T seconds
+// is uncertain by var(ln s^2) = 1 / (lambda w0 T). Over 64 realisations of 240 s the spread of
+// ln(s) is that within the sampling of a standard deviation of 63 degrees of freedom.
+TEST(SeaEstimation, SampleVarianceOfTheWaveOutputHasTheClosedFormSpread) {
+  const int n = 64;
+  const double skip_s = 60, record_s = 240;
+  double sum = 0, sum2 = 0, w0 = 0, lambda = 0;
+  for (int k = 0; k < n; ++k) {
+    TwinConfig config;
+    config.sea.sea_state = 5;
+    config.sea.encounter_angle_rad = Deg(90);
+    config.seed = 900 + static_cast<uint64_t>(k);
+    Twin twin(config);
+    w0 = twin.wave_filter().omega0_rad_s;
+    lambda = twin.wave_filter().lambda;
+    const int skip = static_cast<int>(skip_s * config.control_hz);
+    const int ticks = static_cast<int>(record_s * config.control_hz);
+    for (int i = 0; i < skip; ++i) twin.Step();
+    double acc = 0;
+    for (int i = 0; i < ticks; ++i) {
+      twin.Step();
+      const double z2 = twin.state().x[kWaveFin + 1];
+      acc += z2 * z2;
+    }
+    const double ln_s = 0.5 * std::log(acc / ticks * 4.0 * lambda * w0);
+    sum += ln_s;
+    sum2 += ln_s * ln_s;
+  }
+  const double mean = sum / n;
+  const double sd = std::sqrt((sum2 - n * mean * mean) / (n - 1));
+  const double predicted = 0.5 / std::sqrt(lambda * w0 * record_s);
+  std::printf("ln(s / sigma): mean %+.4f, sd %.4f, closed form %.4f\n", mean, sd, predicted);
+  EXPECT_GT(sd / predicted, 0.75);
+  EXPECT_LT(sd / predicted, 1.3);
+  EXPECT_NEAR(mean, 0.0, 3.0 * predicted / std::sqrt(n));
+}
+
+// Sixteen ships (SS5 and SS6, three angles, their own seeds), each measured for 300 s by a
+// twin whose prior is the neighbouring preset: the reported K_w,fin (variance matching) is
+// unbiased within its spread (the mean of ln(K / K_ship) / sd within 3 / sqrt(16) of 0) and its
+// spread is honest (RMS of the z below 1.5). The filter's own K is printed beside it.
+TEST(SeaEstimation, ReportedKwFinIsUnbiasedWithinItsSpread) {
+  const struct {
+    int sea_state, prior;
+    double chi_deg;
+  } cases[] = {{5, 4, 45}, {5, 4, 90}, {5, 4, 135}, {6, 5, 90}};
+  double zsum = 0, z2sum = 0, own_sum = 0;
+  int n = 0;
+  for (const auto& c : cases) {
+    for (int k = 0; k < 4; ++k) {
+      TwinConfig truth;
+      truth.sea.sea_state = c.sea_state;
+      truth.sea.encounter_angle_rad = Deg(c.chi_deg);
+      truth.seed = 3000 + static_cast<uint64_t>(100 * c.sea_state + c.chi_deg + k);
+      TwinConfig measured = truth;
+      measured.sea.sea_state = c.prior;
+      measured.source = TwinSource::kMeasured;
+      Twin twin(measured);
+      testing::ShipFeed feed(truth, 10, truth.seed + 1);
+      for (int i = 0; i < 3000; ++i) ASSERT_TRUE(twin.Measure(feed.Next()).applied);
+      const double ship = Twin(truth).wave_filter().kw_fin;
+      const EstimatorModel m = twin.estimator_model();
+      const EstimatorState& e = twin.state().estimator;
+      const SeaReading sea = ReadSea(m, e);
+      ASSERT_GT(e.kw_var, 0);
+      const double z = std::log(sea.waves.kw_fin / ship) / sea.sd[kSeaLnKwFin];
+      const double own = m.waves.kw_fin * std::exp(e.sea[kSeaLnKwFin]) / ship - 1;
+      std::printf("SS%d %3.0f #%d: K_w,fin %+6.1f %% (z %+5.2f), the filter's own %+6.1f %%\n",
+                  c.sea_state, c.chi_deg, k, 100 * (sea.waves.kw_fin / ship - 1), z, 100 * own);
+      zsum += z;
+      z2sum += z * z;
+      own_sum += own;
+      ++n;
+    }
+  }
+  const double mean_z = zsum / n, rms_z = std::sqrt(z2sum / n);
+  std::printf("mean z %+.2f, RMS z %.2f; the filter's own K_w,fin %+.1f %% on average\n", mean_z,
+              rms_z, 100 * own_sum / n);
+  EXPECT_LT(std::abs(mean_z), 3.0 / std::sqrt(n));
+  EXPECT_LT(rms_z, 1.5);
+}
+
+// A rudder sensor reading 0.3 deg high and a fin-force sensor 1.5 kN high: the steady offsets
+// take them (each the bias's negative within 3 of its sd, 300 s of SS5 beam seas), and the
+// encounter frequency is not pulled by them (within 6 %).
+TEST(SeaEstimation, SteadyOffsetsTakeSensorBiases) {
+  TwinConfig truth;
+  truth.sea.sea_state = 5;
+  truth.sea.encounter_angle_rad = Deg(90);
+  truth.seed = 4242;
+  const double b_delta = Deg(0.3), b_fin = 1500;
+  TwinConfig measured = truth;
+  measured.source = TwinSource::kMeasured;
+  Twin twin(measured);
+  testing::ShipFeed feed(truth, 10, 4243);
+  for (int i = 0; i < 3000; ++i) {
+    Measurement item = feed.Next();
+    item.delta_rad += b_delta;
+    item.fin_force_n += b_fin;
+    ASSERT_TRUE(twin.Measure(item).applied);
+  }
+  const SeaReading sea = ReadSea(twin.estimator_model(), twin.state().estimator);
+  const double w0_err = sea.waves.omega0_rad_s / Twin(truth).wave_filter().omega0_rad_s - 1;
+  std::printf("rudder offset %.3f deg (sd %.3f), fin offset %.0f N (sd %.0f), w0 %+.1f %%\n",
+              sea.theta[kSeaRudderOffset] / kDegToRad, sea.sd[kSeaRudderOffset] / kDegToRad,
+              sea.theta[kSeaFinOffset], sea.sd[kSeaFinOffset], 100 * w0_err);
+  EXPECT_NEAR(sea.theta[kSeaRudderOffset], -b_delta, 3 * sea.sd[kSeaRudderOffset]);
+  EXPECT_NEAR(sea.theta[kSeaFinOffset], -b_fin, 3 * sea.sd[kSeaFinOffset]);
+  EXPECT_LT(std::abs(w0_err), 0.06);
 }
 
 }  // namespace

@@ -427,7 +427,7 @@ TEST(TwinMeasured, ForkCarriesTheEstimatedSea) {
               1e-9 * sea.waves.omega0_rad_s);
   EXPECT_NEAR(fork.wave_filter().kw_fin, sea.waves.kw_fin, 1e-9 * sea.waves.kw_fin);
   EXPECT_EQ(fork.config().vessel_scale.roll_damping, 1.0);  // roll_mode off
-  SeaVector theta = twin.state().estimator->sea;
+  SeaVector theta = ReportedSea(twin.state().estimator.get()).theta;
   theta[kSeaLnKwFin] += 0.1;
   const Twin moved = twin.ForkSimulated(77, twin.state().estimator->x, theta);
   EXPECT_NEAR(moved.wave_filter().kw_fin / fork.wave_filter().kw_fin, std::exp(0.1), 1e-9);

@@ -22,6 +22,7 @@ function sea(over = {}) {
       estimated: true, restoring_scale: 1.052, restoring_scale_sd: 0.1, damping_scale: 0.904, damping_scale_sd: 0.11,
       natural_frequency_rad_s: 0.7123, damping_ratio: 0.0815,
     },
+    steady: { rudder_offset_deg: -0.307, rudder_offset_sd_deg: 0.014, fin_force_offset_n: -1536, fin_force_offset_sd_n: 202 },
     prior: { omega0_rad_s: 0.6, kw_fin: 30000.0, kw_rudder: 0.005, hs_m: 2.5, t1_s: 7.5 },
     hs_m: 2.34, hs_sd_m: 0.21, t1_s: 7.93, t1_sd_s: 0.31,
     branch: 0,
@@ -63,7 +64,7 @@ test('a gain of a few thousandths keeps three significant digits', () => {
 
 test('the sea rows: every quantity with ± 2 sd and the configured prior beside it', () => {
   const rows = seaRows(sea({ rudder_observable: true }));
-  assert.deepEqual(rows.map(r => r.key), ['omega0', 'kw_fin', 'wave_fin_sigma', 'hs', 't1', 'kw_rudder']);
+  assert.deepEqual(rows.map(r => r.key), ['omega0', 'kw_fin', 'wave_fin_sigma', 'hs', 't1', 'kw_rudder', 'rudder_offset', 'fin_offset']);
   const r = byKey(rows);
   assert.equal(r.omega0.value, '0.641 ± 0.025 rad/s');
   assert.equal(r.omega0.prior, '0.600 rad/s');
@@ -77,6 +78,9 @@ test('the sea rows: every quantity with ± 2 sd and the configured prior beside 
   assert.equal(r.t1.prior, '7.5 s');
   assert.equal(r.kw_rudder.value, '0.00410 ± 0.00420 rad√s', 'digits from the prior 0.005');
   assert.equal(r.kw_rudder.prior, '0.00500 rad√s');
+  assert.equal(r.rudder_offset.value, '-0.31 ± 0.03 °');
+  assert.equal(r.rudder_offset.prior, '0.00 °', 'the model has no steady moment');
+  assert.equal(r.fin_offset.value, '-1.54 ± 0.40 kN');
   for (const x of rows) {
     assert.ok(x.label.length > 1 && x.title.length > 10, `${x.key} has a label and an explanation`);
   }
@@ -100,15 +104,18 @@ test('nulls render as "—", in the estimate and in the prior', () => {
     kw_rudder: null, kw_rudder_sd: null, rudder_observable: null, hs_m: null, hs_sd_m: null, t1_s: null, t1_sd_s: null,
     prior: { omega0_rad_s: null, kw_fin: null, kw_rudder: null, hs_m: null, t1_s: null },
     roll_mode: { estimated: true, restoring_scale: null, restoring_scale_sd: null, damping_scale: null, damping_scale_sd: null, natural_frequency_rad_s: null, damping_ratio: null },
+    steady: { rudder_offset_deg: null, rudder_offset_sd_deg: null, fin_force_offset_n: null, fin_force_offset_sd_n: null },
     branch: null, branches: [],
   });
   for (const r of seaRows(empty)) {
     assert.equal(r.value, '—', `${r.key} value`);
-    assert.ok(r.prior === '—' || r.prior === '', `${r.key} prior "${r.prior}"`);
+    // the steady offsets' prior is the model's 0, not a value of the configured sea
+    const steady = r.key === 'rudder_offset' || r.key === 'fin_offset';
+    assert.ok(steady ? /^0\.00 /.test(r.prior) : r.prior === '—' || r.prior === '', `${r.key} prior "${r.prior}"`);
   }
   for (const r of rollModeRows(empty)) assert.equal(r.value, '—', r.key);
   // no prior object at all, and no sea object at all
-  assert.ok(seaRows(sea({ prior: null })).filter(r => r.prior !== '').every(r => r.prior === '—'));
+  assert.ok(seaRows(sea({ prior: null })).filter(r => r.prior !== '' && !/offset/.test(r.key)).every(r => r.prior === '—'));
   assert.ok(seaRows(null).every(r => r.value === '—'));
   // a T1 the inversion could not bound (at the frequency floor): its value, its sd "—"
   assert.equal(byKey(seaRows(sea({ t1_sd_s: null, hs_sd_m: null }))).t1.value, '7.9 s ± —');
@@ -197,7 +204,7 @@ test('the panel is shown for a measured twin whose estimate has a sea, waiting w
   const m = seaPanelModel(measured(three({ note: 'omega0 at the 0.20 rad/s floor: T1 is not determined' })));
   assert.equal(m.show, true);
   assert.equal(m.waiting, false);
-  assert.equal(m.rows.length, 6);
+  assert.equal(m.rows.length, 8);
   assert.equal(m.roll.length, 4);
   assert.equal(m.branches.length, 3);
   assert.match(m.summary, /^3 branches/);
