@@ -321,14 +321,11 @@ void Member(std::string& out, std::string_view key, double value) {
   AppendJsonNumber(out, value);
 }
 
-}  // namespace
-
-namespace {
-
-// Standard deviations of the parameters themselves from those of their logarithms (the delta
-// method: sd(e^t) = e^t sd(t)); NaN before the estimate has started.
+// A number of the estimate: NaN (null on the wire) before the estimate has started.
 double Known(const SeaEstimateInput& in, double x) { return in.known ? x : NAN; }
 
+// The sds of omega0 and both gains from those of their logarithms (the delta method:
+// sd(e^t) = e^t sd(t)).
 constexpr SeaEstimateNumber kSeaNumbers[] = {
     {"omega0_rad_s", "Estimated wave filter centre (encounter).",
      [](const SeaEstimateInput& in) { return Known(in, in.reading.waves.omega0_rad_s); }},
@@ -400,8 +397,7 @@ void AppendSeaNumbers(std::string& out, std::span<const SeaEstimateNumber> numbe
   for (const SeaEstimateNumber& n : numbers) {
     if (!first) out += ',';
     first = false;
-    AppendJsonString(out, n.name);
-    out += ':';
+    AppendJsonKey(out, n.name);
     AppendJsonNumber(out, n.value(in));
   }
 }

@@ -108,7 +108,7 @@ struct SeaTuning {
   // E[w^2] = E[w_hat^2] + P_ww, and the wave filter's stationary variance K^2 / (4 lambda w0)
   // then gives K. The UKF's own K (which the filter runs with) learns a gain that scales the
   // process noise only through the filter's correlations; the twin experiment's offline
-  // replica measured it 7 % high on average, this rule 0.1 % low, with a spread as small.
+  // replica measured it 7 % high on average (RMS error 10.8 %), this rule 0.2 % low (RMS 9 %).
   // An exponential memory of this many seconds.
   bool kw_fin_by_variance = true;
   double kw_fin_memory_s = 900;
