@@ -694,14 +694,22 @@ SeaTuning RollModeSeaTuning(SeaTuning t) {
 }
 
 SeaReading ReadSea(const EstimatorModel& m, const EstimatorState& state) {
+  if (!m.sea.enabled || !state.sea_initialised) {
+    SeaReading r;
+    r.waves = m.waves;
+    return r;
+  }
+  const SeaPosterior post = ReportedSea(state);
+  return ReadSea(m, post.theta, post.P.diagonal().cwiseMax(0.0).cwiseSqrt());
+}
+
+SeaReading ReadSea(const EstimatorModel& m, const SeaVector& theta, const SeaVector& sd) {
   SeaReading r;
   r.waves = m.waves;
-  if (!m.sea.enabled || !state.sea_initialised) return r;
-  const SeaPosterior post = ReportedSea(state);
-  r.theta = post.theta;
-  r.sd = post.P.diagonal().cwiseMax(0.0).cwiseSqrt();
+  r.theta = theta;
+  r.sd = sd;
   JointVector x = JointVector::Zero();
-  x.tail<kSeaParams>() = post.theta;
+  x.tail<kSeaParams>() = theta;
   const SeaValues q = SeaOf<kJointStates>(m, x);
   r.waves.omega0_rad_s = q.w0;
   r.waves.kw_fin = q.kw_fin;

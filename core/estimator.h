@@ -378,6 +378,8 @@ struct SeaReading {
   double roll_damping_scale = 1;     // 1 + d
 };
 SeaReading ReadSea(const EstimatorModel& m, const EstimatorState& state);
+// The same for given parameters (an ensemble member's draw) and their standard deviations.
+SeaReading ReadSea(const EstimatorModel& m, const SeaVector& theta, const SeaVector& sd);
 // The sea's posterior as reported and forecast with: the joint filter's theta, covariance and
 // cross-covariance, with K_w,fin the variance matching's (its mean and variance, uncorrelated)
 // once it has one (SeaTuning::kw_fin_by_variance).

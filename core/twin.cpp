@@ -478,11 +478,8 @@ Twin Twin::ForkSimulated(uint64_t seed, const EstVector& start, const SeaVector&
   cfg.seed = seed;
   const EstimatorModel m = estimator_model();
   if (measured() && m.sea.enabled && state_.estimator->sea_initialised && theta.allFinite()) {
-    EstimatorState at = state_.estimator.get();
-    at.sea = theta;
-    at.kw_var = 0;  // theta as given (ReadSea would report the variance matching's K_w,fin)
-    const SeaReading r = ReadSea(m, at);
     const SeaMatrix e = ReportedSea(state_.estimator.get()).P;
+    const SeaReading r = ReadSea(m, theta, e.diagonal().cwiseMax(0.0).cwiseSqrt());
     const SeaStatePreset prior = config_.sea.custom
                                      ? SeaStatePreset{config_.sea.hs_m, config_.sea.t1_s}
                                      : SeaStatePresetFor(config_.sea.sea_state);
