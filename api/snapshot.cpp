@@ -239,20 +239,15 @@ struct StateReader {
                          std::is_same_v<T, core::SeaCross>) {
       // The sea parameters' arrays of a state written before the steady offsets
       // (core::kSeaParamsBeforeOffsets): the leading block, the rest 0 (the estimator gives
-      // a parameter of variance 0 its prior).
+      // a parameter of variance 0 its prior). Each dimension of kSeaParams had that many; the
+      // states' own arrays (11) are not touched.
       Eigen::Index rows = m.rows(), cols = m.cols();
-      if constexpr (std::is_same_v<T, core::SeaVector> || std::is_same_v<T, core::SeaMatrix>) {
-        if (j.is_array() &&
-            j.size() == static_cast<size_t>(core::kSeaParamsBeforeOffsets *
-                                            (m.cols() == 1 ? 1 : core::kSeaParamsBeforeOffsets))) {
-          rows = core::kSeaParamsBeforeOffsets;
-          cols = m.cols() == 1 ? 1 : core::kSeaParamsBeforeOffsets;
-        }
-      } else if constexpr (std::is_same_v<T, core::SeaCross>) {
-        if (j.is_array() &&
-            j.size() == static_cast<size_t>(m.rows() * core::kSeaParamsBeforeOffsets)) {
-          cols = core::kSeaParamsBeforeOffsets;
-        }
+      const auto before = [](Eigen::Index d) {
+        return d == core::kSeaParams ? Eigen::Index{core::kSeaParamsBeforeOffsets} : d;
+      };
+      if (j.is_array() && j.size() == static_cast<size_t>(before(rows) * before(cols))) {
+        rows = before(rows);
+        cols = before(cols);
       }
       const size_t n = static_cast<size_t>(rows * cols);
       if (!j.is_array() || j.size() != n) {
