@@ -928,7 +928,8 @@ TEST(Snapshot, SeaEstimatesOfFiveParametersRestore) {
   const core::EstimatorState& e = twin.state().estimator;
   ASSERT_TRUE(e.sea_initialised);
   // 150 s of SS5: the filter's own K_w,fin has settled, so an old file's estimate is seeded.
-  ASSERT_LT(e.sea_P(core::kSeaLnKwFin, core::kSeaLnKwFin), 0.12 * 0.12);
+  const double settled = core::SeaTuning{}.kw_fin_settled_sd;
+  ASSERT_LT(e.sea_P(core::kSeaLnKwFin, core::kSeaLnKwFin), settled * settled);
   json j = RecordJson(EncodeSnapshotRecord(spec, twin));
   json& est = j["state"]["estimator"];
   const int n = core::kSeaParams, old = core::kSeaParamsBeforeOffsets;
